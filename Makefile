@@ -1,0 +1,42 @@
+# quatanim developer commands. `make` alone lists them.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+VALIDATOR_DIR := tests/validator
+VALIDATOR := $(VALIDATOR_DIR)/node_modules/gltf-validator/package.json
+
+.DEFAULT_GOAL := help
+.PHONY: help install demo test bench clean samples
+
+help: ## List the targets
+	@awk 'BEGIN {FS = ":.*## "} /^[a-zA-Z_-]+:.*## / {printf "  make %-8s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev,plot]'
+	@touch $(STAMP)
+
+$(VALIDATOR): $(VALIDATOR_DIR)/package.json $(VALIDATOR_DIR)/package-lock.json
+	cd $(VALIDATOR_DIR) && npm ci --no-audit --no-fund --loglevel=error
+	@touch $(VALIDATOR)
+
+install: $(STAMP) ## Create .venv and install quatanim (editable) with the test extras
+
+demo: $(STAMP) ## Install if needed, then resample the bundled walk cycle with squad at 30 fps
+	$(BIN)/quatanim resample samples/walk_cycle.csv --fps 30 --method squad --loop -o - | head -n 12
+
+test: $(STAMP) $(VALIDATOR) ## Install if needed (Python deps and the Khronos glTF validator), then run the whole suite
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP) ## Benchmarks against scipy and numpy-quaternion (prints ratios, writes bench-results.json)
+	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
+	$(BIN)/python tests/bench/bench.py --json bench-results.json
+
+samples: $(STAMP) ## Regenerate the glTF/GLB samples from samples/make_samples.py
+	$(BIN)/python samples/make_samples.py
+
+clean: ## Remove the virtualenv, caches and validator install
+	rm -rf $(VENV) .pytest_cache .hypothesis $(VALIDATOR_DIR)/node_modules bench-results.json
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +

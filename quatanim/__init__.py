@@ -1,0 +1,49 @@
+"""quatanim: keyframe orientations in, quaternion curves built, frames out.
+
+Quaternions are float64 arrays of shape ``(..., 4)``, scalar first ``(w, x, y, z)``.
+Public names are loaded lazily so that ``import quatanim`` (and the CLI's
+start-up) does not pay for numpy until a function is used.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__version__ = "0.1.0"
+
+# public name -> module that defines it
+_EXPORTS = {
+    # quaternion algebra
+    "multiply": "quat", "conjugate": "quat", "norm": "quat", "normalize": "quat",
+    "inverse": "quat", "rotate": "quat", "dot": "quat", "exp": "quat", "log": "quat",
+    "power": "quat", "angle": "quat", "unflip": "quat", "identity": "quat",
+    # conversions
+    "from_euler": "convert", "to_euler": "convert", "from_matrix": "convert",
+    "to_matrix": "convert", "from_transform": "convert", "to_transform": "convert",
+    "from_axis_angle": "convert", "to_axis_angle": "convert",
+    "from_rotvec": "convert", "to_rotvec": "convert",
+    # curves
+    "Slerp": "curves", "Squad": "curves", "Step": "curves", "Linear": "curves",
+    "CubicSpline": "curves", "Cubic": "curves",
+    # tracks and resampling
+    "Track": "track", "Clip": "track", "Asset": "track",
+    "frame_times": "resample", "sample_tracks": "resample", "resample_clip": "resample",
+    # errors
+    "QuatanimError": "errors", "InputError": "errors", "FormatError": "errors",
+    "OutputError": "errors", "QuatanimWarning": "errors",
+}
+
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'quatanim' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return __all__

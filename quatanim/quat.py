@@ -1,0 +1,222 @@
+"""Quaternion algebra on arrays of shape ``(..., 4)``, scalar first ``(w, x, y, z)``.
+
+Hamilton convention (``i j = k``), active rotations, column vectors: the unit
+quaternion ``q = (cos(a/2), sin(a/2) n)`` rotates a vector ``v`` by angle ``a``
+about the unit axis ``n`` as ``v' = q (0, v) q*``. All functions broadcast over
+leading axes and never loop in Python.
+
+Functions that take the logarithm or a power divide by ``sin`` of the half
+angle. Below :data:`SMALL_ANGLE` they switch to Taylor series, so identical or
+nearly identical inputs stay accurate to a few ulps instead of producing NaN.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import InputError
+
+#: Below this vector-part length (radians, for unit quaternions) ``sin(s)/s``
+#: and friends use their Taylor series. At 1e-4 the first omitted term is
+#: below 1e-24 relative, far under float64 resolution.
+SMALL_ANGLE = 1e-4
+
+#: Quaternions with a norm below this are treated as zero (no rotation defined).
+ZERO_NORM = 1e-12
+
+
+def as_quats(quats, name: str = "quats", where: str | None = None) -> np.ndarray:
+    """Validate ``quats`` and return it as a float64 array of shape ``(..., 4)``.
+
+    Raises :class:`~quatanim.errors.InputError` for a wrong last axis, NaN or
+    infinite entries, or a zero quaternion.
+    """
+    try:
+        array = np.asarray(quats, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise InputError(f"expected `{name}` to be numeric, got {error}", where) from None
+    if array.ndim == 0 or array.shape[-1] != 4:
+        raise InputError(f"expected `{name}` to have shape (..., 4), got {array.shape}", where)
+    if not np.all(np.isfinite(array)):
+        index = np.argwhere(~np.isfinite(array))[0]
+        raise InputError(f"expected `{name}` to be finite, got {array[tuple(index)]} at index {tuple(int(i) for i in index)}", where)
+    norms = np.sqrt(np.einsum("...i,...i->...", array, array))
+    if np.any(norms < ZERO_NORM):
+        index = np.argwhere(norms < ZERO_NORM)[0]
+        raise InputError(f"expected `{name}` to have non-zero norms, got a zero quaternion at index {tuple(int(i) for i in index)}", where)
+    return array
+
+
+def identity(shape=()) -> np.ndarray:
+    """The identity rotation ``(1, 0, 0, 0)``, broadcast to ``shape + (4,)``."""
+    shape = (shape,) if np.ndim(shape) == 0 else tuple(shape)
+    out = np.zeros(shape + (4,))
+    out[..., 0] = 1.0
+    return out
+
+
+def multiply(p, q) -> np.ndarray:
+    """Hamilton product ``p q`` (apply ``q`` first, then ``p``).
+
+    Parameters
+    ----------
+    p, q : array_like, shape (..., 4)
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        ``(w1w2 - v1.v2, w1 v2 + w2 v1 + v1 x v2)``.
+
+    Examples
+    --------
+    >>> multiply([0, 1, 0, 0], [0, 0, 1, 0])  # i j = k
+    array([0., 0., 0., 1.])
+    """
+    p = np.asarray(p, dtype=np.float64)
+    q = np.asarray(q, dtype=np.float64)
+    w1, x1, y1, z1 = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
+    w2, x2, y2, z2 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.stack(
+        (
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ),
+        axis=-1,
+    )
+
+
+def conjugate(q) -> np.ndarray:
+    """``q* = (w, -x, -y, -z)``."""
+    q = np.asarray(q, dtype=np.float64)
+    return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def dot(p, q) -> np.ndarray:
+    """Four-dimensional dot product, shape ``(...)``."""
+    p = np.asarray(p, dtype=np.float64)
+    q = np.asarray(q, dtype=np.float64)
+    return np.sum(p * q, axis=-1)
+
+
+def norm(q) -> np.ndarray:
+    """``|q| = sqrt(w² + x² + y² + z²)``, shape ``(...)``."""
+    q = np.asarray(q, dtype=np.float64)
+    return np.sqrt(np.sum(q * q, axis=-1))
+
+
+def normalize(q) -> np.ndarray:
+    """``q / |q|``; a zero quaternion raises :class:`~quatanim.errors.InputError`."""
+    q = as_quats(q, "q")
+    return q / norm(q)[..., None]
+
+
+def inverse(q) -> np.ndarray:
+    """``q⁻¹ = q* / |q|²``; a zero quaternion raises :class:`~quatanim.errors.InputError`."""
+    q = as_quats(q, "q")
+    return conjugate(q) / np.sum(q * q, axis=-1)[..., None]
+
+
+def rotate(q, vectors) -> np.ndarray:
+    """Rotate ``vectors`` (shape ``(..., 3)``) by the rotations ``q`` (shape ``(..., 4)``).
+
+    Computes ``q (0, v) q*`` for ``q`` normalised, as
+    ``v + 2 w (u x v) + 2 u x (u x v)`` with ``u`` the vector part.
+    """
+    q = normalize(q)
+    v = np.asarray(vectors, dtype=np.float64)
+    u = q[..., 1:]
+    w = q[..., :1]
+    uv = np.cross(u, v)
+    return v + 2.0 * (w * uv + np.cross(u, uv))
+
+
+def _sinc(s: np.ndarray) -> np.ndarray:
+    """``sin(s) / s`` with its Taylor series below :data:`SMALL_ANGLE`."""
+    small = s < SMALL_ANGLE
+    safe = np.where(small, 1.0, s)
+    s2 = s * s
+    return np.where(small, 1.0 - s2 / 6.0 + s2 * s2 / 120.0, np.sin(safe) / safe)
+
+
+def exp(q) -> np.ndarray:
+    """Quaternion exponential.
+
+    For ``q = (w, s n)`` with ``|n| = 1``: ``exp(q) = e^w (cos s, sin s n)``.
+    Accurate for ``s`` down to zero (series for ``sin(s)/s``).
+    """
+    q = np.asarray(q, dtype=np.float64)
+    v = q[..., 1:]
+    s = np.sqrt(np.sum(v * v, axis=-1))
+    scale = np.exp(q[..., 0])
+    return np.concatenate(
+        ((scale * np.cos(s))[..., None], (scale * _sinc(s))[..., None] * v), axis=-1
+    )
+
+
+def log(q) -> np.ndarray:
+    """Quaternion logarithm.
+
+    For ``q = |q| (cos t, sin t n)`` with ``t`` in ``[0, π]``:
+    ``log(q) = (ln |q|, t n)``. For the real negative quaternions (``t = π``,
+    no axis defined) the axis ``(1, 0, 0)`` is chosen. A zero quaternion raises.
+    """
+    q = as_quats(q, "q")
+    v = q[..., 1:]
+    s = np.sqrt(np.sum(v * v, axis=-1))
+    w = q[..., 0]
+    length = np.sqrt(w * w + s * s)
+    angle = np.arctan2(s, w)
+    # t / s where s > 0; its limit 1/|q| for s == 0 and w > 0.
+    ratio = np.where(s > 0, angle / np.where(s > 0, s, 1.0), 1.0 / length)
+    vector = ratio[..., None] * v
+    negative_real = (s == 0) & (w < 0)
+    if np.any(negative_real):
+        vector = np.where(negative_real[..., None], np.array([np.pi, 0.0, 0.0]), vector)
+    return np.concatenate((np.log(length)[..., None], vector), axis=-1)
+
+
+def power(q, t) -> np.ndarray:
+    """``q^t = exp(t log q)``; ``t`` broadcasts against the leading axes of ``q``.
+
+    For a unit ``q = (cos(a/2), sin(a/2) n)`` this is ``(cos(t a/2), sin(t a/2) n)``.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    return exp(t[..., None] * log(q))
+
+
+def angle(p, q) -> np.ndarray:
+    """Rotation angle (radians, in ``[0, π]``) of ``p⁻¹ q``: the geodesic distance.
+
+    ``q`` and ``-q`` are the same rotation, so ``angle(q, -q) == 0``. Computed as
+    ``2 atan2(|vec(p* q)|, |w(p* q)|)`` on normalised inputs, which stays accurate
+    for tiny angles (no ``arccos`` of a number near 1).
+    """
+    r = multiply(conjugate(normalize(p)), normalize(q))
+    s = np.sqrt(np.sum(r[..., 1:] ** 2, axis=-1))
+    return 2.0 * np.arctan2(s, np.abs(r[..., 0]))
+
+
+def unflip(q, axis: int = 0) -> np.ndarray:
+    """Flip signs along ``axis`` so consecutive quaternions have a non-negative dot product.
+
+    ``q`` and ``-q`` are the same rotation, but slerp between keys with a
+    negative dot product takes the long way (more than 180°). The first
+    element keeps its sign; each later one is negated when its dot product with
+    the (already corrected) previous one is negative.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., n, ..., 4)
+    axis : int
+        The sequence axis (not the last one).
+    """
+    q = np.array(q, dtype=np.float64)
+    moved = np.moveaxis(q, axis, 0)
+    if moved.shape[0] < 2:
+        return q
+    dots = np.sum(moved[1:] * moved[:-1], axis=-1)
+    signs = np.cumprod(np.where(dots < 0, -1.0, 1.0), axis=0)
+    moved[1:] *= signs[..., None]
+    return np.moveaxis(moved, 0, axis)
