@@ -163,3 +163,27 @@ class Asset:
     path: str | None
     format: str
     source: Any = None
+
+
+def select_clips(asset: Asset, animations) -> list[int]:
+    """Indices of the clips named or numbered in ``animations`` (all when empty).
+
+    Each entry is a clip name or a decimal index; an unknown one raises
+    :class:`~quatanim.errors.InputError` listing what the file has.
+    """
+    if not animations:
+        return list(range(len(asset.clips)))
+    chosen = []
+    names = [clip.name for clip in asset.clips]
+    for item in animations:
+        item = str(item)
+        if item in names:
+            index = names.index(item)
+        elif item.isdigit() and int(item) < len(asset.clips):
+            index = int(item)
+        else:
+            available = ", ".join(f"{i} ({n!r})" for i, n in enumerate(names)) or "none"
+            raise InputError(f"no animation {item!r}; the file has: {available}", asset.path)
+        if index not in chosen:
+            chosen.append(index)
+    return chosen

@@ -1,0 +1,131 @@
+"""Options shared by several commands, defined once (as in rasterio's ``rio/options.py``).
+
+Defaults come from the library where the library has one, and are shown in
+``--help``. Nothing here imports numpy.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import warnings
+from dataclasses import dataclass
+
+import click
+
+
+@dataclass
+class _State:
+    """Process-wide CLI settings set by the global options."""
+
+    quiet: bool = False
+    strict: bool = False
+    debug: bool = False
+    verbose: int = 0
+
+
+state = _State()
+
+
+def _set_quiet(ctx, param, value):
+    if value:
+        state.quiet = True
+    return value
+
+
+def _set_strict(ctx, param, value):
+    if value:
+        from ..errors import QuatanimWarning
+
+        state.strict = True
+        warnings.simplefilter("error", QuatanimWarning)
+    return value
+
+
+def _set_debug(ctx, param, value):
+    if value:
+        state.debug = True
+    return value
+
+
+def _set_verbose(ctx, param, value):
+    if value:
+        state.verbose = max(state.verbose, value)
+        logging.basicConfig(level=logging.DEBUG if value > 1 else logging.INFO, format="%(levelname)s: %(message)s")
+    return value
+
+
+def global_options(function):
+    """``-q``, ``-v``, ``--strict`` and ``--debug``, accepted on the group and on every command."""
+    decorators = [
+        click.option("-q", "--quiet", is_flag=True, expose_value=False, callback=_set_quiet, is_eager=True,
+                     help="Hide warnings and progress bars."),
+        click.option("-v", "--verbose", count=True, expose_value=False, callback=_set_verbose,
+                     help="Log what is done on stderr (-vv for more)."),
+        click.option("--strict", "global_strict", is_flag=True, expose_value=False, callback=_set_strict,
+                     help="Treat warnings as errors (exit status 1), for CI gates."),
+        click.option("--debug", is_flag=True, expose_value=False, callback=_set_debug,
+                     help="Show the Python traceback of an error (also QUATANIM_DEBUG=1)."),
+    ]
+    for decorator in reversed(decorators):
+        function = decorator(function)
+    return function
+
+
+def _finite_positive(ctx, param, value):
+    if value is None:
+        return value
+    if not math.isfinite(value) or value <= 0:
+        raise click.BadParameter(f"expected a finite number > 0, got {value}")
+    return value
+
+
+def _finite(ctx, param, value):
+    if value is not None and not math.isfinite(value):
+        raise click.BadParameter(f"expected a finite number, got {value}")
+    return value
+
+
+input_argument = click.argument("input", metavar="INPUT", type=click.Path(dir_okay=False, allow_dash=True))
+
+output_option = click.option(
+    "-o", "--output", default="-", show_default=True, type=click.Path(dir_okay=False, allow_dash=True),
+    help="Output file; '-' writes CSV to stdout. The format follows the suffix unless --format is given.",
+)
+
+overwrite_option = click.option(
+    "--overwrite", is_flag=True, help="Allow the output to be the input file (still written atomically)."
+)
+
+fps_option = click.option("--fps", required=True, type=float, callback=_finite_positive,
+                          help="Frames per second of the output (finite, > 0).")
+start_option = click.option("--start", type=float, callback=_finite, default=None,
+                            help="First frame time in seconds [default: first key].")
+end_option = click.option("--end", type=float, callback=_finite, default=None,
+                          help="Last frame time in seconds [default: last key].")
+loop_option = click.option("--loop", is_flag=True,
+                           help="Treat the keys as a cycle (squad takes the end keys' neighbours from the other end).")
+
+order_option = click.option(
+    "--order", required=True, metavar="SEQ",
+    help="Euler sequence, three of x/y/z: uppercase intrinsic (ZYX = yaw, pitch, roll), lowercase extrinsic.",
+)
+degrees_option = click.option("--degrees/--radians", default=True, show_default=True,
+                              help="Angle unit of Euler columns.")
+
+
+def check_order(order: str) -> str:
+    """Validate an Euler order string as a usage error (exit 2)."""
+    if (
+        len(order) != 3
+        or not (order.isupper() or order.islower())
+        or set(order.lower()) - set("xyz")
+        or order[0].lower() == order[1].lower()
+        or order[1].lower() == order[2].lower()
+    ):
+        raise click.BadParameter(
+            f"expected three of x, y, z, all uppercase (intrinsic) or all lowercase (extrinsic), "
+            f"no axis twice in a row (e.g. ZYX, xyz, ZXZ); got {order!r}",
+            param_hint="'--order'",
+        )
+    return order
