@@ -10,6 +10,7 @@ SIGINT and SIGTERM leave no partial output and exit with 130 and 143.
 
 from __future__ import annotations
 
+import errno
 import importlib
 import os
 import signal
@@ -71,18 +72,113 @@ class LazyGroup(click.Group):
             formatter.write_dl(rows)
 
 
+def _one_line(text: str) -> str:
+    """Collapse a message to one line: the contract is one stderr line per error."""
+    return " ".join(str(text).split())
+
+
 def _show_warning(message, category, filename, lineno, file=None, line=None):
     if state.quiet:
         return
-    click.echo(f"Warning: {message}", err=True)
+    click.echo(f"Warning: {_one_line(message)}", err=True)
 
 
-class _Terminated(BaseException):
-    """Raised from the SIGTERM handler so that outputs are cleaned up on the way out."""
+class _Signalled(BaseException):
+    """Raised from the SIGINT/SIGTERM handler so that outputs are cleaned up on the way out.
+
+    A ``BaseException`` (like ``KeyboardInterrupt``) so that no ``except
+    Exception`` in the library or in click swallows it; every
+    :func:`~quatanim.io.atomic.open_output` on the way up removes its
+    temporary file.
+    """
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
 
 
-def _on_sigterm(signum, frame):
-    raise _Terminated()
+#: signals handled, and the exit status of each (128 + signal number, as shells report)
+SIGNALS = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+
+def _on_signal(signum, frame):
+    # Ignore repeats: the clean-up on the way out is short and must not be interrupted.
+    for other in SIGNALS:
+        signal.signal(other, signal.SIG_IGN)
+    raise _Signalled(signum)
+
+
+def _install_signal_handlers() -> dict:
+    previous = {}
+    for signum in SIGNALS:
+        try:
+            if signal.getsignal(signum) == signal.SIG_IGN:
+                continue  # ignored by whoever started us (nohup, a background job): keep it so
+            previous[signum] = signal.signal(signum, _on_signal)
+        except (ValueError, OSError):  # not the main thread: leave the defaults
+            break
+    return previous
+
+
+def _restore_signal_handlers(previous: dict) -> None:
+    for signum, handler in previous.items():
+        signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
+
+
+def _debug_from_environment() -> bool:
+    return os.environ.get("QUATANIM_DEBUG", "").strip().lower() not in ("", "0", "false", "no", "off")
+
+
+#: what a user can do about an OS error, by errno
+_OS_HINTS = {
+    errno.ENOENT: "expected an existing file",
+    errno.EACCES: "expected a file you have permission to read or write",
+    errno.EPERM: "expected a file you have permission to read or write",
+    errno.EISDIR: "expected a file, not a directory",
+    errno.ENOSPC: "expected a device with enough free space",
+    errno.EFBIG: "expected room for the output within the file size limit",
+    errno.EROFS: "expected a writable file system",
+}
+
+
+def _describe_os_error(error: OSError) -> str:
+    what = (error.strerror or str(error)).rstrip(".")
+    what = what[:1].lower() + what[1:]
+    hint = _OS_HINTS.get(error.errno, "expected a readable input and a writable output")
+    if error.filename is not None:
+        where = os.fsdecode(error.filename)
+    elif error.errno in (errno.ENOSPC, errno.EFBIG, errno.EIO):
+        # Outputs written through open_output raise OutputError naming their path; an
+        # unnamed write error is standard output (click.echo, print of a report).
+        where = "<stdout>"
+    else:
+        where = "quatanim"
+    return f"{where}: {what}; {hint}"
+
+
+def _silence_stdout() -> None:
+    """Point fd 1 at /dev/null so that the interpreter's final flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # stdout is not a real file (tests)
+        pass
+
+
+def _quiet_flush() -> None:
+    """After a failure: flush what stdout holds, or drop it if stdout cannot take it."""
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        _silence_stdout()
+
+
+def _usage_line(error: click.UsageError) -> str:
+    message = _one_line(error.format_message()).rstrip(".")
+    if error.ctx is not None:
+        return f"Error: {message}; see '{error.ctx.command_path} --help'"
+    return f"Error: {message}; see 'quatanim --help'"
 
 
 @click.group(cls=LazyGroup, epilog=EPILOG, context_settings={"help_option_names": ["-h", "--help"]})
@@ -97,51 +193,97 @@ def cli():
     """
 
 
-def main(argv=None) -> None:
-    """Entry point of the ``quatanim`` console script."""
+def _run(argv) -> int:
+    """Run the group; return the exit status. Errors are reported here, one line each."""
     from ..errors import QuatanimError
 
-    warnings.showwarning = _show_warning
-    state.debug = bool(os.environ.get("QUATANIM_DEBUG"))
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        cli.main(args=argv, prog_name="quatanim", standalone_mode=False)
+        result = cli.main(args=argv, prog_name="quatanim", standalone_mode=False)
+        # standalone_mode=False returns the code of ctx.exit(code) (e.g. `check` finding
+        # problems exits 1), or the command's return value (None).
+        status = result if isinstance(result, int) and not isinstance(result, bool) else 0
+        try:
+            sys.stdout.flush()
+        except BrokenPipeError:
+            _silence_stdout()
+        except OSError as error:
+            _silence_stdout()
+            click.echo(f"Error: {_describe_os_error(error)}", err=True)
+            return 1
+        return status
     except click.exceptions.Exit as exit_:
-        sys.exit(exit_.exit_code)
-    except click.ClickException as error:
+        return exit_.exit_code
+    except click.exceptions.NoArgsIsHelpError as error:
         error.show()
-        sys.exit(error.exit_code)
-    except click.exceptions.Abort:
-        click.echo("Aborted.", err=True)
-        sys.exit(130)
-    except KeyboardInterrupt:
-        click.echo("Error: interrupted", err=True)
-        sys.exit(130)
-    except _Terminated:
-        click.echo("Error: terminated", err=True)
-        sys.exit(143)
+        return error.exit_code
+    except click.UsageError as error:
+        click.echo(_usage_line(error), err=True)
+        return error.exit_code
+    except click.ClickException as error:
+        click.echo(f"Error: {_one_line(error.format_message())}", err=True)
+        return error.exit_code
+    except _Signalled as signalled:
+        name = signal.Signals(signalled.signum).name
+        click.echo(f"Error: interrupted by {name}; unfinished output was discarded", err=True)
+        return SIGNALS[signalled.signum]
+    except (click.exceptions.Abort, KeyboardInterrupt):
+        # SIGINT arriving where our handler is not installed (not the main thread).
+        click.echo("Error: interrupted by SIGINT; unfinished output was discarded", err=True)
+        return SIGNALS[signal.SIGINT]
     except (QuatanimError, Warning) as error:
+        # A Warning reaches here only as an exception, i.e. under --strict.
         if state.debug:
             raise
-        click.echo(f"Error: {error}", err=True)
-        sys.exit(1)
+        click.echo(f"Error: {_one_line(error)}", err=True)
+        return 1
     except BrokenPipeError:
-        # The reader of our stdout went away (e.g. `| head`): not an error of ours.
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        sys.exit(0)
+        # The reader of our stdout went away (e.g. `| head`): stop quietly, as cat does.
+        _silence_stdout()
+        return 0
+    except OSError as error:
+        if state.debug:
+            raise
+        click.echo(f"Error: {_one_line(_describe_os_error(error))}", err=True)
+        return 1
     except MemoryError:
-        click.echo("Error: out of memory; the input is too large for this machine", err=True)
-        sys.exit(1)
-    except Exception as error:  # pragma: no cover - a bug; keep the user's terminal clean
+        if state.debug:
+            raise
+        click.echo("Error: out of memory; expected an input small enough for this machine", err=True)
+        return 1
+    except Exception as error:  # a bug: keep the user's terminal clean, ask for the traceback
         if state.debug:
             raise
         click.echo(
-            f"Error: internal error ({type(error).__name__}: {error}); rerun with --debug "
+            f"Error: internal error ({type(error).__name__}: {_one_line(error)}); rerun with --debug "
             "or QUATANIM_DEBUG=1 and report the traceback",
             err=True,
         )
-        sys.exit(1)
+        return 1
+
+
+def main(argv=None) -> None:
+    """Entry point of the ``quatanim`` console script; always ends with ``SystemExit``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments without the program name (default: ``sys.argv[1:]``). Each call
+        starts from fresh global settings, so tests may call it many times in
+        one process.
+    """
+    from ..errors import QuatanimWarning
+
+    state.reset()
+    state.debug = _debug_from_environment()
+    previous = _install_signal_handlers()
+    try:
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            warnings.simplefilter("default", QuatanimWarning)
+            status = _run(argv)
+        if status != 0:
+            _quiet_flush()
     finally:
-        signal.signal(signal.SIGTERM, previous)
-    sys.exit(0)
+        _restore_signal_handlers(previous)
+        state.reset()
+    sys.exit(status)

@@ -23,6 +23,11 @@ class _State:
     debug: bool = False
     verbose: int = 0
 
+    def reset(self) -> None:
+        """Back to the defaults (``main`` calls this at the start and end of each run)."""
+        self.quiet = self.strict = self.debug = False
+        self.verbose = 0
+
 
 state = _State()
 
@@ -129,3 +134,56 @@ def check_order(order: str) -> str:
             param_hint="'--order'",
         )
     return order
+
+
+_ANGLE_UNITS = {"deg": math.pi / 180.0, "°": math.pi / 180.0, "rad": 1.0, "": math.pi / 180.0}
+
+
+def parse_angle(text) -> float:
+    """An angle in radians from ``"180deg"``, ``"180°"``, ``"3.14rad"`` or a plain number (degrees).
+
+    Raises ``ValueError`` (with the accepted forms) for anything else, NaN or infinity.
+    """
+    if isinstance(text, (int, float)):
+        value, unit = float(text), ""
+    else:
+        stripped = str(text).strip().lower()
+        unit = next((u for u in ("deg", "°", "rad") if stripped.endswith(u)), "")
+        number = stripped[: len(stripped) - len(unit)].strip()
+        try:
+            value = float(number)
+        except ValueError:
+            raise ValueError(f"expected an angle such as 180deg, 3.14rad or 90 (degrees), got {text!r}") from None
+    if not math.isfinite(value):
+        raise ValueError(f"expected a finite angle, got {text!r}")
+    return value * _ANGLE_UNITS[unit]
+
+
+class AngleType(click.ParamType):
+    """A click parameter type for angles: ``180deg``, ``3.14rad``, ``90`` (degrees) -> radians (float).
+
+    ``positive=True`` also requires the angle to be > 0 (tolerances, step limits).
+    A float value (a library default, already in radians) passes through unchanged.
+    """
+
+    name = "angle"
+
+    def __init__(self, positive: bool = False):
+        self.positive = positive
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            return value
+        try:
+            radians = parse_angle(value)
+        except ValueError as error:
+            self.fail(str(error), param, ctx)
+        if self.positive and radians <= 0:
+            self.fail(f"expected an angle > 0, got {value!r}", param, ctx)
+        return radians
+
+
+#: Use as ``type=ANGLE``; the value reaching the command is in radians.
+ANGLE = AngleType()
+#: Like :data:`ANGLE`, but the angle must be > 0.
+POSITIVE_ANGLE = AngleType(positive=True)

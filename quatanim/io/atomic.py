@@ -5,7 +5,23 @@
 target and renames it into place only when everything was written, so a failed
 or interrupted run leaves an existing output exactly as it was and no
 temporary file behind. ``-`` means standard output; targets that are not
-regular files (``/dev/null``, a pipe, a terminal) are written directly.
+regular files (``/dev/full``, a pipe, a terminal, ``/dev/stdout``) are written
+directly, since there is nothing to rename over.
+
+Errors name the path, what went wrong and what was expected::
+
+    out/walk.csv: cannot write: directory 'out' does not exist; expected an existing directory
+    /dev/full: cannot write: no space left on device; expected a device with enough free space
+
+Interruption (``KeyboardInterrupt``, or the CLI's SIGTERM handler raising a
+``BaseException``) removes the temporary file on the way out. Creating the
+temporary file is done with SIGINT and SIGTERM blocked, so a signal arriving
+at that moment cannot leave an unregistered temporary file behind.
+
+Testing hook: when the environment variable ``QUATANIM_TEST_PAUSE`` names a
+file, the first write to a temporary file is flushed, the temporary file's
+path is written to that file, and the write then waits (up to a minute) so
+that a test can send a signal at a known point in the middle of writing.
 """
 
 from __future__ import annotations
@@ -14,35 +30,125 @@ import contextlib
 import errno
 import io
 import os
+import signal
 import stat
 import sys
 import tempfile
+import threading
+import time
 from typing import IO, Iterator, Sequence
 
 from ..errors import OutputError
 
+#: Environment variable naming the marker file of the mid-write pause (tests only).
+TEST_PAUSE_VARIABLE = "QUATANIM_TEST_PAUSE"
+#: Longest wait of the test pause, in seconds (a test that forgets its signal still ends).
+TEST_PAUSE_SECONDS = 60.0
+#: Temporary files are ``.<target name>.<random>.tmp``; the target name is cut to this many
+#: characters so the temporary name stays within the file system's name limit.
+TEMPORARY_NAME_STEM = 100
+TEMPORARY_SUFFIX = ".tmp"
 
-def _describe(error: OSError) -> str:
-    return os.strerror(error.errno) if error.errno else str(error)
+#: What was wrong and what was expected, for the usual write errors.
+_WRITE_ERRORS = {
+    errno.ENOSPC: ("no space left on device", "expected a device with enough free space"),
+    errno.EDQUOT: ("disk quota exceeded", "expected enough quota for the output"),
+    errno.EFBIG: ("file too large", "expected room for the output within the file size limit"),
+    errno.EACCES: ("permission denied", "expected a directory and file you may write"),
+    errno.EPERM: ("operation not permitted", "expected a directory and file you may write"),
+    errno.EROFS: ("read-only file system", "expected a writable file system"),
+    errno.ENOENT: ("no such file or directory", "expected an existing directory"),
+    errno.ENOTDIR: ("a component of the path is not a directory", "expected an existing directory"),
+    errno.ENAMETOOLONG: ("file name too long", "expected a shorter file name"),
+    errno.EIO: ("input/output error", "expected a working device"),
+}
+
+
+def _cannot_write(path: str, error: OSError) -> OutputError:
+    if error.errno in _WRITE_ERRORS:
+        what, expected = _WRITE_ERRORS[error.errno]
+    else:
+        what = (error.strerror or str(error) or type(error).__name__).rstrip(".")
+        what = what[:1].lower() + what[1:]
+        expected = "expected a writable output path"
+    return OutputError(f"{path}: cannot write: {what}; {expected}")
 
 
 def same_file(a: str, b: str) -> bool:
-    """True when ``a`` and ``b`` name the same existing file (also through a hard link)."""
+    """True when ``a`` and ``b`` name the same existing file (also through a hard or symbolic link)."""
     try:
         return os.path.samefile(a, b)
-    except OSError:
+    except (OSError, ValueError):
         return False
 
 
 def check_not_input(path: str, inputs: Sequence[str], overwrite: bool = False) -> None:
-    """Refuse to write over one of the ``inputs`` unless ``overwrite`` is true."""
+    """Refuse to write over one of the ``inputs`` unless ``overwrite`` is true.
+
+    Raises
+    ------
+    OutputError
+        ``path`` is one of ``inputs``, a hard link to one, or a symbolic link to one.
+    """
     if path == "-" or overwrite:
         return
     for source in inputs:
         if source and source != "-" and same_file(path, source):
             raise OutputError(
-                f"{path}: output is the input file {source!r}; refusing to overwrite it (pass --overwrite to replace it)"
+                f"{path}: output is the input file {source!r}; expected a different output path, "
+                "or --overwrite to replace the input"
             )
+
+
+def _writes_directly(path: str, target_stat: os.stat_result | None) -> bool:
+    """Targets with nothing to rename over: devices, pipes, sockets, ``/dev/stdout``, ``/proc/self/fd/N``."""
+    if target_stat is not None and not stat.S_ISREG(target_stat.st_mode):
+        return True
+    absolute = os.path.abspath(path)
+    return absolute in ("/dev/stdout", "/dev/stderr") or absolute.startswith(("/dev/fd/", "/proc/"))
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM until the block is done (main thread only, where Python runs handlers)."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+class _PauseAfterFirstWrite:
+    """The ``QUATANIM_TEST_PAUSE`` hook: a stream that stops after its first write."""
+
+    def __init__(self, stream: IO, temporary: str, marker: str):
+        self._stream = stream
+        self._temporary = temporary
+        self._marker = marker
+        self._paused = False
+
+    def write(self, data):
+        count = self._stream.write(data)
+        if not self._paused:
+            self._paused = True
+            self._stream.flush()
+            with open(self._marker + ".part", "w", encoding="utf-8") as marker:
+                marker.write(self._temporary)
+            os.replace(self._marker + ".part", self._marker)
+            deadline = time.monotonic() + TEST_PAUSE_SECONDS
+            while time.monotonic() < deadline:
+                time.sleep(0.01)
+        return count
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+def _text_options(binary: bool) -> dict:
+    return {} if binary else {"encoding": "utf-8", "newline": "\n"}
 
 
 @contextlib.contextmanager
@@ -54,61 +160,99 @@ def open_output(
     Parameters
     ----------
     path : str
-        Target path, or ``"-"`` for standard output.
+        Target path, or ``"-"`` for standard output. A symbolic link is followed:
+        the file it points to is replaced and the link kept.
     mode : {"wb", "w"}
         Binary or text (UTF-8, ``\\n`` line ends).
     inputs : sequence of str
-        Input paths: writing over one of them is refused unless ``overwrite``.
+        Input paths: writing over one of them (or a hard link to one) is refused
+        unless ``overwrite``.
     overwrite : bool
         Allow the output to replace an input (still through a temporary file).
 
     Raises
     ------
     OutputError
-        The directory does not exist, permission is denied, the device is full...
-        The message names ``path``.
+        The output is an input, the directory does not exist, permission is
+        denied, the device is full... The message names ``path``. Any existing
+        file at ``path`` is then unchanged and no temporary file is left.
+    BrokenPipeError
+        Standard output was closed by its reader (the CLI stops quietly).
+
+    Examples
+    --------
+    >>> with open_output("walk30.csv", "w", inputs=["walk.csv"]) as stream:  # doctest: +SKIP
+    ...     stream.write("time,w,x,y,z\\n")
     """
-    binary = "b" in mode
+    if mode not in ("wb", "w"):
+        raise ValueError(f"expected mode 'wb' or 'w', got {mode!r}")
+    binary = mode == "wb"
     check_not_input(path, inputs, overwrite)
     if path == "-":
-        stream = sys.stdout.buffer if binary else sys.stdout
-        try:
-            yield stream
-            stream.flush()
-        except OSError as error:
-            raise OutputError(f"<stdout>: cannot write: {_describe(error)}") from None
+        yield from _write_stdout(binary)
         return
 
     try:
         target_stat = os.stat(path)
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):
         target_stat = None
     except OSError as error:
-        raise OutputError(f"{path}: cannot write: {_describe(error)}") from None
-
-    if target_stat is not None and not stat.S_ISREG(target_stat.st_mode):
-        if stat.S_ISDIR(target_stat.st_mode):
-            raise OutputError(f"{path}: is a directory; expected a file path")
-        # A device, pipe or socket: there is nothing to rename over, write directly.
-        try:
-            with open(path, mode, **({} if binary else {"encoding": "utf-8", "newline": "\n"})) as stream:
-                yield stream
-        except OSError as error:
-            raise OutputError(f"{path}: cannot write: {_describe(error)}") from None
+        raise _cannot_write(path, error) from None
+    if target_stat is not None and stat.S_ISDIR(target_stat.st_mode):
+        raise OutputError(f"{path}: cannot write: is a directory; expected a file path")
+    if _writes_directly(path, target_stat):
+        yield from _write_directly(path, mode, binary)
         return
+    yield from _write_replacing(path, binary, target_stat)
 
-    directory = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(directory):
-        raise OutputError(f"{path}: cannot write: directory {os.path.dirname(path) or '.'!r} does not exist")
+
+def _write_stdout(binary: bool) -> Iterator[IO]:
+    stream = sys.stdout.buffer if binary else sys.stdout
     try:
-        handle, temporary = tempfile.mkstemp(dir=directory, prefix=f".{os.path.basename(path)}.", suffix=".tmp")
+        yield stream
+        stream.flush()
+    except BrokenPipeError:
+        raise
+    except OutputError:
+        raise
     except OSError as error:
-        raise OutputError(f"{path}: cannot write: {_describe(error)}") from None
+        raise _cannot_write("<stdout>", error) from None
+
+
+def _write_directly(path: str, mode: str, binary: bool) -> Iterator[IO]:
     try:
+        stream = open(path, mode, **_text_options(binary))
+    except OSError as error:
+        raise _cannot_write(path, error) from None
+    try:
+        yield stream
+        stream.close()  # flushes: a full device reports ENOSPC here
+    except OutputError:
+        raise
+    except OSError as error:
+        raise _cannot_write(path, error) from None
+    finally:
+        with contextlib.suppress(OSError, ValueError):
+            stream.close()
+
+
+def _write_replacing(path: str, binary: bool, target_stat: os.stat_result | None) -> Iterator[IO]:
+    # Replace the file a symbolic link points to, not the link.
+    real_path = os.path.realpath(path) if os.path.islink(path) else path
+    directory = os.path.dirname(os.path.abspath(real_path))
+    if not os.path.isdir(directory):
+        shown = os.path.dirname(path) or "."
+        raise OutputError(f"{path}: cannot write: directory {shown!r} does not exist; expected an existing directory")
+    prefix = "." + os.path.basename(real_path)[:TEMPORARY_NAME_STEM] + "."
+    temporary = None
+    try:
+        with _signals_deferred():
+            handle, temporary = tempfile.mkstemp(dir=directory, prefix=prefix, suffix=TEMPORARY_SUFFIX)
         raw = os.fdopen(handle, "wb")
         stream = raw if binary else io.TextIOWrapper(raw, encoding="utf-8", newline="\n")
         with stream:
-            yield stream
+            marker = os.environ.get(TEST_PAUSE_VARIABLE)
+            yield _PauseAfterFirstWrite(stream, temporary, marker) if marker else stream
             stream.flush()
             os.fsync(raw.fileno())
         if target_stat is not None:
@@ -117,15 +261,15 @@ def open_output(
             umask = os.umask(0)
             os.umask(umask)
             os.chmod(temporary, 0o666 & ~umask)
-        os.replace(temporary, path)
-    except OSError as error:
-        _remove(temporary)
-        if error.errno == errno.ENOSPC:
-            raise OutputError(f"{path}: cannot write: no space left on device") from None
-        raise OutputError(f"{path}: cannot write: {_describe(error)}") from None
-    except BaseException:
-        _remove(temporary)
+        os.replace(temporary, real_path)
+        temporary = None
+    except OutputError:
         raise
+    except OSError as error:
+        raise _cannot_write(path, error) from None
+    finally:
+        if temporary is not None:
+            _remove(temporary)
 
 
 def write_bytes(path: str, data: bytes, *, inputs: Sequence[str] = (), overwrite: bool = False) -> None:
