@@ -1,0 +1,134 @@
+"""``quatanim resample``: keyframes in, curves built, frames out.
+
+Reads any keyframe file (:func:`quatanim.io.load`: CSV, glTF/GLB, BVH),
+resamples the chosen clips with :func:`quatanim.resample.resample_clip` on one
+frame grid per clip, and writes with :func:`quatanim.io.save` (CSV, ``.npy``,
+``.json``, glTF/GLB). Clips not chosen with ``--animation`` are kept as they
+were (a glTF output still holds them).
+"""
+
+from __future__ import annotations
+
+import click
+
+from .options import (
+    end_option,
+    fps_option,
+    global_options,
+    input_argument,
+    loop_option,
+    output_option,
+    overwrite_option,
+    start_option,
+)
+
+EPILOG = """\b
+Examples:
+  quatanim resample samples/walk_cycle.csv --fps 30 --method squad --loop -o walk30.csv
+  quatanim resample samples/rig.csv --fps 60 --matrices -o rig60.npy
+  quatanim resample samples/rig.glb --fps 60 --animation Walk -o rig60.glb
+  cat keys.csv | quatanim resample - --fps 24 --format json -o frames.json
+"""
+
+#: Output formats --format accepts (glTF output is chosen by the .gltf / .glb suffix).
+FORMATS = ("csv", "npy", "json")
+
+
+def _library_defaults() -> dict:
+    from ..resample import DEFAULTS
+
+    return DEFAULTS
+
+
+class _MethodChoice(click.Choice):
+    """``click.Choice`` over :data:`quatanim.resample.METHODS`, imported only when needed."""
+
+    def __init__(self):
+        super().__init__(())
+
+    @property
+    def choices(self):
+        from ..resample import METHODS
+
+        return tuple(METHODS)
+
+    @choices.setter
+    def choices(self, value):  # click.Choice.__init__ assigns it; the library owns the list
+        pass
+
+
+class _LibraryDefault(click.Option):
+    """An option whose default is ``quatanim.resample.DEFAULTS[name]``, looked up when needed."""
+
+    def get_default(self, ctx, call=True):
+        return _library_defaults().get(self.name, "auto")
+
+
+def _check_options(ctx, output, fmt, matrices, start, end):
+    """Usage errors (exit 2) that need more than one option, before anything is read."""
+    from ..errors import InputError
+    from ..io import output_format
+
+    if start is not None and end is not None and start > end:
+        raise click.BadParameter(f"expected --start <= --end, got --start {start} and --end {end}",
+                                 ctx=ctx, param_hint="'--start' / '--end'")
+    try:
+        chosen = output_format(output, fmt)
+    except InputError as error:
+        raise click.BadParameter(str(error), ctx=ctx, param_hint="'-o' / '--output'") from None
+    if matrices and chosen in ("gltf", "glb"):
+        raise click.UsageError(
+            f"--matrices writes per-frame 4x4 transforms to CSV, .npy or .json; a {chosen} output stores "
+            "rotation channels (drop --matrices, or write e.g. -o frames.npy)",
+            ctx=ctx,
+        )
+    return chosen
+
+
+@click.command("resample", epilog=EPILOG, context_settings={"help_option_names": ["-h", "--help"]})
+@input_argument
+@output_option
+@fps_option
+@click.option("--method", cls=_LibraryDefault, type=_MethodChoice(), show_default=True,
+              help="auto: each track's own interpolation (slerp for CSV; glTF's STEP, LINEAR, CUBICSPLINE); "
+                   "slerp; squad (smooth, C1 vectors); step (hold).")
+@start_option
+@end_option
+@loop_option
+@click.option("--matrices", is_flag=True,
+              help="Write per-frame 4x4 transforms T·R·S (CSV m00…m33, .npy frames×nodes×4×4, .json).")
+@click.option("--format", "fmt", type=click.Choice(FORMATS), default=None,
+              help="Output format when the suffix does not say (needed for '-' other than CSV).")
+@click.option("--animation", "animations", multiple=True, metavar="NAME|INDEX",
+              help="Resample only this animation (repeatable) [default: all].")
+@overwrite_option
+@global_options
+@click.pass_context
+def resample(ctx, input, output, fps, method, start, end, loop, matrices, fmt, animations, overwrite):
+    """Resample keyframes at a frame rate with slerp, squad or step.
+
+    Frame times are start + k/fps (start and end default to the first and
+    last key over the tracks resampled); when end is more than 1e-9 s off the
+    grid it is appended as the last frame. All tracks of a clip share the
+    grid. Output by suffix or --format: .csv (the input's node column, time,
+    w,x,y,z, then tx,ty,tz / sx,sy,sz where the input had them), .npy
+    (frames × nodes × 4), .json, .gltf/.glb; '-' writes CSV to stdout.
+
+    \b
+    Example:
+      quatanim resample samples/walk_cycle.csv --fps 30 --method squad --loop -o walk30.csv
+    """
+    fmt = _check_options(ctx, output, fmt, matrices, start, end)
+    from dataclasses import replace
+
+    from .. import io
+    from ..resample import resample_clip
+    from ..track import select_clips
+
+    asset = io.load(input)
+    clips = list(asset.clips)
+    for index in select_clips(asset, animations):
+        frames = resample_clip(clips[index], fps, method=method, start=start, end=end, loop=loop)
+        meta = {**frames.meta, "resampled": True, "index": index, "fps": fps, "method": method, "loop": loop}
+        clips[index] = replace(frames, meta=meta)
+    io.save(replace(asset, clips=clips), output, fmt, matrices=matrices, overwrite=overwrite, inputs=[input])

@@ -1,0 +1,962 @@
+"""CSV keyframes and CSV tables: reading them strictly, writing them exactly.
+
+Two kinds of CSV go through this module.
+
+*Keyframe files* (``quatanim resample`` and every command that takes a
+keyframe file) are read by :func:`read` into an :class:`~quatanim.track.Asset`
+with one :class:`~quatanim.track.Clip` named after the file's stem::
+
+    node,time,w,x,y,z,tx,ty,tz,sx,sy,sz
+    hip,0.0,1.0,0.0,0.0,0.0,0.0,0.95,0.0,1.0,1.0,1.0
+    ...
+
+``time`` and ``w, x, y, z`` are required; ``node`` (several tracks in one
+file), ``tx, ty, tz`` (translation) and ``sx, sy, sz`` (scale) are optional,
+each group all or none. Rows of one node need not be contiguous: rows are
+grouped by ``node`` in order of first appearance, and within a node the
+``time`` cells must be strictly increasing in file order (quatanim never
+re-sorts keys silently). Node names are trimmed and must not be empty. A file
+without ``node`` holds one node, named after the file's stem (``stdin`` for
+``-``). Quaternions are scalar first; every key is normalised, and keys whose
+norm is off 1 by more than :data:`RENORMALIZE_TOLERANCE` are reported with a
+:class:`~quatanim.errors.RenormalizedWarning`.
+
+*Tables* (``quatanim convert``) are read by :func:`read_quats`,
+:func:`read_euler` and :func:`read_matrices`; ``time`` and ``node`` are
+optional there and passed through unchanged (as text). Quaternions are
+``w, x, y, z``; matrices ``m00 … m22`` or ``m00 … m33`` (``m<row><column>``,
+column vectors ``v' = M v``); Euler angles are the three remaining numeric
+columns, in file order, the angles of the sequence's first, second and third
+rotation.
+
+Both kinds share the rules of the format:
+
+- A header row names the columns; names are matched case-insensitively, in
+  any order, with surrounding whitespace trimmed; quoted headers, a UTF-8
+  byte-order mark and CRLF line ends are accepted; blank lines are skipped.
+- Columns quatanim does not use are ignored with an
+  :class:`~quatanim.errors.IgnoredDataWarning`. Missing or duplicate columns,
+  a row with more or fewer cells than the header, non-numeric, NaN or
+  infinite cells, zero quaternions, empty node names, an empty file, a header
+  without rows and a file mixing two rotation representations (quaternion
+  and Euler or matrix columns) raise :class:`~quatanim.errors.InputError`
+  located as ``file:line`` (1-based line in the file, the header is line 1):
+  ``walk.csv:17: column 'w' is not a number ('abc'); expected a decimal number``.
+- Reading streams the rows and converts them to float64 arrays in chunks of
+  :data:`CHUNK_ROWS`, so a large file is held as about 8 bytes per numeric
+  cell (less than its text) plus one chunk of text.
+
+Numbers are written in Python's shortest round-trip form (``repr``), so a
+float64 written and read back is the same float64.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import logging
+import os
+import re
+import sys
+import warnings
+from dataclasses import dataclass, field
+from typing import Callable, Iterator, Sequence
+
+import numpy as np
+
+from ..errors import IgnoredDataWarning, InputError, RenormalizedWarning
+from ..quat import ZERO_NORM
+from ..track import Asset, Clip, Track
+from .atomic import open_output
+
+logger = logging.getLogger(__name__)
+
+#: Rows parsed to arrays at a time; bounds the text held in memory while reading.
+CHUNK_ROWS = 65536
+
+#: Keys whose norm ``|q|`` differs from 1 by more than this are renormalised with a
+#: :class:`~quatanim.errors.RenormalizedWarning` (smaller deviations, e.g. from values
+#: printed with 6 decimals, are normalised silently). Every key is normalised.
+RENORMALIZE_TOLERANCE = 1e-5
+
+QUAT_COLUMNS = ("w", "x", "y", "z")
+TRANSLATION_COLUMNS = ("tx", "ty", "tz")
+SCALE_COLUMNS = ("sx", "sy", "sz")
+MATRIX3_COLUMNS = tuple(f"m{row}{column}" for row in range(3) for column in range(3))
+MATRIX4_COLUMNS = tuple(f"m{row}{column}" for row in range(4) for column in range(4))
+
+#: Header names taken as Euler-angle columns when they appear beside quaternion or
+#: matrix columns (a file mixing representations is an error).
+EULER_NAMES = frozenset(
+    "angle1 angle2 angle3 yaw pitch roll heading attitude bank rx ry rz rotx roty rotz "
+    "xrotation yrotation zrotation alpha beta gamma phi theta psi".split()
+)
+
+_MATRIX_NAME = re.compile(r"m\d\d")
+
+
+def display_name(path: str) -> str:
+    """The name of ``path`` in messages: the path as given, ``<stdin>`` for ``-``."""
+    return "<stdin>" if path == "-" else str(path)
+
+
+def _stem(path: str) -> str:
+    if path == "-":
+        return "stdin"
+    return os.path.splitext(os.path.basename(path))[0] or "clip"
+
+
+# --------------------------------------------------------------------------- reading
+
+
+@contextlib.contextmanager
+def _open_text(path: str) -> Iterator[io.TextIOBase]:
+    """Open ``path`` (``-`` = stdin) read-only as text for :mod:`csv`.
+
+    UTF-8 with an optional byte-order mark; undecodable bytes become lone
+    surrogates (``errors="surrogateescape"``) so that they are reported with
+    their line by the cell checks instead of failing somewhere in a buffer.
+    """
+    name = display_name(path)
+    if path == "-":
+        raw = sys.stdin.buffer
+    else:
+        try:
+            raw = open(path, "rb")
+        except OSError as error:
+            reason = os.strerror(error.errno) if error.errno else str(error)
+            raise InputError(f"cannot read: {reason}; expected a readable CSV file", name) from None
+    stream = io.TextIOWrapper(raw, encoding="utf-8-sig", errors="surrogateescape", newline="")
+    try:
+        yield stream
+    finally:
+        if path == "-":
+            stream.detach()
+        else:
+            stream.close()
+
+
+def _check_text(text: str, what: str, where: str) -> None:
+    """Raise if ``text`` holds bytes that were not valid UTF-8."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        shown = text.encode("utf-8", "surrogateescape")
+        raise InputError(f"{what} is not valid UTF-8 text ({shown!r}); expected UTF-8 text", where) from None
+
+
+@dataclass
+class _Spec:
+    """Which columns to read and how: canonical name -> column index."""
+
+    numeric: dict[str, int] = field(default_factory=dict)
+    text: dict[str, int] = field(default_factory=dict)
+    node: int | None = None
+    strip_nodes: bool = True
+
+
+@dataclass
+class _Header:
+    name: str
+    line: int
+    cells: list[str]  # trimmed, as written
+    keys: list[str]  # trimmed, lower case
+
+    def index(self) -> dict[str, int]:
+        """Lower-case name -> column index; duplicates are an error."""
+        seen: dict[str, int] = {}
+        for position, key in enumerate(self.keys):
+            if not key:
+                continue
+            if key in seen:
+                raise InputError(
+                    f"duplicate column {self.cells[position]!r} (columns {seen[key] + 1} and {position + 1}); "
+                    "expected each column once",
+                    self.where,
+                )
+            seen[key] = position
+        return seen
+
+    @property
+    def where(self) -> str:
+        return f"{self.name}:{self.line}"
+
+    def listing(self) -> str:
+        return ", ".join(cell or "(unnamed)" for cell in self.cells)
+
+
+def _rows(reader, name: str) -> Iterator[tuple[int, list[str]]]:
+    """(line, cells) for each non-blank row; csv syntax errors become InputError."""
+    try:
+        for cells in reader:
+            if not cells or (len(cells) == 1 and not cells[0].strip()):
+                continue
+            yield reader.line_num, cells
+    except csv.Error as error:
+        raise InputError(f"not valid CSV ({error}); expected comma-separated cells", f"{name}:{reader.line_num}") from None
+
+
+def _not_a_number(cell: str, column: str, where: str) -> InputError:
+    shown = cell.strip()
+    if not shown:
+        return InputError(f"column {column!r} is empty; expected a decimal number", where)
+    _check_text(shown, f"column {column!r}", where)
+    return InputError(f"column {column!r} is not a number ({shown!r}); expected a decimal number", where)
+
+
+def _numbers(cells: list[str], column: str, lines: list[int], name: str) -> np.ndarray:
+    """Parse one column of one chunk to float64, locating the first bad cell on failure."""
+    try:
+        values = np.array(cells, dtype=np.float64)
+    except ValueError:
+        for cell, line in zip(cells, lines):
+            try:
+                float(cell)
+            except ValueError:
+                raise _not_a_number(cell, column, f"{name}:{line}") from None
+        values = np.array([float(cell) for cell in cells], dtype=np.float64)
+    if values.ndim != 1:  # pragma: no cover - defensive
+        raise InputError(f"column {column!r} could not be read as numbers; expected one number per cell", name)
+    finite = np.isfinite(values)
+    if not finite.all():
+        index = int(np.argmin(finite))
+        raise InputError(
+            f"column {column!r} is not finite ({cells[index].strip()!r}); expected a finite decimal number",
+            f"{name}:{lines[index]}",
+        )
+    return values
+
+
+@dataclass
+class _Columns:
+    """What :func:`_scan` read: numeric columns, text columns and node codes."""
+
+    name: str
+    header: _Header
+    lines: np.ndarray
+    numeric: dict[str, np.ndarray]
+    text: dict[str, list[str]]
+    nodes: np.ndarray | None
+    node_names: list[str]
+
+    def __len__(self) -> int:
+        return self.lines.size
+
+
+def _scan(path: str, plan: Callable[[_Header, list[str]], _Spec]) -> _Columns:
+    """Stream the CSV at ``path`` and parse the columns ``plan`` chooses.
+
+    ``plan(header, first_row)`` returns a :class:`_Spec` (it may raise for
+    missing or mixed columns and warn about ignored ones).
+    """
+    name = display_name(path)
+    with _open_text(path) as stream:
+        reader = csv.reader(stream)
+        rows = _rows(reader, name)
+        first = next(rows, None)
+        if first is None:
+            raise InputError("empty file; expected a header row such as 'time,w,x,y,z' and rows of values", f"{name}:1")
+        header_line, header_cells = first
+        cells = [cell.strip() for cell in header_cells]
+        for cell in cells:
+            _check_text(cell, "the header", f"{name}:{header_line}")
+        header = _Header(name, header_line, cells, [cell.lower() for cell in cells])
+        width = len(cells)
+
+        data = next(rows, None)
+        if data is None:
+            raise InputError(
+                f"the header ({header.listing()}) has no rows below it; expected at least one row of values",
+                header.where,
+            )
+        spec = plan(header, data[1])
+
+        numeric: dict[str, list[np.ndarray]] = {key: [] for key in spec.numeric}
+        text: dict[str, list[str]] = {key: [] for key in spec.text}
+        codes: list[np.ndarray] = []
+        node_index: dict[str, int] = {}
+        all_lines: list[np.ndarray] = []
+        chunk_lines: list[int] = []
+        chunk_rows: list[list[str]] = []
+
+        def flush():
+            lengths = np.fromiter(map(len, chunk_rows), np.int64, len(chunk_rows))
+            wrong = np.flatnonzero(lengths != width)
+            if wrong.size:
+                index = int(wrong[0])
+                count = int(lengths[index])
+                raise InputError(
+                    f"row has {count} cell{'s' if count != 1 else ''} but the header has {width}; "
+                    "expected one cell per column",
+                    f"{name}:{chunk_lines[index]}",
+                )
+            for key, column in spec.numeric.items():
+                numeric[key].append(_numbers([row[column] for row in chunk_rows], header.cells[column], chunk_lines, name))
+            for key, column in spec.text.items():
+                values = [row[column] for row in chunk_rows]
+                try:
+                    "".join(values).encode("utf-8")
+                except UnicodeEncodeError:
+                    for value, line in zip(values, chunk_lines):
+                        _check_text(value, f"column {header.cells[column]!r}", f"{name}:{line}")
+                text[key].extend(values)
+            if spec.node is not None:
+                column_name = header.cells[spec.node]
+                chunk_codes = np.empty(len(chunk_rows), dtype=np.int64)
+                for position, row in enumerate(chunk_rows):
+                    node = row[spec.node].strip() if spec.strip_nodes else row[spec.node]
+                    code = node_index.get(node)
+                    if code is None:
+                        where = f"{name}:{chunk_lines[position]}"
+                        if not node.strip():
+                            raise InputError(f"column {column_name!r} is empty; expected a node name", where)
+                        _check_text(node, f"column {column_name!r}", where)
+                        code = node_index[node] = len(node_index)
+                    chunk_codes[position] = code
+                codes.append(chunk_codes)
+            all_lines.append(np.array(chunk_lines, dtype=np.int64))
+            chunk_rows.clear()
+            chunk_lines.clear()
+
+        chunk_lines.append(data[0])
+        chunk_rows.append(data[1])
+        for line, row in rows:
+            chunk_lines.append(line)
+            chunk_rows.append(row)
+            if len(chunk_rows) >= CHUNK_ROWS:
+                flush()
+        if chunk_rows:
+            flush()
+
+    def join(parts):
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+    return _Columns(
+        name=name,
+        header=header,
+        lines=join(all_lines),
+        numeric={key: join(parts) for key, parts in numeric.items()},
+        text=text,
+        nodes=join(codes) if spec.node is not None else None,
+        node_names=list(node_index),
+    )
+
+
+# ---------------------------------------------------------------- column layouts
+
+
+def _group(index: dict[str, int], names: Sequence[str], header: _Header, what: str, required: bool) -> bool:
+    """True when all of ``names`` are present; raise when only some are (or none and ``required``)."""
+    present = [column for column in names if column in index]
+    if len(present) == len(names):
+        return True
+    if not present and not required:
+        return False
+    missing = next(column for column in names if column not in index)
+    raise InputError(
+        f"missing column {missing!r}; expected {what} columns {', '.join(names)} together "
+        f"(the header has: {header.listing()})",
+        header.where,
+    )
+
+
+def _warn_ignored(header: _Header, used: set[int], reads: str) -> None:
+    ignored = [position for position in range(len(header.cells)) if position not in used]
+    if ignored:
+        shown = ", ".join(repr(header.cells[p]) if header.cells[p] else f"(unnamed column {p + 1})" for p in ignored)
+        warnings.warn(
+            f"{header.where}: ignoring column{'s' if len(ignored) > 1 else ''} {shown}; quatanim reads {reads}",
+            IgnoredDataWarning,
+            stacklevel=4,
+        )
+
+
+def _representations(index: dict[str, int]) -> dict[str, list[str]]:
+    """Rotation representations the header names: quaternion, matrix, Euler."""
+    found = {}
+    quat = [column for column in QUAT_COLUMNS if column in index]
+    if "w" in index:
+        found["quaternion"] = quat
+    matrix = [column for column in index if _MATRIX_NAME.fullmatch(column)]
+    if matrix:
+        found["matrix"] = matrix
+    euler = [column for column in index if column in EULER_NAMES]
+    if euler:
+        found["Euler angle"] = euler
+    return found
+
+
+def _refuse_mix(header: _Header, found: dict[str, list[str]], expected: str) -> None:
+    if len(found) > 1:
+        parts = " and ".join(f"{kind} columns ({', '.join(columns)})" for kind, columns in found.items())
+        raise InputError(f"the file mixes {parts}; expected only {expected} columns", header.where)
+
+
+def _passthrough(index: dict[str, int], spec: _Spec) -> set[int]:
+    used = set()
+    if "time" in index:
+        spec.text["time"] = index["time"]
+        used.add(index["time"])
+    if "node" in index:
+        spec.node = index["node"]
+        spec.strip_nodes = False
+        used.add(index["node"])
+    return used
+
+
+def _hint(found: dict[str, list[str]]) -> str:
+    if "matrix" in found:
+        return " (for matrices run `quatanim convert matrix-to-quat` first)"
+    if "Euler angle" in found:
+        return " (for Euler angles run `quatanim convert euler-to-quat --order …` first)"
+    return ""
+
+
+def _quat_plan(transform: bool, keys: bool):
+    """Plan for files with ``w, x, y, z``: keyframes (``keys``) or convert tables."""
+
+    def plan(header: _Header, first_row: list[str]) -> _Spec:
+        index = header.index()
+        found = _representations(index)
+        if not _group_present(index, QUAT_COLUMNS):
+            missing = next(column for column in QUAT_COLUMNS if column not in index)
+            raise InputError(
+                f"missing column {missing!r}; expected quaternion columns w, x, y, z{_hint(found)} "
+                f"(the header has: {header.listing()})",
+                header.where,
+            )
+        _refuse_mix(header, found, "quaternion")
+        spec = _Spec()
+        if keys:
+            if "time" not in index:
+                raise InputError(
+                    f"missing column 'time'; expected a 'time' column with the key times in seconds "
+                    f"(the header has: {header.listing()})",
+                    header.where,
+                )
+            spec.numeric["time"] = index["time"]
+            used = {index["time"]}
+            if "node" in index:
+                spec.node = index["node"]
+                used.add(index["node"])
+        else:
+            used = _passthrough(index, spec)
+        for column in QUAT_COLUMNS:
+            spec.numeric[column] = index[column]
+            used.add(index[column])
+        reads = "node, time, w, x, y, z" if keys else "time, node, w, x, y, z"
+        if transform or keys:
+            reads += ", tx, ty, tz, sx, sy, sz"
+            for names, what in ((TRANSLATION_COLUMNS, "translation"), (SCALE_COLUMNS, "scale")):
+                if _group(index, names, header, what, required=False):
+                    for column in names:
+                        spec.numeric[column] = index[column]
+                        used.add(index[column])
+        _warn_ignored(header, used, reads)
+        return spec
+
+    return plan
+
+
+def _group_present(index: dict[str, int], names: Sequence[str]) -> bool:
+    return all(column in index for column in names)
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _euler_plan(header: _Header, first_row: list[str]) -> _Spec:
+    index = header.index()
+    found = _representations(index)
+    if _group_present(index, QUAT_COLUMNS) or "matrix" in found:
+        kinds = {kind: columns for kind, columns in found.items() if kind != "Euler angle"}
+        parts = " and ".join(f"{kind} columns ({', '.join(columns)})" for kind, columns in kinds.items())
+        raise InputError(
+            f"the file has {parts}; expected three Euler angle columns (and optionally time, node)",
+            header.where,
+        )
+    spec = _Spec()
+    used = _passthrough(index, spec)
+    candidates = [p for p in range(len(header.cells)) if p not in used and header.keys[p]]
+    numeric = [p for p in candidates if p < len(first_row) and _is_number(first_row[p])]
+    if len(numeric) != 3:
+        listed = ", ".join(repr(header.cells[p]) for p in numeric) or "none"
+        raise InputError(
+            f"found {len(numeric)} numeric column{'s' if len(numeric) != 1 else ''} besides time and node ({listed}); "
+            "expected exactly three Euler angle columns (first, second, third rotation of --order)",
+            header.where,
+        )
+    for number, position in enumerate(numeric, start=1):
+        spec.numeric[f"angle{number}"] = position
+        used.add(position)
+    _warn_ignored(header, used, "time, node and three angle columns")
+    return spec
+
+
+def _matrix_plan(header: _Header, first_row: list[str]) -> _Spec:
+    index = header.index()
+    found = _representations(index)
+    matrix = found.get("matrix", [])
+    if not matrix:
+        raise InputError(
+            f"missing matrix columns; expected m00 … m22 (9) or m00 … m33 (16), m<row><column> "
+            f"(the header has: {header.listing()})",
+            header.where,
+        )
+    _refuse_mix(header, found, "matrix")
+    names = set(matrix)
+    if names == set(MATRIX3_COLUMNS):
+        columns = MATRIX3_COLUMNS
+    elif names == set(MATRIX4_COLUMNS):
+        columns = MATRIX4_COLUMNS
+    else:
+        wanted = MATRIX3_COLUMNS if names <= set(MATRIX3_COLUMNS) else MATRIX4_COLUMNS
+        missing = [column for column in wanted if column not in names]
+        extra = sorted(names - set(wanted))
+        detail = f"missing {', '.join(missing)}" if missing else f"unexpected {', '.join(extra)}"
+        raise InputError(
+            f"found {len(names)} matrix columns ({detail}); expected m00 … m22 (9) or m00 … m33 (16)",
+            header.where,
+        )
+    spec = _Spec()
+    used = _passthrough(index, spec)
+    for column in columns:
+        spec.numeric[column] = index[column]
+        used.add(index[column])
+    _warn_ignored(header, used, "time, node and m00 … m22 or m00 … m33")
+    return spec
+
+
+# ------------------------------------------------------------------ value checks
+
+
+def _unit_quats(columns: _Columns) -> np.ndarray:
+    """Stack ``w, x, y, z`` to ``(n, 4)``, refuse zero keys, normalise (warning when off)."""
+    quats = np.stack([columns.numeric[c] for c in QUAT_COLUMNS], axis=-1)
+    norms = np.sqrt(np.einsum("...i,...i->...", quats, quats))
+    zero = norms < ZERO_NORM
+    if zero.any():
+        index = int(np.argmax(zero))
+        shown = ", ".join(repr(float(v)) for v in quats[index])
+        raise InputError(
+            f"zero quaternion (w, x, y, z) = ({shown}); expected a non-zero quaternion (a rotation)",
+            f"{columns.name}:{columns.lines[index]}",
+        )
+    deviation = np.abs(norms - 1.0)
+    off = deviation > RENORMALIZE_TOLERANCE
+    if off.any():
+        worst = int(np.argmax(deviation))
+        count = int(off.sum())
+        warnings.warn(
+            f"{columns.name}:{columns.lines[int(np.argmax(off))]}: {count} key{'s' if count > 1 else ''} with "
+            f"|q| off 1 by more than {RENORMALIZE_TOLERANCE:g} (largest {deviation[worst]:.3g}, line "
+            f"{columns.lines[worst]}) renormalised; expected unit quaternions",
+            RenormalizedWarning,
+            stacklevel=3,
+        )
+    return quats / norms[:, None]
+
+
+def _vectors(columns: _Columns, names: Sequence[str]) -> np.ndarray | None:
+    if names[0] not in columns.numeric:
+        return None
+    return np.stack([columns.numeric[c] for c in names], axis=-1)
+
+
+# ------------------------------------------------------------------ keyframes
+
+
+@dataclass(frozen=True)
+class CsvLayout:
+    """The column layout of a keyframe CSV, kept in ``Asset.source``.
+
+    Writers use it to give CSV output the same identifying columns as the
+    input: ``node`` if the input had it, and translation / scale columns
+    where the input had them.
+    """
+
+    header: tuple[str, ...]
+    node: bool
+    translation: bool
+    scale: bool
+
+
+def read(path: str, **options) -> Asset:
+    """Read a keyframe CSV into an :class:`~quatanim.track.Asset`.
+
+    Parameters
+    ----------
+    path : str
+        The file, or ``"-"`` for standard input.
+
+    Returns
+    -------
+    Asset
+        ``format="csv"``, one clip named after the file's stem, with per node a
+        ``rotation`` track (``LINEAR``, i.e. slerp) and ``translation`` /
+        ``scale`` tracks when the file has those columns; ``source`` is a
+        :class:`CsvLayout`.
+
+    Raises
+    ------
+    InputError
+        Located ``file:line``, see the module docstring; also for key times
+        that are not strictly increasing within a node.
+
+    Examples
+    --------
+    >>> asset = read("samples/walk_cycle.csv")          # doctest: +SKIP
+    >>> asset.clips[0].tracks[0].values.shape            # doctest: +SKIP
+    (9, 4)
+    """
+    columns = _scan(path, _quat_plan(transform=True, keys=True))
+    name = columns.name
+    quats = _unit_quats(columns)
+    times = columns.numeric["time"]
+    translation = _vectors(columns, TRANSLATION_COLUMNS)
+    scale = _vectors(columns, SCALE_COLUMNS)
+    lines = columns.lines
+
+    if columns.nodes is None:
+        codes = np.zeros(times.size, dtype=np.int64)
+        targets = [_stem(path)]
+    else:
+        codes = columns.nodes
+        targets = columns.node_names
+    order = np.argsort(codes, kind="stable")
+    sorted_codes = codes[order]
+    sorted_times = times[order]
+    same_node = sorted_codes[1:] == sorted_codes[:-1]
+    not_increasing = np.flatnonzero(same_node & (np.diff(sorted_times) <= 0))
+    if not_increasing.size:
+        row = order[not_increasing[0] + 1]
+        previous = order[not_increasing[0]]
+        node = f" of node {targets[codes[row]]!r}" if columns.nodes is not None else ""
+        raise InputError(
+            f"column 'time' is not increasing ({times[row]!r} after {times[previous]!r} on line {lines[previous]}); "
+            f"expected strictly increasing key times{node}",
+            f"{name}:{lines[row]}",
+        )
+    bounds = np.flatnonzero(~same_node) + 1
+    tracks = []
+    for code, rows in enumerate(np.split(order, bounds)):
+        target = targets[code]
+        meta = {"lines": (int(lines[rows[0]]), int(lines[rows[-1]]))}
+        key_times = times[rows]
+        tracks.append(Track(target, "rotation", key_times, quats[rows], "LINEAR", where=name, meta=dict(meta)))
+        if translation is not None:
+            tracks.append(Track(target, "translation", key_times, translation[rows], "LINEAR", where=name, meta=dict(meta)))
+        if scale is not None:
+            tracks.append(Track(target, "scale", key_times, scale[rows], "LINEAR", where=name, meta=dict(meta)))
+    layout = CsvLayout(
+        header=tuple(columns.header.cells),
+        node=columns.nodes is not None,
+        translation=translation is not None,
+        scale=scale is not None,
+    )
+    logger.info("%s: %d keys, %d node(s)", name, times.size, len(targets))
+    return Asset(clips=[Clip(_stem(path), tracks)], path=path, format="csv", source=layout)
+
+
+# ------------------------------------------------------------------ tables
+
+
+@dataclass(frozen=True, eq=False)
+class Table:
+    """Rows of a ``convert`` input: values plus the columns passed through.
+
+    Attributes
+    ----------
+    name : str
+        The file as named in messages.
+    lines : ndarray, shape (n,)
+        Line of each row in the file (1-based, header = 1).
+    passthrough : list of (str, list of str)
+        ``time`` and ``node`` cells as written, in their input column order.
+    values : ndarray
+        ``(n, 4)`` unit quaternions, ``(n, 3)`` angles, ``(n, 3, 3)`` or ``(n, 4, 4)`` matrices.
+    translation, scale : ndarray, shape (n, 3), or None
+        ``tx, ty, tz`` / ``sx, sy, sz`` when present (quaternion tables).
+    nodes : ndarray of int, shape (n,), or None
+        Node of each row (index into ``node_names``) when there is a ``node`` column.
+    node_names : list of str
+    """
+
+    name: str
+    lines: np.ndarray
+    passthrough: list[tuple[str, list[str]]]
+    values: np.ndarray
+    translation: np.ndarray | None = None
+    scale: np.ndarray | None = None
+    nodes: np.ndarray | None = None
+    node_names: list[str] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return self.lines.size
+
+
+def _table(columns: _Columns, values: np.ndarray, **extra) -> Table:
+    header = columns.header
+    passthrough = []
+    for position, key in enumerate(header.keys):
+        if key == "time" and "time" in columns.text:
+            passthrough.append(("time", columns.text["time"]))
+        elif key == "node" and columns.nodes is not None:
+            names = np.array(columns.node_names, dtype=object)
+            passthrough.append(("node", names[columns.nodes].tolist()))
+    return Table(columns.name, columns.lines, passthrough, values, nodes=columns.nodes,
+                 node_names=columns.node_names, **extra)
+
+
+def read_quats(path: str, transform: bool = False) -> Table:
+    """Read a quaternion table (``w, x, y, z``; ``time``, ``node`` passed through).
+
+    With ``transform=True`` the optional ``tx, ty, tz`` and ``sx, sy, sz``
+    columns are read too (``quat-to-matrix``); otherwise they are ignored
+    with a warning. Keys are normalised (see :data:`RENORMALIZE_TOLERANCE`).
+    """
+    columns = _scan(path, _quat_plan(transform=transform, keys=False))
+    quats = _unit_quats(columns)
+    return _table(columns, quats, translation=_vectors(columns, TRANSLATION_COLUMNS),
+                  scale=_vectors(columns, SCALE_COLUMNS))
+
+
+def read_euler(path: str) -> Table:
+    """Read an Euler-angle table: the three numeric columns besides ``time`` / ``node``, shape (n, 3)."""
+    columns = _scan(path, _euler_plan)
+    angles = np.stack([columns.numeric[f"angle{k}"] for k in (1, 2, 3)], axis=-1)
+    return _table(columns, angles)
+
+
+def read_matrices(path: str) -> Table:
+    """Read a matrix table, ``m<row><column>``: values ``(n, 3, 3)`` or ``(n, 4, 4)``.
+
+    Only the layout is checked here; whether each matrix is a rotation (or a
+    translation · rotation · scale) is :func:`quatanim.convert.from_matrix` /
+    :func:`~quatanim.convert.from_transform`'s job, run through :func:`apply`
+    so that its errors name the line.
+    """
+    columns = _scan(path, _matrix_plan)
+    size = 4 if "m33" in columns.numeric else 3
+    names = MATRIX4_COLUMNS if size == 4 else MATRIX3_COLUMNS
+    matrices = np.stack([columns.numeric[c] for c in names], axis=-1).reshape(-1, size, size)
+    return _table(columns, matrices)
+
+
+def _node_groups(table: Table) -> list[np.ndarray]:
+    if table.nodes is None:
+        return [np.arange(len(table))]
+    order = np.argsort(table.nodes, kind="stable")
+    bounds = np.flatnonzero(np.diff(table.nodes[order])) + 1
+    return np.split(order, bounds)
+
+
+def apply(table: Table, function: Callable, *arrays, per_node: bool = False, **options):
+    """Call ``function(*arrays, **options)`` on a table's rows, naming lines in its errors and warnings.
+
+    ``arrays`` have one entry per row (axis 0). With ``per_node=True`` the
+    function runs once per node (the rows of a node in file order), so that a
+    sequence operation such as continuous Euler unwrapping follows each node.
+
+    An :class:`~quatanim.errors.InputError` from ``function`` is re-raised as
+    ``file:line: …`` for the row it names (its ``index`` attribute, as
+    :mod:`quatanim.convert` sets it), or else for the first row that fails
+    (found by bisection over prefixes); the message is the one the function
+    gives for that row alone. Warnings are re-issued prefixed with the file,
+    with the rows they name (``rows`` / ``index`` attributes) given as lines.
+    """
+    groups = [np.arange(len(table))] if not per_node else _node_groups(table)
+    results = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for rows in groups:
+            part = [np.asarray(array)[rows] for array in arrays] if len(groups) > 1 else list(arrays)
+            caught_before = len(caught)
+            results.append(_located(table, rows, function, part, options))
+            for record in caught[caught_before:]:
+                record.rows_map = rows
+    reissued = []
+    for record in caught:
+        text = _relocate_warning(table, record)
+        if (text, record.category) not in reissued:
+            reissued.append((text, record.category))
+    for text, category in reissued:
+        warnings.warn(text, category, stacklevel=2)
+    if len(groups) == 1:
+        return results[0]
+    first = results[0]
+    if isinstance(first, tuple):
+        return tuple(_assemble(len(table), groups, [result[k] for result in results]) for k in range(len(first)))
+    return _assemble(len(table), groups, results)
+
+
+def _lines_listing(lines: Sequence[int]) -> str:
+    shown = ", ".join(str(int(line)) for line in lines[:5])
+    more = f", ... ({len(lines)} in all)" if len(lines) > 5 else ""
+    return f"line{'s' if len(lines) != 1 else ''} {shown}{more}"
+
+
+def _relocate_warning(table: Table, record) -> str:
+    """The text of a caught warning with the file, and its row indices as file lines."""
+    message = record.message
+    text = str(message)
+    rows_map = getattr(record, "rows_map", np.arange(len(table)))
+    rows = getattr(message, "rows", None)
+    index = getattr(message, "index", None)
+    if rows is not None and len(rows):
+        rows = [int(row) for row in np.asarray(rows).ravel()]
+        shown = ", ".join(str(row) for row in rows[:5])
+        more = f", ... ({len(rows)} rows in all)" if len(rows) > 5 else ""
+        lines = table.lines[rows_map[rows]]
+        old = f"({shown}{more})"
+        if old in text:
+            text = text.replace(old, f"({_lines_listing(lines)})", 1)
+            return f"{table.name}: {text}"
+        return f"{table.name}:{lines[0]}: {text}"
+    if isinstance(index, tuple) and len(index) >= 1:
+        line = table.lines[rows_map[index[0]]]
+        old = f" at row {index[0]}" if len(index) == 1 else f" at index {index}"
+        if old in text:
+            return f"{table.name}:{line}: {text.replace(old, '', 1)}"
+        return f"{table.name}:{line}: {text}"
+    return f"{table.name}: {text}"
+
+
+def _assemble(count: int, groups, parts) -> np.ndarray:
+    out = np.empty((count,) + parts[0].shape[1:], dtype=parts[0].dtype)
+    for rows, part in zip(groups, parts):
+        out[rows] = part
+    return out
+
+
+def _quiet_call(function: Callable, arrays: list, options: dict) -> InputError | None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            function(*arrays, **options)
+        except InputError as failure:
+            return failure
+    return None
+
+
+def _located(table: Table, rows: np.ndarray, function: Callable, arrays: list, options: dict):
+    try:
+        return function(*arrays, **options)
+    except InputError as error:
+        failure = error
+    arrays = [np.asarray(array) for array in arrays]
+    index = getattr(failure, "index", None)
+    if isinstance(index, tuple) and len(index) >= 1 and 0 <= index[0] < len(rows):
+        position = int(index[0])
+    else:
+        # Bisection: the smallest prefix that fails ends with the first failing row.
+        low, high = 0, len(rows)
+        if _quiet_call(function, arrays, options) is None:  # pragma: no cover - not reproducible
+            raise InputError(failure.reason, table.name)
+        while high - low > 1:
+            middle = (low + high) // 2
+            if _quiet_call(function, [array[:middle] for array in arrays], options) is not None:
+                high = middle
+            else:
+                low = middle
+        position = high - 1
+    single = _quiet_call(function, [array[position] for array in arrays], options)
+    reason = single.reason if single is not None else failure.reason
+    raise InputError(reason, f"{table.name}:{table.lines[rows[position]]}")
+
+
+# ------------------------------------------------------------------ writing
+
+
+def _format_rows(columns: list[tuple[str, object]], count: int) -> Iterator[list]:
+    """Rows of Python objects (str and float) in chunks, for :class:`csv.writer`."""
+    for start in range(0, count, CHUNK_ROWS):
+        stop = min(start + CHUNK_ROWS, count)
+        parts = []
+        for _, values in columns:
+            if isinstance(values, np.ndarray):
+                parts.append((values[start:stop] + 0.0).tolist())  # + 0.0: -0.0 is written as 0.0
+            else:
+                parts.append(values[start:stop])
+        yield from zip(*parts)
+
+
+def write_rows(path: str, header: Sequence[str], columns: list[tuple[str, object]], count: int,
+               *, inputs: Sequence[str] = (), overwrite: bool = False) -> None:
+    """Write CSV columns (float arrays or lists of text, each ``count`` long) atomically.
+
+    Floats are written with :func:`repr`, the shortest text that reads back
+    as the same float64. ``path`` ``-`` is standard output.
+    """
+    with open_output(path, "w", inputs=inputs, overwrite=overwrite) as stream:
+        writer = csv.writer(stream, lineterminator="\n")
+        writer.writerow(header)
+        writer.writerows(_format_rows(columns, count))
+
+
+def write_table(path: str, table: Table, columns: Sequence[tuple[str, np.ndarray]],
+                *, inputs: Sequence[str] = (), overwrite: bool = False) -> None:
+    """Write a converted table: the passed-through columns first, then ``columns`` (name, (n,) floats)."""
+    columns = list(table.passthrough) + [(name, np.asarray(values, dtype=np.float64)) for name, values in columns]
+    write_rows(path, [name for name, _ in columns], columns, len(table), inputs=inputs, overwrite=overwrite)
+
+
+def write(asset: Asset, path: str, fmt: str = "csv", matrices: bool = False, overwrite: bool = False,
+          inputs: Sequence[str] = (), **ignored) -> None:
+    """Write an asset's clips as CSV rows.
+
+    The clips written are the resampled ones (``clip.meta["resampled"]``), or
+    every clip when none was resampled (keys are written as they are).
+    Columns: ``animation`` when more than one clip is written, ``node`` when
+    the input CSV had one (always for glTF / BVH input), ``time``, then
+    ``w, x, y, z`` and ``tx, ty, tz`` / ``sx, sy, sz`` where the input had
+    them — or, with ``matrices=True``, ``m00 … m33`` (``T·R·S`` per row).
+    Rows are in time order; rows at the same time are in node order (first
+    appearance). A node without one of the channels written has empty cells
+    there (``--matrices`` counts a missing channel as identity).
+    """
+    from .arrays import clip_rows, written_clips
+
+    clips = written_clips(asset)
+    layout = asset.source if isinstance(asset.source, CsvLayout) else None
+    blocks = [clip_rows(clip, asset) for clip in clips]
+    with_node = layout.node if layout is not None else True
+    if matrices:
+        groups = [("m", MATRIX4_COLUMNS)]
+    else:
+        groups = [("rotation", QUAT_COLUMNS)]
+        for path_name, names, flag in (("translation", TRANSLATION_COLUMNS, "translation"),
+                                       ("scale", SCALE_COLUMNS, "scale")):
+            wanted = getattr(layout, flag) if layout is not None else any(block.has(path_name) for block in blocks)
+            if wanted:
+                groups.append((path_name, names))
+    header = (["animation"] if len(clips) > 1 else []) + (["node"] if with_node else []) + ["time"]
+    header += [column for _, names in groups for column in names]
+
+    columns: list[tuple[str, object]] = []
+    if len(clips) > 1:
+        columns.append(("animation", [clip.name for clip, block in zip(clips, blocks) for _ in range(block.count)]))
+    if with_node:
+        columns.append(("node", [name for block in blocks for name in block.node_column()]))
+    columns.append(("time", np.concatenate([block.times for block in blocks])))
+    for path_name, names in groups:
+        if path_name == "m":
+            values = np.concatenate([block.matrices().reshape(-1, 16) for block in blocks])
+        else:
+            values = np.concatenate([block.channel(path_name) for block in blocks])
+        for k, name in enumerate(names):
+            column = values[:, k]
+            if np.isnan(column).any():
+                text = np.array([repr(v) for v in column.tolist()], dtype=object)
+                text[np.isnan(column)] = ""
+                columns.append((name, text.tolist()))
+            else:
+                columns.append((name, column))
+    count = sum(block.count for block in blocks)
+    write_rows(path, header, columns, count, inputs=inputs, overwrite=overwrite)
