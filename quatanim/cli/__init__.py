@@ -102,10 +102,16 @@ SIGNALS = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 
 def _on_signal(signum, frame):
-    # Ignore repeats: the clean-up on the way out is short and must not be interrupted.
+    # Ignore repeats: the clean-up on the way out is short and must not be interrupted. (A
+    # Python no-op, not SIG_IGN: a signal already pending when the handler becomes SIG_IGN makes
+    # CPython print "Signal 15 ignored due to race condition" with a traceback.)
     for other in SIGNALS:
-        signal.signal(other, signal.SIG_IGN)
+        signal.signal(other, _ignore_repeat)
     raise _Signalled(signum)
+
+
+def _ignore_repeat(signum, frame):
+    """Handler for a second SIGINT/SIGTERM while the first one is being handled."""
 
 
 def _install_signal_handlers() -> dict:
@@ -206,6 +212,7 @@ def _run(argv) -> int:
             sys.stdout.flush()
         except BrokenPipeError:
             _silence_stdout()
+            return 1
         except OSError as error:
             _silence_stdout()
             click.echo(f"Error: {_describe_os_error(error)}", err=True)
@@ -237,9 +244,10 @@ def _run(argv) -> int:
         click.echo(f"Error: {_one_line(error)}", err=True)
         return 1
     except BrokenPipeError:
-        # The reader of our stdout went away (e.g. `| head`): stop quietly, as cat does.
+        # The reader of our stdout went away (e.g. `| head`): stop quietly with status 1, as
+        # click does for a broken pipe inside a command (the output is incomplete, so not 0).
         _silence_stdout()
-        return 0
+        return 1
     except OSError as error:
         if state.debug:
             raise
