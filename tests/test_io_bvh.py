@@ -374,3 +374,13 @@ def test_real_sized_file_loads_fast_and_right(tmp_path):
         assert same_rotation(tracks[(f"J{joint}", "rotation")].values, expected, atol=1e-10)
     np.testing.assert_array_equal(tracks[("J0", "translation")].values, data[:, :3])
     assert tracks[("J29", "rotation")].times[-1] == pytest.approx(9_999 * 0.008333)
+
+
+def test_angle_wrap_does_not_flip_the_quaternion_sign(tmp_path):
+    # 179 -> -179 degrees about Z is a 2 degree turn; the quaternions must stay in one hemisphere.
+    path = write(tmp_path, one_joint(["Zrotation", "Xrotation", "Yrotation"], [[179.0, 0, 0], [-179.0, 0, 0], [-170, 0, 0]]))
+    quats = tracks_by(bvh.read(path))[("Hips", "rotation")].values
+    dots = np.sum(quats[1:] * quats[:-1], axis=-1)
+    assert np.all(dots > 0.99)
+    expected = to_wxyz(Rotation.from_euler("ZXY", [[179.0, 0, 0], [-179.0, 0, 0], [-170, 0, 0]], degrees=True))
+    assert same_rotation(quats, expected, atol=1e-12)

@@ -25,6 +25,10 @@ Hand example: ``Zrotation 90 Xrotation 90``. ``Rx(90°)`` takes ``+y`` to
 The other order, ``Rx · Rz``, would give ``(-1, 0, 0)``. A single
 ``Zrotation 90`` is the quaternion ``(cos 45°, 0, 0, sin 45°)``.
 
+The quaternions are made hemisphere-consistent along the frames
+(:func:`quatanim.quat.unflip`): BVH stores angles, not quaternions, so an angle
+wrapping from 179° to -179° must not turn into a sign flip between frames.
+
 Joints with one or two rotation channels get the missing axes appended with
 angle zero (which does not change the rotation); joints with none get no
 rotation track.
@@ -399,6 +403,7 @@ def _scan_motion(lines: list[str], first: int, width: int, frames: int, frames_l
 
 def _tracks(skeleton: Skeleton, data: np.ndarray, rows: np.ndarray, frame_time: float, path: str) -> list[Track]:
     from ..convert import from_euler
+    from ..quat import unflip
 
     frames = data.shape[0]
     times = np.arange(frames, dtype=np.float64) * frame_time
@@ -433,7 +438,9 @@ def _tracks(skeleton: Skeleton, data: np.ndarray, rows: np.ndarray, frame_time: 
         for slot, joint in enumerate(joints):
             columns = rotation_columns[joint][1]
             angles[:, slot, : len(columns)] = data[:, columns]
-        quats = from_euler(angles, order, degrees=True)
+        # Same rotations, consecutive frames on the same side of the 4-sphere: an angle
+        # wrapping from 179 to -179 degrees must not become a stored sign flip.
+        quats = unflip(from_euler(angles, order, degrees=True), axis=0)
         for slot, joint in enumerate(joints):
             rotations[joint] = quats[:, slot]
 
