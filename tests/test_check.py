@@ -427,3 +427,74 @@ def test_angle_param_types():
     assert result.exit_code == 2 and "expected an angle > 0, got '0'" in result.output
     result = runner.invoke(command, ["--offset", "abc"])
     assert result.exit_code == 2 and "expected an angle such as 180deg, 3.14rad or 90 (degrees), got 'abc'" in result.output
+
+
+# --------------------------------------------------------------------------- real glTF files, and the validator
+
+
+def minimal_gltf(path, rotations_xyzw, node=None, times=None):
+    """A one-node glTF with one LINEAR rotation channel, buffers embedded (built by hand)."""
+    import base64
+
+    rotations = np.asarray(rotations_xyzw, dtype="<f4")
+    times = np.arange(len(rotations), dtype="<f4") if times is None else np.asarray(times, dtype="<f4")
+    blob = times.tobytes() + rotations.tobytes()
+    document = {
+        "asset": {"version": "2.0"},
+        "scene": 0, "scenes": [{"nodes": [0]}],
+        "nodes": [dict({"name": "hip"}, **(node or {}))],
+        "buffers": [{"byteLength": len(blob),
+                     "uri": "data:application/octet-stream;base64," + base64.b64encode(blob).decode()}],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": times.nbytes},
+                        {"buffer": 0, "byteOffset": times.nbytes, "byteLength": rotations.nbytes}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": len(times), "type": "SCALAR",
+             "min": [float(times.min())], "max": [float(times.max())]},
+            {"bufferView": 1, "componentType": 5126, "count": len(rotations), "type": "VEC4"},
+        ],
+        "animations": [{"channels": [{"sampler": 0, "target": {"node": 0, "path": "rotation"}}],
+                        "samplers": [{"input": 0, "output": 1}]}],
+    }
+    path.write_text(json.dumps(document))
+    return str(path)
+
+
+def test_gltf_findings_agree_with_the_khronos_validator(tmp_path):
+    from gltf_validator import ERROR, validate
+
+    unit = [0.0, 0.0, 0.0, 1.0]
+    files = {
+        "clean": minimal_gltf(tmp_path / "clean.gltf", [unit, [0, 0, 0.1736482, 0.9848078]]),
+        # |q| = 1.008 > 1 + 0.00769 on key 1: both must object; 1.007 is within for both.
+        "long": minimal_gltf(tmp_path / "long.gltf", [unit, [0, 0, 0, 1.008]]),
+        "within": minimal_gltf(tmp_path / "within.gltf", [unit, [0, 0, 0, 1.007]]),
+        "matrix": minimal_gltf(tmp_path / "matrix.gltf", [unit, unit],
+                               node={"matrix": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 2, 0, 0, 1]}),
+        "node": minimal_gltf(tmp_path / "node.gltf", [unit, unit], node={"rotation": [0, 0, 0, 0.99]}),
+    }
+    ours = {name: [(f.code, f.severity) for f in check_file(path)] for name, path in files.items()}
+    assert ours == {
+        "clean": [],
+        "long": [("NON_UNIT", "error")],
+        "within": [],
+        "matrix": [("ANIMATED_NODE_MATRIX", "error")],
+        "node": [("NODE_ROTATION_NON_UNIT", "error")],
+    }
+    reports = dict(zip(files, validate(*files.values())))
+    theirs = {name: report.codes(ERROR) for name, report in reports.items()}
+    assert theirs == {
+        "clean": [],
+        "long": ["ACCESSOR_ANIMATION_SAMPLER_OUTPUT_NON_NORMALIZED_QUATERNION"],
+        "within": [],
+        "matrix": ["ANIMATION_CHANNEL_TARGET_NODE_MATRIX"],
+        "node": ["ROTATION_NON_UNIT"],
+    }
+    (finding,) = check_file(files["long"])
+    assert finding.location == "animations[0].channels[0] key 1 (t=1 s)"
+
+
+def test_gltf_times_not_increasing(tmp_path):
+    path = minimal_gltf(tmp_path / "back.gltf", [[0, 0, 0, 1.0]] * 3, times=[0.0, 1.0, 0.5])
+    (finding,) = check_file(path)
+    assert finding.code == "TIMES_NOT_INCREASING"
+    assert finding.location.endswith("animations[0].samplers[0].input")
