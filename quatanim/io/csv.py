@@ -55,6 +55,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import io
+import itertools
 import logging
 import os
 import re
@@ -126,7 +127,8 @@ def _open_text(path: str) -> Iterator[io.TextIOBase]:
             raw = open(path, "rb")
         except OSError as error:
             reason = os.strerror(error.errno) if error.errno else str(error)
-            raise InputError(f"cannot read: {reason}; expected a readable CSV file", name) from None
+            reason = reason[:1].lower() + reason[1:]
+            raise InputError(f"cannot read: {reason}; expected an existing, readable CSV file", name) from None
     stream = io.TextIOWrapper(raw, encoding="utf-8-sig", errors="surrogateescape", newline="")
     try:
         yield stream
@@ -186,15 +188,39 @@ class _Header:
         return ", ".join(cell or "(unnamed)" for cell in self.cells)
 
 
-def _rows(reader, name: str) -> Iterator[tuple[int, list[str]]]:
-    """(line, cells) for each non-blank row; csv syntax errors become InputError."""
-    try:
-        for cells in reader:
-            if not cells or (len(cells) == 1 and not cells[0].strip()):
-                continue
-            yield reader.line_num, cells
-    except csv.Error as error:
-        raise InputError(f"not valid CSV ({error}); expected comma-separated cells", f"{name}:{reader.line_num}") from None
+def _chunks(reader, name: str, size: int) -> Iterator[tuple[np.ndarray, list[list[str]]]]:
+    """``(lines, rows)`` for up to ``size`` non-blank rows at a time.
+
+    ``lines`` holds the 1-based line on which each row starts. Rows are
+    fetched with :func:`itertools.islice` (no Python step per row); only a
+    chunk with quoted line breaks needs its lines counted cell by cell.
+    Syntax errors of :mod:`csv` (e.g. a cell over the field size limit)
+    become :class:`~quatanim.errors.InputError` with their line.
+    """
+    while True:
+        before = reader.line_num
+        try:
+            rows = list(itertools.islice(reader, size))
+        except csv.Error as error:
+            raise InputError(f"not valid CSV ({error}); expected comma-separated cells",
+                             f"{name}:{reader.line_num}") from None
+        if not rows:
+            return
+        if reader.line_num - before == len(rows):
+            lines = np.arange(before + 1, before + 1 + len(rows), dtype=np.int64)
+        else:  # some cells hold quoted line breaks
+            spans = np.fromiter((1 + sum(cell.count("\n") for cell in row) for row in rows), np.int64, len(rows))
+            lines = before + 1 + np.concatenate([[0], np.cumsum(spans[:-1])])
+        lengths = np.fromiter(map(len, rows), np.int64, len(rows))
+        blank = lengths == 0
+        for index in np.flatnonzero(lengths == 1):
+            blank[index] = not rows[index][0].strip()
+        if blank.any():
+            keep = np.flatnonzero(~blank)
+            rows = [rows[index] for index in keep]
+            lines = lines[keep]
+        if rows:
+            yield lines, rows
 
 
 def _not_a_number(cell: str, column: str, where: str) -> InputError:
@@ -253,35 +279,33 @@ def _scan(path: str, plan: Callable[[_Header, list[str]], _Spec]) -> _Columns:
     name = display_name(path)
     with _open_text(path) as stream:
         reader = csv.reader(stream)
-        rows = _rows(reader, name)
-        first = next(rows, None)
+        chunks = _chunks(reader, name, CHUNK_ROWS)
+        first = next(_chunks(reader, name, 1), None)
         if first is None:
             raise InputError("empty file; expected a header row such as 'time,w,x,y,z' and rows of values", f"{name}:1")
-        header_line, header_cells = first
-        cells = [cell.strip() for cell in header_cells]
+        header_line, cells = int(first[0][0]), [cell.strip() for cell in first[1][0]]
         for cell in cells:
             _check_text(cell, "the header", f"{name}:{header_line}")
         header = _Header(name, header_line, cells, [cell.lower() for cell in cells])
         width = len(cells)
 
-        data = next(rows, None)
-        if data is None:
+        chunk = next(chunks, None)
+        if chunk is None:
             raise InputError(
                 f"the header ({header.listing()}) has no rows below it; expected at least one row of values",
                 header.where,
             )
-        spec = plan(header, data[1])
+        spec = plan(header, chunk[1][0])
 
         numeric: dict[str, list[np.ndarray]] = {key: [] for key in spec.numeric}
         text: dict[str, list[str]] = {key: [] for key in spec.text}
         codes: list[np.ndarray] = []
         node_index: dict[str, int] = {}
         all_lines: list[np.ndarray] = []
-        chunk_lines: list[int] = []
-        chunk_rows: list[list[str]] = []
 
-        def flush():
-            lengths = np.fromiter(map(len, chunk_rows), np.int64, len(chunk_rows))
+        while chunk is not None:
+            lines, rows = chunk
+            lengths = np.fromiter(map(len, rows), np.int64, len(rows))
             wrong = np.flatnonzero(lengths != width)
             if wrong.size:
                 index = int(wrong[0])
@@ -289,45 +313,19 @@ def _scan(path: str, plan: Callable[[_Header, list[str]], _Spec]) -> _Columns:
                 raise InputError(
                     f"row has {count} cell{'s' if count != 1 else ''} but the header has {width}; "
                     "expected one cell per column",
-                    f"{name}:{chunk_lines[index]}",
+                    f"{name}:{lines[index]}",
                 )
             for key, column in spec.numeric.items():
-                numeric[key].append(_numbers([row[column] for row in chunk_rows], header.cells[column], chunk_lines, name))
+                numeric[key].append(_numbers([row[column] for row in rows], header.cells[column], lines, name))
             for key, column in spec.text.items():
-                values = [row[column] for row in chunk_rows]
-                try:
-                    "".join(values).encode("utf-8")
-                except UnicodeEncodeError:
-                    for value, line in zip(values, chunk_lines):
-                        _check_text(value, f"column {header.cells[column]!r}", f"{name}:{line}")
+                values = [row[column] for row in rows]
+                _check_column_text(values, header.cells[column], lines, name)
                 text[key].extend(values)
             if spec.node is not None:
-                column_name = header.cells[spec.node]
-                chunk_codes = np.empty(len(chunk_rows), dtype=np.int64)
-                for position, row in enumerate(chunk_rows):
-                    node = row[spec.node].strip() if spec.strip_nodes else row[spec.node]
-                    code = node_index.get(node)
-                    if code is None:
-                        where = f"{name}:{chunk_lines[position]}"
-                        if not node.strip():
-                            raise InputError(f"column {column_name!r} is empty; expected a node name", where)
-                        _check_text(node, f"column {column_name!r}", where)
-                        code = node_index[node] = len(node_index)
-                    chunk_codes[position] = code
-                codes.append(chunk_codes)
-            all_lines.append(np.array(chunk_lines, dtype=np.int64))
-            chunk_rows.clear()
-            chunk_lines.clear()
-
-        chunk_lines.append(data[0])
-        chunk_rows.append(data[1])
-        for line, row in rows:
-            chunk_lines.append(line)
-            chunk_rows.append(row)
-            if len(chunk_rows) >= CHUNK_ROWS:
-                flush()
-        if chunk_rows:
-            flush()
+                codes.append(_node_codes([row[spec.node] for row in rows], spec.strip_nodes, node_index,
+                                         header.cells[spec.node], lines, name))
+            all_lines.append(lines)
+            chunk = next(chunks, None)
 
     def join(parts):
         return parts[0] if len(parts) == 1 else np.concatenate(parts)
@@ -341,6 +339,35 @@ def _scan(path: str, plan: Callable[[_Header, list[str]], _Spec]) -> _Columns:
         nodes=join(codes) if spec.node is not None else None,
         node_names=list(node_index),
     )
+
+
+def _check_column_text(values: list[str], column: str, lines: np.ndarray, name: str) -> None:
+    try:
+        "".join(values).encode("utf-8")
+    except UnicodeEncodeError:
+        for value, line in zip(values, lines):
+            _check_text(value, f"column {column!r}", f"{name}:{line}")
+
+
+def _node_codes(cells: list[str], strip: bool, index: dict[str, int], column: str,
+                lines: np.ndarray, name: str) -> np.ndarray:
+    """Node of each row as an index into ``index`` (name -> code, in order of first appearance; updated)."""
+    names = np.array(cells, dtype=str) if cells else np.zeros(0, dtype=str)
+    if strip:
+        names = np.char.strip(names)
+    unique, first, inverse = np.unique(names, return_index=True, return_inverse=True)
+    codes = np.empty(unique.size, dtype=np.int64)
+    for position in np.argsort(first, kind="stable"):  # one step per distinct name, not per row
+        node = str(unique[position])
+        code = index.get(node)
+        if code is None:
+            where = f"{name}:{lines[first[position]]}"
+            if not node.strip():
+                raise InputError(f"column {column!r} is empty; expected a node name", where)
+            _check_text(node, f"column {column!r}", where)
+            code = index[node] = len(index)
+        codes[position] = code
+    return codes[inverse.ravel()]
 
 
 # ---------------------------------------------------------------- column layouts
@@ -538,7 +565,7 @@ def _matrix_plan(header: _Header, first_row: list[str]) -> _Spec:
 
 def _unit_quats(columns: _Columns) -> np.ndarray:
     """Stack ``w, x, y, z`` to ``(n, 4)``, refuse zero keys, normalise (warning when off)."""
-    quats = np.stack([columns.numeric[c] for c in QUAT_COLUMNS], axis=-1)
+    quats = np.stack([columns.numeric.pop(c) for c in QUAT_COLUMNS], axis=-1)
     norms = np.sqrt(np.einsum("...i,...i->...", quats, quats))
     zero = norms < ZERO_NORM
     if zero.any():
@@ -560,13 +587,14 @@ def _unit_quats(columns: _Columns) -> np.ndarray:
             RenormalizedWarning,
             stacklevel=3,
         )
-    return quats / norms[:, None]
+    quats /= norms[:, None]
+    return quats
 
 
 def _vectors(columns: _Columns, names: Sequence[str]) -> np.ndarray | None:
     if names[0] not in columns.numeric:
         return None
-    return np.stack([columns.numeric[c] for c in names], axis=-1)
+    return np.stack([columns.numeric.pop(c) for c in names], axis=-1)
 
 
 # ------------------------------------------------------------------ keyframes
@@ -639,7 +667,8 @@ def read(path: str, **options) -> Asset:
         previous = order[not_increasing[0]]
         node = f" of node {targets[codes[row]]!r}" if columns.nodes is not None else ""
         raise InputError(
-            f"column 'time' is not increasing ({times[row]!r} after {times[previous]!r} on line {lines[previous]}); "
+            f"column 'time' is not increasing ({float(times[row])!r} after {float(times[previous])!r} on line "
+            f"{lines[previous]}); "
             f"expected strictly increasing key times{node}",
             f"{name}:{lines[row]}",
         )
