@@ -1,0 +1,1024 @@
+"""Keyframe curves: built from key times and values, called on times.
+
+Every curve is built from key ``times`` of shape ``(n,)`` and key values of
+shape ``(n, k)``, or ``(n, tracks, k)`` for many tracks that share their key
+times, and called on times of shape ``(m,)`` to give ``(m, k)`` (``(m, tracks,
+k)``); a scalar time gives one value of shape ``(k,)`` (``(tracks, k)``).
+Times before the first key or after the last clamp to that key, as glTF does;
+a single key is a constant curve.
+
+================  ==========================================================
+:class:`Slerp`    rotations, constant angular speed between keys (C0)
+:class:`Squad`    rotations, Shoemake's squad with time-scaled tangents (C1)
+:class:`Step`     anything, holds the previous key
+:class:`Linear`   vectors, straight lines between keys (C0)
+:class:`Cubic`    vectors, the C1 Hermite counterpart of :class:`Squad`
+:class:`CubicSpline`  glTF's ``CUBICSPLINE`` Hermite with explicit tangents
+================  ==========================================================
+
+Quaternions are ``(w, x, y, z)``. Rotation keys are validated with
+:func:`quatanim.quat.as_quats` and normalised (with a
+:class:`~quatanim.errors.RenormalizedWarning` when a norm is more than
+:data:`UNIT_TOLERANCE` from 1).
+
+How it is fast
+--------------
+Everything a segment needs (its start time, angular rate, arc basis, squad
+control points, polynomial coefficients) is computed once per key when the
+curve is built and kept in a table with one column per *entry*: per track,
+a constant "before the first key" entry, one entry per segment and a constant
+"at or after the last key" entry. Sampling sorted times needs one
+``np.searchsorted`` of the key times into the frame times; the entry of every
+sample then comes from ``np.repeat`` of the table by per-entry frame counts
+(no per-frame search), evaluated block by block in a component-major
+``(rows, samples)`` layout that stays in cache. Sines and cosines come from one
+``tan`` of the half angle (``s = 2τ/(1+τ²)``, ``c = (1-τ²)/(1+τ²)``), which is
+SIMD-accelerated in NumPy where ``sin``/``cos`` often are not. The same
+machinery (:class:`Batch`) samples many tracks with different key times in one
+pass; :func:`quatanim.resample.sample_tracks` is built on it.
+
+Examples
+--------
+>>> import numpy as np
+>>> from quatanim.curves import Slerp
+>>> half_turn_z = [[1, 0, 0, 0], [0, 0, 0, 1]]
+>>> Slerp([0.0, 1.0], half_turn_z)(0.5).round(6)  # 90 degrees about z
+array([0.707107, 0.      , 0.      , 0.707107])
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from .errors import InputError, RenormalizedWarning
+from .quat import as_quats
+from .track import check_finite, check_times
+
+__all__ = [
+    "Slerp", "Squad", "Step", "Linear", "Cubic", "CubicSpline",
+    "slerp", "squad", "Batch", "UNIT_TOLERANCE",
+]
+
+#: Input quaternions whose norm differs from 1 by more than this are reported
+#: with a :class:`~quatanim.errors.RenormalizedWarning`; all are normalised.
+#: Float32 glTF data and CSV files with 6 decimals stay well inside it.
+UNIT_TOLERANCE = 1e-5
+
+#: Samples evaluated per block: the block's working set (a few dozen rows of
+#: this many float64) stays in the L2 cache.
+BLOCK_SAMPLES = 8192
+
+#: Guard for divisions by ``sin`` of an arc (or ``|x - y| |x + y|``). The
+#: kernels never divide by an angle: a segment's arc direction is
+#: ``r / |r|`` with ``r`` the part of the end key orthogonal to the start key,
+#: which stays accurate to a few ulps of the *result* as ``|r|`` goes to zero
+#: (the error of the direction is multiplied by ``sin`` of a smaller angle).
+#: Only an exactly zero ``|r|`` (identical keys) has no direction; there the
+#: direction is zero and the segment is constant, the exact limit.
+#: Below this value a divisor is replaced by it, which changes nothing
+#: representable.
+TINY = 1e-300
+
+
+# ---------------------------------------------------------------------------
+# Validation
+
+
+def _as_times(times, name: str = "times", where: str | None = None) -> np.ndarray:
+    """Key times as a float64 ``(n,)`` array, finite and strictly increasing, ``n >= 1``."""
+    try:
+        times = np.asarray(times, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise InputError(f"expected `{name}` to be numeric, got {error}", where) from None
+    if times.ndim != 1 or times.size == 0:
+        raise InputError(f"expected `{name}` to have shape (n,) with n >= 1, got {times.shape}", where)
+    check_times(times, name, where=where)
+    return times
+
+
+def _normalized(quats: np.ndarray, name: str, where: str | None, stacklevel: int = 2) -> np.ndarray:
+    """``quats / |quats|``, warning when a norm is off by more than :data:`UNIT_TOLERANCE`."""
+    norms = np.sqrt(np.einsum("...i,...i->...", quats, quats))
+    off = np.abs(norms - 1.0) > UNIT_TOLERANCE
+    if np.any(off):
+        index = tuple(int(i) for i in np.argwhere(off)[0])
+        prefix = f"{where}: " if where else ""
+        warnings.warn(
+            f"{prefix}{int(np.count_nonzero(off))} of the `{name}` are not unit quaternions "
+            f"(first at index {index}, norm {norms[index]:.9g}); they were normalised",
+            RenormalizedWarning,
+            stacklevel=stacklevel + 1,
+        )
+    return quats / norms[..., None]
+
+
+def _as_keys(times, values, quaternions: bool, where: str | None, name: str = "values", normalize: bool = True,
+             stacklevel: int = 2):
+    """Validate keys; return ``(times (n,), values (n, tracks, k), value_shape)``.
+
+    Quaternion keys are normalised unless ``normalize`` is false."""
+    times = _as_times(times, where=where)
+    n = times.size
+    if quaternions:
+        values = as_quats(values, name, where)
+    else:
+        try:
+            values = np.asarray(values, dtype=np.float64)
+        except (TypeError, ValueError) as error:
+            raise InputError(f"expected `{name}` to be numeric, got {error}", where) from None
+    expected = f"({n}, 4) or ({n}, tracks, 4)" if quaternions else f"({n},), ({n}, k) or ({n}, tracks, k)"
+    if values.ndim == 0 or values.shape[0] != n or values.ndim > 3 or (quaternions and values.ndim < 2):
+        raise InputError(f"expected `{name}` to have shape {expected} for {n} key times, got {values.shape}", where)
+    if not quaternions:
+        check_finite(values, name, where=where)
+    value_shape = values.shape[1:]
+    width = value_shape[-1] if value_shape else 1
+    values = values.reshape(n, -1, width)
+    if quaternions and normalize:
+        values = _normalized(values, name, where, stacklevel + 1)
+    return times, values, value_shape
+
+
+def _as_query(times) -> tuple[np.ndarray, bool]:
+    """Query times as a finite float64 ``(m,)`` array and whether a scalar was given."""
+    try:
+        query = np.asarray(times, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise InputError(f"expected the times to sample at to be numeric, got {error}") from None
+    scalar = query.ndim == 0
+    if query.ndim > 1:
+        raise InputError(f"expected the times to sample at to have shape (m,) or be a scalar, got {query.shape}")
+    query = query.reshape(-1)
+    if not np.all(np.isfinite(query)):
+        index = int(np.argmax(~np.isfinite(query)))
+        raise InputError(f"expected the times to sample at to be finite, got {query[index]} at index {index}")
+    return query, scalar
+
+
+# ---------------------------------------------------------------------------
+# Shared arc arithmetic (component-major: component axis first)
+
+
+def _arc(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit direction ``e`` and angle ``θ`` of the great arc from ``a`` to ``b``.
+
+    ``a`` and ``b`` are unit 4-vectors with the component axis FIRST, shape
+    ``(4, ...)``. With ``d = a·b`` and ``r = b - d a`` (the part of ``b``
+    orthogonal to ``a``): ``θ = atan2(|r|, d)`` in ``[0, π]`` and
+    ``e = r / |r|``, so that ``a cos(φ) + e sin(φ)`` runs from ``a`` (φ = 0)
+    to ``b`` (φ = θ). No sign is flipped: this is the geodesic on the
+    3-sphere between the given 4-vectors. For ``|r| = 0`` the direction is
+    zero (the arc is a point).
+    """
+    d = np.einsum("i...,i...->...", a, b)
+    r = b - d * a
+    sine = np.sqrt(np.einsum("i...,i...->...", r, r))
+    theta = np.arctan2(sine, d)
+    e = r / np.maximum(sine, TINY)
+    return e, theta
+
+
+def _cos_sin_double(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(cos 2φ, sin 2φ)`` from one ``tan``: with ``τ = tan φ``, ``v = 2/(1+τ²)``,
+    ``cos 2φ = v - 1`` and ``sin 2φ = τ v``. Exact at ``φ = 0`` (gives 1, 0)."""
+    tau = np.tan(phi)
+    v = np.multiply(tau, tau)
+    v += 1.0
+    np.divide(2.0, v, out=v)
+    tau *= v
+    v -= 1.0
+    return v, tau
+
+
+def _pure_times(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Hamilton product ``q (0, v)``: ``q`` shape ``(4, ...)``, ``v`` shape ``(3, ...)``."""
+    w, x, y, z = q
+    vx, vy, vz = v
+    return np.stack((
+        -x * vx - y * vy - z * vz,
+        w * vx + y * vz - z * vy,
+        w * vy - x * vz + z * vx,
+        w * vz + x * vy - y * vx,
+    ))
+
+
+def _relative_log(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``log(a⁻¹ b)`` as a 3-vector (vector part; half the rotation vector) for unit ``a``, ``b``.
+
+    Shapes ``(4, ...)`` -> ``(3, ...)``; ``a⁻¹ b = (a·b, a_w b_v - b_w a_v - a_v × b_v)``,
+    and ``log(w, v) = atan2(|v|, w) v / |v|`` (zero for ``v = 0``).
+    """
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    w = aw * bw + ax * bx + ay * by + az * bz
+    v = np.stack((
+        aw * bx - bw * ax - (ay * bz - az * by),
+        aw * by - bw * ay - (az * bx - ax * bz),
+        aw * bz - bw * az - (ax * by - ay * bx),
+    ))
+    length = np.sqrt(np.einsum("i...,i...->...", v, v))
+    angle = np.arctan2(length, w)
+    return v * (angle / np.maximum(length, TINY))
+
+
+def _times_exp(a: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``a exp((0, v))`` for a unit ``a`` ``(4, ...)`` and a 3-vector ``v`` ``(3, ...)``.
+
+    ``exp((0, v)) = (cos |v|, sin |v| v/|v|)``; ``sin`` and ``cos`` from one
+    ``tan(|v|/2)``; ``v = 0`` gives ``a``.
+    """
+    length = np.sqrt(np.einsum("i...,i...->...", v, v))
+    c, s = _cos_sin_double(0.5 * length)
+    return a * c + _pure_times(a, v * (s / np.maximum(length, TINY)))
+
+
+# ---------------------------------------------------------------------------
+# Element-wise slerp and squad
+
+
+def slerp(t, a, b) -> np.ndarray:
+    """Spherical linear interpolation ``slerp(t, a, b) = a (a⁻¹ b)^t``, element-wise.
+
+    Parameters
+    ----------
+    t : array_like, shape (...)
+        Interpolation parameter; 0 gives ``a``, 1 gives ``b``.
+    a, b : array_like, shape (..., 4)
+        Unit quaternions (broadcast against ``t``).
+
+    Returns
+    -------
+    ndarray, shape (...,  4)
+        ``a cos(tθ) + e sin(tθ)`` with ``θ`` the angle between the 4-vectors
+        and ``e`` the unit direction of ``b - (a·b) a``.
+
+    Notes
+    -----
+    This is the geodesic on the 3-sphere between the given 4-vectors: no sign
+    is flipped, so ``a·b < 0`` goes the long way as a rotation (what
+    :func:`squad` needs; :class:`Slerp` unflips its keys first). Accurate for
+    ``a ≈ b`` (no division by the angle); ``a = ±b`` exactly antipodal has no
+    defined arc.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    a = np.moveaxis(np.asarray(a, dtype=np.float64), -1, 0)
+    b = np.moveaxis(np.asarray(b, dtype=np.float64), -1, 0)
+    e, theta = _arc(a, b)
+    c, s = _cos_sin_double(0.5 * t * theta)
+    return np.moveaxis(a * c + e * s, 0, -1)
+
+
+def squad(t, a, p, q, b) -> np.ndarray:
+    """Shoemake's ``squad(t, a, p, q, b) = slerp(2t(1-t), slerp(t, a, b), slerp(t, p, q))``.
+
+    Parameters
+    ----------
+    t : array_like, shape (...)
+    a, p, q, b : array_like, shape (..., 4)
+        Segment start ``a``, inner control points ``p`` and ``q``, end ``b``
+        (unit quaternions with consistent signs; no sign is flipped).
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+
+    Notes
+    -----
+    Evaluated with the same arithmetic as :class:`Squad`'s kernel: the outer
+    slerp between ``x = slerp(t, a, b)`` and ``y = slerp(t, p, q)`` uses the
+    chord ``δ = y - x`` (``ρ = |δ| = 2 sin(θ/2)``, ``σ = |x + y| = sqrt(4 - ρ²)``):
+    ``slerp(w, x, y) = x (cos wθ + sin wθ · ρ/σ) + δ · 2 sin wθ / (ρσ)``, with
+    ``θ/2 = atan2(ρ, σ)``, accurate for ``x ≈ y``.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    a, p, q, b = (np.moveaxis(np.asarray(v, dtype=np.float64), -1, 0) for v in (a, p, q, b))
+    e1, theta1 = _arc(a, b)
+    e2, theta2 = _arc(p, q)
+    half = 0.5 * t
+    c1, s1 = _cos_sin_double(half * theta1)
+    c2, s2 = _cos_sin_double(half * theta2)
+    x = a * c1 + e1 * s1
+    delta = p * c2 + e2 * s2 - x
+    return np.moveaxis(_outer_slerp(x, delta, 2.0 * t * (1.0 - t)), 0, -1)
+
+
+def _outer_slerp(x: np.ndarray, delta: np.ndarray, w: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``slerp(w, x, x + δ)`` for unit ``x`` and ``x + δ``, component axis first (see :func:`squad`)."""
+    rho2 = np.einsum("i...,i...->...", delta, delta)
+    sigma = np.subtract(4.0, rho2)
+    np.maximum(sigma, 0.0, out=sigma)
+    np.sqrt(sigma, out=sigma)
+    rho = np.sqrt(rho2, out=rho2)
+    phi = np.arctan2(rho, sigma)
+    phi *= w
+    c, s = _cos_sin_double(phi)
+    rho_sigma = np.multiply(rho, sigma, out=phi)
+    np.maximum(rho_sigma, TINY, out=rho_sigma)
+    rho *= s
+    sigma = np.maximum(sigma, TINY, out=sigma)
+    rho /= sigma
+    c += rho                      # cos wθ + sin wθ ρ/σ
+    s *= 2.0
+    s /= rho_sigma                # 2 sin wθ / (ρσ)
+    if out is None:
+        out = x * c
+    else:
+        np.multiply(x, c, out=out)
+    delta *= s
+    out += delta
+    return out
+
+
+# ---------------------------------------------------------------------------
+# The batched engine
+
+
+class Batch:
+    """Many tracks' keys as one table of per-segment constants, sampled in one pass.
+
+    Built by the ``*_batch`` constructors below from flat key arrays: key
+    ``times`` of shape ``(N,)`` with track ``offsets`` ``(T + 1,)`` (track
+    ``i`` owns keys ``offsets[i]:offsets[i+1]``, each track strictly increasing
+    and non-empty). Each track ``i`` has ``n_i + 1`` *entries* (table
+    columns): a constant entry for times before its first key, one entry per
+    segment ``[t_j, t_{j+1})`` and a constant entry for times at or after its
+    last key. The column of key ``j`` (the segment starting there, or the
+    final constant) is ``j + i + 1``; the first-key constant is column
+    ``offsets[i] + i``.
+
+    Parameters
+    ----------
+    times : ndarray, shape (N,)
+    offsets : ndarray of int, shape (T + 1,)
+    table : ndarray, shape (rows, N + T)
+        Per-entry constants; what the rows mean is the kernel's business.
+    width : int
+        Components per output value.
+    kernel : callable
+        ``kernel(rows, frame_times, out)``: ``rows`` is the table repeated to
+        one column per sample, shaped ``(rows, tracks, frames)``;
+        ``frame_times`` has shape ``(frames,)``; the result goes to ``out``,
+        shape ``(width, tracks, frames)`` (a strided view of the output).
+    """
+
+    def __init__(self, times, offsets, table, width, kernel):
+        self.times = times
+        self.offsets = offsets
+        self.table = np.ascontiguousarray(table)
+        self.width = int(width)
+        self.kernel = kernel
+        self.tracks = offsets.size - 1
+        lengths = np.diff(offsets)
+        #: track of every key
+        self.key_track = np.repeat(np.arange(self.tracks), lengths)
+        self.key_column = np.arange(times.size) + self.key_track + 1
+        self.first_column = offsets[:-1] + np.arange(self.tracks)
+
+    def sample(self, frames: np.ndarray) -> np.ndarray:
+        """Values at ``frames`` (finite, shape ``(m,)``, any order): ``(m, tracks, width)``."""
+        frames = np.asarray(frames, dtype=np.float64)
+        if frames.size > 1 and np.any(frames[1:] < frames[:-1]):
+            order = np.argsort(frames, kind="stable")
+            out = np.empty((frames.size, self.tracks, self.width))
+            out[order] = self._sample_sorted(frames[order])
+            return out
+        return self._sample_sorted(frames)
+
+    def _sample_sorted(self, frames: np.ndarray) -> np.ndarray:
+        m, tracks, width = frames.size, self.tracks, self.width
+        out = np.empty((m, tracks, width))
+        if m == 0 or tracks == 0:
+            return out
+        # First sample (in the track-major flat order track * m + frame) of every entry.
+        starts = np.empty(self.table.shape[1], dtype=np.int64)
+        starts[self.first_column] = np.arange(tracks) * m
+        starts[self.key_column] = np.searchsorted(frames, self.times, side="left") + self.key_track * m
+        ends = np.empty_like(starts)
+        ends[:-1] = starts[1:]
+        ends[-1] = tracks * m
+        view = out.transpose(2, 1, 0)  # (width, tracks, m), strided
+        rows = self.table.shape[0]
+        for track0, track1, frame0, frame1 in _blocks(tracks, m):
+            first = track0 * m + frame0
+            last = (track1 - 1) * m + frame1
+            e0 = int(np.searchsorted(starts, first, side="right")) - 1
+            e1 = int(np.searchsorted(starts, last, side="left"))
+            counts = np.minimum(ends[e0:e1], last) - np.maximum(starts[e0:e1], first)
+            block = np.repeat(self.table[:, e0:e1], counts, axis=1)
+            block = block.reshape(rows, track1 - track0, frame1 - frame0)
+            self.kernel(block, frames[frame0:frame1], view[:, track0:track1, frame0:frame1])
+        return out
+
+
+def _blocks(tracks: int, m: int):
+    """Rectangular blocks ``(track0, track1, frame0, frame1)`` of about :data:`BLOCK_SAMPLES` samples."""
+    if m >= BLOCK_SAMPLES:
+        for track in range(tracks):
+            for frame0 in range(0, m, BLOCK_SAMPLES):
+                yield track, track + 1, frame0, min(frame0 + BLOCK_SAMPLES, m)
+    else:
+        step = max(1, BLOCK_SAMPLES // m)
+        for track0 in range(0, tracks, step):
+            yield track0, min(track0 + step, tracks), 0, m
+
+
+class _Layout:
+    """Index bookkeeping shared by the batch constructors (see :class:`Batch`)."""
+
+    def __init__(self, offsets: np.ndarray):
+        self.offsets = offsets
+        self.tracks = offsets.size - 1
+        self.size = int(offsets[-1])
+        self.first = offsets[:-1]                 # first key of each track
+        self.last = offsets[1:] - 1               # last key of each track
+        self.is_last = np.zeros(self.size, dtype=bool)
+        self.is_last[self.last] = True
+        key_track = np.repeat(np.arange(self.tracks), np.diff(offsets))
+        self.key_column = np.arange(self.size) + key_track + 1
+        self.first_column = self.first + np.arange(self.tracks)
+        # next key within the track (the key itself for a last key)
+        self.next = np.arange(self.size) + 1
+        self.next[self.last] = self.last
+
+    def table(self, per_key: np.ndarray, per_first: np.ndarray) -> np.ndarray:
+        """Assemble ``(rows, N + T)`` from per-key columns and first-key constant columns."""
+        table = np.empty((per_key.shape[0], self.size + self.tracks))
+        table[:, self.key_column] = per_key
+        table[:, self.first_column] = per_first
+        return table
+
+
+def _unflip(quats: np.ndarray, layout: _Layout) -> np.ndarray:
+    """Flip signs within each track so consecutive keys have ``a·b >= 0`` (quats ``(N, 4)``)."""
+    if quats.shape[0] < 2:
+        return quats
+    flip = np.einsum("ij,ij->i", quats[1:], quats[:-1]) < 0
+    flip[layout.last[:-1]] = False                     # pairs across tracks
+    count = np.concatenate(([0], np.cumsum(flip)))
+    count -= np.repeat(count[layout.first], np.diff(layout.offsets))
+    return np.where((count & 1)[:, None] == 1, -quats, quats)
+
+
+def _intervals(times: np.ndarray, layout: _Layout) -> np.ndarray:
+    """``h_j = t_{j+1} - t_j`` within tracks; 1 for last keys (their entries are constant)."""
+    h = times[layout.next] - times
+    h[layout.is_last] = 1.0
+    return h
+
+
+# --- slerp ------------------------------------------------------------------
+# rows: 0 start time t_j, 1 half-angle rate θ/(2h), 2:6 start key, 6:10 arc direction
+
+
+def _slerp_kernel(rows, frames, out):
+    phi = np.subtract(frames, rows[0])
+    phi *= rows[1]
+    c, s = _cos_sin_double(phi)
+    np.multiply(rows[2:6], c, out=out)
+    e = rows[6:10]
+    e *= s
+    out += e
+
+
+def slerp_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray) -> Batch:
+    """A :class:`Batch` of slerp tracks (keys unflipped within each track, then the short way).
+
+    ``times`` ``(N,)``, ``quats`` ``(N, 4)`` unit, ``offsets`` ``(T + 1,)``; validated by the caller.
+    """
+    layout = _Layout(offsets)
+    quats = _unflip(quats, layout)
+    a = quats.T
+    b = a[:, layout.next]
+    e, theta = _arc(a, b)
+    per_key = np.empty((10, layout.size))
+    per_key[0] = times
+    per_key[1] = 0.5 * theta / _intervals(times, layout)
+    per_key[2:6] = a
+    per_key[6:10] = e
+    per_first = np.zeros((10, layout.tracks))
+    per_first[2:6] = a[:, layout.first]
+    return Batch(times, offsets, layout.table(per_key, per_first), 4, _slerp_kernel)
+
+
+# --- squad ------------------------------------------------------------------
+# rows: 0 t_j, 1 1/h, 2 θ1/2 (a→b), 3 θ2/2 (p→q), 4:8 a, 8:12 p, 12:16 e1, 16:20 e2
+
+
+def _squad_kernel(rows, frames, out):
+    u = np.subtract(frames, rows[0])
+    u *= rows[1]
+    shape = rows.shape[1:]
+    phi = np.multiply(rows[2:4], u)                       # (2, ...) half angles of both arcs
+    c, s = _cos_sin_double(phi)
+    points = rows[4:12].reshape((2, 4) + shape)           # (a, p)
+    points *= c[:, None]
+    arcs = rows[12:20].reshape((2, 4) + shape)            # (e1, e2)
+    arcs *= s[:, None]
+    points += arcs                                        # x = slerp(u, a, b), y = slerp(u, p, q)
+    x, delta = points[0], points[1]
+    delta -= x
+    w = np.subtract(1.0, u)
+    w *= u
+    w *= 2.0
+    _outer_slerp(x, delta, w, out=out)
+
+
+def _squad_controls(times: np.ndarray, quats: np.ndarray, layout: _Layout, loop: bool) -> np.ndarray:
+    """Inner control points ``s_i`` ``(4, N)`` for unflipped unit keys ``(4, N)``; see :class:`Squad`."""
+    size = layout.size
+    index = np.arange(size)
+    log_next = _relative_log(quats, quats[:, layout.next])          # L_i = log(a_i⁻¹ a_{i+1}); 0 at last keys
+    h = _intervals(times, layout)
+    prev = index - 1
+    lengths = np.diff(layout.offsets)
+    interior = ~layout.is_last
+    interior[layout.first] = False
+    if loop:
+        # Tracks of at least 3 keys wrap: the neighbours of the first and last key
+        # are a_{n-2} and a_1 (the last key repeats the first rotation).
+        wrap = lengths >= 3
+        first, last = layout.first[wrap], layout.last[wrap]
+        log_prev = np.empty_like(log_next)
+        log_prev[:, 1:] = log_next[:, :-1]
+        h_prev = np.empty_like(h)
+        h_prev[1:] = h[:-1]
+        log_prev[:, first] = log_next[:, last - 1]
+        h_prev[first] = h[last - 1]
+        log_prev[:, last] = log_next[:, last - 1]
+        h_prev[last] = h[last - 1]
+        log_here = log_next.copy()
+        log_here[:, last] = log_next[:, first]
+        h_here = h.copy()
+        h_here[last] = h[first]
+        interior[first] = True
+        interior[last] = True
+    else:
+        prev = np.maximum(prev, 0)
+        log_prev = log_next[:, prev]
+        h_prev = h[prev]
+        log_here, h_here = log_next, h
+    # T_i = (h_i L_{i-1} - h_{i-1} L_i) / (2 (h_{i-1} + h_i)), zero at open ends.
+    weight = np.where(interior, 0.5 / (h_prev + h_here), 0.0)
+    tangent = (log_prev * h_here - log_here * h_prev) * weight
+    return _times_exp(quats, tangent)
+
+
+def squad_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, loop: bool = False,
+                controls: bool = False):
+    """A :class:`Batch` of squad tracks; with ``controls=True`` also the control points ``(N, 4)``."""
+    layout = _Layout(offsets)
+    a = _unflip(quats, layout).T
+    s = _squad_controls(times, a, layout, loop)
+    e1, theta1 = _arc(a, a[:, layout.next])
+    e2, theta2 = _arc(s, s[:, layout.next])
+    per_key = np.empty((20, layout.size))
+    per_key[0] = times
+    per_key[1] = np.where(layout.is_last, 0.0, 1.0 / _intervals(times, layout))
+    per_key[2] = 0.5 * theta1
+    per_key[3] = 0.5 * theta2
+    per_key[4:8] = a
+    per_key[8:12] = s
+    per_key[12:16] = e1
+    per_key[16:20] = e2
+    last = layout.last
+    per_key[8:12, last] = a[:, last]          # constant entries: x = y = the key
+    per_first = np.zeros((20, layout.tracks))
+    per_first[4:8] = a[:, layout.first]
+    per_first[8:12] = a[:, layout.first]
+    batch = Batch(times, offsets, layout.table(per_key, per_first), 4, _squad_kernel)
+    return (batch, s.T) if controls else batch
+
+
+# --- step -------------------------------------------------------------------
+
+
+def _step_kernel(rows, frames, out):
+    out[...] = rows
+
+
+def step_batch(times: np.ndarray, values: np.ndarray, offsets: np.ndarray) -> Batch:
+    """A :class:`Batch` holding the previous key; ``values`` ``(N, k)``."""
+    layout = _Layout(offsets)
+    per_key = values.T
+    return Batch(times, offsets, layout.table(per_key, per_key[:, layout.first]), values.shape[1], _step_kernel)
+
+
+# --- linear -----------------------------------------------------------------
+# rows: 0 t_j, 1:1+k v_j, 1+k: slope
+
+
+def _linear_kernel(rows, frames, out):
+    width = out.shape[0]
+    dt = np.subtract(frames, rows[0])
+    np.multiply(rows[1 + width:], dt, out=out)
+    out += rows[1:1 + width]
+
+
+def linear_batch(times: np.ndarray, values: np.ndarray, offsets: np.ndarray) -> Batch:
+    """A :class:`Batch` of straight lines between keys; ``values`` ``(N, k)``."""
+    layout = _Layout(offsets)
+    width = values.shape[1]
+    v = values.T
+    per_key = np.empty((1 + 2 * width, layout.size))
+    per_key[0] = times
+    per_key[1:1 + width] = v
+    per_key[1 + width:] = (v[:, layout.next] - v) / _intervals(times, layout)
+    per_first = np.zeros((1 + 2 * width, layout.tracks))
+    per_first[1:1 + width] = v[:, layout.first]
+    return Batch(times, offsets, layout.table(per_key, per_first), width, _linear_kernel)
+
+
+# --- cubic Hermite ----------------------------------------------------------
+# rows: 0 t_j, 1 1/h, then c0, c1, c2, c3 (k rows each): p(u) = c0 + u (c1 + u (c2 + u c3))
+
+
+def _hermite_kernel(rows, frames, out):
+    width = out.shape[0]
+    u = np.subtract(frames, rows[0])
+    u *= rows[1]
+    c = rows[2:].reshape((4, width) + rows.shape[1:])
+    value = c[3]
+    value *= u
+    value += c[2]
+    value *= u
+    value += c[1]
+    value *= u
+    np.add(value, c[0], out=out)
+
+
+def _normalized_hermite_kernel(rows, frames, out):
+    width = out.shape[0]
+    u = np.subtract(frames, rows[0])
+    u *= rows[1]
+    c = rows[2:].reshape((4, width) + rows.shape[1:])
+    value = c[3]
+    value *= u
+    value += c[2]
+    value *= u
+    value += c[1]
+    value *= u
+    value += c[0]
+    length = np.sqrt(np.einsum("i...,i...->...", value, value))
+    np.maximum(length, TINY, out=length)
+    np.divide(value, length, out=out)
+
+
+def hermite_batch(times: np.ndarray, values: np.ndarray, out_tangents: np.ndarray, in_tangents: np.ndarray,
+                  offsets: np.ndarray, normalize: bool = False) -> Batch:
+    """A :class:`Batch` of cubic Hermite segments (glTF ``CUBICSPLINE`` form).
+
+    On ``[t_j, t_{j+1}]`` with ``h = t_{j+1} - t_j`` and ``u = (t - t_j)/h``:
+    ``p = (2u³-3u²+1) v_j + h (u³-2u²+u) b_j + (-2u³+3u²) v_{j+1} + h (u³-u²) a_{j+1}``
+    with ``b`` = ``out_tangents`` and ``a`` = ``in_tangents`` (per second),
+    as polynomial coefficients ``c0 = v_j``, ``c1 = h b_j``,
+    ``c2 = 3(v_{j+1} - v_j) - h (2 b_j + a_{j+1})``, ``c3 = 2(v_j - v_{j+1}) + h (b_j + a_{j+1})``.
+    ``normalize=True`` divides each value by its norm (rotations).
+    """
+    layout = _Layout(offsets)
+    width = values.shape[1]
+    v, b, a = values.T, out_tangents.T, in_tangents.T
+    nxt = layout.next
+    h = _intervals(times, layout)
+    hb, ha = b * h, a[:, nxt] * h
+    chord = v[:, nxt] - v
+    per_key = np.empty((2 + 4 * width, layout.size))
+    per_key[0] = times
+    per_key[1] = np.where(layout.is_last, 0.0, 1.0 / h)
+    c = per_key[2:].reshape(4, width, layout.size)
+    c[0] = v
+    c[1] = hb
+    c[2] = 3.0 * chord - 2.0 * hb - ha
+    c[3] = hb + ha - 2.0 * chord
+    c[1:, :, layout.last] = 0.0
+    per_first = np.zeros((2 + 4 * width, layout.tracks))
+    per_first[2:2 + width] = v[:, layout.first]
+    kernel = _normalized_hermite_kernel if normalize else _hermite_kernel
+    return Batch(times, offsets, layout.table(per_key, per_first), width, kernel)
+
+
+def _cubic_tangents(times: np.ndarray, values: np.ndarray, layout: _Layout, loop: bool) -> np.ndarray:
+    """Per-second tangents ``(N, k)`` of :class:`Cubic` (the rule is in its docstring)."""
+    nxt = layout.next
+    prev = np.maximum(np.arange(layout.size) - 1, 0)
+    prev[layout.first] = layout.first
+    forward = values[nxt]
+    backward = values[prev]
+    span = times[nxt] - times[prev]
+    lengths = np.diff(layout.offsets)
+    if loop:
+        wrap = lengths >= 3
+        first, last = layout.first[wrap], layout.last[wrap]
+        ends = np.concatenate((first, last))
+        backward[ends] = np.tile(values[last - 1], (2, 1))
+        forward[ends] = np.tile(values[first + 1], (2, 1))
+        span[ends] = np.tile((times[last] - times[last - 1]) + (times[first + 1] - times[first]), 2)
+    span[span == 0] = 1.0                      # single-key tracks: zero tangent
+    return (forward - backward) / span[:, None]
+
+
+def cubic_batch(times: np.ndarray, values: np.ndarray, offsets: np.ndarray, loop: bool = False) -> Batch:
+    """A :class:`Batch` of :class:`Cubic` tracks; ``values`` ``(N, k)``."""
+    layout = _Layout(offsets)
+    tangents = _cubic_tangents(times, values, layout, loop)
+    return hermite_batch(times, values, tangents, tangents, offsets)
+
+
+# ---------------------------------------------------------------------------
+# Curves
+
+
+class _Curve:
+    """Shared behaviour: keys shared by ``tracks`` tracks, sampled through a :class:`Batch`."""
+
+    _quaternions = False
+    _normalize_keys = True
+
+    def __init__(self, times, values, where=None):
+        # stacklevel: _as_keys <- this <- the subclass's __init__ <- the caller
+        name = "quats" if self._quaternions and self._normalize_keys else "values"
+        self.times, values, self._value_shape = _as_keys(times, values, self._quaternions, where, name,
+                                                         normalize=self._normalize_keys, stacklevel=4)
+        n, tracks, width = values.shape
+        # Track-major flat keys: track i owns keys i*n:(i+1)*n.
+        self._flat_times = np.tile(self.times, tracks)
+        self._flat_values = values.transpose(1, 0, 2).reshape(tracks * n, width)
+        self._offsets = np.arange(tracks + 1) * n
+        self._batch = None
+
+    def _finish(self, batch: Batch) -> None:
+        self._batch = batch
+
+    @property
+    def values(self) -> np.ndarray:
+        """The key values as used (normalised, unflipped for rotation curves), shape ``(n,) + value shape``."""
+        n = self.times.size
+        tracks = self._offsets.size - 1
+        flat = self._key_values()
+        return flat.reshape(tracks, n, -1).transpose(1, 0, 2).reshape((n,) + self._value_shape)
+
+    def _key_values(self) -> np.ndarray:
+        return self._flat_values
+
+    def __call__(self, times) -> np.ndarray:
+        """Values at ``times`` (scalar or ``(m,)``): shape ``(m,) + value_shape`` or ``value_shape``."""
+        query, scalar = _as_query(times)
+        out = self._batch.sample(query)
+        out = out.reshape((query.size,) + self._value_shape)
+        return out[0] if scalar else out
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}({self.times.size} keys over [{self.times[0]:g}, {self.times[-1]:g}] s, "
+                f"value shape {self._value_shape})")
+
+
+class Slerp(_Curve):
+    """Spherical linear interpolation of rotation keys.
+
+    Parameters
+    ----------
+    times : array_like, shape (n,)
+        Strictly increasing, finite key times (seconds), ``n >= 1``.
+    quats : array_like, shape (n, 4) or (n, tracks, 4)
+        Unit quaternions ``(w, x, y, z)`` (normalised here, with a
+        :class:`~quatanim.errors.RenormalizedWarning` when far from unit).
+    where : str, optional
+        Prefix for error messages (e.g. a file name).
+
+    Notes
+    -----
+    The keys are first unflipped (each key's sign chosen so that its dot
+    product with the previous key is non-negative), so every segment takes
+    the short way. On ``[t_j, t_{j+1}]`` with ``u = (t - t_j)/(t_{j+1} - t_j)``:
+    ``slerp(u) = a_j (a_j⁻¹ a_{j+1})^u = a_j cos(uθ_j) + e_j sin(uθ_j)``, with
+    ``θ_j`` the angle between the 4-vectors and ``e_j`` the unit direction of
+    ``a_{j+1} - (a_j·a_{j+1}) a_j``: constant angular speed ``2θ_j/h_j`` in the
+    segment, exactly ``a_j`` at ``t_j``. ``θ_j`` and ``e_j`` are computed once
+    per key. Near-identical keys stay accurate (no division by the angle; see
+    :data:`TINY`). Keys exactly 180° apart (``a·b = 0``) have no preferred
+    direction; the arc is then the one the signs give.
+
+    Examples
+    --------
+    >>> curve = Slerp([0.0, 2.0], [[1, 0, 0, 0], [0, 1, 0, 0]])  # 180° about x
+    >>> curve([0.0, 1.0, 5.0]).round(4)
+    array([[1.    , 0.    , 0.    , 0.    ],
+           [0.7071, 0.7071, 0.    , 0.    ],
+           [0.    , 1.    , 0.    , 0.    ]])
+    """
+
+    _quaternions = True
+
+    def __init__(self, times, quats, where=None):
+        super().__init__(times, quats, where)
+        self._finish(slerp_batch(self._flat_times, self._flat_values, self._offsets))
+
+    def _key_values(self):
+        return np.ascontiguousarray(self._batch.table[2:6, self._batch.key_column].T)
+
+
+class Squad(_Curve):
+    """Spherical quadrangle interpolation (Shoemake's squad) of rotation keys, C1 in time.
+
+    Parameters
+    ----------
+    times : array_like, shape (n,)
+        Strictly increasing, finite key times (seconds), ``n >= 1``.
+    quats : array_like, shape (n, 4) or (n, tracks, 4)
+        Unit quaternions ``(w, x, y, z)``.
+    loop : bool
+        The keys are a cycle whose last key repeats the first rotation: the
+        neighbours of the first and last key are taken from the other end.
+    where : str, optional
+        Prefix for error messages.
+
+    Notes
+    -----
+    Keys are unflipped first (see :class:`Slerp`). Segment ``j`` is
+    ``squad(u, a_j, s_j, s_{j+1}, a_{j+1})`` with
+    ``squad(u, a, p, q, b) = slerp(2u(1-u), slerp(u, a, b), slerp(u, p, q))``
+    (see :func:`squad`) and ``u = (t - t_j)/h_j``, ``h_j = t_{j+1} - t_j``.
+
+    **Control points.** With ``L_j = log(a_j⁻¹ a_{j+1})`` (body frame, a 3-vector)
+    the inner control point of key ``i`` is ``s_i = a_i exp(T_i)`` with
+
+    ``T_i = (h_i L_{i-1} - h_{i-1} L_i) / (2 (h_{i-1} + h_i))``.
+
+    Derivation: in the tangent space at ``a_i`` write ``D⁺ = log(a_i⁻¹ a_{i+1}) = L_i``,
+    ``D⁻ = log(a_i⁻¹ a_{i-1}) = -L_{i-1}`` and ``T = log(a_i⁻¹ s_i)``. Differentiating
+    squad at its ends gives the body angular velocity (in log units, half
+    the angular velocity vector) per unit of ``u``: ``D⁺ + 2T`` leaving ``a_i``
+    (segment ``i``) and ``-D⁻ - 2T`` arriving at ``a_i`` (segment ``i-1``).
+    Per second these are ``(D⁺ + 2T)/h_i`` and ``(-D⁻ - 2T)/h_{i-1}``; equating
+    them gives ``T = -(h_{i-1} D⁺ + h_i D⁻) / (2 (h_{i-1} + h_i))``, the formula
+    above. The velocity at key ``i`` is then ``(D⁺ - D⁻)/(h_{i-1} + h_i)``: the
+    chord from ``a_{i-1}`` to ``a_{i+1}`` over the time between them (a
+    Catmull-Rom tangent), for every spacing. For evenly spaced keys
+    ``T_i = -(log(a_i⁻¹ a_{i+1}) + log(a_i⁻¹ a_{i-1}))/4``, the classic
+    (correctly framed) Shoemake control point.
+
+    Open ends use ``s_0 = a_0`` and ``s_{n-1} = a_{n-1}`` (the curve leaves the
+    first key and reaches the last along the slerp chord's direction).
+    ``loop=True`` with ``n >= 3`` uses ``a_{n-2}`` (interval ``h_{n-2}``) as the
+    key before ``a_0`` and ``a_1`` (interval ``h_0``) as the key after
+    ``a_{n-1}``, so both ends get the same tangent and the angular velocity is
+    continuous across the wrap when ``a_{n-1}`` is the rotation ``a_0``.
+
+    **Signs.** ``s_i`` is built from ``a_i`` (``|T_i| <= π/4``), so it shares
+    ``a_i``'s hemisphere, and no slerp inside squad flips a sign: the curve
+    follows the unflipped keys' direction of travel even when keys are far
+    apart (steps up to about 170°, where ``s_j·s_{j+1}`` can be negative),
+    instead of swinging the long way round.
+
+    Examples
+    --------
+    >>> times = [0.0, 1.0, 3.0]
+    >>> keys = [[1, 0, 0, 0], [0.92388, 0.38268, 0, 0], [0.70711, 0.70711, 0, 0]]
+    >>> Squad(times, keys)(1.0).round(5)  # passes through its keys
+    array([0.92388, 0.38268, 0.     , 0.     ])
+    """
+
+    _quaternions = True
+
+    def __init__(self, times, quats, loop=False, where=None):
+        super().__init__(times, quats, where)
+        self.loop = bool(loop)
+        batch, controls = squad_batch(self._flat_times, self._flat_values, self._offsets, loop=self.loop,
+                                      controls=True)
+        self._controls = controls
+        self._finish(batch)
+
+    def _key_values(self):
+        return np.ascontiguousarray(self._batch.table[4:8, self._batch.key_column].T)
+
+    @property
+    def controls(self) -> np.ndarray:
+        """The inner control points ``s_i``, shape ``(n, 4)`` or ``(n, tracks, 4)``."""
+        n, tracks = self.times.size, self._offsets.size - 1
+        return self._controls.reshape(tracks, n, 4).transpose(1, 0, 2).reshape((n,) + self._value_shape)
+
+
+class Step(_Curve):
+    """Hold the previous key: ``v(t) = v_j`` for ``t_j <= t < t_{j+1}`` (glTF ``STEP``).
+
+    Parameters
+    ----------
+    times : array_like, shape (n,)
+    values : array_like, shape (n,), (n, k) or (n, tracks, k)
+        Any values (rotations are held as given).
+
+    Examples
+    --------
+    >>> Step([0.0, 1.0], [[0.0], [5.0]])([0.5, 1.0])
+    array([[0.],
+           [5.]])
+    """
+
+    def __init__(self, times, values, where=None):
+        super().__init__(times, values, where)
+        self._finish(step_batch(self._flat_times, self._flat_values, self._offsets))
+
+
+class Linear(_Curve):
+    """Straight lines between vector keys: ``v_j + (t - t_j)(v_{j+1} - v_j)/h_j`` (glTF ``LINEAR``).
+
+    Parameters
+    ----------
+    times : array_like, shape (n,)
+    values : array_like, shape (n,), (n, k) or (n, tracks, k)
+
+    Examples
+    --------
+    >>> Linear([0.0, 2.0], [[0.0, 0.0], [2.0, 4.0]])(0.5)
+    array([0.5, 1. ])
+    """
+
+    def __init__(self, times, values, where=None):
+        super().__init__(times, values, where)
+        self._finish(linear_batch(self._flat_times, self._flat_values, self._offsets))
+
+
+class Cubic(_Curve):
+    """C1 cubic Hermite through vector keys: the vector counterpart of :class:`Squad`.
+
+    Parameters
+    ----------
+    times : array_like, shape (n,)
+    values : array_like, shape (n,), (n, k) or (n, tracks, k)
+    loop : bool
+        The keys are a cycle whose last key repeats the first value.
+
+    Notes
+    -----
+    Tangent rule (per second), the same as squad's angular velocity:
+    interior keys ``m_i = (v_{i+1} - v_{i-1}) / (t_{i+1} - t_{i-1})`` (the chord
+    over the time between the neighbours, which scales correctly for uneven
+    spacing); open ends ``m_0 = (v_1 - v_0)/h_0`` and
+    ``m_{n-1} = (v_{n-1} - v_{n-2})/h_{n-2}``; ``loop=True`` (``n >= 3``) gives
+    both ends ``(v_1 - v_{n-2}) / (h_0 + h_{n-2})``. Each segment is the Hermite
+    cubic of :class:`CubicSpline` with these tangents, so the curve and its
+    time derivative are continuous at every key. In one dimension squad is
+    exactly this cubic.
+
+    Examples
+    --------
+    >>> Cubic([0.0, 1.0, 2.0], [[0.0], [1.0], [2.0]])(0.5)  # a straight line stays one
+    array([0.5])
+    """
+
+    def __init__(self, times, values, loop=False, where=None):
+        super().__init__(times, values, where)
+        self.loop = bool(loop)
+        self._finish(cubic_batch(self._flat_times, self._flat_values, self._offsets, loop=self.loop))
+
+
+class CubicSpline(_Curve):
+    """glTF's ``CUBICSPLINE``: a cubic Hermite with explicit in- and out-tangents.
+
+    Parameters
+    ----------
+    times : array_like, shape (n,)
+    values : array_like, shape (n,), (n, k) or (n, tracks, k)
+        Key values ``v_k``.
+    in_tangents, out_tangents : array_like, same shape as ``values``
+        glTF's ``a_k`` and ``b_k`` (per second).
+    normalize : bool
+        Divide every sampled value by its norm, as the glTF specification
+        requires for rotations (quaternion keys are then validated as such).
+
+    Notes
+    -----
+    On ``[t_k, t_{k+1}]`` with ``t_d = t_{k+1} - t_k`` and ``t = (t_now - t_k)/t_d``:
+    ``p(t) = (2t³-3t²+1) v_k + t_d (t³-2t²+t) b_k + (-2t³+3t²) v_{k+1} + t_d (t³-t²) a_{k+1}``.
+    Clamped outside the keys (to ``v_0`` and ``v_{n-1}``). Quaternion keys keep
+    the signs they were given: the tangents refer to them.
+
+    Examples
+    --------
+    >>> zero = [[0.0], [0.0]]
+    >>> CubicSpline([0.0, 1.0], [[0.0], [1.0]], zero, zero)(0.5)  # smoothstep
+    array([0.5])
+    """
+
+    def __init__(self, times, values, in_tangents, out_tangents, normalize=False, where=None):
+        # Rotations are validated as quaternions but used as given: the tangents refer to them.
+        self._quaternions = bool(normalize)
+        self._normalize_keys = False
+        super().__init__(times, values, where)
+        n, shape = self.times.size, self._value_shape
+        tangents = []
+        for name, array in (("in_tangents", in_tangents), ("out_tangents", out_tangents)):
+            try:
+                array = np.asarray(array, dtype=np.float64)
+            except (TypeError, ValueError) as error:
+                raise InputError(f"expected `{name}` to be numeric, got {error}", where) from None
+            if array.shape != (n,) + shape:
+                raise InputError(f"expected `{name}` to have the shape of `values` {(n,) + shape}, got {array.shape}",
+                                 where)
+            check_finite(array, name, where=where)
+            tracks = self._offsets.size - 1
+            tangents.append(array.reshape(n, tracks, -1).transpose(1, 0, 2).reshape(self._flat_values.shape))
+        self.normalize = bool(normalize)
+        self._finish(hermite_batch(self._flat_times, self._flat_values, tangents[1], tangents[0], self._offsets,
+                                   normalize=self.normalize))
