@@ -1,0 +1,1400 @@
+"""Keyframe reduction with a guaranteed error bound, and compact smooth (CUBICSPLINE) curves.
+
+Resampling makes files big; :func:`reduce_clip` makes them small again
+without visible change. Unlike a per-component tolerance, the bound is stated
+as the *geodesic angle* between the reduced curve, evaluated the way the output
+will be played, and the original curve, evaluated with its own interpolation:
+
+* ``method="slerp"``: the output keys are played with shortest-path slerp
+  (glTF ``LINEAR``), vectors with linear interpolation;
+* ``method="squad"``: the output keys are played with :class:`quatanim.curves.Squad`
+  (vectors with :class:`quatanim.curves.Cubic`), as ``quatanim resample --method
+  squad`` plays a CSV;
+* ``method="cubic"``: glTF ``CUBICSPLINE`` samplers (Hermite in R⁴, normalised
+  for rotations) whose tangents are fitted to the original curve, so a viewer
+  plays a smooth curve from far fewer keys than a ``LINEAR`` bake.
+
+``STEP`` channels stay ``STEP`` (a jump cannot be played by an interpolating
+curve); their held values are reduced under the same bound.
+
+Example: a walk resampled at 60 fps, 2,400 keys per joint ->
+``reduce_clip(clip, np.radians(0.1))`` -> typically 30-150 keys per joint, and
+no frame of it, nor any instant between frames, further than 0.1° from the
+original.
+
+Algorithm
+---------
+Top-down refinement (Douglas-Peucker-like insertion), vectorised across all
+segments of all tracks at once:
+
+1. Every track starts with its first and last key.
+2. Each iteration evaluates every segment still *pending* on its check grid:
+   the :data:`DEFAULTS` ``["samples"]`` sub-samples of each original key
+   interval inside the segment (this includes the original keys) plus
+   ``["segment_samples"]`` evenly spaced points of the segment itself, so even
+   a segment between two adjacent candidates is checked inside. The error at
+   each point is the geodesic angle ``2 atan2(|vec(r* o)|, |w(r* o)|)``
+   between the reference ``r`` and the output ``o`` as played (with the stored
+   values: float32 for glTF, or the decoded integers with ``quantize``).
+3. A segment within tolerance is final. A violating one is split at its worst
+   point, where an *original key* (a candidate) is preferred to a sub-sample:
+   the worst original key when one of them violates the bound, else the worst
+   check point. The new key takes the reference value there (and, for
+   ``cubic``, the reference's one-sided derivatives as in/out tangents, per
+   second, as glTF stores them: at an original ``LINEAR`` key the curve has a
+   corner, and glTF's separate in- and out-tangents keep it).
+4. Repeat until no segment is pending. ``squad`` segments depend on their
+   neighbours' keys (Shoemake's inner control points), so a split also
+   re-opens the two neighbouring segments.
+
+Because an original key that was inserted has the same error in a second run
+as in the first, and is the worst original key of its segment in both, a
+reduced curve reduced again keeps exactly its keys: the operation is
+idempotent (tests check it). A channel whose every check point is within
+tolerance of its first value collapses to one key (two when it spans its
+clip's time range alone, so the clip keeps its duration).
+
+Errors: rotations as angles (radians); translation and scale as the Euclidean
+distance between the reference and output vectors, in the file's units.
+Without ``position_tolerance`` / ``scale_tolerance`` those channels are reduced
+losslessly: only keys that interpolation reproduces to
+:data:`LOSSLESS_TOLERANCE` (relative to the channel's magnitude) are removed.
+
+Distance and hierarchies
+------------------------
+``distance=D`` measures a rotation error as the displacement of a point at
+distance ``D`` from the joint, ``2 D sin(angle / 2)``, and the tolerance ``θ``
+becomes the displacement bound ``T = 2 D sin(θ / 2)`` at the end of every
+chain of the node hierarchy (``D`` beyond the chain's last joint). A rotation
+error ``ε_i`` at joint ``i`` moves the end of a chain ``C`` by at most
+``2 r_iC sin(ε_i / 2)``, with ``r_iC = D +`` the bone lengths from ``i`` to the
+end of ``C`` (whatever the pose, by the triangle inequality); errors along a
+chain add up, so ``C``'s budget is split evenly over its ``n_C`` animated
+rotation joints. Each joint gets the smallest angle its chains allow,
+``ε_i = min_C 2 asin(T / (2 n_C r_iC))``, and then every chain end stays within
+``T`` (the report gives the bound reached, ``chain_error``). Bone lengths are
+the node offsets (the largest key of a translation channel where there is
+one); scale channels are not accounted for. Without a hierarchy (CSV), each
+node is its own chain and the angle bound is the tolerance itself.
+
+Quantisation
+------------
+``quantize="int16"|"int8"`` evaluates the output on the values a viewer decodes
+from normalized SHORT/BYTE rotation outputs (``max(c / 32767, -1)``, then
+normalised) -- rounded as :func:`quatanim.io.gltf.quantize_rotations` rounds
+them -- so the reported maximum error includes the quantisation error and the
+bound still holds. A stored key can be off by up to :func:`quantization_error`
+(0.0035° for int16, 0.9° for int8); a smaller tolerance is refused. CUBICSPLINE
+tangents are clamped to [-1, 1] (normalized integers hold no more) and the
+curve is refined where that matters.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import warnings
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from .errors import InputError, QuatanimWarning
+from .track import Asset, Clip, Track, select_clips
+
+logger = logging.getLogger(__name__)
+
+#: Output interpolations of :func:`reduce_clip`.
+METHODS = ("slerp", "squad", "cubic")
+#: Rotation storage of :func:`reduce_clip` with ``quantize``.
+QUANTIZE = ("int16", "int8")
+#: Reference curves: ``auto`` = each track's own interpolation.
+REFERENCES = ("auto", "slerp", "squad")
+
+#: Defaults, shared with the ``quatanim reduce`` command.
+DEFAULTS: dict[str, Any] = {
+    "method": "slerp",
+    # Check points per original key interval (including the key itself).
+    "samples": 8,
+    # Evenly spaced check points inside every kept segment.
+    "segment_samples": 8,
+    "reference": "auto",
+    "distance": None,
+    "position_tolerance": None,
+    "scale_tolerance": None,
+    "quantize": None,
+}
+
+#: Divisor of the normalized integer encodings.
+QUANTIZE_SCALES = {"int16": 32767.0, "int8": 127.0}
+#: Quantised keys are kept this close to unit length (as :mod:`quatanim.io.gltf` does).
+QUANTIZED_UNIT_TOLERANCE = 0.005
+
+#: Without ``position_tolerance`` / ``scale_tolerance``: error allowed relative to ``1 + max |value|``.
+LOSSLESS_TOLERANCE = 1e-9
+#: Segments shorter than ``MIN_SPLIT * max(1, |t|)`` seconds are not split further
+#: (keeps key times apart in float32; a bound not met then is reported).
+MIN_SPLIT = 1e-5
+#: Step of the finite differences giving tangents, relative to the key interval.
+FD_STEP = 1e-4
+#: Below this angle (radians) slerp weights use linear interpolation.
+SMALL_ANGLE = 1e-6
+
+_STEP, _LINEAR, _CUBIC, _SQUAD = 0, 1, 2, 3
+_CODES = {"STEP": _STEP, "LINEAR": _LINEAR, "CUBICSPLINE": _CUBIC}
+
+
+class ToleranceWarning(QuatanimWarning):
+    """A channel could not be reduced to within the tolerance (the report gives the error reached)."""
+
+
+# ----------------------------------------------------------------------------
+# Kernels, shape (P, k), no loops
+# ----------------------------------------------------------------------------
+
+
+def _norm(v: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.einsum("...i,...i->...", v, v))
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = _norm(v)
+    return v / np.where(n > 0, n, 1.0)[..., None]
+
+
+def _angle(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Rotation angle between unit quaternions ``p`` and ``q`` (q ≡ -q), accurate near 0.
+
+    ``4 atan2(|p - s q|, |p + s q|)`` with ``s = sign(p · q)``: twice the angle
+    between the two points of the 3-sphere, which is the angle of ``p* q``.
+    """
+    s = np.where(np.einsum("...i,...i->...", p, q) < 0, -1.0, 1.0)[..., None]
+    return 4.0 * np.arctan2(_norm(p - s * q), _norm(p + s * q))
+
+
+def _slerp(a: np.ndarray, b: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Shortest-path slerp of unit quaternions ``a``, ``b`` (P, 4) at ``u`` (P,).
+
+    ``(sin((1-u)Ω) a + sin(uΩ) b) / sin Ω`` with ``b`` negated when ``a·b < 0``
+    (as the glTF specification's slerp does), ``Ω = 2 atan2(|a-b|, |a+b|)``;
+    below :data:`SMALL_ANGLE` normalised linear interpolation.
+    """
+    s = np.where(np.einsum("...i,...i->...", a, b) < 0, -1.0, 1.0)[..., None]
+    b = s * b
+    omega = 2.0 * np.arctan2(_norm(a - b), _norm(a + b))
+    small = omega < SMALL_ANGLE
+    sin_omega = np.sin(np.where(small, 1.0, omega))
+    wa = np.where(small, 1.0 - u, np.sin((1.0 - u) * omega) / sin_omega)
+    wb = np.where(small, u, np.sin(u * omega) / sin_omega)
+    return _unit(wa[..., None] * a + wb[..., None] * b)
+
+
+def _hermite(v0, b0, v1, a1, h, s):
+    """glTF CUBICSPLINE: ``(2s³-3s²+1)v0 + (s³-2s²+s)h b0 + (-2s³+3s²)v1 + (s³-s²)h a1``."""
+    s2 = s * s
+    s3 = s2 * s
+    h = h[..., None]
+    return (
+        (2 * s3 - 3 * s2 + 1)[..., None] * v0
+        + (s3 - 2 * s2 + s)[..., None] * h * b0
+        + (-2 * s3 + 3 * s2)[..., None] * v1
+        + (s3 - s2)[..., None] * h * a1
+    )
+
+
+def _segment_ids(counts: np.ndarray) -> np.ndarray:
+    return np.repeat(np.arange(counts.size), counts)
+
+
+def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Concatenation of ``arange(starts[i], starts[i] + counts[i])``."""
+    total = int(counts.sum())
+    if total == 0:
+        return np.zeros(0, dtype=np.int64)
+    offsets = np.cumsum(counts) - counts
+    return np.arange(total) - np.repeat(offsets - starts, counts)
+
+
+def _flat_unflip(values: np.ndarray, track: np.ndarray) -> np.ndarray:
+    """Hemisphere-consistent signs along each track of a flat (n, 4) array."""
+    if values.shape[0] < 2:
+        return values
+    dots = np.einsum("ij,ij->i", values[1:], values[:-1])
+    signs = np.ones(values.shape[0])
+    signs[1:] = np.where(dots < 0, -1.0, 1.0)
+    first = np.ones(values.shape[0], dtype=bool)
+    first[1:] = track[1:] != track[:-1]
+    signs[first] = 1.0
+    prefix = np.cumprod(signs)
+    starts = np.maximum.accumulate(np.where(first, np.arange(values.shape[0]), 0))
+    return values * (prefix * prefix[starts])[:, None]
+
+
+# ----------------------------------------------------------------------------
+# Storage: what a viewer decodes
+# ----------------------------------------------------------------------------
+
+
+def quantization_error(quantize: str | None) -> float:
+    """Largest rotation angle (radians) between a unit quaternion and its stored form.
+
+    A normalized integer encoding with divisor ``s`` moves each component by at
+    most ``1/(2s)``, so the 4-vector by at most ``1/s``, and the rotation by at
+    most ``2 asin(1/s)``: 6.1e-5 rad (0.0035°) for int16, 0.0157 rad (0.90°)
+    for int8. ``None`` (float32) gives 0 here (about 1e-7 rad in fact).
+    """
+    if quantize is None:
+        return 0.0
+    return 2.0 * math.asin(1.0 / QUANTIZE_SCALES[quantize])
+
+
+def quantized_rotations(quats, quantize: str) -> np.ndarray:
+    """The quaternions a viewer decodes from ``quats`` stored as normalized ``quantize`` integers.
+
+    Each key is rounded (floor or ceil per component) to the integer vector
+    nearest to it among those whose decoded length is within
+    :data:`QUANTIZED_UNIT_TOLERANCE` of 1 (plain rounding when none is), as
+    :func:`quatanim.io.gltf.quantize_rotations` stores it, and decoded as the
+    glTF specification says, ``max(c / 32767, -1)`` (int16) or ``max(c / 127, -1)``.
+
+    Parameters
+    ----------
+    quats : array_like, shape (n, 4)
+    quantize : {"int16", "int8"}
+
+    Returns
+    -------
+    ndarray, shape (n, 4)
+        Not normalised (a viewer normalises).
+    """
+    scale = QUANTIZE_SCALES[quantize]
+    quats = np.asarray(quats, dtype=np.float64).reshape(-1, 4)
+    scaled = np.clip(quats, -1.0, 1.0) * scale
+    corners = (np.arange(16)[:, None] >> np.arange(4)[None, :]) & 1
+    candidates = np.clip(np.floor(scaled)[:, None, :] + corners[None], -scale, scale)
+    decoded = candidates / scale
+    error = np.sum((decoded - quats[:, None, :]) ** 2, axis=-1)
+    off_unit = np.abs(np.sqrt(np.sum(decoded**2, axis=-1)) - 1.0) > QUANTIZED_UNIT_TOLERANCE
+    choice = np.argmin(np.where(off_unit, np.inf, error), axis=1)
+    chosen = candidates[np.arange(quats.shape[0]), choice]
+    chosen = np.where(np.all(off_unit, axis=1)[:, None], np.round(scaled), chosen)
+    return np.maximum(chosen / scale, -1.0)
+
+
+def _quantized_tangents(tangents: np.ndarray, quantize: str) -> np.ndarray:
+    """Tangents clamped to [-1, 1], rounded to normalized integers and decoded."""
+    scale = QUANTIZE_SCALES[quantize]
+    return np.maximum(np.round(np.clip(tangents, -1.0, 1.0) * scale) / scale, -1.0)
+
+
+@dataclass(frozen=True)
+class _Storage:
+    """How the output stores values: exactly (CSV), float32 (glTF) or quantised rotations."""
+
+    float32: bool = False
+    quantize: str | None = None
+
+    def values(self, values: np.ndarray, rotation: bool) -> np.ndarray:
+        if rotation and self.quantize:
+            return quantized_rotations(values, self.quantize)
+        if self.float32:
+            return values.astype(np.float32).astype(np.float64)
+        return values
+
+    def tangents(self, tangents: np.ndarray, rotation: bool) -> np.ndarray:
+        if rotation and self.quantize:
+            return _quantized_tangents(tangents, self.quantize)
+        if self.float32:
+            return tangents.astype(np.float32).astype(np.float64)
+        return tangents
+
+    def clamp(self, tangents: np.ndarray, rotation: bool) -> np.ndarray:
+        """Tangents as they are written (clamped to what the encoding holds)."""
+        if rotation and self.quantize:
+            return np.clip(tangents, -1.0, 1.0)
+        return tangents
+
+
+# ----------------------------------------------------------------------------
+# Reference curves of many tracks in flat arrays
+# ----------------------------------------------------------------------------
+
+
+class _Flat:
+    """Key times and values of many tracks in one set of arrays, track-major and time-sorted.
+
+    ``global = time + shift[track]`` is strictly increasing over the whole array
+    (tracks laid end to end, one second apart), so a single ``searchsorted``
+    finds the key interval of any ``(track, time)`` pair.
+    """
+
+    def __init__(self, times: list[np.ndarray], rotation: bool):
+        counts = np.array([t.size for t in times], dtype=np.int64)
+        self.rotation = rotation
+        self.count = counts
+        self.stop = np.cumsum(counts)
+        self.start = self.stop - counts
+        self.track = _segment_ids(counts)
+        self.times = np.concatenate(times) if times else np.zeros(0)
+        first = self.times[self.start] if times else np.zeros(0)
+        spans = self.times[self.stop - 1] - first if times else np.zeros(0)
+        base = np.concatenate(([0.0], np.cumsum(spans + 1.0)[:-1])) if times else np.zeros(0)
+        self.shift = base - first
+        self.gtimes = self.times + self.shift[self.track]
+
+    def locate(self, track: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Global index of the first key of the interval holding ``t`` (clipped to the track)."""
+        j = np.searchsorted(self.gtimes, t + self.shift[track], side="right") - 1
+        return np.clip(j, self.start[track], np.maximum(self.stop[track] - 2, self.start[track]))
+
+
+class _Reference(_Flat):
+    """The original curves: each track evaluated with its interpolation code."""
+
+    def __init__(self, tracks: Sequence[Track], codes: Sequence[int], rotation: bool, loop: bool = False):
+        super().__init__([t.times for t in tracks], rotation)
+        width = tracks[0].values.shape[1]
+        self.codes = np.asarray(codes, dtype=np.int64)
+        values = np.concatenate([t.values for t in tracks]).astype(np.float64)
+        self.in_tangents = np.concatenate([t.in_tangents if c == _CUBIC else np.zeros_like(t.values)
+                                           for t, c in zip(tracks, codes)])
+        self.out_tangents = np.concatenate([t.out_tangents if c == _CUBIC else np.zeros_like(t.values)
+                                            for t, c in zip(tracks, codes)])
+        if rotation:
+            # LINEAR / STEP / squad keys are played with shortest paths; make that explicit. CUBICSPLINE
+            # keys are a curve in R^4 exactly as stored (a viewer does not flip them).
+            cubic = (self.codes == _CUBIC)[self.track]
+            values = np.where(cubic[:, None], values, _flat_unflip(_unit(values), self.track))
+        self.values = values
+        self.width = width
+        self.squad_controls = None
+        if np.any(self.codes == _SQUAD):
+            self.squad_controls = _squad_controls(self, tracks, loop)
+
+    def evaluate(self, j: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Values at times ``t`` (P,) on intervals ``j`` (P,) (formula extended slightly outside)."""
+        j = np.asarray(j)
+        single = self.count[self.track[j]] == 1
+        j1 = np.where(single, j, j + 1)
+        t0 = self.times[j]
+        h = np.where(single, 1.0, self.times[j1] - t0)
+        u = (t - t0) / h
+        code = self.codes[self.track[j]]
+        out = np.empty((j.size, self.width))
+        for c in np.unique(code):
+            m = code == c
+            jj, jj1, uu = j[m], j1[m], u[m]
+            v0, v1 = self.values[jj], self.values[jj1]
+            if c == _STEP:
+                out[m] = np.where((uu >= 1.0)[:, None], v1, v0)
+            elif c == _LINEAR:
+                out[m] = _slerp(v0, v1, uu) if self.rotation else v0 + uu[:, None] * (v1 - v0)
+            elif c == _CUBIC:
+                p = _hermite(v0, self.out_tangents[jj], v1, self.in_tangents[jj1], h[m], uu)
+                out[m] = _unit(p) if self.rotation else p
+            else:
+                out[m] = _squad_evaluate(self, jj, jj1, uu)
+        out[single] = self.values[j[single]]
+        return out
+
+    def derivative(self, j: np.ndarray, t: np.ndarray, side: np.ndarray) -> np.ndarray:
+        """d/dt of the curve on interval ``j`` at ``t``: ``side`` -1 left, +1 right, 0 central.
+
+        Second-order finite differences with a step of :data:`FD_STEP` times the
+        interval, on the interval's own formula (so a corner at a key gives its
+        one-sided derivatives). Zero for single-key tracks.
+        """
+        single = self.count[self.track[j]] == 1
+        h = np.where(single, 1.0, self.times[np.where(single, j, j + 1)] - self.times[j])
+        delta = FD_STEP * h
+        f0 = self.evaluate(j, t)
+        fp = self.evaluate(j, t + delta)
+        fm = self.evaluate(j, t - delta)
+        fpp = self.evaluate(j, t + 2 * delta)
+        fmm = self.evaluate(j, t - 2 * delta)
+        if self.rotation:  # the same rotation may come out with either sign only at the far side of a 180° flip
+            align = lambda f: f * np.where(np.einsum("ij,ij->i", f, f0) < 0, -1.0, 1.0)[:, None]
+            fp, fm, fpp, fmm = align(fp), align(fm), align(fpp), align(fmm)
+        d = delta[:, None]
+        central = (fp - fm) / (2 * d)
+        right = (-3 * f0 + 4 * fp - fpp) / (2 * d)
+        left = (3 * f0 - 4 * fm + fmm) / (2 * d)
+        side = side[:, None]
+        out = np.where(side < 0, left, np.where(side > 0, right, central))
+        out[single] = 0.0
+        return out
+
+
+# ----------------------------------------------------------------------------
+# Squad: Shoemake's curve (quatanim.curves) and its C1 vector counterpart
+# ----------------------------------------------------------------------------
+
+
+def _offsets(track: np.ndarray) -> np.ndarray:
+    """Offsets ``(T + 1,)`` of the non-empty runs of a sorted ``track`` array."""
+    starts = np.flatnonzero(np.concatenate(([True], track[1:] != track[:-1]))) if track.size else np.zeros(0, int)
+    return np.concatenate((starts, [track.size])).astype(np.int64)
+
+
+def _cubic_tangents(times: np.ndarray, values: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """Per-second tangents of :class:`quatanim.curves.Cubic` (open ends) for flat tracks.
+
+    ``m_i = (v_{i+1} - v_{i-1}) / (t_{i+1} - t_{i-1})`` inside, one-sided at the
+    ends, zero for a single key (the rule of :class:`~quatanim.curves.Cubic`).
+    """
+    n = times.size
+    index = np.arange(n)
+    first = np.zeros(n, dtype=bool)
+    first[offsets[:-1]] = True
+    last = np.zeros(n, dtype=bool)
+    last[offsets[1:] - 1] = True
+    nxt = np.where(last, index, index + 1)
+    prev = np.where(first, index, index - 1)
+    span = times[nxt] - times[prev]
+    span[span == 0] = 1.0
+    return (values[nxt] - values[prev]) / span[:, None]
+
+
+def _squad_table(times: np.ndarray, values: np.ndarray, offsets: np.ndarray, rotation: bool, loop: bool = False):
+    """Squad inner control points ``s_i`` (rotations) or Cubic tangents (vectors), ``(N, k)``."""
+    if rotation:
+        from .curves import squad_batch
+
+        return squad_batch(times, values, offsets, loop=loop, controls=True)[1]
+    return _cubic_tangents(times, values, offsets)
+
+
+def _squad_segment(a, b, pa, pb, h, u, rotation: bool) -> np.ndarray:
+    """One squad (rotations) or C1 Hermite (vectors) segment, element-wise."""
+    if rotation:
+        from .curves import squad
+
+        return squad(u, a, pa, pb, b)
+    return _hermite(a, pa, b, pb, h, u)
+
+
+def _squad_controls(flat: "_Reference", tracks, loop):
+    return _squad_table(flat.times, flat.values, _offsets(flat.track), flat.rotation, loop)
+
+
+def _squad_evaluate(flat: "_Reference", j, j1, u):
+    h = flat.times[j1] - flat.times[j]
+    c = flat.squad_controls
+    return _squad_segment(flat.values[j], flat.values[j1], c[j], c[j1], h, u, flat.rotation)
+
+
+def _squad_play(refiner: "_Refiner", keys: "_Keys", ia, ib, u):
+    values = _unit(keys.stored) if refiner.rotation else keys.stored
+    if refiner.rotation:
+        values = _flat_unflip(values, keys.track)
+    controls = _squad_table(keys.time, values, _offsets(keys.track), refiner.rotation)
+    h = keys.time[ib] - keys.time[ia]
+    return _squad_segment(values[ia], values[ib], controls[ia], controls[ib], h, u, refiner.rotation)
+
+
+# ----------------------------------------------------------------------------
+# The refinement
+# ----------------------------------------------------------------------------
+
+
+@dataclass
+class _Result:
+    """Per track: reduced keys and the error reached."""
+
+    times: list[np.ndarray]
+    values: list[np.ndarray]
+    in_tangents: list[np.ndarray | None]
+    out_tangents: list[np.ndarray | None]
+    max_error: np.ndarray
+    mean_error: np.ndarray
+    constant: np.ndarray
+    unmet: np.ndarray
+
+
+class _Keys:
+    """The kept keys of all tracks of one refinement, flat, sorted by (track, time)."""
+
+    FIELDS = ("track", "time", "pos", "on_grid", "raw", "stored", "tin", "tout", "sin", "sout", "done", "max", "mean")
+
+    def __init__(self, **arrays):
+        for name in self.FIELDS:
+            setattr(self, name, arrays[name])
+
+    def insert(self, at: np.ndarray, other: "_Keys") -> None:
+        for name in self.FIELDS:
+            setattr(self, name, np.insert(getattr(self, name), at, getattr(other, name), axis=0))
+
+    @classmethod
+    def concatenate(cls, parts: list["_Keys"]) -> "_Keys":
+        return cls(**{name: np.concatenate([getattr(p, name) for p in parts]) for name in cls.FIELDS})
+
+    def take(self, order: np.ndarray) -> "_Keys":
+        return _Keys(**{name: getattr(self, name)[order] for name in self.FIELDS})
+
+
+class _Refiner:
+    """Top-down refinement of many tracks of one kind (rotation or vector) and one output mode."""
+
+    def __init__(self, reference: _Reference, mode: str, tolerance: np.ndarray, storage: _Storage,
+                 samples: int, segment_samples: int, knots: list[np.ndarray] | None = None):
+        self.ref = reference
+        self.mode = mode
+        self.rotation = reference.rotation
+        self.tol = np.asarray(tolerance, dtype=np.float64)
+        self.storage = storage
+        if mode == "step":  # piecewise constant against piecewise constant: the keys are exact checks
+            samples, segment_samples = 1, 0
+        self.samples = max(int(samples), 1)
+        self.segment_samples = max(int(segment_samples), 0)
+        knots = knots if knots is not None else [reference.times[a:b] for a, b in zip(reference.start, reference.stop)]
+        self.knots = _Flat(knots, reference.rotation)
+        self._grid()
+
+    # -- the fixed grid of candidates and sub-samples ----------------------------------------
+
+    def _grid(self) -> None:
+        k = self.knots
+        last = np.zeros(k.times.size, dtype=bool)
+        last[k.stop - 1] = True
+        per = np.where(last, 1, self.samples)
+        owner = np.repeat(np.arange(k.times.size), per)
+        m = np.arange(owner.size) - np.repeat(np.cumsum(per) - per, per)
+        nxt = np.minimum(np.arange(k.times.size) + 1, k.times.size - 1)
+        h = np.where(last, 0.0, k.times[nxt] - k.times)
+        times = k.times[owner] + (m / self.samples) * h[owner]
+        times[m == 0] = k.times[owner[m == 0]]
+        self.S_track = k.track[owner]
+        self.S_time = times
+        self.S_knot = m == 0
+        self.S_j = self.ref.locate(self.S_track, times)
+        self.S_ref = self.ref.evaluate(self.S_j, times)
+        self.S_global = times + self.ref.shift[self.S_track]
+        counts = np.bincount(self.S_track, minlength=k.count.size)
+        self.S_stop = np.cumsum(counts)
+        self.S_start = self.S_stop - counts
+        # At an interior original key the curve may have a corner: tangents are one-sided there.
+        self.S_corner = (times == self.ref.times[self.S_j]) & (self.S_j > self.ref.start[self.S_track])
+
+    # -- keys --------------------------------------------------------------------------------
+
+    def _stored(self, values):
+        return self.storage.values(values, self.rotation)
+
+    def _new_keys(self, track: np.ndarray, time: np.ndarray, source: np.ndarray) -> _Keys:
+        """Keys at ``time`` on ``track``; ``source`` = grid index of each, or -1 for other times."""
+        on = source >= 0
+        src = np.where(on, source, 0)
+        pos = np.where(on, src, np.searchsorted(self.S_global, time + self.ref.shift[track], side="left"))
+        j = np.where(on, self.S_j[src], self.ref.locate(track, time))
+        raw = self.S_ref[src].copy()
+        off = ~on
+        if off.any():
+            raw[off] = self.ref.evaluate(j[off], time[off])
+        if self.rotation:
+            raw = _unit(raw)
+        n = time.size
+        zeros = np.zeros_like(raw)
+        tin = tout = zeros
+        if self.mode == "cubic":
+            first = time <= self.ref.times[self.ref.start[track]]
+            end = time >= self.ref.times[self.ref.stop[track] - 1]
+            corner = on & self.S_corner[src] & ~first & ~end
+            side_in = np.where(first, 1, np.where(end | corner, -1, 0))
+            side_out = np.where(end, -1, np.where(first | corner, 1, 0))
+            j_in = np.where(corner, j - 1, j)
+            tin = self.ref.derivative(j_in, time, side_in)
+            tout = self.ref.derivative(j, time, side_out)
+            if self.rotation:  # tangent to the sphere at the key (the value is unit)
+                tin = tin - raw * np.einsum("ij,ij->i", tin, raw)[:, None]
+                tout = tout - raw * np.einsum("ij,ij->i", tout, raw)[:, None]
+            tin = self.storage.clamp(tin, self.rotation)
+            tout = self.storage.clamp(tout, self.rotation)
+        stored = self._stored(raw)
+        return _Keys(
+            track=track, time=time, pos=pos, on_grid=on, raw=raw, stored=stored, tin=tin, tout=tout,
+            sin=self.storage.tangents(tin, self.rotation), sout=self.storage.tangents(tout, self.rotation),
+            done=np.zeros(n, dtype=bool), max=np.zeros(n), mean=np.zeros(n),
+        )
+
+    # -- errors --------------------------------------------------------------------------------
+
+    def _error(self, reference: np.ndarray, output: np.ndarray) -> np.ndarray:
+        if self.rotation:
+            return _angle(_unit(reference), output)
+        return _norm(reference - output)
+
+    def _play(self, keys: _Keys, a: np.ndarray, seg: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """The output curve of segments ``a -> a+1`` (per point: ``seg`` into ``a``) at ``t``."""
+        ia = a[seg]
+        ib = ia + 1
+        t0 = keys.time[ia]
+        h = keys.time[ib] - t0
+        u = (t - t0) / h
+        va, vb = keys.stored[ia], keys.stored[ib]
+        if self.mode == "step":
+            return _unit(va) if self.rotation else va
+        if self.mode == "slerp":
+            return _slerp(_unit(va), _unit(vb), u) if self.rotation else va + u[:, None] * (vb - va)
+        if self.mode == "cubic":
+            p = _hermite(va, keys.sout[ia], vb, keys.sin[ib], h, u)
+            return _unit(p) if self.rotation else p
+        return _squad_play(self, keys, ia, ib, u)
+
+    # -- the loop ------------------------------------------------------------------------------
+
+    def run(self, required: list[np.ndarray | None] | None = None) -> _Result:
+        """Refine every track; ``required[i]`` are key times track ``i`` must start from (then not collapsed)."""
+        ntracks = self.knots.count.size
+        first = self.S_start
+        final = self.S_stop - 1
+        required = list(required) if required is not None else [None] * ntracks
+        free = np.array([r is None for r in required], dtype=bool)
+        # Constant channels: every grid value within tolerance of the first one.
+        held = self._stored(self.S_ref[first])
+        if self.rotation:
+            held = _unit(held)
+        e = self._error(self.S_ref, held[self.S_track])
+        const_max = np.maximum.reduceat(e, self.S_start)
+        const_mean = np.add.reduceat(e, self.S_start) / np.maximum(self.S_stop - self.S_start, 1)
+        constant = (const_max <= self.tol) & free
+        starts = []
+        for i in range(ntracks):  # initial key times per track (two, or the required ones)
+            if constant[i]:
+                starts.append(np.zeros(0))
+            elif required[i] is not None:
+                starts.append(np.asarray(required[i], dtype=np.float64))
+            else:
+                starts.append(np.unique(self.S_time[[first[i], final[i]]]))
+        keys = self._required_keys(starts)
+        keys.done[self._last_of_track(keys)] = True
+
+        iterations = 0
+        while True:
+            a = np.flatnonzero(~keys.done)
+            if a.size == 0:
+                break
+            iterations += 1
+            self._iterate(keys, a)
+        logger.debug("reduced %d tracks in %d iterations", ntracks, iterations)
+        return self._collect(keys, constant, const_max, const_mean)
+
+    @staticmethod
+    def _last_of_track(keys: _Keys) -> np.ndarray:
+        last = np.ones(keys.track.size, dtype=bool)
+        last[:-1] = keys.track[1:] != keys.track[:-1]
+        return last
+
+    def _required_keys(self, required: list[np.ndarray]) -> _Keys:
+        counts = np.array([r.size for r in required])
+        track = _segment_ids(counts)
+        time = np.concatenate(required)
+        g = time + self.ref.shift[track]
+        pos = np.searchsorted(self.S_global, g, side="left")
+        pos_c = np.minimum(pos, self.S_time.size - 1)
+        on = (self.S_global[pos_c] == g) & (self.S_track[pos_c] == track)
+        return self._new_keys(track, time, np.where(on, pos_c, -1))
+
+    def _iterate(self, keys: _Keys, a: np.ndarray) -> None:
+        b = a + 1
+        nseg = a.size
+        ta, tb = keys.time[a], keys.time[b]
+        h = tb - ta
+        track = keys.track[a]
+        # Grid points strictly inside each segment (grouped by segment, in time order).
+        lo = keys.pos[a] + keys.on_grid[a]
+        hi = keys.pos[b]
+        counts = np.maximum(hi - lo, 0)
+        grid = _ranges(lo, counts)
+        seg_g = _segment_ids(counts)
+        # Evenly spaced points of each segment.
+        m = self.segment_samples
+        seg_u = np.repeat(np.arange(nseg), m)
+        frac = np.tile(np.arange(1, m + 1) / (m + 1), nseg)
+        t_u = ta[seg_u] + frac * h[seg_u]
+        j_u = self.ref.locate(track[seg_u], t_u)
+        ref_u = self.ref.evaluate(j_u, t_u) if t_u.size else np.zeros((0, self.ref.width))
+
+        seg = np.concatenate([seg_g, seg_u])
+        t = np.concatenate([self.S_time[grid], t_u])
+        reference = np.concatenate([self.S_ref[grid], ref_u]) if t.size else np.zeros((0, self.ref.width))
+        source = np.concatenate([grid, np.full(t_u.size, -1)])
+        knot = np.concatenate([self.S_knot[grid], np.zeros(t_u.size, dtype=bool)])
+
+        error = self._error(reference, self._play(keys, a, seg, t)) if t.size else np.zeros(0)
+        tol = self.tol[track]
+        worst = np.full(nseg, 0.0)
+        np.maximum.at(worst, seg, error)
+        total = np.bincount(seg, weights=error, minlength=nseg)
+        number = np.bincount(seg, minlength=nseg)
+        mean = np.where(number > 0, total / np.maximum(number, 1), 0.0)
+
+        # Split point: the worst violating candidate (original key), else the worst violating point.
+        over = error > tol[seg]
+        priority = np.where(over, np.where(knot, 2.0, 1.0), 0.0)
+        score = priority * (1.0 + (error.max() if error.size else 0.0)) + error
+        best = np.full(nseg, -1.0)
+        np.maximum.at(best, seg, score)
+        hit = np.flatnonzero(score == best[seg])
+        pick = np.full(nseg, t.size)
+        np.minimum.at(pick, seg[hit], hit)
+
+        splittable = h > MIN_SPLIT * np.maximum(1.0, np.abs(tb))
+        violate = (worst > tol) & splittable & (pick < t.size)
+        passed = ~violate
+        keys.done[a[passed]] = True
+        keys.max[a[passed]] = worst[passed]
+        keys.mean[a[passed]] = mean[passed]
+        if not violate.any():
+            return
+        chosen = pick[violate]
+        new = self._new_keys(track[violate], t[chosen], source[chosen])
+        at = b[violate]
+        if self.mode == "squad":  # neighbours' inner control points change: re-check them
+            before = a[violate] - 1
+            before = before[(before >= 0) & (keys.track[np.maximum(before, 0)] == track[violate])]
+            keys.done[before] = False
+            after = b[violate]
+            keys.done[after[~self._last_of_track(keys)[after]]] = False
+        keys.insert(at, new)
+
+    def _collect(self, keys: _Keys, constant, const_max, const_mean) -> _Result:
+        ntracks = self.knots.count.size
+        counts = np.bincount(keys.track, minlength=ntracks)
+        stop = np.cumsum(counts)
+        start = stop - counts
+        seg_h = np.zeros(keys.time.size)
+        inside = ~self._last_of_track(keys)
+        seg_h[:-1] = np.where(inside[:-1], keys.time[1:] - keys.time[:-1], 0.0)
+        max_error = const_max.copy()
+        mean_error = const_mean.copy()
+        present = counts > 0
+        if keys.time.size:
+            max_error[present] = np.maximum.reduceat(np.where(inside, keys.max, 0.0), start[present])
+            weighted = np.add.reduceat(keys.mean * seg_h, start[present])
+            span = np.add.reduceat(seg_h, start[present])
+            mean_error[present] = np.where(span > 0, weighted / np.where(span > 0, span, 1.0), 0.0)
+        raw = keys.raw
+        if self.rotation and self.mode != "cubic":
+            raw = _flat_unflip(raw, keys.track)
+        cubic = self.mode == "cubic"
+        times, values, tins, touts = [], [], [], []
+        for i in range(ntracks):  # building the output tracks (one array slice each)
+            if constant[i]:
+                s0, s1 = self.S_start[i], self.S_stop[i] - 1
+                value = _unit(self.S_ref[s0]) if self.rotation else self.S_ref[s0]
+                if self.S_time[s1] > self.S_time[s0]:
+                    times.append(np.array([self.S_time[s0], self.S_time[s1]]))
+                    values.append(np.stack([value, value]))
+                else:
+                    times.append(self.S_time[s0:s0 + 1].copy())
+                    values.append(value[None, :].copy())
+                zeros = np.zeros_like(values[-1])
+                tins.append(zeros if cubic else None)
+                touts.append(zeros.copy() if cubic else None)
+                continue
+            sl = slice(start[i], stop[i])
+            times.append(keys.time[sl].copy())
+            values.append(raw[sl].copy())
+            tins.append(keys.tin[sl].copy() if cubic else None)
+            touts.append(keys.tout[sl].copy() if cubic else None)
+        unmet = max_error > self.tol * (1.0 + 1e-12)
+        return _Result(times, values, tins, touts, max_error, mean_error, constant, unmet)
+
+
+# ----------------------------------------------------------------------------
+# Reports
+# ----------------------------------------------------------------------------
+
+
+@dataclass
+class ChannelReport:
+    """Keys and error of one reduced channel.
+
+    Errors are radians for rotations and file units for translation and scale.
+    ``tolerance`` is the bound applied to this channel (for rotations with a
+    ``distance`` and a hierarchy, the joint's share of the chain budget).
+    ``lever`` is the distance from the joint to the farthest chain end used to
+    turn its angle into a displacement (``distance`` plus bone lengths).
+    """
+
+    clip: str
+    target: str
+    path: str
+    interpolation: str
+    keys_before: int
+    keys_after: int
+    max_error: float
+    mean_error: float
+    tolerance: float
+    reduced: bool = True
+    lever: float | None = None
+
+    @property
+    def within_tolerance(self) -> bool:
+        return not self.reduced or self.max_error <= self.tolerance * (1.0 + 1e-9)
+
+    @property
+    def displacement(self) -> float | None:
+        """``2 lever sin(max_error / 2)`` for rotations with a distance."""
+        if self.lever is None or self.path != "rotation":
+            return None
+        return 2.0 * self.lever * math.sin(self.max_error / 2.0)
+
+    def to_dict(self) -> dict:
+        data = {
+            "clip": self.clip, "node": self.target, "path": self.path, "interpolation": self.interpolation,
+            "keys_before": self.keys_before, "keys_after": self.keys_after, "reduced": self.reduced,
+            "max_error": self.max_error, "mean_error": self.mean_error, "tolerance": self.tolerance,
+            "within_tolerance": self.within_tolerance,
+        }
+        if self.path == "rotation":
+            data["unit"] = "rad"
+            data["max_error_deg"] = math.degrees(self.max_error)
+            data["mean_error_deg"] = math.degrees(self.mean_error)
+            data["tolerance_deg"] = math.degrees(self.tolerance)
+        else:
+            data["unit"] = "file units"
+        if self.lever is not None and self.path == "rotation":
+            data["lever"] = self.lever
+            data["displacement"] = self.displacement
+        return data
+
+
+@dataclass
+class ReduceReport:
+    """What :func:`reduce_clip` / :func:`reduce_asset` / :func:`bake_cubic` did, per channel.
+
+    Attributes
+    ----------
+    channels : list of ChannelReport
+    settings : dict
+        ``tolerance`` (radians), ``method``, ``distance``, ``position_tolerance``,
+        ``scale_tolerance``, ``quantize``, ``reference``.
+    chain_error : float or None
+        With ``distance``: the largest bound on the displacement of a chain end,
+        ``max_C Σ_i 2 r_iC sin(ε_i / 2)`` over the chains, from the errors reached.
+    displacement_tolerance : float or None
+        With ``distance``: ``2 D sin(tolerance / 2)``.
+    seconds : float
+        Time taken.
+    """
+
+    channels: list[ChannelReport]
+    settings: dict
+    chain_error: float | None = None
+    displacement_tolerance: float | None = None
+    seconds: float = 0.0
+
+    @property
+    def keys_before(self) -> int:
+        return sum(c.keys_before for c in self.channels)
+
+    @property
+    def keys_after(self) -> int:
+        return sum(c.keys_after for c in self.channels)
+
+    def max_error(self, path: str = "rotation") -> float:
+        """Largest error over the channels of ``path`` (0 when there are none)."""
+        return max((c.max_error for c in self.channels if c.path == path), default=0.0)
+
+    def mean_error(self, path: str = "rotation") -> float:
+        """Mean error over the channels of ``path``, weighted by their key counts before."""
+        chosen = [c for c in self.channels if c.path == path and c.reduced]
+        weight = sum(c.keys_before for c in chosen)
+        return sum(c.mean_error * c.keys_before for c in chosen) / weight if weight else 0.0
+
+    @property
+    def within_tolerance(self) -> bool:
+        return all(c.within_tolerance for c in self.channels)
+
+    def to_dict(self) -> dict:
+        settings = dict(self.settings)
+        settings["tolerance_deg"] = math.degrees(settings["tolerance"])
+        data = {
+            "settings": settings,
+            "keys_before": self.keys_before,
+            "keys_after": self.keys_after,
+            "max_error": {path: self.max_error(path) for path in ("rotation", "translation", "scale")
+                          if any(c.path == path for c in self.channels)},
+            "mean_error": {path: self.mean_error(path) for path in ("rotation", "translation", "scale")
+                           if any(c.path == path for c in self.channels)},
+            "within_tolerance": self.within_tolerance,
+            "seconds": self.seconds,
+            "channels": [c.to_dict() for c in self.channels],
+        }
+        if "rotation" in data["max_error"]:
+            data["max_error_deg"] = math.degrees(data["max_error"]["rotation"])
+        if self.chain_error is not None:
+            data["chain_error"] = self.chain_error
+            data["displacement_tolerance"] = self.displacement_tolerance
+        return data
+
+    def summary(self) -> str:
+        """A plain-text table: keys before/after and errors per channel, then totals."""
+        s = self.settings
+        lines = []
+        rows = [("clip", "node", "channel", "keys", "kept", "max error", "mean error")]
+        for c in self.channels:
+            if c.path == "rotation":
+                err = (f"{math.degrees(c.max_error):.4g}°", f"{math.degrees(c.mean_error):.4g}°")
+            else:
+                err = (f"{c.max_error:.4g}", f"{c.mean_error:.4g}")
+            kept = str(c.keys_after) if c.reduced else f"{c.keys_after} (kept)"
+            rows.append((c.clip, c.target, f"{c.path} {c.interpolation}", str(c.keys_before), kept) + err)
+        widths = [max(len(r[k]) for r in rows) for k in range(len(rows[0]))]
+        for r in rows:
+            lines.append("  ".join(cell.ljust(w) if k < 3 else cell.rjust(w) for k, (cell, w) in
+                                   enumerate(zip(r, widths))).rstrip())
+        before, after = self.keys_before, self.keys_after
+        saved = 100.0 * (1.0 - after / before) if before else 0.0
+        total = (f"{before} -> {after} keys ({saved:.1f}% fewer); method {s['method']}, "
+                 f"tolerance {math.degrees(s['tolerance']):.4g}°")
+        if any(c.path == "rotation" for c in self.channels):
+            total += (f"; rotation max {math.degrees(self.max_error()):.4g}°, "
+                      f"mean {math.degrees(self.mean_error()):.4g}°")
+        if s.get("quantize"):
+            total += f" (including {s['quantize']} quantisation)"
+        if self.chain_error is not None:
+            total += (f"; chain ends moved at most {self.chain_error:.4g} "
+                      f"(bound {self.displacement_tolerance:.4g} at distance {s['distance']:.4g})")
+        lines.append(total)
+        lines.append(f"{self.seconds:.2f} s")
+        return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------
+# Skeletons and the per-joint share of a chain's budget
+# ----------------------------------------------------------------------------
+
+
+@dataclass
+class Skeleton:
+    """A node hierarchy: ``names``, ``parents`` (index, -1 for roots), ``offsets`` (J, 3).
+
+    ``ends`` adds, per joint index, the length of a segment beyond it that ends a
+    chain (a BVH ``End Site``).
+    """
+
+    names: list[str]
+    parents: list[int]
+    offsets: np.ndarray
+    ends: dict[int, float] = field(default_factory=dict)
+
+
+def skeleton_of(asset: Asset) -> Skeleton | None:
+    """The node hierarchy of ``asset`` (glTF nodes, a BVH skeleton), or None (CSV: no hierarchy)."""
+    source = asset.source
+    if source is None:
+        return None
+    document = getattr(source, "json", None)
+    if isinstance(document, dict):  # glTF: nodes with children, rest translations (or matrices)
+        nodes = document.get("nodes") or []
+        names = list(getattr(source, "node_names", None) or [f"node{i}" for i in range(len(nodes))])
+        parents = [-1] * len(nodes)
+        offsets = np.zeros((len(nodes), 3))
+        for i, node in enumerate(nodes):
+            if not isinstance(node, dict):
+                continue
+            for child in node.get("children") or []:
+                if isinstance(child, int) and 0 <= child < len(nodes) and child != i:
+                    parents[child] = i
+            if isinstance(node.get("translation"), list) and len(node["translation"]) == 3:
+                offsets[i] = node["translation"]
+            elif isinstance(node.get("matrix"), list) and len(node["matrix"]) == 16:
+                offsets[i] = node["matrix"][12:15]  # column-major: the 4th column
+        return Skeleton(names, parents, offsets)
+    names = getattr(source, "names", None)
+    parents = getattr(source, "parents", None)
+    offsets = getattr(source, "offsets", None)
+    if names is None or parents is None or offsets is None:
+        return None
+    ends = {int(k): float(np.linalg.norm(v)) for k, v in (getattr(source, "end_sites", None) or {}).items()}
+    return Skeleton(list(names), [int(p) for p in parents], np.asarray(offsets, dtype=np.float64).reshape(-1, 3), ends)
+
+
+def _chains(clip: Clip, tolerance: float, distance: float, skeleton: Skeleton | None):
+    """Per rotation target: (angle tolerance, lever, [(chain id, r_iC)]) and the chain counts.
+
+    See the module docstring ("Distance and hierarchies").
+    """
+    budget = 2.0 * distance * math.sin(tolerance / 2.0)
+    rotated = {t.target for t in clip.tracks if t.path == "rotation"}
+    joints: dict[str, list[tuple[int, float]]] = {name: [] for name in rotated}
+    counts: list[int] = []
+    index = {name: i for i, name in enumerate(skeleton.names)} if skeleton is not None else {}
+    if skeleton is not None:
+        n = len(skeleton.names)
+        lengths = np.linalg.norm(skeleton.offsets, axis=1)
+        for track in clip.tracks:  # animated bone lengths: the longest key
+            if track.path == "translation" and track.target in index:
+                lengths[index[track.target]] = max(lengths[index[track.target]],
+                                                   float(np.max(np.linalg.norm(track.values, axis=1))))
+        has_child = [False] * n
+        for i, p in enumerate(skeleton.parents):
+            if 0 <= p < n:
+                has_child[p] = True
+        for leaf in (i for i in range(n) if not has_child[i]):
+            path = []
+            k, guard = leaf, 0
+            while 0 <= k < n and guard <= n:
+                path.append(k)
+                k, guard = skeleton.parents[k], guard + 1
+            animated = [k for k in path if skeleton.names[k] in rotated]
+            if not animated:
+                continue
+            chain = len(counts)
+            counts.append(len(animated))
+            reach = distance + skeleton.ends.get(leaf, 0.0)  # from joint path[i] to the chain end
+            for k in path:  # leaf first, going up
+                if skeleton.names[k] in rotated:
+                    joints[skeleton.names[k]].append((chain, reach))
+                reach += lengths[k]
+    for name in rotated:  # not in the hierarchy: a chain of its own
+        if not joints[name]:
+            joints[name].append((len(counts), distance))
+            counts.append(1)
+    result = {}
+    for name, links in joints.items():
+        angles = [2.0 * math.asin(min(1.0, budget / (2.0 * counts[c] * r))) for c, r in links]
+        result[name] = (min(angles), max(r for _, r in links), links)
+    return result, counts, budget
+
+
+def _chain_error(chains, errors: dict[str, float], counts) -> float:
+    total = [0.0] * len(counts)
+    for name, (_, _, links) in chains.items():
+        for chain, reach in links:
+            total[chain] += 2.0 * reach * math.sin(errors.get(name, 0.0) / 2.0)
+    return max(total, default=0.0)
+
+
+# ----------------------------------------------------------------------------
+# Public entry points
+# ----------------------------------------------------------------------------
+
+
+def _check_settings(tolerance, method, distance, position_tolerance, scale_tolerance, quantize, reference,
+                    samples, segment_samples) -> float:
+    try:
+        tolerance = float(tolerance)
+    except (TypeError, ValueError):
+        raise InputError(f"expected `tolerance` to be a number of radians, got {tolerance!r}") from None
+    if not math.isfinite(tolerance) or tolerance <= 0:
+        raise InputError(f"expected `tolerance` to be a finite angle > 0 (radians), got {tolerance!r}")
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+    if reference not in REFERENCES:
+        raise InputError(f"unknown reference {reference!r}; expected one of {', '.join(REFERENCES)}")
+    if quantize is not None and quantize not in QUANTIZE:
+        raise InputError(f"unknown quantize {quantize!r}; expected one of {', '.join(QUANTIZE)}")
+    for name, value in (("distance", distance), ("position_tolerance", position_tolerance),
+                        ("scale_tolerance", scale_tolerance)):
+        if value is not None and (not math.isfinite(float(value)) or float(value) <= 0):
+            raise InputError(f"expected `{name}` to be a finite number > 0, got {value!r}")
+    if int(samples) < 1 or int(segment_samples) < 0:
+        raise InputError(f"expected `samples` >= 1 and `segment_samples` >= 0, got {samples} and {segment_samples}")
+    if tolerance <= quantization_error(quantize):
+        raise InputError(
+            f"a rotation stored as {quantize} can be off by up to {math.degrees(quantization_error(quantize)):.3g}°, "
+            f"more than the tolerance {math.degrees(tolerance):.3g}°; expected a larger tolerance"
+            + (" or int16" if quantize == "int8" else "")
+        )
+    return tolerance
+
+
+_OUTPUT_INTERPOLATION = {"step": "STEP", "slerp": "LINEAR", "squad": "LINEAR", "cubic": "CUBICSPLINE"}
+
+
+@dataclass
+class _Job:
+    """One track to reduce, with its settings."""
+
+    clip: int
+    track: Track
+    tolerance: float
+    mode: str
+    code: int
+    lever: float | None = None
+    knots: np.ndarray | None = None
+
+
+def _code(track: Track, reference: str, method: str) -> int:
+    if track.interpolation == "STEP":
+        return _STEP
+    if reference == "squad":
+        return _SQUAD
+    if reference == "slerp":
+        return _LINEAR
+    return _CODES[track.interpolation]
+
+
+def _run(jobs: list[_Job], storage: _Storage, samples: int, segment_samples: int, loop: bool,
+         required: dict[int, np.ndarray] | None = None) -> dict[int, tuple]:
+    """Reduce every job, batched by (rotation or vector, output mode); returns per job index its results."""
+    groups: dict[tuple, list[int]] = {}
+    for i, job in enumerate(jobs):
+        groups.setdefault((job.track.path == "rotation", job.mode), []).append(i)
+    out = {}
+    for (rotation, mode), members in groups.items():
+        tracks = [jobs[i].track for i in members]
+        reference = _Reference(tracks, [jobs[i].code for i in members], rotation, loop)
+        knots = None
+        if any(jobs[i].knots is not None for i in members):
+            knots = [jobs[i].knots if jobs[i].knots is not None else jobs[i].track.times for i in members]
+        refiner = _Refiner(reference, mode, np.array([jobs[i].tolerance for i in members]), storage,
+                           samples, segment_samples, knots)
+        wanted = None
+        if required is not None:
+            wanted = [required.get(i) for i in members]
+        result = refiner.run(wanted)
+        for k, i in enumerate(members):
+            out[i] = (result.times[k], result.values[k], result.in_tangents[k], result.out_tangents[k],
+                      float(result.max_error[k]), float(result.mean_error[k]), bool(result.constant[k]))
+    return out
+
+
+def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, scale_tolerance, quantize,
+            float32, reference, skeleton, shared_keys, samples, segment_samples, loop=False, knots=None,
+            clip_names=None):
+    """Shared body of :func:`reduce_clip`, :func:`reduce_asset` and :func:`bake_cubic`."""
+    import time as _time
+
+    began = _time.perf_counter()
+    tolerance = _check_settings(tolerance, method, distance, position_tolerance, scale_tolerance, quantize,
+                                reference, samples, segment_samples)
+    storage = _Storage(float32=bool(float32), quantize=quantize)
+    jobs: list[_Job] = []
+    passthrough: list[tuple[int, int]] = []
+    placement: list[list] = []
+    chain_data = []
+    for c, clip in enumerate(clips):
+        chains = counts = budget = None
+        if distance is not None:
+            chains, counts, budget = _chains(clip, tolerance, float(distance), skeleton)
+        chain_data.append((chains, counts, budget))
+        slots = []
+        for k, track in enumerate(clip.tracks):
+            if track.path == "weights" or track.times.size < 2:
+                slots.append(("keep", len(passthrough)))
+                passthrough.append((c, k))
+                continue
+            if track.path == "rotation":
+                tol, lever = tolerance, None
+                if chains is not None:
+                    tol, lever, _ = chains[track.target]
+                if tol <= quantization_error(quantize):
+                    raise InputError(
+                        f"{track.where or track.target}: the share of the chain budget for joint {track.target!r} "
+                        f"is {math.degrees(tol):.3g}°, below what {quantize} storage can hold "
+                        f"({math.degrees(quantization_error(quantize)):.3g}°); expected a larger tolerance or "
+                        "distance, or int16")
+            else:
+                given = position_tolerance if track.path == "translation" else scale_tolerance
+                tol = float(given) if given is not None else LOSSLESS_TOLERANCE * (1.0 + float(np.max(np.abs(track.values))))
+                lever = None
+            mode = "step" if track.interpolation == "STEP" else method
+            slots.append(("job", len(jobs)))
+            jobs.append(_Job(c, track, tol, mode, _code(track, reference, method), lever,
+                             None if knots is None else knots(clip, track)))
+        placement.append(slots)
+
+    results = _run(jobs, storage, samples, segment_samples, loop)
+    if shared_keys:
+        results = _share_keys(jobs, results, storage, samples, segment_samples, loop)
+
+    out_clips, channels = [], []
+    for c, clip in enumerate(clips):
+        name = clip_names[c] if clip_names else clip.name
+        chains, counts, budget = chain_data[c]
+        built: list[Track] = []
+        job_ids = [slot[1] for slot in placement[c] if slot[0] == "job"]
+        collapse = set() if shared_keys else _collapsible(jobs, results, job_ids)
+        errors: dict[str, float] = {}
+        for (kind, index), track in zip(placement[c], clip.tracks):
+            if kind == "keep":
+                built.append(track)
+                channels.append(ChannelReport(name, track.target, track.path, track.interpolation,
+                                              track.times.size, track.times.size, 0.0, 0.0, 0.0, reduced=False))
+                continue
+            job = jobs[index]
+            times, values, tin, tout, max_error, mean_error, constant = results[index]
+            if index in collapse:
+                times, values = times[:1], values[:1]
+                tin = tin[:1] if tin is not None else None
+                tout = tout[:1] if tout is not None else None
+            interpolation = _OUTPUT_INTERPOLATION[job.mode]
+            meta = dict(track.meta)
+            meta["reduced"] = {"method": job.mode, "tolerance": job.tolerance, "max_error": max_error}
+            built.append(track.replace(times=times, values=values, interpolation=interpolation,
+                                       in_tangents=tin, out_tangents=tout, meta=meta))
+            channels.append(ChannelReport(name, track.target, track.path, interpolation, track.times.size,
+                                          times.size, max_error, mean_error, job.tolerance, lever=job.lever))
+            if track.path == "rotation":
+                errors[track.target] = max(errors.get(track.target, 0.0), max_error)
+        out_clips.append(replace(clip, tracks=built, meta={**clip.meta, "reduced": True}))
+    chain_error = displacement = None
+    if distance is not None:
+        chain_error = max((_chain_error(chains, {ch.target: ch.max_error for ch in channels
+                                                 if ch.clip == (clip_names[c] if clip_names else clips[c].name)
+                                                 and ch.path == "rotation"}, counts)
+                           for c, (chains, counts, _) in enumerate(chain_data)), default=0.0)
+        displacement = 2.0 * float(distance) * math.sin(tolerance / 2.0)
+    settings = {"tolerance": tolerance, "method": method, "distance": distance,
+                "position_tolerance": position_tolerance, "scale_tolerance": scale_tolerance,
+                "quantize": quantize, "reference": reference, "samples": int(samples),
+                "segment_samples": int(segment_samples)}
+    report = ReduceReport(channels, settings, chain_error, displacement, _time.perf_counter() - began)
+    unmet = [c for c in channels if not c.within_tolerance]
+    if unmet:
+        listing = ", ".join(f"{c.target}/{c.path} ({c.max_error:.3g} > {c.tolerance:.3g})" for c in unmet[:5])
+        warnings.warn(f"{len(unmet)} channel(s) could not be brought within the tolerance: {listing}"
+                      + (" ..." if len(unmet) > 5 else ""), ToleranceWarning, stacklevel=3)
+    return out_clips, report
+
+
+def _collapsible(jobs, results, job_ids) -> set[int]:
+    """Constant channels that can drop to one key without changing their clip's time range."""
+    constant = [i for i in job_ids if results[i][6]]
+    others = [i for i in job_ids if not results[i][6]]
+    if not constant or not others:
+        return set()
+    start = min(results[i][0][0] for i in others)
+    end = max(results[i][0][-1] for i in others)
+    return {i for i in constant if results[i][0][0] >= start and results[i][0][-1] <= end}
+
+
+def _share_keys(jobs, results, storage, samples, segment_samples, loop, rounds: int = 8):
+    """Give all channels of a node the same key times (a CSV row holds them all), keeping the bound."""
+    for _ in range(rounds):
+        union: dict[tuple, np.ndarray] = {}
+        for i, job in enumerate(jobs):
+            key = (job.clip, job.track.target)
+            times = results[i][0]
+            union[key] = times if key not in union else np.union1d(union[key], times)
+        required = {}
+        for i, job in enumerate(jobs):
+            wanted = union[(job.clip, job.track.target)]
+            if not np.array_equal(results[i][0], wanted):
+                required[i] = wanted
+        if not required:
+            return results
+        subset = sorted(required)
+        again = _run([jobs[i] for i in subset], storage, samples, segment_samples, loop,
+                     {k: required[i] for k, i in enumerate(subset)})
+        for k, i in enumerate(subset):
+            results[i] = again[k]
+    raise InputError("could not give the channels of each node the same key times; expected this to converge")
+
+
+def reduce_track(track: Track, tolerance: float, method: str = DEFAULTS["method"], *, distance: float | None = None,
+                 position_tolerance: float | None = None, scale_tolerance: float | None = None,
+                 quantize: str | None = None, float32: bool = False, reference: str = DEFAULTS["reference"],
+                 samples: int = DEFAULTS["samples"], segment_samples: int = DEFAULTS["segment_samples"]) -> Track:
+    """Remove keys of one track while its curve stays within ``tolerance`` of the original.
+
+    Parameters
+    ----------
+    track : Track
+    tolerance : float
+        Largest rotation error, radians (geodesic angle; with ``distance`` see
+        the module docstring).
+    method : {"slerp", "squad", "cubic"}
+        How the output is played (see the module docstring). ``STEP`` tracks stay ``STEP``.
+    distance : float, optional
+        Measure rotation errors as displacements at this distance from the joint.
+    position_tolerance, scale_tolerance : float, optional
+        Largest Euclidean error of translation / scale keys, in the file's units
+        (default: lossless, :data:`LOSSLESS_TOLERANCE`).
+    quantize : {None, "int16", "int8"}
+        Evaluate rotations as stored in normalized integers.
+    float32 : bool
+        Evaluate values as stored in float32 (glTF float accessors).
+    reference : {"auto", "slerp", "squad"}
+        The original curve: ``auto`` = the track's own interpolation, else its
+        keys played with slerp (linear) or squad (C1 cubic).
+    samples, segment_samples : int
+        Check grid density (see :data:`DEFAULTS`).
+
+    Returns
+    -------
+    Track
+        ``LINEAR`` (slerp and squad), ``CUBICSPLINE`` (cubic) or ``STEP``; keys
+        are a subset of the original keys where the original is piecewise
+        geodesic, plus points of the original curve where it is not.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from quatanim.track import Track
+    >>> times = np.linspace(0, 1, 101)
+    >>> half = times[:, None] * np.pi / 4                     # a steady turn about z
+    >>> quats = np.hstack([np.cos(half), 0 * half, 0 * half, np.sin(half)])
+    >>> reduce_track(Track("joint", "rotation", times, quats), np.radians(0.1)).times
+    array([0., 1.])
+    """
+    clips, _ = _reduce([Clip("track", [track])], tolerance, method, distance, position_tolerance,
+                       scale_tolerance, quantize, float32, reference, None, False, samples, segment_samples)
+    return clips[0].tracks[0]
+
+
+def reduce_clip(clip: Clip, tolerance: float, method: str = DEFAULTS["method"], *, distance: float | None = None,
+                position_tolerance: float | None = None, scale_tolerance: float | None = None,
+                quantize: str | None = None, float32: bool = False, reference: str = DEFAULTS["reference"],
+                skeleton: Skeleton | None = None, shared_keys: bool = False,
+                samples: int = DEFAULTS["samples"],
+                segment_samples: int = DEFAULTS["segment_samples"]) -> tuple[Clip, ReduceReport]:
+    """Reduce every track of ``clip`` (all in one vectorised pass); see :func:`reduce_track`.
+
+    Additional parameters
+    ---------------------
+    skeleton : Skeleton, optional
+        The node hierarchy for ``distance`` (:func:`skeleton_of`).
+    shared_keys : bool
+        Give all channels of a node the same key times (CSV rows hold them all).
+
+    Returns
+    -------
+    (Clip, ReduceReport)
+        The clip with ``meta["reduced"] = True``; weights channels and single
+        keys are kept as they are.
+    """
+    clips, report = _reduce([clip], tolerance, method, distance, position_tolerance, scale_tolerance, quantize,
+                            float32, reference, skeleton, shared_keys, samples, segment_samples)
+    return clips[0], report
+
+
+def reduce_asset(asset: Asset, tolerance: float, method: str = DEFAULTS["method"], *, animations=(),
+                 distance: float | None = None, position_tolerance: float | None = None,
+                 scale_tolerance: float | None = None, quantize: str | None = None, float32: bool = False,
+                 reference: str = DEFAULTS["reference"], shared_keys: bool = False,
+                 samples: int = DEFAULTS["samples"],
+                 segment_samples: int = DEFAULTS["segment_samples"]) -> tuple[Asset, ReduceReport]:
+    """Reduce the clips of ``asset`` chosen by ``animations`` (names or indices; all when empty).
+
+    All tracks of all chosen clips are reduced in one pass. The hierarchy for
+    ``distance`` comes from the asset (:func:`skeleton_of`). For CSV input with
+    ``method="squad"`` and ``reference="auto"``, the original keys are also
+    played with squad (a CSV does not say how it is played; quatanim plays
+    both with the method asked for). Clips not chosen are kept as they are.
+
+    Returns
+    -------
+    (Asset, ReduceReport)
+
+    Examples
+    --------
+    >>> from quatanim import io                                          # doctest: +SKIP
+    >>> small, report = reduce_asset(io.load("rig60.glb"), np.radians(0.1), float32=True)  # doctest: +SKIP
+    >>> io.save(small, "rig_small.glb")                                 # doctest: +SKIP
+    """
+    chosen = select_clips(asset, animations)
+    if reference == "auto" and asset.format == "csv" and method == "squad":
+        reference = "squad"
+    skeleton = skeleton_of(asset) if distance is not None else None
+    clips = list(asset.clips)
+    reduced, report = _reduce([clips[i] for i in chosen], tolerance, method, distance, position_tolerance,
+                              scale_tolerance, quantize, float32, reference, skeleton, shared_keys, samples,
+                              segment_samples)
+    for i, clip in zip(chosen, reduced):
+        clips[i] = replace(clip, meta={**clip.meta, "index": clip.meta.get("index", i)})
+    return replace(asset, clips=clips), report
