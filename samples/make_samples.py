@@ -394,7 +394,7 @@ def sparse() -> list[str]:
     b.doc["scene"] = 0
     animation = {"name": "sparse"}
     t = np.linspace(0.0, 1.5, 7)
-    base = axis_angle_xyzw([0, 1, 0], np.linspace(0, np.pi, 7))
+    base = axis_angle_xyzw([0, 1, 0], np.linspace(0, 0.8 * np.pi, 7))
     changed = np.array([2, 5], dtype=np.uint16)
     replacement = axis_angle_xyzw([1, 0, 0], [0.7, -0.5])
     # Rotation: base keys in a buffer view, keys 2 and 5 substituted.

@@ -100,7 +100,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import FormatError, IgnoredDataWarning, InputError, RenormalizedWarning
-from ..track import INTERPOLATIONS, Asset, Clip, Track, check_times
+from ..track import INTERPOLATIONS, Asset, Clip, Track
 from .atomic import open_output
 
 logger = logging.getLogger(__name__)
@@ -599,7 +599,7 @@ class _Loader:
                     self.fail(f"{cat}.target.path", f"is {_kind(path)}; expected a string")
                 if "node" not in target or path not in PATH_TYPES:
                     kept.append(c)
-                    ignored.append(f"{cat} ({'no target node' if 'node' not in target else f'path {path!r}'})")
+                    ignored.append(f"{cat} ({f'path {path!r}' if path not in PATH_TYPES else 'no target node'})")
                     continue
                 node = self.ref(target, "node", f"{cat}.target", "nodes")
                 key = (sampler, path)
@@ -653,7 +653,11 @@ class _Loader:
             self.fail(f"{sat}.output", f"accessors[{output_index}] has {output_count} elements for {key_count} key "
                                        f"times; expected {key_count}")
         times = self.accessor(input_index)[:, 0]
-        check_times(times, name="input", where=f"{self.path}: {sat}.input")
+        steps = np.diff(times)
+        if np.any(steps <= 0):
+            k = int(np.argmax(steps <= 0)) + 1
+            self.fail(f"{sat}.input", f"expected `input` to be strictly increasing, got {float(times[k])!r} after "
+                                      f"{float(times[k - 1])!r} at key {k} (accessors[{input_index}])")
         values = self.accessor(output_index).reshape(key_count, per_key, width)
         if path == "rotation":
             values = values[..., XYZW_TO_WXYZ]
@@ -862,7 +866,7 @@ class _AnimationData:
         inputs: dict[bytes, int] = {}
         samplers = []
         for track in tracks:
-            times = _checked_times(track)
+            times, track = _float32_keys(track)
             key = times.tobytes()
             if key not in inputs:
                 inputs[key] = self.add_accessor(block, accessors, times[:, None], FLOAT, "SCALAR", False,
@@ -939,20 +943,29 @@ class _AnimationData:
         self.pending = []
 
 
-def _checked_times(track: Track) -> np.ndarray:
-    times = track.times.astype(np.float32)
+def _float32_keys(track: Track) -> tuple[np.ndarray, Track]:
+    """The track's key times in float32 (glTF's only time type) and the track without collapsed keys.
+
+    Keys closer than float32 can tell apart (e.g. a frame grid's appended end,
+    ``1.2`` next to the float32 time ``1.2000000476837158`` read from a file)
+    would make the times non-increasing; of each such run the last key is
+    kept (the value from that instant on).
+    """
     where = track.where or track.target
+    times = track.times.astype(np.float32)
     if not np.all(np.isfinite(times)):
         raise InputError("key times overflow float32; expected times below 3.4e38", where)
     if times[0] < 0:
         raise InputError(f"key time {float(track.times[0])!r} is negative; expected times >= 0 for glTF "
                          "(animations start at t = 0; shift the keys or use --start)", where)
-    steps = np.diff(times)
-    if np.any(steps <= 0):
-        k = int(np.argmax(steps <= 0)) + 1
-        raise InputError(f"key times {float(track.times[k - 1])!r} and {float(track.times[k])!r} are equal in float32; "
-                         "expected key times that float32 can tell apart", where)
-    return times
+    keep = np.append(np.diff(times) > 0, True)
+    if keep.all():
+        return times, track
+    logger.info("%s: %d keys closer than float32 resolution merged", where, int((~keep).sum()))
+    changes = {"times": track.times[keep], "values": track.values[keep]}
+    if track.interpolation == "CUBICSPLINE":
+        changes.update(in_tangents=track.in_tangents[keep], out_tangents=track.out_tangents[keep])
+    return times[keep], track.replace(**changes)
 
 
 def _unit_rotations(values: np.ndarray, track: Track) -> np.ndarray:
