@@ -75,6 +75,11 @@ logger = logging.getLogger(__name__)
 
 #: Rows parsed to arrays at a time; bounds the text held in memory while reading.
 CHUNK_ROWS = 65536
+#: ... and cells: a file with very many columns is read in chunks of fewer rows.
+CHUNK_CELLS = 1 << 20
+
+#: Names shown when a message lists columns (the rest are counted).
+LISTED_COLUMNS = 12
 
 #: Keys whose norm ``|q|`` differs from 1 by more than this are renormalised with a
 #: :class:`~quatanim.errors.RenormalizedWarning` (smaller deviations, e.g. from values
@@ -185,7 +190,14 @@ class _Header:
         return f"{self.name}:{self.line}"
 
     def listing(self) -> str:
-        return ", ".join(cell or "(unnamed)" for cell in self.cells)
+        return _listing([cell or "(unnamed)" for cell in self.cells])
+
+
+def _listing(names: Sequence[str]) -> str:
+    """``a, b, c`` — at most :data:`LISTED_COLUMNS` names, then how many in all."""
+    shown = list(names[:LISTED_COLUMNS])
+    more = f", … ({len(names)} in all)" if len(names) > LISTED_COLUMNS else ""
+    return ", ".join(shown) + more
 
 
 def _chunks(reader, name: str, size: int) -> Iterator[tuple[np.ndarray, list[list[str]]]]:
@@ -279,7 +291,6 @@ def _scan(path: str, plan: Callable[[_Header, list[str]], _Spec]) -> _Columns:
     name = display_name(path)
     with _open_text(path) as stream:
         reader = csv.reader(stream)
-        chunks = _chunks(reader, name, CHUNK_ROWS)
         first = next(_chunks(reader, name, 1), None)
         if first is None:
             raise InputError("empty file; expected a header row such as 'time,w,x,y,z' and rows of values", f"{name}:1")
@@ -289,6 +300,7 @@ def _scan(path: str, plan: Callable[[_Header, list[str]], _Spec]) -> _Columns:
         header = _Header(name, header_line, cells, [cell.lower() for cell in cells])
         width = len(cells)
 
+        chunks = _chunks(reader, name, max(1, min(CHUNK_ROWS, CHUNK_CELLS // width)))
         chunk = next(chunks, None)
         if chunk is None:
             raise InputError(
@@ -391,7 +403,7 @@ def _group(index: dict[str, int], names: Sequence[str], header: _Header, what: s
 def _warn_ignored(header: _Header, used: set[int], reads: str) -> None:
     ignored = [position for position in range(len(header.cells)) if position not in used]
     if ignored:
-        shown = ", ".join(repr(header.cells[p]) if header.cells[p] else f"(unnamed column {p + 1})" for p in ignored)
+        shown = _listing([repr(header.cells[p]) if header.cells[p] else f"(unnamed column {p + 1})" for p in ignored])
         warnings.warn(
             f"{header.where}: ignoring column{'s' if len(ignored) > 1 else ''} {shown}; quatanim reads {reads}",
             IgnoredDataWarning,
@@ -416,7 +428,7 @@ def _representations(index: dict[str, int]) -> dict[str, list[str]]:
 
 def _refuse_mix(header: _Header, found: dict[str, list[str]], expected: str) -> None:
     if len(found) > 1:
-        parts = " and ".join(f"{kind} columns ({', '.join(columns)})" for kind, columns in found.items())
+        parts = " and ".join(f"{kind} columns ({_listing(columns)})" for kind, columns in found.items())
         raise InputError(f"the file mixes {parts}; expected only {expected} columns", header.where)
 
 
@@ -503,7 +515,7 @@ def _euler_plan(header: _Header, first_row: list[str]) -> _Spec:
     found = _representations(index)
     if _group_present(index, QUAT_COLUMNS) or "matrix" in found:
         kinds = {kind: columns for kind, columns in found.items() if kind != "Euler angle"}
-        parts = " and ".join(f"{kind} columns ({', '.join(columns)})" for kind, columns in kinds.items())
+        parts = " and ".join(f"{kind} columns ({_listing(columns)})" for kind, columns in kinds.items())
         raise InputError(
             f"the file has {parts}; expected three Euler angle columns (and optionally time, node)",
             header.where,
@@ -513,7 +525,7 @@ def _euler_plan(header: _Header, first_row: list[str]) -> _Spec:
     candidates = [p for p in range(len(header.cells)) if p not in used and header.keys[p]]
     numeric = [p for p in candidates if p < len(first_row) and _is_number(first_row[p])]
     if len(numeric) != 3:
-        listed = ", ".join(repr(header.cells[p]) for p in numeric) or "none"
+        listed = _listing([repr(header.cells[p]) for p in numeric]) or "none"
         raise InputError(
             f"found {len(numeric)} numeric column{'s' if len(numeric) != 1 else ''} besides time and node ({listed}); "
             "expected exactly three Euler angle columns (first, second, third rotation of --order)",
