@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import os
 import time
 
 import numpy as np
@@ -384,3 +385,82 @@ def test_angle_wrap_does_not_flip_the_quaternion_sign(tmp_path):
     assert np.all(dots > 0.99)
     expected = to_wxyz(Rotation.from_euler("ZXY", [[179.0, 0, 0], [-179.0, 0, 0], [-170, 0, 0]], degrees=True))
     assert same_rotation(quats, expected, atol=1e-12)
+
+
+# --------------------------------------------------------------------------- the bundled sample
+
+SAMPLE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "samples", "walk.bvh")
+
+
+def make_walk_sample() -> str:
+    """The text of samples/walk.bvh: a 7-joint walk cycle, 1.0667 s at 30 fps, analytic and deterministic.
+
+    Hips translate forward (z) and bob (y), yaw and roll a little; each leg swings at the
+    hip (flexion about x, ±25°) with the knee bending (0-60°) half a cycle apart from the
+    other leg; the spine counter-twists; the head nods. Hips use ``Zrotation Xrotation
+    Yrotation`` (the common mocap order), the legs ``Xrotation Yrotation Zrotation``, the
+    spine and head ``Yrotation Xrotation Zrotation``, so the reader's channel orders are all
+    exercised. Regenerate with ``python -c "import tests.test_io_bvh as t; print(t.make_walk_sample(), end='')"``.
+    """
+    joints = [  # name, parent, offset, rotation channels, end site
+        ("Hips", None, (0.0, 95.0, 0.0), "ZXY", None),
+        ("Spine", "Hips", (0.0, 10.0, 0.0), "YXZ", None),
+        ("Head", "Spine", (0.0, 45.0, 2.0), "YXZ", (0.0, 20.0, 0.0)),
+        ("LeftUpLeg", "Hips", (9.0, -5.0, 0.0), "XYZ", None),
+        ("LeftLeg", "LeftUpLeg", (0.0, -42.0, 0.0), "XYZ", (0.0, -45.0, 4.0)),
+        ("RightUpLeg", "Hips", (-9.0, -5.0, 0.0), "XYZ", None),
+        ("RightLeg", "RightUpLeg", (0.0, -42.0, 0.0), "XYZ", (0.0, -45.0, 4.0)),
+    ]
+    lines = ["HIERARCHY"]
+
+    def emit(index: int, depth: int) -> None:
+        name, parent, offset, order, end = joints[index]
+        pad = "\t" * depth
+        lines.append(f"{pad}{'ROOT' if parent is None else 'JOINT'} {name}")
+        lines.append(pad + "{")
+        lines.append(f"{pad}\tOFFSET {offset[0]:.2f} {offset[1]:.2f} {offset[2]:.2f}")
+        rotation = " ".join(f"{axis}rotation" for axis in order)
+        channels = f"6 Xposition Yposition Zposition {rotation}" if parent is None else f"3 {rotation}"
+        lines.append(f"{pad}\tCHANNELS {channels}")
+        for child, (_, child_parent, *_rest) in enumerate(joints):
+            if child_parent == name:
+                emit(child, depth + 1)
+        if end is not None:
+            lines.extend([f"{pad}\tEnd Site", f"{pad}\t{{",
+                          f"{pad}\t\tOFFSET {end[0]:.2f} {end[1]:.2f} {end[2]:.2f}", f"{pad}\t}}"])
+        lines.append(pad + "}")
+
+    emit(0, 0)
+    frames, frame_time = 32, 1.0 / 30.0
+    phase = 2 * np.pi * np.arange(frames) * frame_time / (frames * frame_time)
+    columns = {
+        "Hips": [np.zeros(frames), 95.0 + 2.0 * np.cos(2 * phase), 120.0 * np.arange(frames) * frame_time,
+                 3.0 * np.sin(phase), 4.0 + 2.0 * np.cos(2 * phase), 6.0 * np.sin(phase)],  # x y z, Z X Y
+        "Spine": [-8.0 * np.sin(phase), 3.0 + np.cos(2 * phase), -2.0 * np.sin(phase)],  # Y X Z
+        "Head": [4.0 * np.sin(phase), -5.0 + 3.0 * np.sin(2 * phase), np.zeros(frames)],  # Y X Z
+    }
+    for side, shift in (("Left", 0.0), ("Right", np.pi)):
+        swing = phase + shift
+        columns[f"{side}UpLeg"] = [-25.0 * np.sin(swing), 2.0 * np.cos(swing), (3.0 if side == "Left" else -3.0)
+                                   + np.zeros(frames)]  # X Y Z
+        columns[f"{side}Leg"] = [30.0 + 30.0 * np.cos(swing + 1.0), np.zeros(frames), np.zeros(frames)]
+    order = [name for name, *_ in joints]
+    table = np.column_stack([column for name in order for column in columns[name]])
+    lines += ["MOTION", f"Frames: {frames}", f"Frame Time: {frame_time:.7f}"]
+    lines += [" ".join(f"{value:.4f}" for value in row) for row in table]
+    return "\n".join(lines) + "\n"
+
+
+def test_bundled_sample_is_what_the_generator_writes():
+    with open(SAMPLE, encoding="utf-8") as stream:
+        assert stream.read() == make_walk_sample()
+
+
+def test_bundled_sample_reads_and_checks_clean():
+    from quatanim.check import check_file
+
+    asset = load(SAMPLE)
+    assert asset.source.names == ["Hips", "Spine", "Head", "LeftUpLeg", "LeftLeg", "RightUpLeg", "RightLeg"]
+    assert asset.source.parents == [-1, 0, 1, 0, 3, 0, 5]
+    assert len(asset.clips[0].tracks) == 8 and asset.clips[0].tracks[0].times.size == 32
+    assert check_file(SAMPLE) == []
