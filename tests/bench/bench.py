@@ -169,8 +169,8 @@ PEERS = {
          lambda w: wl.quatanim_sample(w, "squad")),
         ("numpy-quaternion squad", "per track: quaternion.squad(R, t, frames, unflip_input_rotors=True)",
          wl.nq_squad),
-        ("scipy RotationSpline", "one RotationSpline per track (a different, C2 curve)",
-         wl.scipy_rotation_spline),
+        ("scipy RotationSpline", "one RotationSpline per track (a different, C2 curve; on W3 timed on "
+         f"the first {wl.SPLINE_SUBSET:,} tracks and scaled)", wl.scipy_rotation_spline),
     ],
 }
 
@@ -192,6 +192,12 @@ def run_workload(workload, runs: int, warmup: int, have_quatanim: bool, results:
                 row.note = f"failed: {type(error).__name__}: {error}"
                 row.times = []
                 continue
+            scale = getattr(function, "scale", None)
+            if scale is not None and scale(workload) != 1.0:
+                factor = scale(workload)
+                row.times = [t * factor for t in row.times]
+                row.note = (f"timed on {workload.tracks / factor:,.0f} of {workload.tracks:,} tracks, x{factor:g}; "
+                            "peak memory of the subset")
             if name != "memory floor":
                 results[(workload.name, method, name)] = result
             del result

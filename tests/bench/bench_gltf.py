@@ -102,14 +102,19 @@ def check_output(workload, path: Path) -> str:
         if track % max(1, workload.tracks // 5):
             continue
         sampler = animation.samplers[channel.sampler]
-        frames = read_accessor(gltf, sampler.input).astype(np.float64)
+        stored_frames = read_accessor(gltf, sampler.input).astype(np.float64)
         values = read_accessor(gltf, sampler.output).astype(np.float64)
         keys = workload.key_quats[track][:, [1, 2, 3, 0]].astype("<f4").astype(np.float64)
         times = workload.key_times[track].astype("<f4").astype(np.float64)
-        expected = Slerp(times, Rotation.from_quat(keys))(np.clip(frames, times[0], times[-1])).as_quat()
+        # evaluate at the float64 grid k / fps: the float32 stored times are up to ~2e-6 s off at
+        # 40 s, which at these angular speeds (up to 120 degrees per key) is ~1e-4 rad
+        frames = wl.grid(float(times[0]), float(times[-1]), workload.fps)
+        if frames.size != stored_frames.size or np.max(np.abs(frames - stored_frames)) > 1e-5:
+            raise ValueError(f"output frame times are not the {workload.fps:g} fps grid")
+        expected = Slerp(times, Rotation.from_quat(keys))(frames).as_quat()
         worst = max(worst, wl.max_angle(values[:, [3, 0, 1, 2]], expected[:, [3, 0, 1, 2]]))
         checked += 1
-    return (f"output checked on {checked} channels against scipy Slerp of the float32 keys: "
+    return (f"output checked on {checked} channels against scipy Slerp of the float32 keys at k/fps: "
             f"max angle {worst:.2e} rad; {len(names)} nodes, "
             f"{len(animation.channels)} channels, "
             f"{gltf.accessors[animation.samplers[0].input].count:,} frames")

@@ -202,13 +202,25 @@ def scipy_slerp(workload: Workload):
             for times, quats in zip(workload.key_times, workload.key_quats)]
 
 
+#: RotationSpline (informational, no target) takes ~3 ms per tiny track: on workloads with more
+#: tracks than this it is timed on the first SPLINE_SUBSET tracks and the time scaled up.
+SPLINE_SUBSET = 1_000
+
+
 def scipy_rotation_spline(workload: Workload):
-    """scipy ``RotationSpline`` per track (a C2 spline in rotation vectors; timing only)."""
+    """scipy ``RotationSpline`` per track (a C2 spline in rotation vectors; timing only).
+
+    Only the first :data:`SPLINE_SUBSET` tracks; ``scipy_rotation_spline.scale(workload)``
+    is the factor that turns its time into the whole workload's (tracks are alike in size).
+    """
     from scipy.spatial.transform import Rotation, RotationSpline
 
     frames = workload.frames
     return [RotationSpline(times, Rotation.from_quat(quats[:, [1, 2, 3, 0]]))(frames).as_quat()
-            for times, quats in zip(workload.key_times, workload.key_quats)]
+            for times, quats in zip(workload.key_times[:SPLINE_SUBSET], workload.key_quats[:SPLINE_SUBSET])]
+
+
+scipy_rotation_spline.scale = lambda workload: max(1.0, workload.tracks / SPLINE_SUBSET)
 
 
 def nq_slerp(workload: Workload):
