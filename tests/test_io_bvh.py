@@ -464,3 +464,33 @@ def test_bundled_sample_reads_and_checks_clean():
     assert asset.source.parents == [-1, 0, 1, 0, 3, 0, 5]
     assert len(asset.clips[0].tracks) == 8 and asset.clips[0].tracks[0].times.size == 32
     assert check_file(SAMPLE) == []
+
+
+def test_bvh_to_gltf_holds_the_skeleton(tmp_path):
+    """A glTF written from BVH: the joints as a node hierarchy with the offsets, one channel per joint."""
+    from gltf_validator import assert_valid
+
+    from quatanim.io import save
+
+    asset = load(SAMPLE)
+    output = tmp_path / "walk.glb"
+    save(asset, str(output))
+    assert_valid(str(output))
+    back = load(str(output))
+    document = back.source
+    names = [node.name for node in document.nodes]
+    skeleton = asset.source
+    assert names[: len(skeleton.names)] == skeleton.names
+    for index, parent in enumerate(skeleton.parents):
+        children = document.nodes[parent].children if parent >= 0 else document.scenes[document.scene or 0].nodes
+        assert index in children
+        np.testing.assert_allclose(document.nodes[index].translation or [0, 0, 0], skeleton.offsets[index], atol=1e-6)
+    original = tracks_by(asset)
+    written = tracks_by(back)
+    assert set(written) == set(original)
+    for key, track in original.items():
+        np.testing.assert_allclose(written[key].times, track.times, atol=1e-6)
+        if key[1] == "rotation":
+            assert same_rotation(written[key].values, track.values, atol=1e-6)
+        else:
+            np.testing.assert_allclose(written[key].values, track.values, atol=1e-4)
