@@ -871,3 +871,23 @@ def test_keys_closer_than_float32_resolution_are_merged(tmp_path):
     back = gltf.read(out).clips[0].tracks[0]
     assert len(back.times) == 13 and back.times[-1] == end
     np.testing.assert_array_equal(back.values[-1], [1, 1, 1])  # the later key wins
+
+
+def test_axis_gizmo_geometry():
+    from quatanim.io.gizmo import AXIS_COLORS, axis_gizmo
+
+    mesh = axis_gizmo(0.5)
+    assert mesh.positions.dtype == np.float32 and mesh.indices.dtype == np.uint16
+    assert np.all(mesh.positions.max(axis=0) <= 0.5 + 1e-6)
+    np.testing.assert_allclose(mesh.positions.max(axis=0), 0.5, atol=1e-6)  # each arrow reaches +size on its axis
+    np.testing.assert_allclose(np.linalg.norm(mesh.normals, axis=1), 1.0, atol=1e-6)
+    corners = mesh.positions[mesh.indices].reshape(-1, 3, 3).astype(np.float64)
+    cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    assert np.all(np.linalg.norm(cross, axis=1) > 0)  # no degenerate triangles
+    face_normals = mesh.normals[mesh.indices].reshape(-1, 3, 3)[:, 0]
+    assert np.all(np.sum(cross * face_normals, axis=1) > 0)  # counter-clockwise seen from outside
+    # The tip of the x arrow is red, of y green, of z blue.
+    for axis, color in enumerate(AXIS_COLORS):
+        tip = np.argmax(mesh.positions[:, axis])
+        np.testing.assert_allclose(mesh.colors[tip], color, atol=1e-6)
+    assert np.array_equal(axis_gizmo(0.5).positions, mesh.positions)  # deterministic

@@ -1,0 +1,210 @@
+"""``quatanim resample`` with glTF/GLB in and out, end to end.
+
+The resampled values are checked at the frame times against ``tests/gltf_reference.py`` (the
+input's samplers evaluated with the specification's formulas), every written file goes through
+the Khronos validator, and bad inputs must give one ``Error:`` line naming the element, exit
+status 1, no output and an untouched input.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import gltf_reference as ref
+from gltf_validator import assert_valid
+from quatanim.io import gltf
+from test_io_gltf import F32, SAMPLE_FILES, glb_to_gltf, minimal, sample, save_glb, save_gltf, split_glb
+
+
+def digest(path) -> str:
+    with open(path, "rb") as stream:
+        return hashlib.sha256(stream.read()).hexdigest()
+
+
+def expected_frames(start: float, end: float, fps: float) -> np.ndarray:
+    """Frame times as the issue defines them: start + k/fps, end appended when > 1e-9 off the grid."""
+    frames = start + np.arange(int(np.floor((end - start) * fps + 1e-9)) + 1) / fps
+    return np.append(frames, end) if end - frames[-1] > 1e-9 else frames
+
+
+def check_against_reference(source: str, output: str, fps: float, animations=None) -> None:
+    """Every resampled channel of ``output`` equals the input's sampler at the frame times."""
+    document = gltf.read(source)
+    written = gltf.read(output)
+    for index, clip in enumerate(document.clips):
+        if animations is not None and index not in animations:
+            continue
+        inputs = ref.samplers(source, index)
+        outputs = ref.samplers(output, index)
+        start, end = clip.time_range
+        frames = expected_frames(start, end, fps)
+        assert len(outputs) == len(inputs)
+        for before, after in zip(inputs, outputs):
+            assert after.interpolation == "LINEAR" and after.node == before.node and after.path == before.path
+            np.testing.assert_allclose(after.times, frames, rtol=0, atol=F32 * max(1.0, end))
+            # At the float64 frame times the resampler used (a STEP key at float32(0.6) lies just after 0.6).
+            expected = ref.evaluate_many(before, frames)
+            if before.path == "rotation":
+                expected /= np.linalg.norm(expected, axis=1, keepdims=True)
+                assert ref.same_rotation(after.outputs, expected, atol=2 * F32), (index, before.node)
+            else:
+                np.testing.assert_allclose(after.outputs, expected, rtol=0, atol=2 * F32 * max(1, np.abs(expected).max()))
+        # One frame grid per animation, stored once.
+        samplers = (split_glb(output)[0] if output.endswith(".glb") else json.load(open(output)))["animations"][index]["samplers"]
+        assert len({s["input"] for s in samplers}) == 1
+    assert len(written.clips) == len(document.clips)
+
+
+def test_resample_every_sample_matches_the_specification(tmp_path, run_cli):
+    outputs = []
+    for name in SAMPLE_FILES:
+        for suffix in (".glb", ".gltf"):
+            out = str(tmp_path / (os.path.splitext(name)[0] + suffix))
+            result = run_cli(["resample", sample(name), "--fps", "24", "-o", out])
+            assert result.status == 0, result.stderr
+            check_against_reference(sample(name), out, 24.0)
+            outputs.append(out)
+    assert_valid(*outputs)
+
+
+def test_resample_selected_animations_only(tmp_path, run_cli):
+    source = sample("multi_animation.glb")
+    out = str(tmp_path / "out.glb")
+    result = run_cli(["resample", source, "--fps", "20", "--animation", "wave", "--animation", "0", "-o", out])
+    assert result.status == 0, result.stderr
+    assert_valid(out)
+    check_against_reference(source, out, 20.0, animations={0, 2})
+    for index in (1, 3):  # untouched animations: same keys, same values
+        for old, new in zip(ref.samplers(source, index), ref.samplers(out, index), strict=True):
+            np.testing.assert_array_equal(old.times, new.times)
+            np.testing.assert_array_equal(old.outputs, new.outputs)
+    result = run_cli(["resample", source, "--fps", "20", "--animation", "missing", "-o", out])
+    assert result.status == 1 and "no animation 'missing'" in result.stderr
+
+
+def test_gltf_and_glb_inputs_give_identical_results(tmp_path, run_cli):
+    source = sample("rig.glb")
+    other = glb_to_gltf(source, tmp_path, "rig_split")
+    outputs = []
+    for i, path in enumerate((source, other)):
+        out = str(tmp_path / f"out{i}.glb")
+        assert run_cli(["resample", path, "--fps", "30", "-o", out]).status == 0
+        outputs.append(open(out, "rb").read())
+    assert outputs[0] == outputs[1]
+
+
+def test_csv_to_glb_to_csv_reproduces_the_csv_resample(tmp_path, run_cli):
+    from quatanim import io
+
+    csv_path = sample("rig.csv")
+    glb_path = str(tmp_path / "rig.glb")
+    io.save(io.load(csv_path), glb_path)  # keys as float32 glTF channels on gizmo nodes
+    assert_valid(glb_path)
+    direct, through = str(tmp_path / "direct.csv"), str(tmp_path / "through.csv")
+    assert run_cli(["resample", csv_path, "--fps", "30", "-o", direct]).status == 0
+    assert run_cli(["resample", glb_path, "--fps", "30", "-o", through]).status == 0
+    a, b = io.load(direct), io.load(through)
+    assert [t.target for t in a.clips[0].tracks] == [t.target for t in b.clips[0].tracks]
+    for ta, tb in zip(a.clips[0].tracks, b.clips[0].tracks, strict=True):
+        assert ta.path == tb.path
+        np.testing.assert_allclose(ta.times, tb.times, rtol=0, atol=1e-6)
+        if ta.path == "rotation":
+            assert ref.same_rotation(ta.values, tb.values, atol=4 * F32)
+        else:
+            np.testing.assert_allclose(ta.values, tb.values, rtol=0, atol=4 * F32)
+
+
+def test_csv_resampled_to_glb_is_valid_and_visible(tmp_path, run_cli):
+    out = str(tmp_path / "walk.glb")
+    result = run_cli(["resample", sample("rig.csv"), "--fps", "60", "-o", out])
+    assert result.status == 0, result.stderr
+    assert_valid(out)
+    document = split_glb(out)[0]
+    assert {n["name"] for n in document["nodes"]} == {"root", "spine", "chest", "head"}
+    assert all("mesh" in n for n in document["nodes"])
+
+
+def test_matrices_with_gltf_output_is_a_usage_error(tmp_path, run_cli):
+    out = tmp_path / "out.glb"
+    result = run_cli(["resample", sample("rig.glb"), "--fps", "30", "--matrices", "-o", str(out)])
+    assert result.status == 2 and not out.exists()
+
+
+BAD = {
+    "decreasing times": (lambda d, b: b[:4] + np.float32(1.5).tobytes() + b[8:],
+                         "animations[0].samplers[0].input: expected `input` to be strictly increasing"),
+    "cubic count": (lambda d, b: d["animations"][0]["samplers"][0].update(interpolation="CUBICSPLINE"),
+                    "animations[0].samplers[0].output: CUBICSPLINE output accessors[1] has 3 elements"),
+    "unknown interpolation": (lambda d, b: d["animations"][0]["samplers"][0].update(interpolation="BEZIER"),
+                              "animations[0].samplers[0].interpolation: is the string 'BEZIER'"),
+    "missing node": (lambda d, b: d["animations"][0]["channels"][0]["target"].update(node=3),
+                     "animations[0].channels[0].target.node: refers to nodes[3]"),
+    "missing sampler": (lambda d, b: d["animations"][0]["channels"][0].update(sampler=2),
+                        "animations[0].channels[0].sampler: refers to samplers[2]"),
+    "accessor past view": (lambda d, b: d["accessors"][1].update(byteOffset=16),
+                           "accessors[1]: 3 elements of 16 bytes from byteOffset 16"),
+    "huge count": (lambda d, b: (d["accessors"][0].update(count=4_000_000_000), d["accessors"][1].update(count=4_000_000_000)),
+                   "accessors[0]: 4000000000 elements of 4 bytes"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_input_exit_1_nothing_written(tmp_path, run_cli, case):
+    change, expected = BAD[case]
+    document, blob = minimal()
+    changed = change(document, blob)
+    blob = changed if isinstance(changed, bytes) else blob
+    path = save_glb(tmp_path, document, blob, "bad.glb")
+    before = digest(path)
+    out = tmp_path / "out.glb"
+    result = run_cli(["resample", path, "--fps", "30", "-o", str(out)])
+    assert result.status == 1
+    assert result.stderr_lines == [f"Error: {path}: {result.stderr.split(': ', 2)[2].strip()}"]
+    assert expected in result.stderr, result.stderr
+    assert "Traceback" not in result.stderr
+    assert not out.exists() and sorted(os.listdir(tmp_path)) == ["bad.glb"]
+    assert digest(path) == before
+
+
+def test_missing_bin_and_existing_output_survives(tmp_path, run_cli):
+    document, blob = minimal()
+    path = save_gltf(tmp_path, document, blob, bin_name="gone.bin")
+    os.remove(tmp_path / "gone.bin")
+    out = tmp_path / "out.glb"
+    out.write_bytes(b"keep me")
+    result = run_cli(["resample", path, "--fps", "30", "-o", str(out)])
+    assert result.status == 1 and "buffers[0].uri: cannot read 'gone.bin'" in result.stderr
+    assert out.read_bytes() == b"keep me"
+    assert sorted(os.listdir(tmp_path)) == ["case.gltf", "out.glb"]
+
+
+def test_truncated_glb_in_a_subprocess(tmp_path):
+    data = open(sample("rig.glb"), "rb").read()
+    path = tmp_path / "cut.glb"
+    path.write_bytes(data[:1000])
+    out = tmp_path / "out.glb"
+    result = subprocess.run([sys.executable, "-m", "quatanim", "resample", str(path), "--fps", "30", "-o", str(out)],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 1
+    assert result.stderr.strip() == (f"Error: {path}: truncated GLB: the header declares {len(data)} bytes but the "
+                                     "file has 1000")
+    assert not out.exists()
+
+
+def test_output_over_the_input_needs_overwrite(tmp_path, run_cli):
+    path = tmp_path / "rig.glb"
+    shutil.copy(sample("rig.glb"), path)
+    before = digest(path)
+    result = run_cli(["resample", str(path), "--fps", "30", "-o", str(path)])
+    assert result.status == 1 and "output is the input file" in result.stderr
+    assert digest(path) == before
+    assert run_cli(["resample", str(path), "--fps", "30", "-o", str(path), "--overwrite"]).status == 0
+    assert_valid(str(path))
