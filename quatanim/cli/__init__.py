@@ -114,21 +114,33 @@ def _ignore_repeat(signum, frame):
     """Handler for a second SIGINT/SIGTERM while the first one is being handled."""
 
 
-def _install_signal_handlers() -> dict:
-    previous = {}
+def _install_signal_handlers(previous: dict) -> None:
+    """Install :func:`_on_signal`, recording each old handler in ``previous`` *before* replacing it.
+
+    Recording first keeps ``previous`` right even if a signal arrives half way.
+    """
     for signum in SIGNALS:
         try:
-            if signal.getsignal(signum) == signal.SIG_IGN:
+            handler = signal.getsignal(signum)
+            if handler == signal.SIG_IGN:
                 continue  # ignored by whoever started us (nohup, a background job): keep it so
-            previous[signum] = signal.signal(signum, _on_signal)
+            previous[signum] = handler
+            signal.signal(signum, _on_signal)
         except (ValueError, OSError):  # not the main thread: leave the defaults
+            previous.pop(signum, None)
             break
-    return previous
 
 
-def _restore_signal_handlers(previous: dict) -> None:
+def _restore_signal_handlers(previous: dict, final: bool) -> None:
+    """Put the old handlers back; at the end of a real run, Python's SIGINT handler becomes the default.
+
+    (With ``final``, a Ctrl-C in the last instants then ends the process with status 130
+    instead of printing a ``KeyboardInterrupt`` traceback.)
+    """
     for signum, handler in previous.items():
-        signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
+        if handler is None or (final and handler is signal.default_int_handler):
+            handler = signal.SIG_DFL
+        signal.signal(signum, handler)
 
 
 def _debug_from_environment() -> bool:
@@ -229,10 +241,6 @@ def _run(argv) -> int:
     except click.ClickException as error:
         click.echo(f"Error: {_one_line(error.format_message())}", err=True)
         return error.exit_code
-    except _Signalled as signalled:
-        name = signal.Signals(signalled.signum).name
-        click.echo(f"Error: interrupted by {name}; unfinished output was discarded", err=True)
-        return SIGNALS[signalled.signum]
     except (click.exceptions.Abort, KeyboardInterrupt):
         # SIGINT arriving where our handler is not installed (not the main thread).
         click.echo("Error: interrupted by SIGINT; unfinished output was discarded", err=True)
@@ -282,16 +290,23 @@ def main(argv=None) -> None:
     from ..errors import QuatanimWarning
 
     state.reset()
-    state.debug = _debug_from_environment()
-    previous = _install_signal_handlers()
+    previous: dict = {}
     try:
+        # The handlers are installed inside this try: a signal arriving at any point after
+        # installation is reported here (it propagates through _run, past its handlers).
+        _install_signal_handlers(previous)
+        state.debug = _debug_from_environment()
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning
             warnings.simplefilter("default", QuatanimWarning)
             status = _run(argv)
         if status != 0:
             _quiet_flush()
+    except _Signalled as signalled:
+        name = signal.Signals(signalled.signum).name
+        click.echo(f"Error: interrupted by {name}; unfinished output was discarded", err=True)
+        status = SIGNALS[signalled.signum]
     finally:
-        _restore_signal_handlers(previous)
+        _restore_signal_handlers(previous, final=argv is None)
         state.reset()
     sys.exit(status)
