@@ -45,6 +45,11 @@ DEFAULTS = {
     "samples": 1200,  # frames of the dense grid each method is sampled on (at least)
 }
 
+#: Frames per key interval at least, so that dense keys (mocap) are still drawn between keys.
+SAMPLES_PER_INTERVAL = 16
+#: Upper bound of the frames drawn per method (10,000 keys x 16 = 160,000 fits).
+MAX_SAMPLES = 200_000
+
 #: Output suffix -> matplotlib format.
 FORMATS = {".png": "png", ".svg": "svg"}
 
@@ -116,8 +121,9 @@ def sample_curves(track: Track, methods=DEFAULTS["methods"], samples: int = DEFA
     """Sample ``track`` with each method exactly as ``quatanim resample`` would.
 
     Each method runs :func:`quatanim.resample.resample_clip` on a one-track
-    clip at ``fps = (samples - 1) / duration`` (so at least ``samples``
-    frames from the first to the last key).
+    clip at ``fps = (frames - 1) / duration``, with ``frames`` the largest of
+    ``samples`` and :data:`SAMPLES_PER_INTERVAL` per key interval, at most
+    :data:`MAX_SAMPLES`.
 
     Returns
     -------
@@ -132,7 +138,8 @@ def sample_curves(track: Track, methods=DEFAULTS["methods"], samples: int = DEFA
                          f"{', '.join(METHODS)}")
     start, end = track.duration
     duration = end - start
-    fps = (max(int(samples), 2) - 1) / duration if duration > 0 else 1.0
+    frames = min(max(int(samples), SAMPLES_PER_INTERVAL * (track.times.size - 1) + 1, 2), MAX_SAMPLES)
+    fps = (frames - 1) / duration if duration > 0 else 1.0
     times, curves = {}, {}
     for method in methods:
         clip = resample_clip(Clip("plot", [track]), fps, method=method, loop=loop)
