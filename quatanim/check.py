@@ -57,7 +57,7 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 
 from .errors import InputError, QuatanimWarning
-from .quat import angle, conjugate, multiply
+from .quat import angle
 from .track import Asset, Track
 
 #: ``| |q| - 1 |`` above this is not unit length: the Khronos glTF-Validator's
