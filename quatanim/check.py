@@ -242,7 +242,10 @@ def _finding(track: Track, code: str, keys: np.ndarray, message: str) -> Finding
 def _check_rotation_track(track: Track, max_step: float, cubic_tolerance: float, gimbal_margin: float) -> list[Finding]:
     findings = []
     quats = track.values
-    norms = np.asarray(track.meta.get("norms", np.sqrt(np.sum(quats * quats, axis=-1))), dtype=np.float64)
+    norms = np.sqrt(np.sum(quats * quats, axis=-1))
+    raw = track.meta.get("norms")
+    if raw is not None and len(raw) == quats.shape[0]:
+        norms = np.asarray(raw, dtype=np.float64)
     deviation = np.abs(norms - 1.0)
     off = np.flatnonzero(deviation > UNIT_TOLERANCE)
     if off.size:
@@ -276,7 +279,7 @@ def _check_rotation_track(track: Track, max_step: float, cubic_tolerance: float,
 
     euler = track.meta.get("euler")
     order = track.meta.get("euler_order")
-    if euler is not None and order:
+    if euler is not None and order and len(euler) == quats.shape[0]:  # (a resampled track keeps stale meta)
         findings += _check_gimbal(track, np.asarray(euler, dtype=np.float64), order,
                                   bool(track.meta.get("euler_degrees", False)), gimbal_margin)
     return findings

@@ -498,3 +498,11 @@ def test_gltf_times_not_increasing(tmp_path):
     (finding,) = check_file(path)
     assert finding.code == "TIMES_NOT_INCREASING"
     assert finding.location.endswith("animations[0].samplers[0].input")
+
+
+def test_stale_per_key_meta_of_another_key_count_is_ignored():
+    # resample keeps each track's meta: BVH Euler angles and rows then no longer match the keys.
+    meta = {"euler": np.array([[0.0, 90.0, 0.0]] * 5), "euler_order": "ZXY", "euler_degrees": True,
+            "rows": np.arange(5), "norms": np.full(5, 2.0)}
+    track = rotation(about_z([0, 10, 20]), meta=meta)
+    assert check_asset(asset_of(track)) == []
