@@ -159,8 +159,9 @@ def _unit_quats(quats, name: str = "quats") -> np.ndarray:
 
 
 def _wrap(angles: np.ndarray) -> np.ndarray:
-    """Wrap radians into ``(-π, π]``."""
-    return np.pi - np.mod(np.pi - angles, 2.0 * np.pi)
+    """Wrap radians into ``(-π, π]``; values already inside are returned unchanged (bit for bit)."""
+    outside = (angles > np.pi) | (angles <= -np.pi)
+    return np.where(outside, np.pi - np.mod(np.pi - angles, 2.0 * np.pi), angles)
 
 
 def _parse_order(order) -> tuple[list[int], bool]:
@@ -283,8 +284,11 @@ def to_euler(quats, order: str, degrees: bool = False, continuous: bool = False)
 
     then ``t2 = 2 atan2(hypot(c, d), hypot(a, b))``, ``h+ = atan2(b, a)``,
     ``h- = atan2(d, c)``, ``t1 = h+ - h-``, ``t3 = h+ + h-``; for Tait-Bryan
-    ``t3 <- e t3`` and ``t2 <- t2 - π/2``. Only ``atan2`` is used, so the
-    result is accurate near the singularities and for tiny angles.
+    ``t3 <- e t3`` and ``t2 <- t2 - π/2``, evaluated as the equal
+    ``atan2(2 (w q_j - e q_i q_k), hypot(a, b) hypot(c, d))`` so that small
+    middle angles keep their relative accuracy. Only ``atan2`` is used, so the
+    result is accurate near the singularities and for tiny angles (relative
+    error near 1e-15 at 1e-12 rad).
 
     Every rotation has two decompositions (besides multiples of 2π):
     ``(a1, a2, a3)`` and ``(a1 + π, π - a2, a3 + π)`` for Tait-Bryan,
@@ -323,11 +327,18 @@ def to_euler(quats, order: str, degrees: bool = False, continuous: bool = False)
     else:
         a, b, c, d = w - qj, qi + qk, qj + w, qk - qi
 
-    middle = 2.0 * np.arctan2(np.hypot(c, d), np.hypot(a, b))  # in [0, π]
+    if proper:
+        middle = 2.0 * np.arctan2(np.hypot(c, d), np.hypot(a, b))  # in [0, π]
+        locked_zero = middle <= GIMBAL_TOLERANCE
+        locked_pi = middle >= np.pi - GIMBAL_TOLERANCE
+    else:
+        # 2 atan2(r2, r1) - π/2 = atan2(r2² - r1², 2 r1 r2) with r2² - r1² = 4 (w q_j - q_i e q_k):
+        # the same angle, in [-π/2, π/2], but with relative accuracy for small angles.
+        middle = np.arctan2(2.0 * (w * qj - qi * qk), np.hypot(a, b) * np.hypot(c, d))
+        locked_zero = middle <= GIMBAL_TOLERANCE - 0.5 * np.pi
+        locked_pi = middle >= 0.5 * np.pi - GIMBAL_TOLERANCE
     half_sum = np.arctan2(b, a)
     half_diff = np.arctan2(d, c)
-    locked_zero = middle <= GIMBAL_TOLERANCE
-    locked_pi = middle >= np.pi - GIMBAL_TOLERANCE
     locked = locked_zero | locked_pi
     # Extrinsic-order angles t1 (first world rotation) and t3 (last one).
     t1 = half_sum - half_diff
@@ -340,7 +351,6 @@ def to_euler(quats, order: str, degrees: bool = False, continuous: bool = False)
         t3 = np.where(locked, 0.0, t3)
     if not proper:
         t3 = parity * t3
-        middle = middle - 0.5 * np.pi
     first, third = (t3, t1) if intrinsic else (t1, t3)
     angles = np.stack((_wrap(first), middle, _wrap(third)), axis=-1)
 
@@ -736,7 +746,9 @@ def from_axis_angle(axis, angle, degrees: bool = False) -> np.ndarray:
         angle = np.deg2rad(angle)
     half = 0.5 * angle
     unit = axis / lengths[..., None]
-    return np.concatenate((np.cos(half)[..., None], np.sin(half)[..., None] * unit), axis=-1)
+    shape = np.broadcast_shapes(half.shape, unit.shape[:-1])
+    cos = np.broadcast_to(np.cos(half), shape)[..., None]
+    return np.concatenate((cos, np.sin(half)[..., None] * unit), axis=-1)
 
 
 def to_axis_angle(quats, degrees: bool = False):
