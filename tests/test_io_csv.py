@@ -212,6 +212,10 @@ BAD_KEYS = [
     (b"time,w,x,y,z\n0,\xff1,0,0,0\n", "2: column 'w' is not valid UTF-8 text (b'\\xff1'); expected UTF-8 text"),
     (b"time,w,x,y,\xfe\n0,1,0,0,0\n", "1: the header is not valid UTF-8 text (b'\\xfe'); expected UTF-8 text"),
     (b"node,time,w,x,y,z\n\xfe,0,1,0,0,0\n", "2: column 'node' is not valid UTF-8 text (b'\\xfe'); expected UTF-8 text"),
+    ('time,"w,x,y,z\n0,1,0,0,0\n',
+     "1: the header cell 'w,x,y,z\\n0,1,0,0,0' spans several lines (an unclosed '\"'?); expected a header row on one line"),
+    ("time,w,x,y,z\n0,1,0,0,0\n1," + "1234567890" * 5 + "x,0,0,0\n",
+     "3: column 'w' is not a number ('123456789012345678901234567890123456789…'); expected a decimal number"),
 ]
 
 

@@ -78,8 +78,10 @@ CHUNK_ROWS = 65536
 #: ... and cells: a file with very many columns is read in chunks of fewer rows.
 CHUNK_CELLS = 1 << 20
 
-#: Names shown when a message lists columns (the rest are counted).
+#: Names shown when a message lists columns (the rest are counted), and the
+#: longest name or cell a message shows in full.
 LISTED_COLUMNS = 12
+SHOWN_LENGTH = 40
 
 #: Keys whose norm ``|q|`` differs from 1 by more than this are renormalised with a
 #: :class:`~quatanim.errors.RenormalizedWarning` (smaller deviations, e.g. from values
@@ -150,6 +152,7 @@ def _check_text(text: str, what: str, where: str) -> None:
         text.encode("utf-8")
     except UnicodeEncodeError:
         shown = text.encode("utf-8", "surrogateescape")
+        shown = shown if len(shown) <= SHOWN_LENGTH else shown[:SHOWN_LENGTH - 3] + b"..."
         raise InputError(f"{what} is not valid UTF-8 text ({shown!r}); expected UTF-8 text", where) from None
 
 
@@ -178,7 +181,7 @@ class _Header:
                 continue
             if key in seen:
                 raise InputError(
-                    f"duplicate column {self.cells[position]!r} (columns {seen[key] + 1} and {position + 1}); "
+                    f"duplicate column {_quote(self.cells[position])} (columns {seen[key] + 1} and {position + 1}); "
                     "expected each column once",
                     self.where,
                 )
@@ -190,7 +193,18 @@ class _Header:
         return f"{self.name}:{self.line}"
 
     def listing(self) -> str:
-        return _listing([cell or "(unnamed)" for cell in self.cells])
+        return _listing([_display(cell) if cell else "(unnamed)" for cell in self.cells])
+
+
+def _display(text: str) -> str:
+    """``text`` for a message: control characters escaped, at most :data:`SHOWN_LENGTH` characters."""
+    shown = text if text.isprintable() else repr(text)[1:-1]
+    return shown if len(shown) <= SHOWN_LENGTH else shown[:SHOWN_LENGTH - 1] + "…"
+
+
+def _quote(text: str) -> str:
+    """``'text'`` for a message (see :func:`_display`)."""
+    return repr(text if len(text) <= SHOWN_LENGTH else text[:SHOWN_LENGTH - 1] + "…")
 
 
 def _listing(names: Sequence[str]) -> str:
@@ -238,9 +252,9 @@ def _chunks(reader, name: str, size: int) -> Iterator[tuple[np.ndarray, list[lis
 def _not_a_number(cell: str, column: str, where: str) -> InputError:
     shown = cell.strip()
     if not shown:
-        return InputError(f"column {column!r} is empty; expected a decimal number", where)
-    _check_text(shown, f"column {column!r}", where)
-    return InputError(f"column {column!r} is not a number ({shown!r}); expected a decimal number", where)
+        return InputError(f"column {_quote(column)} is empty; expected a decimal number", where)
+    _check_text(shown, f"column {_quote(column)}", where)
+    return InputError(f"column {_quote(column)} is not a number ({_quote(shown)}); expected a decimal number", where)
 
 
 def _numbers(cells: list[str], column: str, lines: list[int], name: str) -> np.ndarray:
@@ -255,12 +269,12 @@ def _numbers(cells: list[str], column: str, lines: list[int], name: str) -> np.n
                 raise _not_a_number(cell, column, f"{name}:{line}") from None
         values = np.array([float(cell) for cell in cells], dtype=np.float64)
     if values.ndim != 1:  # pragma: no cover - defensive
-        raise InputError(f"column {column!r} could not be read as numbers; expected one number per cell", name)
+        raise InputError(f"column {_quote(column)} could not be read as numbers; expected one number per cell", name)
     finite = np.isfinite(values)
     if not finite.all():
         index = int(np.argmin(finite))
         raise InputError(
-            f"column {column!r} is not finite ({cells[index].strip()!r}); expected a finite decimal number",
+            f"column {_quote(column)} is not finite ({_quote(cells[index].strip())}); expected a finite decimal number",
             f"{name}:{lines[index]}",
         )
     return values
@@ -297,6 +311,12 @@ def _scan(path: str, plan: Callable[[_Header, list[str]], _Spec]) -> _Columns:
         header_line, cells = int(first[0][0]), [cell.strip() for cell in first[1][0]]
         for cell in cells:
             _check_text(cell, "the header", f"{name}:{header_line}")
+            if "\n" in cell or "\r" in cell:
+                raise InputError(
+                    f"the header cell {_quote(cell)} spans several lines (an unclosed '\"'?); "
+                    "expected a header row on one line",
+                    f"{name}:{header_line}",
+                )
         header = _Header(name, header_line, cells, [cell.lower() for cell in cells])
         width = len(cells)
 
@@ -358,7 +378,7 @@ def _check_column_text(values: list[str], column: str, lines: np.ndarray, name: 
         "".join(values).encode("utf-8")
     except UnicodeEncodeError:
         for value, line in zip(values, lines):
-            _check_text(value, f"column {column!r}", f"{name}:{line}")
+            _check_text(value, f"column {_quote(column)}", f"{name}:{line}")
 
 
 def _node_codes(cells: list[str], strip: bool, index: dict[str, int], column: str,
@@ -375,8 +395,8 @@ def _node_codes(cells: list[str], strip: bool, index: dict[str, int], column: st
         if code is None:
             where = f"{name}:{lines[first[position]]}"
             if not node.strip():
-                raise InputError(f"column {column!r} is empty; expected a node name", where)
-            _check_text(node, f"column {column!r}", where)
+                raise InputError(f"column {_quote(column)} is empty; expected a node name", where)
+            _check_text(node, f"column {_quote(column)}", where)
             code = index[node] = len(index)
         codes[position] = code
     return codes[inverse.ravel()]
@@ -403,7 +423,7 @@ def _group(index: dict[str, int], names: Sequence[str], header: _Header, what: s
 def _warn_ignored(header: _Header, used: set[int], reads: str) -> None:
     ignored = [position for position in range(len(header.cells)) if position not in used]
     if ignored:
-        shown = _listing([repr(header.cells[p]) if header.cells[p] else f"(unnamed column {p + 1})" for p in ignored])
+        shown = _listing([_quote(header.cells[p]) if header.cells[p] else f"(unnamed column {p + 1})" for p in ignored])
         warnings.warn(
             f"{header.where}: ignoring column{'s' if len(ignored) > 1 else ''} {shown}; quatanim reads {reads}",
             IgnoredDataWarning,
@@ -525,7 +545,7 @@ def _euler_plan(header: _Header, first_row: list[str]) -> _Spec:
     candidates = [p for p in range(len(header.cells)) if p not in used and header.keys[p]]
     numeric = [p for p in candidates if p < len(first_row) and _is_number(first_row[p])]
     if len(numeric) != 3:
-        listed = _listing([repr(header.cells[p]) for p in numeric]) or "none"
+        listed = _listing([_quote(header.cells[p]) for p in numeric]) or "none"
         raise InputError(
             f"found {len(numeric)} numeric column{'s' if len(numeric) != 1 else ''} besides time and node ({listed}); "
             "expected exactly three Euler angle columns (first, second, third rotation of --order)",
@@ -677,7 +697,7 @@ def read(path: str, **options) -> Asset:
     if not_increasing.size:
         row = order[not_increasing[0] + 1]
         previous = order[not_increasing[0]]
-        node = f" of node {targets[codes[row]]!r}" if columns.nodes is not None else ""
+        node = f" of node {_quote(targets[codes[row]])}" if columns.nodes is not None else ""
         raise InputError(
             f"column 'time' is not increasing ({float(times[row])!r} after {float(times[previous])!r} on line "
             f"{lines[previous]}); "
