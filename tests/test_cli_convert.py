@@ -348,3 +348,9 @@ def test_real_exit_statuses_through_python_m(tmp_path):
     assert done.returncode == 1
     assert done.stderr == f"Error: {source}:2: row has 3 cells but the header has 4; expected one cell per column\n"
     assert not (tmp_path / "m.csv").exists()
+
+
+def test_command_modules_import_only_click_at_module_level():
+    code = "import sys, quatanim.cli.convert, quatanim.cli.resample; print('numpy' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "False"
