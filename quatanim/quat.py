@@ -189,13 +189,28 @@ def power(q, t) -> np.ndarray:
 def angle(p, q) -> np.ndarray:
     """Rotation angle (radians, in ``[0, π]``) of ``p⁻¹ q``: the geodesic distance.
 
-    ``q`` and ``-q`` are the same rotation, so ``angle(q, -q) == 0``. Computed as
-    ``2 atan2(|vec(p* q)|, |w(p* q)|)`` on normalised inputs, which stays accurate
-    for tiny angles (no ``arccos`` of a number near 1).
+    ``q`` and ``-q`` are the same rotation, so ``angle(q, -q) == 0``. For unit
+    ``p, q`` at 4-D angle ``φ``, ``|p - q| = 2 sin(φ/2)`` and
+    ``|p + q| = 2 cos(φ/2)``, and the rotation angle is ``2 φ`` (or
+    ``2 (π - φ)`` for ``-q``), so it is computed as
+    ``4 atan2(min(|p - q|, |p + q|), max(|p - q|, |p + q|))`` on normalised
+    inputs: accurate for tiny angles (no ``arccos`` of a number near 1),
+    exactly ``0`` for identical (or negated) inputs, exactly symmetric.
+
+    Parameters
+    ----------
+    p, q : array_like, shape (..., 4)
+        Normalised here; a zero quaternion raises.
+
+    Returns
+    -------
+    ndarray, shape (...)
     """
-    r = multiply(conjugate(normalize(p)), normalize(q))
-    s = np.sqrt(np.sum(r[..., 1:] ** 2, axis=-1))
-    return 2.0 * np.arctan2(s, np.abs(r[..., 0]))
+    p = normalize(p)
+    q = normalize(q)
+    minus = np.sqrt(np.sum((p - q) ** 2, axis=-1))
+    plus = np.sqrt(np.sum((p + q) ** 2, axis=-1))
+    return 4.0 * np.arctan2(np.minimum(minus, plus), np.maximum(minus, plus))
 
 
 def unflip(q, axis: int = 0) -> np.ndarray:
