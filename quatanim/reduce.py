@@ -100,6 +100,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .errors import InputError, QuatanimWarning
+from .quat import conjugate, exp, log, multiply, norm
 from .track import Asset, Clip, Track, select_clips
 
 logger = logging.getLogger(__name__)
@@ -149,57 +150,46 @@ class ToleranceWarning(QuatanimWarning):
 
 
 # ----------------------------------------------------------------------------
-# Kernels, shape (P, k), no loops
+# Kernels. Point arrays are component-major, shape (k, P); no Python loops.
 # ----------------------------------------------------------------------------
 
 
+def _dot(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Sum over the component axis 0 of ``p * q``."""
+    out = p[0] * q[0]
+    for i in range(1, p.shape[0]):
+        out += p[i] * q[i]
+    return out
+
+
 def _norm(v: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.einsum("...i,...i->...", v, v))
+    return np.sqrt(_dot(v, v))
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
+    """``v / |v|`` along axis 0 (zero stays zero)."""
     n = _norm(v)
-    return v / np.where(n > 0, n, 1.0)[..., None]
+    return v / np.where(n > 0, n, 1.0)
 
 
 def _angle(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Rotation angle between unit quaternions ``p`` and ``q`` (q ≡ -q), accurate near 0.
+    """Rotation angle between unit quaternions ``p`` and ``q`` ``(4, P)`` (q ≡ -q), accurate near 0.
 
-    ``4 atan2(|p - s q|, |p + s q|)`` with ``s = sign(p · q)``: twice the angle
-    between the two points of the 3-sphere, which is the angle of ``p* q``.
+    With ``c = |p - s q|`` (``s = sign(p·q)``, the chord on the 3-sphere) the
+    angle of ``p* q`` is ``4 asin(c / 2)``: twice the angle between the points.
     """
-    s = np.where(np.einsum("...i,...i->...", p, q) < 0, -1.0, 1.0)[..., None]
-    return 4.0 * np.arctan2(_norm(p - s * q), _norm(p + s * q))
+    s = np.where(_dot(p, q) < 0, -1.0, 1.0)
+    return 4.0 * np.arcsin(np.minimum(0.5 * _norm(p - s * q), 1.0))
 
 
-def _slerp(a: np.ndarray, b: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Shortest-path slerp of unit quaternions ``a``, ``b`` (P, 4) at ``u`` (P,).
+def _arc(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit direction ``e`` of ``b - (a·b) a`` and the angle ``Ω`` between unit 4-vectors ``a``, ``b`` (4, n).
 
-    ``(sin((1-u)Ω) a + sin(uΩ) b) / sin Ω`` with ``b`` negated when ``a·b < 0``
-    (as the glTF specification's slerp does), ``Ω = 2 atan2(|a-b|, |a+b|)``;
-    below :data:`SMALL_ANGLE` normalised linear interpolation.
+    ``Ω = 2 atan2(|a - b|, |a + b|)``, so that ``a cos(uΩ) + e sin(uΩ)`` is the
+    geodesic from ``a`` (u = 0) to ``b`` (u = 1); identical keys give ``e = 0``.
     """
-    s = np.where(np.einsum("...i,...i->...", a, b) < 0, -1.0, 1.0)[..., None]
-    b = s * b
-    omega = 2.0 * np.arctan2(_norm(a - b), _norm(a + b))
-    small = omega < SMALL_ANGLE
-    sin_omega = np.sin(np.where(small, 1.0, omega))
-    wa = np.where(small, 1.0 - u, np.sin((1.0 - u) * omega) / sin_omega)
-    wb = np.where(small, u, np.sin(u * omega) / sin_omega)
-    return _unit(wa[..., None] * a + wb[..., None] * b)
-
-
-def _hermite(v0, b0, v1, a1, h, s):
-    """glTF CUBICSPLINE: ``(2s³-3s²+1)v0 + (s³-2s²+s)h b0 + (-2s³+3s²)v1 + (s³-s²)h a1``."""
-    s2 = s * s
-    s3 = s2 * s
-    h = h[..., None]
-    return (
-        (2 * s3 - 3 * s2 + 1)[..., None] * v0
-        + (s3 - 2 * s2 + s)[..., None] * h * b0
-        + (-2 * s3 + 3 * s2)[..., None] * v1
-        + (s3 - s2)[..., None] * h * a1
-    )
+    r = b - _dot(a, b) * a
+    return _unit(r), 2.0 * np.arctan2(_norm(a - b), _norm(a + b))
 
 
 def _segment_ids(counts: np.ndarray) -> np.ndarray:
@@ -216,7 +206,7 @@ def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
 
 
 def _flat_unflip(values: np.ndarray, track: np.ndarray) -> np.ndarray:
-    """Hemisphere-consistent signs along each track of a flat (n, 4) array."""
+    """Hemisphere-consistent signs along each track of a flat (n, 4) array (first key keeps its sign)."""
     if values.shape[0] < 2:
         return values
     dots = np.einsum("ij,ij->i", values[1:], values[:-1])
@@ -228,6 +218,141 @@ def _flat_unflip(values: np.ndarray, track: np.ndarray) -> np.ndarray:
     prefix = np.cumprod(signs)
     starts = np.maximum.accumulate(np.where(first, np.arange(values.shape[0]), 0))
     return values * (prefix * prefix[starts])[:, None]
+
+
+def _offsets(track: np.ndarray) -> np.ndarray:
+    """Offsets ``(T + 1,)`` of the runs of a sorted ``track`` array."""
+    if track.size == 0:
+        return np.zeros(1, dtype=np.int64)
+    starts = np.flatnonzero(np.concatenate(([True], track[1:] != track[:-1])))
+    return np.concatenate((starts, [track.size])).astype(np.int64)
+
+
+def _cubic_tangents(times: np.ndarray, values: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """Per-second tangents of :class:`quatanim.curves.Cubic` (open ends) for flat tracks ``(N, k)``.
+
+    ``m_i = (v_{i+1} - v_{i-1}) / (t_{i+1} - t_{i-1})`` inside, one-sided at the
+    ends, zero for a single key (the rule of :class:`~quatanim.curves.Cubic`).
+    """
+    n = times.size
+    index = np.arange(n)
+    first = np.zeros(n, dtype=bool)
+    first[offsets[:-1]] = True
+    last = np.zeros(n, dtype=bool)
+    last[offsets[1:] - 1] = True
+    nxt = np.where(last, index, index + 1)
+    prev = np.where(first, index, index - 1)
+    span = times[nxt] - times[prev]
+    span[span == 0] = 1.0
+    return (values[nxt] - values[prev]) / span[:, None]
+
+
+def _squad_controls(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, loop: bool = False) -> np.ndarray:
+    """Inner control points ``s_i`` ``(N, 4)`` of :class:`quatanim.curves.Squad` for unflipped unit keys.
+
+    The rule documented there: with ``L_j = log(a_j⁻¹ a_{j+1})`` (vector part)
+    and ``h_j = t_{j+1} - t_j``, ``s_i = a_i exp(T_i)``,
+    ``T_i = (h_i L_{i-1} - h_{i-1} L_i) / (2 (h_{i-1} + h_i))``; open ends
+    ``s = a``; ``loop`` (``n >= 3``) takes ``a_{n-2}`` before ``a_0`` and ``a_1``
+    after ``a_{n-1}``.
+    """
+    n = times.size
+    index = np.arange(n)
+    first = np.zeros(n, dtype=bool)
+    first[offsets[:-1]] = True
+    last = np.zeros(n, dtype=bool)
+    last[offsets[1:] - 1] = True
+    nxt = np.where(last, index, index + 1)
+    relative = multiply(conjugate(quats), quats[nxt])
+    logs = log(relative / norm(relative)[:, None])[:, 1:]          # L_j; zero at last keys
+    h = np.where(last, 0.0, times[nxt] - times)
+    prev = np.maximum(index - 1, 0)
+    log_prev, h_prev = logs[prev], h[prev]
+    log_here, h_here = logs, h
+    interior = ~first & ~last
+    if loop:
+        lengths = np.diff(offsets)
+        wrap = lengths >= 3
+        f, l = offsets[:-1][wrap], offsets[1:][wrap] - 1
+        log_prev, h_prev, log_here, h_here = log_prev.copy(), h_prev.copy(), log_here.copy(), h_here.copy()
+        log_prev[f], h_prev[f] = logs[l - 1], h[l - 1]
+        log_prev[l], h_prev[l] = logs[l - 1], h[l - 1]
+        log_here[l], h_here[l] = logs[f], h[f]
+        interior[f] = True
+        interior[l] = True
+    span = h_prev + h_here
+    weight = np.where(interior, 0.5 / np.where(span > 0, span, 1.0), 0.0)
+    tangent = (log_prev * h_here[:, None] - log_here * h_prev[:, None]) * weight[:, None]
+    return multiply(quats, exp(np.concatenate((np.zeros((n, 1)), tangent), axis=1)))
+
+
+class _Pieces:
+    """Per-segment constants of ``n`` curve pieces, evaluated at ``(segment, u)`` points.
+
+    Parameters
+    ----------
+    kind : {"step", "linear", "hermite", "squad"}
+        ``linear`` is shortest-path slerp for rotations and straight lines for
+        vectors; ``hermite`` is glTF's ``CUBICSPLINE`` segment (normalised for
+        rotations); ``squad`` is Shoemake's squad (rotations only).
+    rotation : bool
+    a, b : ndarray, shape (n, k)
+        Start and end values of each piece.
+    h : ndarray, shape (n,)
+        Durations (seconds).
+    pa, pb : ndarray, shape (n, k), optional
+        ``hermite``: the start's out-tangent ``b_j`` and the end's in-tangent
+        ``a_{j+1}`` (per second); ``squad``: the inner control points ``s_j``, ``s_{j+1}``.
+    """
+
+    def __init__(self, kind: str, rotation: bool, a, b, h, pa=None, pb=None):
+        self.kind = kind
+        self.rotation = rotation
+        a = np.ascontiguousarray(a.T)
+        b = np.ascontiguousarray(b.T)
+        if kind == "step":
+            self.a = a
+        elif kind == "linear" and rotation:
+            b = b * np.where(_dot(a, b) < 0, -1.0, 1.0)
+            self.a = a
+            self.e, self.omega = _arc(a, b)
+        elif kind == "linear":
+            self.a = a
+            self.slope = b - a
+        elif kind == "hermite":
+            hb = pa.T * h
+            ha = pb.T * h
+            chord = b - a
+            self.c = np.stack((a, hb, 3.0 * chord - 2.0 * hb - ha, hb + ha - 2.0 * chord))  # (4, k, n)
+        elif kind == "squad":
+            p, q = pa.T, pb.T
+            self.a, self.p = a, p
+            self.e1, self.th1 = _arc(a, b)
+            self.e2, self.th2 = _arc(p, q)
+        else:  # pragma: no cover
+            raise ValueError(kind)
+
+    def __call__(self, seg: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Values ``(k, P)`` of pieces ``seg`` ``(P,)`` at parameters ``u`` ``(P,)``."""
+        if self.kind == "step":
+            return self.a[:, seg]
+        if self.kind == "linear" and self.rotation:
+            phi = u * self.omega[seg]
+            return self.a[:, seg] * np.cos(phi) + self.e[:, seg] * np.sin(phi)
+        if self.kind == "linear":
+            return self.a[:, seg] + u * self.slope[:, seg]
+        if self.kind == "hermite":
+            c = self.c[:, :, seg]
+            value = ((c[3] * u + c[2]) * u + c[1]) * u + c[0]
+            return _unit(value) if self.rotation else value
+        # squad(u, a, p, q, b) = slerp(2u(1-u), slerp(u, a, b), slerp(u, p, q)), no sign flipped.
+        phi1 = u * self.th1[seg]
+        phi2 = u * self.th2[seg]
+        x = self.a[:, seg] * np.cos(phi1) + self.e1[:, seg] * np.sin(phi1)
+        y = self.p[:, seg] * np.cos(phi2) + self.e2[:, seg] * np.sin(phi2)
+        f, omega = _arc(x, y)
+        w = 2.0 * u * (1.0 - u) * omega
+        return x * np.cos(w) + f * np.sin(w)
 
 
 # ----------------------------------------------------------------------------
@@ -321,175 +446,115 @@ class _Storage:
 
 
 class _Flat:
-    """Key times and values of many tracks in one set of arrays, track-major and time-sorted.
+    """Key times of many tracks in one array, track-major and time-sorted.
 
     ``global = time + shift[track]`` is strictly increasing over the whole array
     (tracks laid end to end, one second apart), so a single ``searchsorted``
     finds the key interval of any ``(track, time)`` pair.
     """
 
-    def __init__(self, times: list[np.ndarray], rotation: bool):
+    def __init__(self, times: list[np.ndarray]):
         counts = np.array([t.size for t in times], dtype=np.int64)
-        self.rotation = rotation
         self.count = counts
         self.stop = np.cumsum(counts)
         self.start = self.stop - counts
         self.track = _segment_ids(counts)
         self.times = np.concatenate(times) if times else np.zeros(0)
-        first = self.times[self.start] if times else np.zeros(0)
-        spans = self.times[self.stop - 1] - first if times else np.zeros(0)
-        base = np.concatenate(([0.0], np.cumsum(spans + 1.0)[:-1])) if times else np.zeros(0)
+        first = self.times[self.start]
+        spans = self.times[self.stop - 1] - first
+        base = np.concatenate(([0.0], np.cumsum(spans + 1.0)[:-1]))
         self.shift = base - first
         self.gtimes = self.times + self.shift[self.track]
+        self.last = np.zeros(self.times.size, dtype=bool)
+        self.last[self.stop - 1] = True
+        self.next = np.where(self.last, np.arange(self.times.size), np.arange(self.times.size) + 1)
 
     def locate(self, track: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Global index of the first key of the interval holding ``t`` (clipped to the track)."""
+        """Global index of the first key of the interval holding ``t`` (clipped to the track's intervals)."""
         j = np.searchsorted(self.gtimes, t + self.shift[track], side="right") - 1
         return np.clip(j, self.start[track], np.maximum(self.stop[track] - 2, self.start[track]))
 
 
 class _Reference(_Flat):
-    """The original curves: each track evaluated with its interpolation code."""
+    """The original curves: each track evaluated with its interpolation code.
+
+    Interval ``j`` (global index of its first key) holds one :class:`_Pieces`
+    entry per code present; a last key is a constant entry.
+    """
 
     def __init__(self, tracks: Sequence[Track], codes: Sequence[int], rotation: bool, loop: bool = False):
-        super().__init__([t.times for t in tracks], rotation)
-        width = tracks[0].values.shape[1]
-        self.codes = np.asarray(codes, dtype=np.int64)
+        super().__init__([t.times for t in tracks])
+        self.rotation = rotation
+        self.width = tracks[0].values.shape[1]
+        self.key_codes = np.repeat(np.asarray(codes, dtype=np.int64), self.count)
         values = np.concatenate([t.values for t in tracks]).astype(np.float64)
-        self.in_tangents = np.concatenate([t.in_tangents if c == _CUBIC else np.zeros_like(t.values)
-                                           for t, c in zip(tracks, codes)])
-        self.out_tangents = np.concatenate([t.out_tangents if c == _CUBIC else np.zeros_like(t.values)
-                                            for t, c in zip(tracks, codes)])
         if rotation:
-            # LINEAR / STEP / squad keys are played with shortest paths; make that explicit. CUBICSPLINE
+            # LINEAR / STEP / squad keys are played along shortest paths: make that explicit. CUBICSPLINE
             # keys are a curve in R^4 exactly as stored (a viewer does not flip them).
-            cubic = (self.codes == _CUBIC)[self.track]
-            values = np.where(cubic[:, None], values, _flat_unflip(_unit(values), self.track))
+            cubic = self.key_codes == _CUBIC
+            values = np.where(cubic[:, None], values, _flat_unflip(_unit(values.T).T, self.track))
         self.values = values
-        self.width = width
-        self.squad_controls = None
-        if np.any(self.codes == _SQUAD):
-            self.squad_controls = _squad_controls(self, tracks, loop)
+        nxt = self.next
+        h = np.where(self.last, 1.0, self.times[nxt] - self.times)
+        self.inverse_h = np.where(self.last, 0.0, 1.0 / h)
+        b = values[nxt]
+        self.pieces = {}
+        for code in np.unique(self.key_codes):
+            if code == _STEP:
+                piece = _Pieces("step", rotation, values, b, h)
+            elif code == _LINEAR:
+                piece = _Pieces("linear", rotation, values, b, h)
+            elif code == _CUBIC:
+                outs = np.concatenate([t.out_tangents if c == _CUBIC else np.zeros_like(t.values)
+                                       for t, c in zip(tracks, codes)])
+                ins = np.concatenate([t.in_tangents if c == _CUBIC else np.zeros_like(t.values)
+                                      for t, c in zip(tracks, codes)])
+                piece = _Pieces("hermite", rotation, values, b, h, outs, ins[nxt])
+            elif rotation:
+                s = _squad_controls(self.times, values, _offsets(self.track), loop)
+                piece = _Pieces("squad", rotation, values, b, h, s, s[nxt])
+            else:
+                m = _cubic_tangents(self.times, values, _offsets(self.track))
+                piece = _Pieces("hermite", rotation, values, b, h, m, m[nxt])
+            self.pieces[int(code)] = piece
 
     def evaluate(self, j: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Values at times ``t`` (P,) on intervals ``j`` (P,) (formula extended slightly outside)."""
-        j = np.asarray(j)
-        single = self.count[self.track[j]] == 1
-        j1 = np.where(single, j, j + 1)
-        t0 = self.times[j]
-        h = np.where(single, 1.0, self.times[j1] - t0)
-        u = (t - t0) / h
-        code = self.codes[self.track[j]]
-        out = np.empty((j.size, self.width))
-        for c in np.unique(code):
+        """Values ``(k, P)`` at times ``t`` (P,) on intervals ``j`` (P,); the formula extends slightly outside."""
+        u = (t - self.times[j]) * self.inverse_h[j]
+        if len(self.pieces) == 1:
+            (code, piece), = self.pieces.items()
+            out = piece(j, u)
+            if code == _STEP:
+                out = np.where(u >= 1.0, self.values[self.next[j]].T, out)
+            return out
+        out = np.empty((self.width, j.size))
+        code = self.key_codes[j]
+        for c, piece in self.pieces.items():
             m = code == c
-            jj, jj1, uu = j[m], j1[m], u[m]
-            v0, v1 = self.values[jj], self.values[jj1]
+            out[:, m] = piece(j[m], u[m])
             if c == _STEP:
-                out[m] = np.where((uu >= 1.0)[:, None], v1, v0)
-            elif c == _LINEAR:
-                out[m] = _slerp(v0, v1, uu) if self.rotation else v0 + uu[:, None] * (v1 - v0)
-            elif c == _CUBIC:
-                p = _hermite(v0, self.out_tangents[jj], v1, self.in_tangents[jj1], h[m], uu)
-                out[m] = _unit(p) if self.rotation else p
-            else:
-                out[m] = _squad_evaluate(self, jj, jj1, uu)
-        out[single] = self.values[j[single]]
+                out[:, m] = np.where(u[m] >= 1.0, self.values[self.next[j[m]]].T, out[:, m])
         return out
 
     def derivative(self, j: np.ndarray, t: np.ndarray, side: np.ndarray) -> np.ndarray:
-        """d/dt of the curve on interval ``j`` at ``t``: ``side`` -1 left, +1 right, 0 central.
+        """d/dt ``(k, P)`` of the curve on interval ``j`` at ``t``: ``side`` -1 left, +1 right, 0 central.
 
         Second-order finite differences with a step of :data:`FD_STEP` times the
         interval, on the interval's own formula (so a corner at a key gives its
         one-sided derivatives). Zero for single-key tracks.
         """
-        single = self.count[self.track[j]] == 1
-        h = np.where(single, 1.0, self.times[np.where(single, j, j + 1)] - self.times[j])
+        h = np.where(self.inverse_h[j] > 0, 1.0 / np.where(self.inverse_h[j] > 0, self.inverse_h[j], 1.0), 1.0)
         delta = FD_STEP * h
         f0 = self.evaluate(j, t)
-        fp = self.evaluate(j, t + delta)
-        fm = self.evaluate(j, t - delta)
-        fpp = self.evaluate(j, t + 2 * delta)
-        fmm = self.evaluate(j, t - 2 * delta)
-        if self.rotation:  # the same rotation may come out with either sign only at the far side of a 180° flip
-            align = lambda f: f * np.where(np.einsum("ij,ij->i", f, f0) < 0, -1.0, 1.0)[:, None]
-            fp, fm, fpp, fmm = align(fp), align(fm), align(fpp), align(fmm)
-        d = delta[:, None]
-        central = (fp - fm) / (2 * d)
-        right = (-3 * f0 + 4 * fp - fpp) / (2 * d)
-        left = (3 * f0 - 4 * fm + fmm) / (2 * d)
-        side = side[:, None]
+        fp, fm = self.evaluate(j, t + delta), self.evaluate(j, t - delta)
+        fpp, fmm = self.evaluate(j, t + 2 * delta), self.evaluate(j, t - 2 * delta)
+        if self.rotation:  # guard against a sign change between neighbouring samples
+            fp, fm, fpp, fmm = (f * np.where(_dot(f, f0) < 0, -1.0, 1.0) for f in (fp, fm, fpp, fmm))
+        central = (fp - fm) / (2 * delta)
+        right = (-3 * f0 + 4 * fp - fpp) / (2 * delta)
+        left = (3 * f0 - 4 * fm + fmm) / (2 * delta)
         out = np.where(side < 0, left, np.where(side > 0, right, central))
-        out[single] = 0.0
-        return out
-
-
-# ----------------------------------------------------------------------------
-# Squad: Shoemake's curve (quatanim.curves) and its C1 vector counterpart
-# ----------------------------------------------------------------------------
-
-
-def _offsets(track: np.ndarray) -> np.ndarray:
-    """Offsets ``(T + 1,)`` of the non-empty runs of a sorted ``track`` array."""
-    starts = np.flatnonzero(np.concatenate(([True], track[1:] != track[:-1]))) if track.size else np.zeros(0, int)
-    return np.concatenate((starts, [track.size])).astype(np.int64)
-
-
-def _cubic_tangents(times: np.ndarray, values: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-    """Per-second tangents of :class:`quatanim.curves.Cubic` (open ends) for flat tracks.
-
-    ``m_i = (v_{i+1} - v_{i-1}) / (t_{i+1} - t_{i-1})`` inside, one-sided at the
-    ends, zero for a single key (the rule of :class:`~quatanim.curves.Cubic`).
-    """
-    n = times.size
-    index = np.arange(n)
-    first = np.zeros(n, dtype=bool)
-    first[offsets[:-1]] = True
-    last = np.zeros(n, dtype=bool)
-    last[offsets[1:] - 1] = True
-    nxt = np.where(last, index, index + 1)
-    prev = np.where(first, index, index - 1)
-    span = times[nxt] - times[prev]
-    span[span == 0] = 1.0
-    return (values[nxt] - values[prev]) / span[:, None]
-
-
-def _squad_table(times: np.ndarray, values: np.ndarray, offsets: np.ndarray, rotation: bool, loop: bool = False):
-    """Squad inner control points ``s_i`` (rotations) or Cubic tangents (vectors), ``(N, k)``."""
-    if rotation:
-        from .curves import squad_batch
-
-        return squad_batch(times, values, offsets, loop=loop, controls=True)[1]
-    return _cubic_tangents(times, values, offsets)
-
-
-def _squad_segment(a, b, pa, pb, h, u, rotation: bool) -> np.ndarray:
-    """One squad (rotations) or C1 Hermite (vectors) segment, element-wise."""
-    if rotation:
-        from .curves import squad
-
-        return squad(u, a, pa, pb, b)
-    return _hermite(a, pa, b, pb, h, u)
-
-
-def _squad_controls(flat: "_Reference", tracks, loop):
-    return _squad_table(flat.times, flat.values, _offsets(flat.track), flat.rotation, loop)
-
-
-def _squad_evaluate(flat: "_Reference", j, j1, u):
-    h = flat.times[j1] - flat.times[j]
-    c = flat.squad_controls
-    return _squad_segment(flat.values[j], flat.values[j1], c[j], c[j1], h, u, flat.rotation)
-
-
-def _squad_play(refiner: "_Refiner", keys: "_Keys", ia, ib, u):
-    values = _unit(keys.stored) if refiner.rotation else keys.stored
-    if refiner.rotation:
-        values = _flat_unflip(values, keys.track)
-    controls = _squad_table(keys.time, values, _offsets(keys.track), refiner.rotation)
-    h = keys.time[ib] - keys.time[ia]
-    return _squad_segment(values[ia], values[ib], controls[ia], controls[ib], h, u, refiner.rotation)
+        return np.where(self.inverse_h[j] > 0, out, 0.0)
 
 
 # ----------------------------------------------------------------------------
@@ -508,13 +573,49 @@ class _Result:
     max_error: np.ndarray
     mean_error: np.ndarray
     constant: np.ndarray
-    unmet: np.ndarray
+
+
+class _Grid:
+    """Fixed check points of every track: ``samples`` per knot interval (the knots included).
+
+    Knots are the candidate key times (the original keys, or the frames of a
+    bake). Arrays are flat over all tracks, sorted by (track, time); ``ref``
+    holds the reference values ``(k, S)``.
+    """
+
+    def __init__(self, reference: _Reference, knots: _Flat, samples: int):
+        k = knots
+        per = np.where(k.last, 1, samples)
+        owner = np.repeat(np.arange(k.times.size), per)
+        m = np.arange(owner.size) - np.repeat(np.cumsum(per) - per, per)
+        h = k.times[k.next] - k.times
+        times = k.times[owner] + (m / samples) * h[owner]
+        self.track = k.track[owner]
+        self.time = times
+        self.knot = m == 0
+        self.j = reference.locate(self.track, times)
+        self.ref = reference.evaluate(self.j, times)
+        if reference.rotation:
+            self.ref = _unit(self.ref)
+        self.glob = times + reference.shift[self.track]
+        counts = np.bincount(self.track, minlength=k.count.size)
+        self.stop = np.cumsum(counts)
+        self.start = self.stop - counts
+        # At an interior original key the curve may have a corner: tangents are one-sided there.
+        self.corner = (times == reference.times[self.j]) & (self.j > reference.start[self.track])
+
+    def locate(self, track: np.ndarray, glob: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Index of the first point at or after each global time, and whether it is that time exactly."""
+        pos = np.searchsorted(self.glob, glob, side="left")
+        at = np.minimum(pos, self.glob.size - 1)
+        return pos, (self.glob[at] == glob) & (self.track[at] == track)
 
 
 class _Keys:
     """The kept keys of all tracks of one refinement, flat, sorted by (track, time)."""
 
-    FIELDS = ("track", "time", "pos", "on_grid", "raw", "stored", "tin", "tout", "sin", "sout", "done", "max", "mean")
+    FIELDS = ("track", "time", "glob", "pos", "on_grid", "raw", "stored", "tin", "tout", "sin", "sout",
+              "done", "max", "mean")
 
     def __init__(self, **arrays):
         for name in self.FIELDS:
@@ -524,16 +625,19 @@ class _Keys:
         for name in self.FIELDS:
             setattr(self, name, np.insert(getattr(self, name), at, getattr(other, name), axis=0))
 
-    @classmethod
-    def concatenate(cls, parts: list["_Keys"]) -> "_Keys":
-        return cls(**{name: np.concatenate([getattr(p, name) for p in parts]) for name in cls.FIELDS})
-
-    def take(self, order: np.ndarray) -> "_Keys":
-        return _Keys(**{name: getattr(self, name)[order] for name in self.FIELDS})
+    def last_of_track(self) -> np.ndarray:
+        last = np.ones(self.track.size, dtype=bool)
+        last[:-1] = self.track[1:] != self.track[:-1]
+        return last
 
 
 class _Refiner:
-    """Top-down refinement of many tracks of one kind (rotation or vector) and one output mode."""
+    """Top-down refinement of many tracks of one kind (rotation or vector) and one output mode.
+
+    Two stages share one loop (see the module docstring): first on the knots
+    alone (each check is an original key), then on the dense grid plus evenly
+    spaced points of every kept segment, starting from the first stage's keys.
+    """
 
     def __init__(self, reference: _Reference, mode: str, tolerance: np.ndarray, storage: _Storage,
                  samples: int, segment_samples: int, knots: list[np.ndarray] | None = None):
@@ -542,159 +646,133 @@ class _Refiner:
         self.rotation = reference.rotation
         self.tol = np.asarray(tolerance, dtype=np.float64)
         self.storage = storage
-        if mode == "step":  # piecewise constant against piecewise constant: the keys are exact checks
-            samples, segment_samples = 1, 0
-        self.samples = max(int(samples), 1)
-        self.segment_samples = max(int(segment_samples), 0)
         knots = knots if knots is not None else [reference.times[a:b] for a, b in zip(reference.start, reference.stop)]
-        self.knots = _Flat(knots, reference.rotation)
-        self._grid()
-
-    # -- the fixed grid of candidates and sub-samples ----------------------------------------
-
-    def _grid(self) -> None:
-        k = self.knots
-        last = np.zeros(k.times.size, dtype=bool)
-        last[k.stop - 1] = True
-        per = np.where(last, 1, self.samples)
-        owner = np.repeat(np.arange(k.times.size), per)
-        m = np.arange(owner.size) - np.repeat(np.cumsum(per) - per, per)
-        nxt = np.minimum(np.arange(k.times.size) + 1, k.times.size - 1)
-        h = np.where(last, 0.0, k.times[nxt] - k.times)
-        times = k.times[owner] + (m / self.samples) * h[owner]
-        times[m == 0] = k.times[owner[m == 0]]
-        self.S_track = k.track[owner]
-        self.S_time = times
-        self.S_knot = m == 0
-        self.S_j = self.ref.locate(self.S_track, times)
-        self.S_ref = self.ref.evaluate(self.S_j, times)
-        self.S_global = times + self.ref.shift[self.S_track]
-        counts = np.bincount(self.S_track, minlength=k.count.size)
-        self.S_stop = np.cumsum(counts)
-        self.S_start = self.S_stop - counts
-        # At an interior original key the curve may have a corner: tangents are one-sided there.
-        self.S_corner = (times == self.ref.times[self.S_j]) & (self.S_j > self.ref.start[self.S_track])
+        self.knots = _Flat(knots)
+        self.coarse = _Grid(reference, self.knots, 1)
+        if mode == "step":  # piecewise constant against piecewise constant: the knots are exact checks
+            self.fine, self.segment_samples = self.coarse, 0
+        else:
+            self.fine = _Grid(reference, self.knots, max(int(samples), 1))
+            self.segment_samples = max(int(segment_samples), 0)
 
     # -- keys --------------------------------------------------------------------------------
 
-    def _stored(self, values):
-        return self.storage.values(values, self.rotation)
-
-    def _new_keys(self, track: np.ndarray, time: np.ndarray, source: np.ndarray) -> _Keys:
-        """Keys at ``time`` on ``track``; ``source`` = grid index of each, or -1 for other times."""
+    def _new_keys(self, grid: _Grid, track: np.ndarray, time: np.ndarray, source: np.ndarray) -> _Keys:
+        """Keys at ``time`` on ``track``; ``source`` = index of each in ``grid``, or -1 for other times."""
         on = source >= 0
         src = np.where(on, source, 0)
-        pos = np.where(on, src, np.searchsorted(self.S_global, time + self.ref.shift[track], side="left"))
-        j = np.where(on, self.S_j[src], self.ref.locate(track, time))
-        raw = self.S_ref[src].copy()
+        glob = time + self.ref.shift[track]
+        j = np.where(on, grid.j[src], self.ref.locate(track, time))
+        raw = grid.ref[:, src].copy()
         off = ~on
         if off.any():
-            raw[off] = self.ref.evaluate(j[off], time[off])
+            raw[:, off] = self.ref.evaluate(j[off], time[off])
         if self.rotation:
             raw = _unit(raw)
-        n = time.size
-        zeros = np.zeros_like(raw)
-        tin = tout = zeros
+        tin = tout = np.zeros_like(raw)
         if self.mode == "cubic":
             first = time <= self.ref.times[self.ref.start[track]]
             end = time >= self.ref.times[self.ref.stop[track] - 1]
-            corner = on & self.S_corner[src] & ~first & ~end
+            corner = on & grid.corner[src] & ~first & ~end
             side_in = np.where(first, 1, np.where(end | corner, -1, 0))
             side_out = np.where(end, -1, np.where(first | corner, 1, 0))
-            j_in = np.where(corner, j - 1, j)
-            tin = self.ref.derivative(j_in, time, side_in)
+            tin = self.ref.derivative(np.where(corner, j - 1, j), time, side_in)
             tout = self.ref.derivative(j, time, side_out)
-            if self.rotation:  # tangent to the sphere at the key (the value is unit)
-                tin = tin - raw * np.einsum("ij,ij->i", tin, raw)[:, None]
-                tout = tout - raw * np.einsum("ij,ij->i", tout, raw)[:, None]
+            if self.rotation:  # tangent to the sphere at the (unit) key
+                tin = tin - raw * _dot(tin, raw)
+                tout = tout - raw * _dot(tout, raw)
             tin = self.storage.clamp(tin, self.rotation)
             tout = self.storage.clamp(tout, self.rotation)
-        stored = self._stored(raw)
+        raw, tin, tout = raw.T, tin.T, tout.T
+        n = time.size
+        pos, at = self.grid.locate(track, glob)
         return _Keys(
-            track=track, time=time, pos=pos, on_grid=on, raw=raw, stored=stored, tin=tin, tout=tout,
+            track=track, time=time, glob=glob, pos=pos, on_grid=at, raw=raw,
+            stored=self.storage.values(raw, self.rotation), tin=tin, tout=tout,
             sin=self.storage.tangents(tin, self.rotation), sout=self.storage.tangents(tout, self.rotation),
             done=np.zeros(n, dtype=bool), max=np.zeros(n), mean=np.zeros(n),
         )
 
-    # -- errors --------------------------------------------------------------------------------
+    def _initial_keys(self, starts: list[np.ndarray]) -> _Keys:
+        counts = np.array([s.size for s in starts], dtype=np.int64)
+        track = _segment_ids(counts)
+        time = np.concatenate(starts) if starts else np.zeros(0)
+        grid = self.fine
+        pos, at = grid.locate(track, time + self.ref.shift[track])
+        return self._new_keys(grid, track, time, np.where(at, np.minimum(pos, grid.glob.size - 1), -1))
+
+    # -- the output curve and errors ------------------------------------------------------------
 
     def _error(self, reference: np.ndarray, output: np.ndarray) -> np.ndarray:
         if self.rotation:
-            return _angle(_unit(reference), output)
+            return _angle(reference, output)
         return _norm(reference - output)
 
-    def _play(self, keys: _Keys, a: np.ndarray, seg: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """The output curve of segments ``a -> a+1`` (per point: ``seg`` into ``a``) at ``t``."""
-        ia = a[seg]
-        ib = ia + 1
-        t0 = keys.time[ia]
-        h = keys.time[ib] - t0
-        u = (t - t0) / h
-        va, vb = keys.stored[ia], keys.stored[ib]
+    def _pieces(self, keys: _Keys, a: np.ndarray) -> _Pieces:
+        """The output curve of segments ``a -> a + 1`` as played."""
+        b = a + 1
+        h = keys.time[b] - keys.time[a]
+        va, vb = keys.stored[a], keys.stored[b]
+        if self.rotation and self.mode != "cubic":
+            va, vb = _unit(va.T).T, _unit(vb.T).T
         if self.mode == "step":
-            return _unit(va) if self.rotation else va
+            return _Pieces("step", self.rotation, va, vb, h)
         if self.mode == "slerp":
-            return _slerp(_unit(va), _unit(vb), u) if self.rotation else va + u[:, None] * (vb - va)
+            return _Pieces("linear", self.rotation, va, vb, h)
         if self.mode == "cubic":
-            p = _hermite(va, keys.sout[ia], vb, keys.sin[ib], h, u)
-            return _unit(p) if self.rotation else p
-        return _squad_play(self, keys, ia, ib, u)
+            return _Pieces("hermite", self.rotation, va, vb, h, keys.sout[a], keys.sin[b])
+        # squad: inner control points (tangents for vectors) from each key's neighbours
+        offsets = _offsets(keys.track)
+        if self.rotation:
+            values = _flat_unflip(_unit(keys.stored.T).T, keys.track)
+            s = _squad_controls(keys.time, values, offsets)
+            return _Pieces("squad", True, values[a], values[b], h, s[a], s[b])
+        m = _cubic_tangents(keys.time, keys.stored, offsets)
+        return _Pieces("hermite", False, va, vb, h, m[a], m[b])
 
     # -- the loop ------------------------------------------------------------------------------
 
     def run(self, required: list[np.ndarray | None] | None = None) -> _Result:
-        """Refine every track; ``required[i]`` are key times track ``i`` must start from (then not collapsed)."""
+        """Refine every track; ``required[i]`` are key times track ``i`` starts from (then never collapsed)."""
         ntracks = self.knots.count.size
-        first = self.S_start
-        final = self.S_stop - 1
+        fine = self.fine
         required = list(required) if required is not None else [None] * ntracks
         free = np.array([r is None for r in required], dtype=bool)
-        # Constant channels: every grid value within tolerance of the first one.
-        held = self._stored(self.S_ref[first])
+        # Constant channels: every check value within tolerance of the first one (as stored).
+        held = self.storage.values(fine.ref[:, fine.start].T, self.rotation).T
         if self.rotation:
             held = _unit(held)
-        e = self._error(self.S_ref, held[self.S_track])
-        const_max = np.maximum.reduceat(e, self.S_start)
-        const_mean = np.add.reduceat(e, self.S_start) / np.maximum(self.S_stop - self.S_start, 1)
+        e = self._error(fine.ref, held[:, fine.track])
+        const_max = np.maximum.reduceat(e, fine.start)
+        const_mean = np.add.reduceat(e, fine.start) / np.maximum(fine.stop - fine.start, 1)
         constant = (const_max <= self.tol) & free
         starts = []
-        for i in range(ntracks):  # initial key times per track (two, or the required ones)
+        for i in range(ntracks):  # initial key times per track: both ends, or the required ones
             if constant[i]:
                 starts.append(np.zeros(0))
             elif required[i] is not None:
                 starts.append(np.asarray(required[i], dtype=np.float64))
             else:
-                starts.append(np.unique(self.S_time[[first[i], final[i]]]))
-        keys = self._required_keys(starts)
-        keys.done[self._last_of_track(keys)] = True
-
+                starts.append(np.unique(fine.time[[fine.start[i], fine.stop[i] - 1]]))
+        self.grid = fine
+        keys = self._initial_keys(starts)
         iterations = 0
-        while True:
-            a = np.flatnonzero(~keys.done)
-            if a.size == 0:
+        for grid, samples in ((self.coarse, 0), (self.fine, self.segment_samples)):
+            self.grid = grid
+            keys.pos, keys.on_grid = grid.locate(keys.track, keys.glob)
+            keys.done[:] = keys.last_of_track()
+            while True:
+                a = np.flatnonzero(~keys.done)
+                if a.size == 0:
+                    break
+                iterations += 1
+                self._iterate(grid, samples, keys, a)
+            if grid is self.fine:
                 break
-            iterations += 1
-            self._iterate(keys, a)
-        logger.debug("reduced %d tracks in %d iterations", ntracks, iterations)
+        logger.debug("refined %d tracks in %d iterations", ntracks, iterations)
         return self._collect(keys, constant, const_max, const_mean)
 
-    @staticmethod
-    def _last_of_track(keys: _Keys) -> np.ndarray:
-        last = np.ones(keys.track.size, dtype=bool)
-        last[:-1] = keys.track[1:] != keys.track[:-1]
-        return last
-
-    def _required_keys(self, required: list[np.ndarray]) -> _Keys:
-        counts = np.array([r.size for r in required])
-        track = _segment_ids(counts)
-        time = np.concatenate(required)
-        g = time + self.ref.shift[track]
-        pos = np.searchsorted(self.S_global, g, side="left")
-        pos_c = np.minimum(pos, self.S_time.size - 1)
-        on = (self.S_global[pos_c] == g) & (self.S_track[pos_c] == track)
-        return self._new_keys(track, time, np.where(on, pos_c, -1))
-
-    def _iterate(self, keys: _Keys, a: np.ndarray) -> None:
+    def _iterate(self, grid: _Grid, samples: int, keys: _Keys, a: np.ndarray) -> None:
         b = a + 1
         nseg = a.size
         ta, tb = keys.time[a], keys.time[b]
@@ -702,36 +780,37 @@ class _Refiner:
         track = keys.track[a]
         # Grid points strictly inside each segment (grouped by segment, in time order).
         lo = keys.pos[a] + keys.on_grid[a]
-        hi = keys.pos[b]
-        counts = np.maximum(hi - lo, 0)
-        grid = _ranges(lo, counts)
-        seg_g = _segment_ids(counts)
-        # Evenly spaced points of each segment.
-        m = self.segment_samples
-        seg_u = np.repeat(np.arange(nseg), m)
-        frac = np.tile(np.arange(1, m + 1) / (m + 1), nseg)
-        t_u = ta[seg_u] + frac * h[seg_u]
-        j_u = self.ref.locate(track[seg_u], t_u)
-        ref_u = self.ref.evaluate(j_u, t_u) if t_u.size else np.zeros((0, self.ref.width))
-
-        seg = np.concatenate([seg_g, seg_u])
-        t = np.concatenate([self.S_time[grid], t_u])
-        reference = np.concatenate([self.S_ref[grid], ref_u]) if t.size else np.zeros((0, self.ref.width))
-        source = np.concatenate([grid, np.full(t_u.size, -1)])
-        knot = np.concatenate([self.S_knot[grid], np.zeros(t_u.size, dtype=bool)])
-
-        error = self._error(reference, self._play(keys, a, seg, t)) if t.size else np.zeros(0)
+        counts = np.maximum(keys.pos[b] - lo, 0)
+        inner = _ranges(lo, counts)
+        seg = _segment_ids(counts)
+        t = grid.time[inner]
+        reference = grid.ref[:, inner]
+        source = inner
+        knot = grid.knot[inner]
+        if samples:  # evenly spaced points of each segment
+            seg_u = np.repeat(np.arange(nseg), samples)
+            t_u = ta[seg_u] + np.tile(np.arange(1, samples + 1) / (samples + 1), nseg) * h[seg_u]
+            ref_u = self.ref.evaluate(self.ref.locate(track[seg_u], t_u), t_u)
+            if self.rotation:
+                ref_u = _unit(ref_u)
+            seg = np.concatenate([seg, seg_u])
+            t = np.concatenate([t, t_u])
+            reference = np.concatenate([reference, ref_u], axis=1)
+            source = np.concatenate([source, np.full(t_u.size, -1)])
+            knot = np.concatenate([knot, np.zeros(t_u.size, dtype=bool)])
+        if t.size:
+            error = self._error(reference, self._pieces(keys, a)(seg, (t - ta[seg]) / h[seg]))
+        else:
+            error = np.zeros(0)
         tol = self.tol[track]
-        worst = np.full(nseg, 0.0)
+        worst = np.zeros(nseg)
         np.maximum.at(worst, seg, error)
-        total = np.bincount(seg, weights=error, minlength=nseg)
         number = np.bincount(seg, minlength=nseg)
-        mean = np.where(number > 0, total / np.maximum(number, 1), 0.0)
+        mean = np.bincount(seg, weights=error, minlength=nseg) / np.maximum(number, 1)
 
-        # Split point: the worst violating candidate (original key), else the worst violating point.
+        # Split point: the worst violating knot (original key), else the worst violating point.
         over = error > tol[seg]
-        priority = np.where(over, np.where(knot, 2.0, 1.0), 0.0)
-        score = priority * (1.0 + (error.max() if error.size else 0.0)) + error
+        score = np.where(over, np.where(knot, 2.0, 1.0), 0.0) * (1.0 + (error.max() if error.size else 0.0)) + error
         best = np.full(nseg, -1.0)
         np.maximum.at(best, seg, score)
         hit = np.flatnonzero(score == best[seg])
@@ -747,23 +826,23 @@ class _Refiner:
         if not violate.any():
             return
         chosen = pick[violate]
-        new = self._new_keys(track[violate], t[chosen], source[chosen])
-        at = b[violate]
-        if self.mode == "squad":  # neighbours' inner control points change: re-check them
+        new = self._new_keys(grid, track[violate], t[chosen], source[chosen])
+        if self.mode == "squad":  # the neighbours' inner control points change: check them again
+            last = keys.last_of_track()
             before = a[violate] - 1
-            before = before[(before >= 0) & (keys.track[np.maximum(before, 0)] == track[violate])]
+            before = before[(before >= 0) & ~last[np.maximum(before, 0)]]
             keys.done[before] = False
             after = b[violate]
-            keys.done[after[~self._last_of_track(keys)[after]]] = False
-        keys.insert(at, new)
+            keys.done[after[~last[after]]] = False
+        keys.insert(b[violate], new)
 
     def _collect(self, keys: _Keys, constant, const_max, const_mean) -> _Result:
         ntracks = self.knots.count.size
         counts = np.bincount(keys.track, minlength=ntracks)
         stop = np.cumsum(counts)
         start = stop - counts
+        inside = ~keys.last_of_track()
         seg_h = np.zeros(keys.time.size)
-        inside = ~self._last_of_track(keys)
         seg_h[:-1] = np.where(inside[:-1], keys.time[1:] - keys.time[:-1], 0.0)
         max_error = const_max.copy()
         mean_error = const_mean.copy()
@@ -777,28 +856,24 @@ class _Refiner:
         if self.rotation and self.mode != "cubic":
             raw = _flat_unflip(raw, keys.track)
         cubic = self.mode == "cubic"
+        fine = self.fine
         times, values, tins, touts = [], [], [], []
-        for i in range(ntracks):  # building the output tracks (one array slice each)
+        for i in range(ntracks):  # the output arrays of each track (one slice each)
             if constant[i]:
-                s0, s1 = self.S_start[i], self.S_stop[i] - 1
-                value = _unit(self.S_ref[s0]) if self.rotation else self.S_ref[s0]
-                if self.S_time[s1] > self.S_time[s0]:
-                    times.append(np.array([self.S_time[s0], self.S_time[s1]]))
-                    values.append(np.stack([value, value]))
-                else:
-                    times.append(self.S_time[s0:s0 + 1].copy())
-                    values.append(value[None, :].copy())
-                zeros = np.zeros_like(values[-1])
-                tins.append(zeros if cubic else None)
-                touts.append(zeros.copy() if cubic else None)
+                s0, s1 = fine.start[i], fine.stop[i] - 1
+                value = fine.ref[:, s0]
+                ends = np.unique(fine.time[[s0, s1]])
+                times.append(ends)
+                values.append(np.tile(value, (ends.size, 1)))
+                tins.append(np.zeros_like(values[-1]) if cubic else None)
+                touts.append(np.zeros_like(values[-1]) if cubic else None)
                 continue
             sl = slice(start[i], stop[i])
             times.append(keys.time[sl].copy())
             values.append(raw[sl].copy())
             tins.append(keys.tin[sl].copy() if cubic else None)
             touts.append(keys.tout[sl].copy() if cubic else None)
-        unmet = max_error > self.tol * (1.0 + 1e-12)
-        return _Result(times, values, tins, touts, max_error, mean_error, constant, unmet)
+        return _Result(times, values, tins, touts, max_error, mean_error, constant)
 
 
 # ----------------------------------------------------------------------------
@@ -1125,6 +1200,9 @@ def _code(track: Track, reference: str, method: str) -> int:
         return _SQUAD
     if reference == "slerp":
         return _LINEAR
+    played = track.meta.get("reduced")
+    if isinstance(played, dict) and played.get("method") == "squad":  # keys reduced for squad are played so
+        return _SQUAD
     return _CODES[track.interpolation]
 
 
