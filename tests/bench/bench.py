@@ -128,6 +128,7 @@ class Row:
     times: list = field(default_factory=list)
     peak_bytes: int | None = None
     note: str = ""
+    profile: list | None = None
 
     @property
     def median(self) -> float | None:
@@ -139,7 +140,27 @@ class Row:
                     given=self.given, samples=self.samples, runs=len(self.times), times_s=self.times,
                     median_s=median, min_s=min(self.times) if self.times else None,
                     samples_per_s=self.samples / median if median else None,
-                    peak_bytes=self.peak_bytes, note=self.note)
+                    peak_bytes=self.peak_bytes, note=self.note, profile=self.profile)
+
+
+def profile_call(function, top: int = 10) -> list:
+    """cProfile one call of ``function()``; the ``top`` entries by own time as dicts."""
+    import cProfile
+    import pstats
+
+    profiler = cProfile.Profile()
+    profiler.enable()
+    result = function()
+    profiler.disable()
+    del result
+    stats = pstats.Stats(profiler).stats
+    total = sum(entry[2] for entry in stats.values()) or 1.0
+    rows = []
+    for (filename, line, name), (_, calls, own, cumulative, _) in stats.items():
+        where = name if filename == "~" else f"{Path(filename).name}:{line}({name})"
+        rows.append(dict(function=where, calls=calls, own_s=own, cumulative_s=cumulative, share=own / total))
+    rows.sort(key=lambda row: row["own_s"], reverse=True)
+    return rows[:top]
 
 
 def quatanim_available():
@@ -175,8 +196,13 @@ PEERS = {
 }
 
 
-def run_workload(workload, runs: int, warmup: int, have_quatanim: bool, results: dict):
-    rows = []
+def run_workload(workload, runs: int, warmup: int, have_quatanim: bool, results: dict, profile: bool = False):
+    """Time every implementation on ``workload``: warm-ups first, then ``runs`` interleaved rounds.
+
+    Interleaving (round r times every implementation once) makes the ratios robust to the
+    load of a shared machine changing during the run.
+    """
+    rows, active = [], []
     for method, peers in PEERS.items():
         for name, given, function in peers:
             row = Row(workload.name, method, name, given, workload.samples)
@@ -184,23 +210,37 @@ def run_workload(workload, runs: int, warmup: int, have_quatanim: bool, results:
             if name == "quatanim" and not have_quatanim:
                 row.note = "n/a (quatanim.sample_tracks not implemented yet)"
                 continue
-            log(f"  {workload.name} {method:5s} {name} ...")
+            log(f"  {workload.name} {method:5s} {name}: warm-up, peak memory ...")
             try:
-                row.times, result = time_runs(lambda: function(workload), runs, warmup)
+                time_runs(lambda: function(workload), 0, warmup)
                 row.peak_bytes = peak_memory(lambda: function(workload))
+                if profile and name == "quatanim":
+                    row.profile = profile_call(lambda: function(workload))
             except Exception as error:  # a peer or quatanim failing is reported, not fatal
                 row.note = f"failed: {type(error).__name__}: {error}"
-                row.times = []
                 continue
-            scale = getattr(function, "scale", None)
-            if scale is not None and scale(workload) != 1.0:
-                factor = scale(workload)
-                row.times = [t * factor for t in row.times]
-                row.note = (f"timed on {workload.tracks / factor:,.0f} of {workload.tracks:,} tracks, x{factor:g}; "
-                            "peak memory of the subset")
-            if name != "memory floor":
+            active.append((row, method, name, function))
+    for round_ in range(runs):
+        log(f"  {workload.name} round {round_ + 1}/{runs} ...")
+        for row, method, name, function in active:
+            if row.note.startswith("failed"):
+                continue
+            try:
+                times, result = time_runs(lambda: function(workload), 1, 0)
+            except Exception as error:
+                row.note, row.times = f"failed: {type(error).__name__}: {error}", []
+                continue
+            row.times += times
+            if round_ == runs - 1 and name != "memory floor":
                 results[(workload.name, method, name)] = result
             del result
+    for row, method, name, function in active:
+        scale = getattr(function, "scale", None)
+        if row.times and scale is not None and scale(workload) != 1.0:
+            factor = scale(workload)
+            row.times = [t * factor for t in row.times]
+            row.note = (f"timed on {workload.tracks / factor:,.0f} of {workload.tracks:,} tracks, x{factor:g}; "
+                        "peak memory of the subset")
     return rows
 
 
@@ -347,26 +387,36 @@ def evaluate_targets(rows: list, workloads_by_name: dict, startup_result, gltf_r
             status = "PASS" if ok_when(ratio) else "FAIL"
         targets.append(dict(what=what, target=target, ratio=ratio, status=status, note=note))
 
+    def fastest(workload, method, implementation):
+        row = by_key.get((workload, method, implementation))
+        return min(row.times) if row and row.times else None
+
     def speedup(workload, method, peer):
         ours, theirs = median(workload, method, "quatanim"), median(workload, method, peer)
         return theirs / ours if ours and theirs else None
 
-    add("slerp W1 vs scipy Slerp", ">= 20x faster", speedup("W1", "slerp", "scipy Slerp"), lambda r: r >= 20)
-    add("slerp W2 vs scipy Slerp (per-track loop)", ">= 15x faster", speedup("W2", "slerp", "scipy Slerp"),
-        lambda r: r >= 15)
-    add("slerp W3 vs scipy Slerp (per-track loop)", ">= 60x faster", speedup("W3", "slerp", "scipy Slerp"),
-        lambda r: r >= 60)
+    def note_min(numerator, denominator):
+        """The same ratio from the fastest runs (informational: less sensitive to load)."""
+        a, b = fastest(*numerator), fastest(*denominator)
+        return f"from fastest runs {a / b:.2f}x" if a and b else ""
+
+    for name, goal in (("W1", 20), ("W2", 15), ("W3", 60)):
+        add(f"slerp {name} vs scipy Slerp" + (" (per-track loop)" if name != "W1" else ""), f">= {goal}x faster",
+            speedup(name, "slerp", "scipy Slerp"), lambda r, goal=goal: r >= goal,
+            note=note_min((name, "slerp", "scipy Slerp"), (name, "slerp", "quatanim")))
     ours, floor = median("W1", "slerp", "quatanim"), median("W1", "slerp", "memory floor")
     add("slerp W1 time vs memory floor", "<= 10x the floor", ours / floor if ours and floor else None,
-        lambda r: r <= 10)
+        lambda r: r <= 10, note=note_min(("W1", "slerp", "quatanim"), ("W1", "slerp", "memory floor")))
     for name in ("W1", "W2"):
         add(f"squad {name} vs numpy-quaternion squad", ">= 5x faster",
-            speedup(name, "squad", "numpy-quaternion squad"), lambda r: r >= 5)
+            speedup(name, "squad", "numpy-quaternion squad"), lambda r: r >= 5,
+            note=note_min((name, "squad", "numpy-quaternion squad"), (name, "squad", "quatanim")))
         squad, slerp = median(name, "squad", "quatanim"), median(name, "slerp", "quatanim")
         add(f"squad {name} vs quatanim slerp {name}", "<= 2.5x slerp's time",
-            squad / slerp if squad and slerp else None, lambda r: r <= 2.5)
+            squad / slerp if squad and slerp else None, lambda r: r <= 2.5,
+            note=note_min((name, "squad", "quatanim"), (name, "slerp", "quatanim")))
     add("squad W3 vs numpy-quaternion squad", ">= 25x faster", speedup("W3", "squad", "numpy-quaternion squad"),
-        lambda r: r >= 25)
+        lambda r: r >= 25, note=note_min(("W3", "squad", "numpy-quaternion squad"), ("W3", "squad", "quatanim")))
     row = by_key.get(("W1", "slerp", "quatanim"))
     w1 = workloads_by_name.get("W1")
     add("peak memory W1 slerp vs float64 output size", "<= 2.5x",
@@ -436,6 +486,8 @@ def main(argv=None) -> int:
     parser.add_argument("--workloads", default="W1,W2,W3", help="comma-separated subset of W1,W2,W3")
     parser.add_argument("--skip-scale", action="store_true", help="skip the 'how cost grows' section")
     parser.add_argument("--skip-cli", action="store_true", help="skip the subprocess measurements")
+    parser.add_argument("--profile", action="store_true",
+                        help="cProfile one call of each quatanim row and print where its time goes")
     parser.add_argument("--strict", action="store_true", help="exit 1 when a target fails")
     parser.add_argument("--keep-openblas-env", action="store_true",
                         help="do not re-execute without OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE")
@@ -455,7 +507,7 @@ def main(argv=None) -> int:
         log(f"building {name} ...")
         workload = wl.build(name, args.size)
         workloads_by_name[name] = workload
-        rows += run_workload(workload, args.runs, args.warmup, have_quatanim, results)
+        rows += run_workload(workload, args.runs, args.warmup, have_quatanim, results, args.profile)
     log("agreement checks ...")
     checks = agreement_checks(workloads_by_name, results, have_quatanim)
     results.clear()
@@ -523,6 +575,16 @@ def main(argv=None) -> int:
     print("", file=out)
     print("Targets:", file=out)
     print_targets(targets, out)
+    profiled = [row for row in rows if row.profile]
+    if profiled:
+        print("", file=out)
+        print("Profiles (cProfile, one call of each quatanim row; own time, top functions; NumPy "
+              "kernels show as their method names):", file=out)
+        for row in profiled:
+            print(f"  {row.workload} {row.method}:", file=out)
+            for entry in row.profile:
+                print(f"    {entry['share'] * 100:5.1f}%  {entry['own_s'] * 1e3:8.2f} ms  {entry['calls']:6d} calls  "
+                      f"{entry['function']}", file=out)
     if scale_result:
         print("", file=out)
         print(scale_result["text"], file=out)

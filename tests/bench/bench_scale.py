@@ -2,7 +2,7 @@
 
 Model: ``cost = fixed + per_sample * (frames x tracks) + per_key * (total keys)``.
 ``per_sample`` comes from one rig at two frame rates (keys fixed), ``per_key``
-from two key counts at one frame rate (frames fixed); the fixed part is what
+from two key counts at one frame rate (frames fixed; both at most one key per frame); the fixed part is what
 is left of the base case. The fitted model is then checked against a measured
 rig ten times larger (10x the tracks: 10x the samples and 10x the keys).
 Memory is tracemalloc's peak, fitted the same way.
@@ -15,14 +15,16 @@ import statistics
 import bench_workloads as wl
 
 #: size -> (tracks, keys per track, duration s, fps) for base, more frames, more keys, 10x rig.
+#: The key-count case has fewer keys than the base (keys stay sparser than frames, as exported
+#: animation is: at most one key per frame).
 CASES = {
     "full": dict(base=(100, 1_000, 40.0, 60.0), frames=(100, 1_000, 40.0, 600.0),
-                 keys=(100, 10_000, 40.0, 60.0), rig10=(1_000, 1_000, 40.0, 60.0)),
+                 keys=(100, 250, 40.0, 60.0), rig10=(1_000, 1_000, 40.0, 60.0)),
     "tiny": dict(base=(4, 40, 4.0, 30.0), frames=(4, 40, 4.0, 300.0),
-                 keys=(4, 400, 4.0, 30.0), rig10=(40, 40, 4.0, 30.0)),
+                 keys=(4, 10, 4.0, 30.0), rig10=(40, 40, 4.0, 30.0)),
 }
 
-LABELS = dict(base="base rig", frames="10x the frames", keys="10x the keys", rig10="10x the tracks")
+LABELS = dict(base="base rig (W2)", frames="10x the frames", keys="1/4 of the keys", rig10="10x the tracks")
 
 
 def _fit(values: dict, cases: dict) -> dict:
