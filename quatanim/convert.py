@@ -149,7 +149,9 @@ def _check_finite(array: np.ndarray, name: str) -> None:
     bad = ~np.isfinite(array)
     if np.any(bad):
         index = _first(bad)
-        raise InputError(f"expected `{name}` to be finite, got {array[index]} at index {index}")
+        error = InputError(f"expected `{name}` to be finite, got {array[index]} at index {index}")
+        error.index = index
+        raise error
 
 
 def _unit_quats(quats, name: str = "quats") -> np.ndarray:
@@ -664,7 +666,7 @@ def from_transform(matrices):
             f"expected translation · rotation · scale (columns orthogonal within {SHEAR_TOLERANCE:g})",
             index,
         )
-    quats = _rotation_quats(rotation, True, "4x4 matrix")
+    quats = _rotation_quats(rotation, True, "rotation part of 4x4 matrix")
     return m[..., :3, 3].copy(), quats, scale
 
 

@@ -29,7 +29,9 @@ def as_quats(quats, name: str = "quats", where: str | None = None) -> np.ndarray
     """Validate ``quats`` and return it as a float64 array of shape ``(..., 4)``.
 
     Raises :class:`~quatanim.errors.InputError` for a wrong last axis, NaN or
-    infinite entries, or a zero quaternion.
+    infinite entries, or a zero quaternion (norm below :data:`ZERO_NORM`). For
+    the last two the error's ``index`` attribute is the offending element's
+    index (a tuple; ``index[0]`` is the row along axis 0).
     """
     try:
         array = np.asarray(quats, dtype=np.float64)
@@ -38,12 +40,16 @@ def as_quats(quats, name: str = "quats", where: str | None = None) -> np.ndarray
     if array.ndim == 0 or array.shape[-1] != 4:
         raise InputError(f"expected `{name}` to have shape (..., 4), got {array.shape}", where)
     if not np.all(np.isfinite(array)):
-        index = np.argwhere(~np.isfinite(array))[0]
-        raise InputError(f"expected `{name}` to be finite, got {array[tuple(index)]} at index {tuple(int(i) for i in index)}", where)
+        index = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
+        error = InputError(f"expected `{name}` to be finite, got {array[index]} at index {index}", where)
+        error.index = index
+        raise error
     norms = np.sqrt(np.einsum("...i,...i->...", array, array))
     if np.any(norms < ZERO_NORM):
-        index = np.argwhere(norms < ZERO_NORM)[0]
-        raise InputError(f"expected `{name}` to have non-zero norms, got a zero quaternion at index {tuple(int(i) for i in index)}", where)
+        index = tuple(int(i) for i in np.argwhere(norms < ZERO_NORM)[0])
+        error = InputError(f"expected `{name}` to have non-zero norms, got a zero quaternion at index {index}", where)
+        error.index = index
+        raise error
     return array
 
 

@@ -169,8 +169,12 @@ def test_euler_bad_values():
         from_euler([1, 2], "xyz")
     with pytest.raises(InputError, match=r"expected `angles` to be finite, got nan"):
         from_euler([[0, 0, 0], [0, np.nan, 0]], "xyz")
-    with pytest.raises(InputError, match=r"zero quaternion at index \(1,\)"):
+    with pytest.raises(InputError, match=r"zero quaternion at index \(1,\)") as info:
         to_euler([[1, 0, 0, 0], [0, 0, 0, 0]], "xyz")
+    assert info.value.index == (1,)
+    with pytest.raises(InputError) as info:
+        from_euler([[0, 0, 0], [0, 0, 0], [0, np.inf, 0]], "xyz")
+    assert info.value.index == (2, 1)
 
 
 def test_euler_small_angles_accurate():
@@ -605,7 +609,7 @@ def test_transform_slight_noise_warns_and_corrects():
     m = to_transform([1, 2, 3], _random_quats(rng, 1)[0], [2, 3, 4])
     noisy = m.copy()
     noisy[:3, :3] += 2e-5 * rng.normal(size=(3, 3))
-    with pytest.warns(RenormalizedWarning, match=r"4x4 matrix is not orthonormal"):
+    with pytest.warns(RenormalizedWarning, match=r"rotation part of 4x4 matrix is not orthonormal"):
         t, q, s = from_transform(noisy)
     assert np.allclose(s, [2, 3, 4], atol=1e-3)
     assert _rotation_error(q, from_transform(m)[1]) < 1e-4

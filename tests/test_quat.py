@@ -340,8 +340,12 @@ def test_as_quats_validation():
     assert as_quats([1, 0, 0, 0]).dtype == np.float64
     with pytest.raises(InputError, match=r"expected `quats` to have shape \(\.\.\., 4\), got \(3,\)"):
         as_quats([1, 0, 0])
-    with pytest.raises(InputError, match=r"expected `keys` to be finite, got nan at index \(0, 2\)"):
+    with pytest.raises(InputError, match=r"expected `keys` to be finite, got nan at index \(0, 2\)") as info:
         as_quats([[1, 0, np.nan, 0]], name="keys")
+    assert info.value.index == (0, 2)
+    with pytest.raises(InputError) as info:
+        as_quats([[1, 0, 0, 0], [1, 0, 0, 0], [0, 0, 0, 0]])
+    assert info.value.index == (2,)
     with pytest.raises(InputError, match=r"^walk.csv:3: expected `quats` to be numeric"):
         as_quats([["a", 0, 0, 0]], where="walk.csv:3")
     assert quat.ZERO_NORM == 1e-12 and quat.SMALL_ANGLE == 1e-4
