@@ -891,3 +891,47 @@ def test_axis_gizmo_geometry():
         tip = np.argmax(mesh.positions[:, axis])
         np.testing.assert_allclose(mesh.colors[tip], color, atol=1e-6)
     assert np.array_equal(axis_gizmo(0.5).positions, mesh.positions)  # deterministic
+
+
+def test_mutated_documents_fail_cleanly(tmp_path):
+    """Random changes to a valid GLB's JSON and bytes: read and write raise only quatanim errors."""
+    from quatanim.errors import QuatanimError
+
+    rng = np.random.default_rng(2024)
+    document, blob = split_glb(sample("multi_animation.glb"))
+    replacements = [None, True, -1, 0, 1, 3, 10**12, 1.5, "x", "CUBICSPLINE", "weights", "pointer", [], {}, [0],
+                    {"a": 1}, "data:,", "missing.bin"]
+
+    def paths(value, prefix=()):
+        yield prefix
+        items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
+        for key, child in items:
+            yield from paths(child, prefix + (key,))
+
+    everything = list(paths(document))[1:]
+    failures = 0
+    for case in range(300):
+        mutated = copy.deepcopy(document)
+        for _ in range(int(rng.integers(1, 4))):
+            where = everything[int(rng.integers(len(everything)))]
+            parent = mutated
+            try:
+                for key in where[:-1]:
+                    parent = parent[key]
+                parent[where[-1]] = replacements[int(rng.integers(len(replacements)))]
+            except (KeyError, IndexError, TypeError):
+                continue
+        data = bytearray(glb_bytes(mutated, blob))
+        for _ in range(int(rng.integers(0, 3))):
+            data[int(rng.integers(len(data)))] = int(rng.integers(256))
+        path = tmp_path / "m.glb"
+        path.write_bytes(bytes(data))
+        try:
+            asset = read_quiet(str(path))
+            clips = [Clip(c.name, [t.replace(times=t.times + 0.0) for t in c.tracks], c.meta) for c in asset.clips]
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                gltf.write(Asset(clips, asset.path, asset.format, asset.source), str(tmp_path / "out.glb"))
+        except QuatanimError:
+            failures += 1
+    assert 0 < failures < 300

@@ -126,6 +126,9 @@ CHUNK_BIN = 0x004E4942  # b"BIN\0"
 #: zeros plus sparse substitutions): there are no bytes to check the count against.
 MAX_IMPLICIT_ELEMENTS = 1 << 24
 
+#: Deepest JSON nesting accepted (glTF itself needs about 8 levels; the rest is extras).
+MAX_JSON_DEPTH = 64
+
 #: ``quantize`` option -> (componentType, dtype, largest magnitude).
 QUANTIZE = {"int16": (5122, "<i2", 32767), "int8": (5120, "<i1", 127)}
 #: Quantised rotation keys are kept within this distance of unit length.
@@ -330,11 +333,28 @@ def _parse_json(data: bytes, path: str) -> dict:
         raise FormatError(f"invalid JSON: {error}; expected a glTF JSON document", path) from None
     if not isinstance(document, dict):
         raise FormatError(f"invalid glTF: the JSON is {_kind(document)}; expected an object", path)
+    if _depth(document) > MAX_JSON_DEPTH:
+        raise FormatError(f"invalid glTF: the JSON nests deeper than {MAX_JSON_DEPTH} levels; expected a glTF "
+                          "document (about 8 levels, plus extras)", path)
     asset = document.get("asset")
     version = asset.get("version") if isinstance(asset, dict) else None
     if not isinstance(version, str) or version.split(".")[0] != "2":
         raise InputError(f"asset.version is {version!r}; expected '2.0' (only glTF 2.0 is supported)", path)
     return document
+
+
+def _depth(value) -> int:
+    """Nesting depth of a parsed JSON value (iterative: deep input must not exhaust the stack)."""
+    deepest, stack = 0, [(value, 1)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, dict):
+            item = list(item.values())
+        if isinstance(item, list):
+            deepest = max(deepest, depth)
+            if depth <= MAX_JSON_DEPTH:
+                stack.extend((child, depth + 1) for child in item if isinstance(child, (dict, list)))
+    return deepest
 
 
 def _kind(value) -> str:
@@ -403,7 +423,11 @@ class _Loader:
         if index in self.buffers:
             return self.buffers[index]
         where = f"buffers[{index}]"
-        buffer = self.obj(self.array("buffers")[index], where)
+        buffers = self.array("buffers")
+        if not 0 <= index < len(buffers):
+            self.fail(where, f"is referenced, but the file has {len(buffers)} buffers; expected an index below "
+                             f"{len(buffers)}")
+        buffer = self.obj(buffers[index], where)
         declared = self.integer(buffer, "byteLength", where, minimum=1)
         uri = buffer.get("uri")
         if uri is None:
@@ -512,11 +536,11 @@ class _Loader:
         at = f"accessors[{index}]"
         accessor = self.obj(self.array("accessors")[index], at)
         component = accessor.get("componentType")
-        if component not in COMPONENT_DTYPES or isinstance(component, bool):
+        if not _is_index(component) or component not in COMPONENT_DTYPES:
             self.fail(f"{at}.componentType", f"is {_kind(component)}; expected one of "
                                              f"{', '.join(map(str, COMPONENT_DTYPES))}")
         kind = accessor.get("type")
-        if kind not in TYPE_WIDTHS:
+        if not isinstance(kind, str) or kind not in TYPE_WIDTHS:
             self.fail(f"{at}.type", f"is {_kind(kind)}; expected one of {', '.join(TYPE_WIDTHS)}")
         if expect_type is not None and kind != expect_type:
             self.fail(where, f"accessors[{index}] has type {kind}; expected {expect_type}")
@@ -531,7 +555,7 @@ class _Loader:
             self.fail(f"{at}.count", f"is {number}, more than the accessor's count {count}; expected at most {count}")
         indices = self.obj(sparse.get("indices"), f"{at}.indices")
         index_type = indices.get("componentType")
-        if index_type not in (5121, 5123, 5125) or isinstance(index_type, bool):
+        if not _is_index(index_type) or index_type not in (5121, 5123, 5125):
             self.fail(f"{at}.indices.componentType", f"is {_kind(index_type)}; expected 5121, 5123 or 5125")
         positions = self.packed(indices, f"{at}.indices", np.dtype(COMPONENT_DTYPES[index_type]), number, 1)[:, 0]
         if np.any(np.diff(positions.astype(np.int64)) <= 0):
@@ -864,10 +888,18 @@ class _AnimationData:
         block = _Blob()
         accessors: list[dict] = []
         inputs: dict[bytes, int] = {}
+        converted: dict[int, tuple] = {}  # id(track.times) -> (float32 times, key): resampled tracks share one array
         samplers = []
         for track in tracks:
-            times, track = _float32_keys(track)
-            key = times.tobytes()
+            cached = converted.get(id(track.times))
+            if cached is not None and cached[0] is track.times:
+                times, key = cached[1], cached[2]
+            else:
+                original = track.times
+                times, track = _float32_keys(track)
+                key = times.tobytes()
+                if track.times is original:
+                    converted[id(original)] = (original, times, key)
             if key not in inputs:
                 inputs[key] = self.add_accessor(block, accessors, times[:, None], FLOAT, "SCALAR", False,
                                                 bounds=([float(times[0])], [float(times[-1])]))
@@ -993,15 +1025,17 @@ def _is_modified(clip: Clip, source: GltfSource, index: int) -> bool:
 
 
 def _used_extensions(value, found: set) -> set:
-    if isinstance(value, dict):
-        extensions = value.get("extensions")
-        if isinstance(extensions, dict):
-            found.update(extensions)
-        for item in value.values():
-            _used_extensions(item, found)
-    elif isinstance(value, list):
-        for item in value:
-            _used_extensions(item, found)
+    """Names of every extension object anywhere in a JSON value."""
+    stack = [value]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, dict):
+            extensions = item.get("extensions")
+            if isinstance(extensions, dict):
+                found.update(extensions)
+            stack.extend(item.values())
+        elif isinstance(item, list):
+            stack.extend(item)
     return found
 
 
