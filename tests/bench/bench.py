@@ -72,6 +72,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_workloads as wl  # noqa: E402
 import bench_gltf as gltf_case  # noqa: E402
 import bench_scale as scale_mode  # noqa: E402
+import bench_profile  # noqa: E402
 
 #: Agreement expected between quatanim slerp and scipy Slerp (radians).
 SLERP_AGREEMENT = 1e-12
@@ -144,23 +145,10 @@ class Row:
 
 
 def profile_call(function, top: int = 10) -> list:
-    """cProfile one call of ``function()``; the ``top`` entries by own time as dicts."""
-    import cProfile
-    import pstats
+    """Line timings of quatanim's code over one call of ``function()`` (see ``bench_profile``)."""
+    import quatanim
 
-    profiler = cProfile.Profile()
-    profiler.enable()
-    result = function()
-    profiler.disable()
-    del result
-    stats = pstats.Stats(profiler).stats
-    total = sum(entry[2] for entry in stats.values()) or 1.0
-    rows = []
-    for (filename, line, name), (_, calls, own, cumulative, _) in stats.items():
-        where = name if filename == "~" else f"{Path(filename).name}:{line}({name})"
-        rows.append(dict(function=where, calls=calls, own_s=own, cumulative_s=cumulative, share=own / total))
-    rows.sort(key=lambda row: row["own_s"], reverse=True)
-    return rows[:top]
+    return bench_profile.line_times(function, Path(quatanim.__file__).parent, top)
 
 
 def quatanim_available():
@@ -487,7 +475,7 @@ def main(argv=None) -> int:
     parser.add_argument("--skip-scale", action="store_true", help="skip the 'how cost grows' section")
     parser.add_argument("--skip-cli", action="store_true", help="skip the subprocess measurements")
     parser.add_argument("--profile", action="store_true",
-                        help="cProfile one call of each quatanim row and print where its time goes")
+                        help="time each line of quatanim's code over one call per quatanim row; print the slowest")
     parser.add_argument("--strict", action="store_true", help="exit 1 when a target fails")
     parser.add_argument("--keep-openblas-env", action="store_true",
                         help="do not re-execute without OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE")
@@ -578,13 +566,13 @@ def main(argv=None) -> int:
     profiled = [row for row in rows if row.profile]
     if profiled:
         print("", file=out)
-        print("Profiles (cProfile, one call of each quatanim row; own time, top functions; NumPy "
-              "kernels show as their method names):", file=out)
+        print("Profiles (one traced call of each quatanim row: the slowest lines of quatanim's code, time"
+              " including the NumPy calls on the line; tracing inflates the total a little):", file=out)
         for row in profiled:
-            print(f"  {row.workload} {row.method}:", file=out)
+            print(f"  {row.workload} {row.method} (median {fmt_seconds(row.median)}):", file=out)
             for entry in row.profile:
-                print(f"    {entry['share'] * 100:5.1f}%  {entry['own_s'] * 1e3:8.2f} ms  {entry['calls']:6d} calls  "
-                      f"{entry['function']}", file=out)
+                print(f"    {entry['share'] * 100:5.1f}% {entry['seconds'] * 1e3:8.2f} ms {entry['hits']:5d}x "
+                      f"{entry['where']:26s} {entry['source']}", file=out)
     if scale_result:
         print("", file=out)
         print(scale_result["text"], file=out)
