@@ -560,6 +560,8 @@ def main(argv=None) -> int:
               f"(median of {len(startup_result['help_times_s'])} each, interleaved)", file=out)
     if gltf_result:
         print(f"GLB: {gltf_result.get('summary', gltf_result.get('note', ''))}", file=out)
+        for line in gltf_case.describe_reduce(gltf_result.get("reduce")):
+            print(line, file=out)
     print("", file=out)
     print("Targets:", file=out)
     print_targets(targets, out)

@@ -120,6 +120,57 @@ def check_output(workload, path: Path) -> str:
             f"{gltf.accessors[animation.samplers[0].input].count:,} frames")
 
 
+#: Tolerances of the reduction row (issue 7): W2 resampled at 60 fps, reduced at 0.1 and 1 degree.
+REDUCE_TOLERANCES = ("0.1deg", "1deg")
+
+
+def key_count(path: Path) -> tuple[int, int]:
+    """(keys over all animation samplers, samplers) of a GLB, read with pygltflib."""
+    from pygltflib import GLTF2
+
+    gltf = GLTF2.load(str(path))
+    samplers = [s for a in gltf.animations for s in a.samplers]
+    return sum(gltf.accessors[s.input].count for s in samplers), len(samplers)
+
+
+def measure_reduce(command: list, env: dict, resampled: Path, folder: Path, runs: int) -> dict:
+    """``quatanim reduce resampled.glb --tolerance T -o reduced.glb``: keys, file size and time per T."""
+    keys, samplers = key_count(resampled)
+    report = dict(input_keys=keys, input_bytes=resampled.stat().st_size, samplers=samplers, rows=[])
+    for tolerance in REDUCE_TOLERANCES:
+        target = folder / f"reduced-{tolerance}.glb"
+        argv = command + ["reduce", str(resampled), "--tolerance", tolerance, "-o", str(target)]
+        times = []
+        for _ in range(runs):
+            start = time.perf_counter()
+            done = subprocess.run(argv, env=env, capture_output=True)
+            times.append(time.perf_counter() - start)
+            if done.returncode != 0 or not target.exists():
+                last = (done.stderr.decode(errors="replace").strip().splitlines() or ["no message"])[-1]
+                report["note"] = f"n/a (not implemented yet: exit {done.returncode}, {last[:160]})"
+                return report
+        reduced_keys, _ = key_count(target)
+        report["rows"].append(dict(tolerance=tolerance, keys=reduced_keys, bytes=target.stat().st_size,
+                                   times_s=times, median_s=statistics.median(times)))
+    return report
+
+
+def describe_reduce(report: dict | None) -> list:
+    """Lines for the report."""
+    if not report:
+        return []
+    head = (f"Reduction (issue 7): the resampled GLB ({report['samplers']} samplers, {report['input_keys']:,} keys, "
+            f"{report['input_bytes'] / 2**20:.2f} MiB)")
+    if report.get("note"):
+        return [f"{head}: {report['note']}"]
+    lines = [head + ":"]
+    for row in report["rows"]:
+        lines.append(f"  --tolerance {row['tolerance']:7s} {row['keys']:>9,} keys "
+                     f"({row['keys'] / report['input_keys'] * 100:5.1f}%), {row['bytes'] / 2**20:6.2f} MiB, "
+                     f"{row['median_s']:.2f} s end to end (median of {len(row['times_s'])})")
+    return lines
+
+
 def measure(size: str, runs: int, command: list, env: dict) -> dict:
     tracks, keys, duration, fps, seed = wl.SIZES[size]["W2"]
     workload = wl.make_workload("GLB", "GLB rig", tracks, keys, duration, fps, seed + 100)
@@ -131,7 +182,7 @@ def measure(size: str, runs: int, command: list, env: dict) -> dict:
         size_bytes = source.stat().st_size
         cli = command + ["resample", str(source), "--fps", f"{fps:g}", "-o", str(folder / "out.glb")]
         baseline = [sys.executable, "-c", PYGLTFLIB_ROUND_TRIP, str(source), str(folder / "copy.glb")]
-        result.update(command=" ".join(cli[len(command) - 1:]), input_bytes=size_bytes,
+        result.update(command=f"quatanim resample rig.glb --fps {fps:g} -o out.glb", input_bytes=size_bytes,
                       tracks=tracks, keys_per_track=keys, fps=fps)
         probe = subprocess.run(cli, env=env, capture_output=True)
         if probe.returncode != 0 or not (folder / "out.glb").exists():
@@ -154,6 +205,7 @@ def measure(size: str, runs: int, command: list, env: dict) -> dict:
         start = time.perf_counter()
         GLTF2.load(str(source)).save(str(folder / "copy2.glb"))
         in_process = time.perf_counter() - start
+        result["reduce"] = measure_reduce(command, env, folder / "out.glb", folder, min(runs, 3))
     cli_median, base_median = statistics.median(cli_times), statistics.median(base_times)
     result.update(cli_times_s=cli_times, pygltflib_times_s=base_times, cli_median_s=cli_median,
                   pygltflib_median_s=base_median, pygltflib_in_process_s=in_process,
