@@ -286,6 +286,8 @@ def test_extension_channels_are_kept_and_reported(tmp_path):
         warnings.simplefilter("ignore", IgnoredDataWarning)
         again = gltf.read(out)
     assert again.clips[0].meta["untouched"] == [1, 2]
+    baseline = validate(path)[0]
+    assert_valid(out, baseline={out: warning_codes(baseline)})
 
 
 def test_source_exposes_the_pygltflib_document():
@@ -485,6 +487,7 @@ def test_reading_never_modifies_the_input(tmp_path):
     asset = gltf.read(str(tmp_path / "interpolations.gltf"))
     gltf.write(reference_resample(asset, str(tmp_path / "interpolations.gltf")), str(tmp_path / "out.glb"))
     assert {name: digest(tmp_path / name) for name in before} == before
+    assert_valid(str(tmp_path / "out.glb"))
 
 
 # -- writing from glTF ---------------------------------------------------------------------
@@ -806,7 +809,7 @@ def test_write_rejections_leave_existing_output(tmp_path):
     with pytest.raises(InputError, match="per-frame matrices cannot be written as glTF"):
         gltf.write(asset, str(out), matrices=True)
     negative = Track("bone", "rotation", [-0.5, 0.5], [[1, 0, 0, 0], [1, 0, 0, 0]], where="keys.csv")
-    with pytest.raises(InputError, match=r"keys.csv: key time -0.5 is negative; expected times >= 0"):
+    with pytest.raises(InputError, match=r"keys.csv: key time -0.5 is negative; expected times >= 0 for glTF output"):
         gltf.write(Asset([Clip("c", [negative])], "c.csv", "csv"), str(out))
     with pytest.raises(InputError, match="unknown quantize 'int4'"):
         gltf.write(asset, str(out), quantize="int4")
@@ -832,6 +835,7 @@ def test_output_may_not_replace_the_input_without_overwrite(tmp_path):
     assert digest(path) == before
     gltf.write(resampled, str(path), overwrite=True)
     assert digest(path) != before
+    assert_valid(str(path))
     assert len(gltf.read(str(path)).clips[0].tracks[0].times) == 31
 
 
@@ -843,6 +847,7 @@ def test_renormalised_rotation_values_warn(tmp_path):
     with pytest.warns(RenormalizedWarning, match="off unit length were normalised"):
         gltf.write(Asset([Clip("c", [track])], "c.csv", "csv"), out)
     np.testing.assert_allclose(gltf.read(out).clips[0].tracks[0].values[1], [0, 0, 0, 1], atol=F32)
+    assert_valid(out)
 
 
 def test_written_files_keep_the_inputs_warnings_only(tmp_path):
@@ -935,3 +940,15 @@ def test_mutated_documents_fail_cleanly(tmp_path):
         except QuatanimError:
             failures += 1
     assert 0 < failures < 300
+
+
+def test_validator_is_required_in_ci(monkeypatch, tmp_path):
+    import gltf_validator
+
+    monkeypatch.setattr(gltf_validator, "PACKAGE", str(tmp_path / "absent" / "package.json"))
+    monkeypatch.setenv("CI", "true")
+    with pytest.raises(pytest.fail.Exception, match="CI must run the glTF validator"):
+        gltf_validator.require_validator()
+    monkeypatch.setenv("CI", "")
+    with pytest.raises(pytest.skip.Exception, match="not installed"):
+        gltf_validator.require_validator()

@@ -988,8 +988,8 @@ def _float32_keys(track: Track) -> tuple[np.ndarray, Track]:
     if not np.all(np.isfinite(times)):
         raise InputError("key times overflow float32; expected times below 3.4e38", where)
     if times[0] < 0:
-        raise InputError(f"key time {float(track.times[0])!r} is negative; expected times >= 0 for glTF "
-                         "(animations start at t = 0; shift the keys or use --start)", where)
+        raise InputError(f"key time {float(track.times[0])!r} is negative; expected times >= 0 for glTF output "
+                         "(glTF animations start at t = 0: shift the keys, or resample with --start 0 or later)", where)
     keep = np.append(np.diff(times) > 0, True)
     if keep.all():
         return times, track
