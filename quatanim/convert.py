@@ -326,14 +326,11 @@ def to_euler(quats, order: str, degrees: bool = False, continuous: bool = False)
     w, qi, qj, qk = q[..., 0], q[..., 1 + i], q[..., 1 + j], parity * q[..., 1 + k]
     if proper:
         a, b, c, d = w, qi, qj, qk
-    else:
-        a, b, c, d = w - qj, qi + qk, qj + w, qk - qi
-
-    if proper:
         middle = 2.0 * np.arctan2(np.hypot(c, d), np.hypot(a, b))  # in [0, π]
         locked_zero = middle <= GIMBAL_TOLERANCE
         locked_pi = middle >= np.pi - GIMBAL_TOLERANCE
     else:
+        a, b, c, d = w - qj, qi + qk, qj + w, qk - qi
         # 2 atan2(r2, r1) - π/2 = atan2(r2² - r1², 2 r1 r2) with r2² - r1² = 4 (w q_j - q_i e q_k):
         # the same angle, in [-π/2, π/2], but with relative accuracy for small angles.
         middle = np.arctan2(2.0 * (w * qj - qi * qk), np.hypot(a, b) * np.hypot(c, d))
@@ -359,9 +356,9 @@ def to_euler(quats, order: str, degrees: bool = False, continuous: bool = False)
     if np.any(locked):
         _warn_gimbal(locked, order, proper, continuous)
     if continuous and angles.ndim >= 2 and angles.shape[0] > 1:
-        # At a locked frame only a1 + s a3 is known, s = +1 (middle angle near 0)
-        # or -1 (near π) in the extrinsic frame; in the user's angles that is
-        # a1 -> a1 + sign * a3 with sign = -1 / +1 times the Tait-Bryan parity.
+        # At a locked frame only a1 - shift_sign * a3 is determined (t1 + t3 when
+        # the raw middle angle is near 0, t3 - t1 near π, with the Tait-Bryan
+        # parity on t3), so moving a3 by delta moves a1 by shift_sign * delta.
         shift_sign = np.where(locked_zero, -1.0, 1.0) * (1.0 if proper else parity)
         angles = _continuous(angles, locked, shift_sign, proper)
     if degrees:
