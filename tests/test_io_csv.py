@@ -84,7 +84,7 @@ PLAIN = "time,w,x,y,z\n0,1,0,0,0\n0.5,0.7071067811865476,0.7071067811865476,0,0\
     [
         PLAIN.replace("\n", "\r\n"),
         "\ufeff" + PLAIN,
-        '"time","w","x","y","z"\n0,1,0,0,0\n0.5,0.7071067811865476,0.7071067811865476,0,0\n',
+        '"time", "w","x",  "y","z"\n0,1,0,0,0\n0.5,0.7071067811865476,0.7071067811865476,0,0\n',
         " Time , W ,X,y,  Z\n0,1,0,0,0\n0.5,0.7071067811865476,0.7071067811865476,0,0\n",
         "x,w,time,z,y\n0,1,0,0,0\n0.7071067811865476,0.7071067811865476,0.5,0,0\n",
         "\n" + PLAIN.replace("\n0.5", "\n\n\n0.5") + "\n\n",
@@ -212,8 +212,20 @@ BAD_KEYS = [
     (b"time,w,x,y,z\n0,\xff1,0,0,0\n", "2: column 'w' is not valid UTF-8 text (b'\\xff1'); expected UTF-8 text"),
     (b"time,w,x,y,\xfe\n0,1,0,0,0\n", "1: the header is not valid UTF-8 text (b'\\xfe'); expected UTF-8 text"),
     (b"node,time,w,x,y,z\n\xfe,0,1,0,0,0\n", "2: column 'node' is not valid UTF-8 text (b'\\xfe'); expected UTF-8 text"),
+    ('time,"w\nx",y,z\n0,1,0,0\n',
+     "1: the header cell 'w\\nx' spans several lines (an unclosed '\"'?); expected a header row on one line"),
     ('time,"w,x,y,z\n0,1,0,0,0\n',
-     "1: the header cell 'w,x,y,z\\n0,1,0,0,0' spans several lines (an unclosed '\"'?); expected a header row on one line"),
+     "1: a quoted cell is never closed (the '\"' runs to the end of the file); expected a closing '\"'"),
+    ('time,w,x,y,z\n0,1,0,0,0\n\n1,"1\n",0,0,0\n2,"1,0,0,0\n3,1,0,0,0\n',
+     "6: a quoted cell is never closed (the '\"' runs to the end of the file); expected a closing '\"'"),
+    ('time,w,x,y,z\n0,"1"5,0,0,0\n',
+     "2: text after the closing '\"' of a quoted cell; expected a comma or the end of the line after a closing '\"'"),
+    ("time;w;x;y;z\n0;1;0;0;0\n", "1: the header 'time;w;x;y;z' is a single column; expected comma-separated "
+                                   "columns such as time,w,x,y,z (the file seems to use ';')"),
+    ("time\tw\tx\ty\tz\n0\t1\t0\t0\t0\n", "1: the header 'time\\tw\\tx\\ty\\tz' is a single column; expected "
+                                             "comma-separated columns such as time,w,x,y,z (the file seems to use tabs)"),
+    ("time,w,x,y,z\n0,1,0,0,0\n".encode("utf-16"), "1: the file is UTF-16 text (it starts with a UTF-16 byte-order "
+                                                   "mark); expected UTF-8 text (save the CSV as UTF-8)"),
     ("time,w,x,y,z\n0,1,0,0,0\n1," + "1234567890" * 5 + "x,0,0,0\n",
      "3: column 'w' is not a number ('123456789012345678901234567890123456789…'); expected a decimal number"),
 ]

@@ -225,17 +225,17 @@ def _chunks(reader, name: str, size: int) -> Iterator[tuple[np.ndarray, list[lis
     """
     while True:
         before = reader.line_num
+        rows: list[list[str]] = []
         try:
-            rows = list(itertools.islice(reader, size))
+            rows.extend(itertools.islice(reader, size))  # keeps the rows read before an error
         except csv.Error as error:
-            raise InputError(f"not valid CSV ({error}); expected comma-separated cells",
-                             f"{name}:{reader.line_num}") from None
+            raise _syntax_error(error, name, before + 1 + int(_spans(rows).sum()), reader.line_num) from None
         if not rows:
             return
         if reader.line_num - before == len(rows):
             lines = np.arange(before + 1, before + 1 + len(rows), dtype=np.int64)
         else:  # some cells hold quoted line breaks
-            spans = np.fromiter((1 + sum(cell.count("\n") for cell in row) for row in rows), np.int64, len(rows))
+            spans = _spans(rows)
             lines = before + 1 + np.concatenate([[0], np.cumsum(spans[:-1])])
         lengths = np.fromiter(map(len, rows), np.int64, len(rows))
         blank = lengths == 0
@@ -247,6 +247,51 @@ def _chunks(reader, name: str, size: int) -> Iterator[tuple[np.ndarray, list[lis
             lines = lines[keep]
         if rows:
             yield lines, rows
+
+
+def _spans(rows: list[list[str]]) -> np.ndarray:
+    """Lines each row takes in the file (more than 1 when quoted cells hold line breaks)."""
+    return np.fromiter((1 + sum(cell.count("\n") for cell in row) for row in rows), np.int64, len(rows))
+
+
+def _syntax_error(error: csv.Error, name: str, row_line: int, line: int) -> InputError:
+    """A :mod:`csv` syntax error as an :class:`InputError` naming its line."""
+    text = str(error)
+    if "unexpected end of data" in text:
+        return InputError("a quoted cell is never closed (the '\"' runs to the end of the file); "
+                          "expected a closing '\"'", f"{name}:{row_line}")
+    if "expected after" in text:
+        return InputError("text after the closing '\"' of a quoted cell; expected a comma or the end of the line "
+                          "after a closing '\"'", f"{name}:{line}")
+    return InputError(f"not valid CSV ({text}); expected comma-separated cells", f"{name}:{line}")
+
+
+#: What a header that is one single column was probably separated with.
+_OTHER_SEPARATORS = {";": "';'", "\t": "tabs", "|": "'|'"}
+
+
+def _check_header(cells: list[str], name: str, line: int) -> None:
+    """Refuse headers that show the file is not UTF-8 CSV (UTF-16, another separator, an open quote)."""
+    where = f"{name}:{line}"
+    if cells and cells[0][:2] in ("\udcff\udcfe", "\udcfe\udcff"):
+        raise InputError("the file is UTF-16 text (it starts with a UTF-16 byte-order mark); "
+                         "expected UTF-8 text (save the CSV as UTF-8)", where)
+    for cell in cells:
+        _check_text(cell, "the header", where)
+        if "\n" in cell or "\r" in cell:
+            raise InputError(
+                f"the header cell {_quote(cell)} spans several lines (an unclosed '\"'?); "
+                "expected a header row on one line",
+                where,
+            )
+    if len(cells) == 1:
+        for separator, described in _OTHER_SEPARATORS.items():
+            if separator in cells[0]:
+                raise InputError(
+                    f"the header {_quote(cells[0])} is a single column; expected comma-separated columns "
+                    f"such as time,w,x,y,z (the file seems to use {described})",
+                    where,
+                )
 
 
 def _not_a_number(cell: str, column: str, where: str) -> InputError:
@@ -304,19 +349,12 @@ def _scan(path: str, plan: Callable[[_Header, list[str]], _Spec]) -> _Columns:
     """
     name = display_name(path)
     with _open_text(path) as stream:
-        reader = csv.reader(stream)
+        reader = csv.reader(stream, strict=True, skipinitialspace=True)
         first = next(_chunks(reader, name, 1), None)
         if first is None:
             raise InputError("empty file; expected a header row such as 'time,w,x,y,z' and rows of values", f"{name}:1")
         header_line, cells = int(first[0][0]), [cell.strip() for cell in first[1][0]]
-        for cell in cells:
-            _check_text(cell, "the header", f"{name}:{header_line}")
-            if "\n" in cell or "\r" in cell:
-                raise InputError(
-                    f"the header cell {_quote(cell)} spans several lines (an unclosed '\"'?); "
-                    "expected a header row on one line",
-                    f"{name}:{header_line}",
-                )
+        _check_header(cells, name, header_line)
         header = _Header(name, header_line, cells, [cell.lower() for cell in cells])
         width = len(cells)
 
