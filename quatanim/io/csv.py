@@ -34,6 +34,9 @@ Both kinds share the rules of the format:
 - A header row names the columns; names are matched case-insensitively, in
   any order, with surrounding whitespace trimmed; quoted headers, a UTF-8
   byte-order mark and CRLF line ends are accepted; blank lines are skipped.
+  Quoting is strict: spaces before an opening quote are skipped, but text
+  after a closing quote, a quote never closed, UTF-16 text and a file
+  separated with ``;`` or tabs are errors.
 - Columns quatanim does not use are ignored with an
   :class:`~quatanim.errors.IgnoredDataWarning`. Missing or duplicate columns,
   a row with more or fewer cells than the header, non-numeric, NaN or
