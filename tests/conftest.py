@@ -195,3 +195,13 @@ def fake_command():
 def fake_driver():
     """Argument list prefix to run ``quatanim`` with ``fake`` in a subprocess: ``[python, -c, code]``."""
     return [_sys.executable, "-c", FAKE_DRIVER]
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Say how many fuzz cases really ran (tests/test_fuzz.py counts them)."""
+    fuzz = _sys.modules.get("test_fuzz")
+    counts = getattr(fuzz, "COUNTS", None)
+    if counts:
+        total = sum(counts.values())
+        parts = ", ".join(f"{suite} exit {status}: {n}" for (suite, status), n in sorted(counts.items(), key=str))
+        terminalreporter.write_line(f"hardening fuzz: {total} generated cases run ({parts})")
