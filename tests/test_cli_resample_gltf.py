@@ -140,7 +140,7 @@ def test_matrices_with_gltf_output_is_a_usage_error(tmp_path, run_cli):
 
 BAD = {
     "decreasing times": (lambda d, b: b[:4] + np.float32(1.5).tobytes() + b[8:],
-                         "animations[0].samplers[0].input: expected `input` to be strictly increasing"),
+                         "animations[0].samplers[0].input: key time 1.0 comes after 1.5 at key 2"),
     "cubic count": (lambda d, b: d["animations"][0]["samplers"][0].update(interpolation="CUBICSPLINE"),
                     "animations[0].samplers[0].output: CUBICSPLINE output accessors[1] has 3 elements"),
     "unknown interpolation": (lambda d, b: d["animations"][0]["samplers"][0].update(interpolation="BEZIER"),
@@ -195,7 +195,7 @@ def test_truncated_glb_in_a_subprocess(tmp_path):
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 1
     assert result.stderr.strip() == (f"Error: {path}: truncated GLB: the header declares {len(data)} bytes but the "
-                                     "file has 1000")
+                                     f"file has 1000; expected the complete file of {len(data)} bytes")
     assert not out.exists()
 
 

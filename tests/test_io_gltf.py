@@ -345,7 +345,8 @@ def test_bad_glb_header(tmp_path, mutation, expected):
     ('{"asset": {"version": NaN}}', "NaN is not valid JSON"),
     (b"\xff\xfe{}", "not UTF-8"),
     ('{"asset": {"version": "1.0"}}', "asset.version is '1.0'; expected '2.0'"),
-    ('{"nodes": []}', "asset.version is None"),
+    ('{"nodes": []}', "asset.version: missing; expected '2.0'"),
+    ("  \n", "empty file; expected a glTF JSON document"),
 ])
 def test_invalid_json(tmp_path, text, expected):
     path = tmp_path / "bad.gltf"
@@ -375,10 +376,15 @@ BAD_CASES = {
         "buffers[0]: declares byteLength 4096 but the GLB BIN chunk has 60 bytes"),
     "decreasing times": (
         lambda d, b: b[:4] + struct.pack("<f", 1.5) + b[8:],
-        "animations[0].samplers[0].input: expected `input` to be strictly increasing, got 1.0 after 1.5 at key 2"),
+        "animations[0].samplers[0].input: key time 1.0 comes after 1.5 at key 2 (accessors[0]); expected strictly "
+        "increasing key times"),
     "equal times": (
         lambda d, b: b[:4] + struct.pack("<f", 0.0) + b[8:],
-        "animations[0].samplers[0].input: expected `input` to be strictly increasing, got 0.0 after 0.0 at key 1"),
+        "animations[0].samplers[0].input: key time 0.0 comes after 0.0 at key 1 (accessors[0]); expected strictly "
+        "increasing key times"),
+    "zero quaternion": (
+        lambda d, b: b[:28] + bytes(16) + b[44:],
+        "animations[0].samplers[0].output: key 1 is the zero quaternion (0, 0, 0, 0); expected unit quaternions"),
     "NaN time": (
         lambda d, b: b[:4] + struct.pack("<f", float("nan")) + b[8:],
         "accessors[0]: element 1 component 0 is nan; expected finite numbers"),

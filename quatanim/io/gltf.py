@@ -100,6 +100,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import FormatError, IgnoredDataWarning, InputError, RenormalizedWarning
+from ..quat import ZERO_NORM
 from ..track import INTERPOLATIONS, Asset, Clip, Track
 from .atomic import open_output
 
@@ -287,7 +288,8 @@ def _split_glb(data: bytes, path: str) -> tuple[bytes, bytes | None]:
     if version != GLB_VERSION:
         raise FormatError(f"GLB header: container version {version}; expected {GLB_VERSION} (glTF 2.0)", path)
     if length > len(data):
-        raise FormatError(f"truncated GLB: the header declares {length} bytes but the file has {len(data)}", path)
+        raise FormatError(f"truncated GLB: the header declares {length} bytes but the file has {len(data)}; "
+                          f"expected the complete file of {length} bytes", path)
     if length < len(data):
         raise FormatError(
             f"GLB header: declares a length of {length} bytes but the file has {len(data)}; expected them to match", path
@@ -296,13 +298,14 @@ def _split_glb(data: bytes, path: str) -> tuple[bytes, bytes | None]:
     chunks = []
     while offset < length:
         if offset + 8 > length:
-            raise FormatError(f"truncated GLB: chunk {len(chunks)} header at byte {offset} is cut off", path)
+            raise FormatError(f"truncated GLB: chunk {len(chunks)} header at byte {offset} is cut off; expected "
+                              "8 bytes of chunk length and type", path)
         chunk_length, chunk_type = struct.unpack_from("<II", data, offset)
         start = offset + 8
         if start + chunk_length > length:
             raise FormatError(
                 f"truncated GLB: chunk {len(chunks)} at byte {offset} declares {chunk_length} bytes but only "
-                f"{length - start} remain", path,
+                f"{length - start} remain; expected the chunk to end inside the file", path,
             )
         chunks.append((chunk_type, data[start:start + chunk_length]))
         offset = start + chunk_length + (-chunk_length % 4)
@@ -317,6 +320,8 @@ def _reject_constant(name):
 
 
 def _parse_json(data: bytes, path: str) -> dict:
+    if not data.strip():
+        raise FormatError("empty file; expected a glTF JSON document", path)
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as error:
@@ -338,6 +343,8 @@ def _parse_json(data: bytes, path: str) -> dict:
                           "document (about 8 levels, plus extras)", path)
     asset = document.get("asset")
     version = asset.get("version") if isinstance(asset, dict) else None
+    if version is None:
+        raise InputError("asset.version: missing; expected '2.0' (only glTF 2.0 is supported)", path)
     if not isinstance(version, str) or version.split(".")[0] != "2":
         raise InputError(f"asset.version is {version!r}; expected '2.0' (only glTF 2.0 is supported)", path)
     return document
@@ -680,10 +687,16 @@ class _Loader:
         steps = np.diff(times)
         if np.any(steps <= 0):
             k = int(np.argmax(steps <= 0)) + 1
-            self.fail(f"{sat}.input", f"expected `input` to be strictly increasing, got {float(times[k])!r} after "
-                                      f"{float(times[k - 1])!r} at key {k} (accessors[{input_index}])")
+            self.fail(f"{sat}.input", f"key time {float(times[k])!r} comes after {float(times[k - 1])!r} at key {k} "
+                                      f"(accessors[{input_index}]); expected strictly increasing key times")
         values = self.accessor(output_index).reshape(key_count, per_key, width)
         if path == "rotation":
+            keys = values[:, per_key // 2]
+            zero = np.sqrt(np.sum(keys * keys, axis=1)) < ZERO_NORM
+            if np.any(zero):
+                k = int(np.argmax(zero))
+                shown = ", ".join(f"{x:g}" for x in keys[k])
+                self.fail(f"{sat}.output", f"key {k} is the zero quaternion ({shown}); expected unit quaternions")
             values = values[..., XYZW_TO_WXYZ]
         if per_key == 3:
             return interpolation, times, values[:, 1], values[:, 0], values[:, 2]
