@@ -160,6 +160,39 @@ def test_keys_off_unit_are_renormalised_with_a_warning(tmp_path):
     assert np.array_equal(track.values, [[1, 0, 0, 0], [0, 0, 0, 1], [0, 1, 0, 0]])
 
 
+def test_per_key_rows_and_norms_in_track_meta(tmp_path):
+    # Blank line 4 and a quoted line break (rows 6-7) shift the file lines; nodes interleave.
+    text = ('node,time,w,x,y,z,tx,ty,tz\n'
+            'a,0,2,0,0,0,0,0,0\n'
+            'b,0,1,0,0,0,0,0,0\n'
+            '\n'
+            'a,1,0,0.6,0.8,0,0,0,0\n'
+            '"b\n",1,0,0,0,1.5,0,0,0\n'
+            'b,2,0,0,3,4,0,0,0\n')
+    with pytest.warns(RenormalizedWarning):
+        by = tracks_by(csv_io.read(write(tmp_path, text)))
+    assert sorted(by) == [("a", "rotation"), ("a", "translation"), ("b", "rotation"), ("b", "translation")]
+    a, b = by[("a", "rotation")], by[("b", "rotation")]
+    assert a.meta["rows"].tolist() == [2, 5] and b.meta["rows"].tolist() == [3, 6, 8]
+    assert a.meta["rows"].dtype.kind == "i"
+    assert np.allclose(a.meta["norms"], [2.0, 1.0], rtol=0, atol=1e-15)
+    assert np.allclose(b.meta["norms"], [1.0, 1.5, 5.0], rtol=0, atol=1e-15)
+    assert np.allclose(np.linalg.norm(b.values, axis=1), 1.0, atol=1e-15)  # the values are normalised
+    assert by[("b", "translation")].meta["rows"].tolist() == [3, 6, 8]
+    assert "norms" not in by[("b", "translation")].meta
+
+
+def test_per_key_meta_across_chunks(tmp_path, monkeypatch):
+    monkeypatch.setattr(csv_io, "CHUNK_ROWS", 3)
+    rows = [f"{'ab'[k % 2]},{k // 2},{1 + k / 100!r},0,0,0" for k in range(10)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RenormalizedWarning)
+        by = tracks_by(csv_io.read(write(tmp_path, "node,time,w,x,y,z\n" + "\n".join(rows) + "\n")))
+    assert by[("a", "rotation")].meta["rows"].tolist() == [2, 4, 6, 8, 10]
+    assert by[("b", "rotation")].meta["rows"].tolist() == [3, 5, 7, 9, 11]
+    assert np.allclose(by[("b", "rotation")].meta["norms"], [1.01, 1.03, 1.05, 1.07, 1.09], rtol=0, atol=1e-15)
+
+
 def test_translation_and_scale_columns(tmp_path):
     path = write(tmp_path, "time,w,x,y,z,sx,sy,sz,tx,ty,tz\n0,1,0,0,0,1,2,3,4,5,6\n")
     by = tracks_by(csv_io.read(path))

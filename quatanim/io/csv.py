@@ -636,8 +636,11 @@ def _matrix_plan(header: _Header, first_row: list[str]) -> _Spec:
 # ------------------------------------------------------------------ value checks
 
 
-def _unit_quats(columns: _Columns) -> np.ndarray:
-    """Stack ``w, x, y, z`` to ``(n, 4)``, refuse zero keys, normalise (warning when off)."""
+def _unit_quats(columns: _Columns) -> tuple[np.ndarray, np.ndarray]:
+    """Stack ``w, x, y, z`` to ``(n, 4)``, refuse zero keys, normalise (warning when off).
+
+    Returns the unit quaternions and ``|q|`` of each key as read, shape ``(n,)``.
+    """
     quats = np.stack([columns.numeric.pop(c) for c in QUAT_COLUMNS], axis=-1)
     norms = np.sqrt(np.einsum("...i,...i->...", quats, quats))
     zero = norms < ZERO_NORM
@@ -661,7 +664,7 @@ def _unit_quats(columns: _Columns) -> np.ndarray:
             stacklevel=3,
         )
     quats /= norms[:, None]
-    return quats
+    return quats, norms
 
 
 def _vectors(columns: _Columns, names: Sequence[str]) -> np.ndarray | None:
@@ -702,7 +705,12 @@ def read(path: str, **options) -> Asset:
         ``format="csv"``, one clip named after the file's stem, with per node a
         ``rotation`` track (``LINEAR``, i.e. slerp) and ``translation`` /
         ``scale`` tracks when the file has those columns; ``source`` is a
-        :class:`CsvLayout`.
+        :class:`CsvLayout`. Each track's ``meta`` holds ``lines`` (first and
+        last file line of the node's keys) and ``rows`` (int array, shape
+        ``(n,)``: the 1-based file line of each key, as the BVH reader
+        records it); rotation tracks also hold ``norms`` (shape ``(n,)``:
+        ``|q|`` of each key as written, before normalising), which
+        :mod:`quatanim.check` reports as ``NON_UNIT`` at ``file:line``.
 
     Raises
     ------
@@ -718,7 +726,7 @@ def read(path: str, **options) -> Asset:
     """
     columns = _scan(path, _quat_plan(transform=True, keys=True))
     name = columns.name
-    quats = _unit_quats(columns)
+    quats, norms = _unit_quats(columns)
     times = columns.numeric["time"]
     translation = _vectors(columns, TRANSLATION_COLUMNS)
     scale = _vectors(columns, SCALE_COLUMNS)
@@ -749,9 +757,10 @@ def read(path: str, **options) -> Asset:
     tracks = []
     for code, rows in enumerate(np.split(order, bounds)):
         target = targets[code]
-        meta = {"lines": (int(lines[rows[0]]), int(lines[rows[-1]]))}
+        meta = {"lines": (int(lines[rows[0]]), int(lines[rows[-1]])), "rows": lines[rows]}
         key_times = times[rows]
-        tracks.append(Track(target, "rotation", key_times, quats[rows], "LINEAR", where=name, meta=dict(meta)))
+        tracks.append(Track(target, "rotation", key_times, quats[rows], "LINEAR", where=name,
+                            meta={**meta, "norms": norms[rows]}))
         if translation is not None:
             tracks.append(Track(target, "translation", key_times, translation[rows], "LINEAR", where=name, meta=dict(meta)))
         if scale is not None:
@@ -824,7 +833,7 @@ def read_quats(path: str, transform: bool = False) -> Table:
     with a warning. Keys are normalised (see :data:`RENORMALIZE_TOLERANCE`).
     """
     columns = _scan(path, _quat_plan(transform=transform, keys=False))
-    quats = _unit_quats(columns)
+    quats, _ = _unit_quats(columns)
     return _table(columns, quats, translation=_vectors(columns, TRANSLATION_COLUMNS),
                   scale=_vectors(columns, SCALE_COLUMNS))
 
