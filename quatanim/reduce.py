@@ -138,8 +138,10 @@ LOSSLESS_TOLERANCE = 1e-9
 MIN_SPLIT = 1e-5
 #: Step of the finite differences giving tangents, relative to the key interval.
 FD_STEP = 1e-4
-#: Below this angle (radians) slerp weights use linear interpolation.
-SMALL_ANGLE = 1e-6
+#: In the fine stage, every local maximum of the error above ``(1 - REFINE_BAND)`` times
+#: the tolerance is refined at the vertex of the parabola through it and its neighbours,
+#: so that a peak between two check points is not missed.
+REFINE_BAND = 0.1
 
 _STEP, _LINEAR, _CUBIC, _SQUAD = 0, 1, 2, 3
 _CODES = {"STEP": _STEP, "LINEAR": _LINEAR, "CUBICSPLINE": _CUBIC}
@@ -311,7 +313,7 @@ class _Pieces:
         a = np.ascontiguousarray(a.T)
         b = np.ascontiguousarray(b.T)
         if kind == "step":
-            self.a = a
+            self.a, self.b = a, b
         elif kind == "linear" and rotation:
             b = b * np.where(_dot(a, b) < 0, -1.0, 1.0)
             self.a = a
@@ -334,8 +336,8 @@ class _Pieces:
 
     def __call__(self, seg: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Values ``(k, P)`` of pieces ``seg`` ``(P,)`` at parameters ``u`` ``(P,)``."""
-        if self.kind == "step":
-            return self.a[:, seg]
+        if self.kind == "step":  # the end of a piece is the next key's value (glTF: t >= t_k gives v_k)
+            return np.where(u >= 1.0, self.b[:, seg], self.a[:, seg])
         if self.kind == "linear" and self.rotation:
             phi = u * self.omega[seg]
             return self.a[:, seg] * np.cos(phi) + self.e[:, seg] * np.sin(phi)
@@ -521,19 +523,17 @@ class _Reference(_Flat):
     def evaluate(self, j: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Values ``(k, P)`` at times ``t`` (P,) on intervals ``j`` (P,); the formula extends slightly outside."""
         u = (t - self.times[j]) * self.inverse_h[j]
+        if _STEP in self.pieces:  # at (or after) the next key, its value: compare times, not a rounded u
+            step = self.key_codes[j] == _STEP
+            u = np.where(step, np.where((t >= self.times[self.next[j]]) & ~self.last[j], 1.0, 0.0), u)
         if len(self.pieces) == 1:
-            (code, piece), = self.pieces.items()
-            out = piece(j, u)
-            if code == _STEP:
-                out = np.where(u >= 1.0, self.values[self.next[j]].T, out)
-            return out
+            (piece,) = self.pieces.values()
+            return piece(j, u)
         out = np.empty((self.width, j.size))
         code = self.key_codes[j]
         for c, piece in self.pieces.items():
             m = code == c
             out[:, m] = piece(j[m], u[m])
-            if c == _STEP:
-                out[:, m] = np.where(u[m] >= 1.0, self.values[self.next[j[m]]].T, out[:, m])
         return out
 
     def derivative(self, j: np.ndarray, t: np.ndarray, side: np.ndarray) -> np.ndarray:
@@ -642,6 +642,7 @@ class _Refiner:
     def __init__(self, reference: _Reference, mode: str, tolerance: np.ndarray, storage: _Storage,
                  samples: int, segment_samples: int, knots: list[np.ndarray] | None = None):
         self.ref = reference
+        self.snap = knots is not None
         self.mode = mode
         self.rotation = reference.rotation
         self.tol = np.asarray(tolerance, dtype=np.float64)
@@ -766,59 +767,151 @@ class _Refiner:
                 if a.size == 0:
                     break
                 iterations += 1
-                self._iterate(grid, samples, keys, a)
+                self._iterate(grid, samples, keys, a, grid is self.fine)
             if grid is self.fine:
                 break
         logger.debug("refined %d tracks in %d iterations", ntracks, iterations)
         return self._collect(keys, constant, const_max, const_mean)
 
-    def _iterate(self, grid: _Grid, samples: int, keys: _Keys, a: np.ndarray) -> None:
+    def _iterate(self, grid: _Grid, samples: int, keys: _Keys, a: np.ndarray, fine: bool) -> None:
+        """Check the segments ``a -> a + 1`` and split the ones over their tolerance.
+
+        Coarse stage (``fine=False``): the grid points strictly inside. Fine stage:
+        the segment's two keys (their stored values are checked too), the grid
+        points inside and ``samples`` evenly spaced points, in time order; then
+        every local maximum within :data:`REFINE_BAND` of the tolerance is
+        refined by evaluating the error again at the vertex of the parabola
+        through it and its two neighbours.
+        """
         b = a + 1
         nseg = a.size
         ta, tb = keys.time[a], keys.time[b]
         h = tb - ta
         track = keys.track[a]
-        # Grid points strictly inside each segment (grouped by segment, in time order).
+        tol = self.tol[track]
         lo = keys.pos[a] + keys.on_grid[a]
         counts = np.maximum(keys.pos[b] - lo, 0)
         inner = _ranges(lo, counts)
-        seg = _segment_ids(counts)
-        t = grid.time[inner]
-        reference = grid.ref[:, inner]
-        source = inner
-        knot = grid.knot[inner]
-        if samples:  # evenly spaced points of each segment
-            seg_u = np.repeat(np.arange(nseg), samples)
-            t_u = ta[seg_u] + np.tile(np.arange(1, samples + 1) / (samples + 1), nseg) * h[seg_u]
-            ref_u = self.ref.evaluate(self.ref.locate(track[seg_u], t_u), t_u)
-            if self.rotation:
-                ref_u = _unit(ref_u)
-            seg = np.concatenate([seg, seg_u])
-            t = np.concatenate([t, t_u])
-            reference = np.concatenate([reference, ref_u], axis=1)
-            source = np.concatenate([source, np.full(t_u.size, -1)])
-            knot = np.concatenate([knot, np.zeros(t_u.size, dtype=bool)])
-        if t.size:
-            error = self._error(reference, self._pieces(keys, a)(seg, (t - ta[seg]) / h[seg]))
+        inner_seg = _segment_ids(counts)
+        m = samples if fine else 0
+        ends = 2 if fine else 0
+        size = counts + m + ends
+        offset = np.cumsum(size) - size
+        total = int(size.sum())
+        t = np.empty(total)
+        seg = np.repeat(np.arange(nseg), size)
+        source = np.full(total, -1, dtype=np.int64)
+        knot = np.zeros(total, dtype=bool)
+        reference = np.empty((self.ref.width, total))
+        # Positions in time order within each segment.
+        rank = np.arange(inner.size) - np.repeat(np.cumsum(counts) - counts, counts)
+        u_inner = (grid.time[inner] - ta[inner_seg]) / h[inner_seg]
+        composite = 2.0 * inner_seg + u_inner             # increasing: segment, then time
+        if m:
+            seg_u = np.repeat(np.arange(nseg), m)
+            k = np.tile(np.arange(1, m + 1), nseg)
+            composite_u = 2.0 * seg_u + k / (m + 1)
+            # uniform points before each grid point (strictly), grid points before each uniform point
+            before = np.searchsorted(composite_u, composite, side="left") - m * inner_seg
+            grid_before = np.searchsorted(composite, composite_u, side="right") - (np.cumsum(counts) - counts)[seg_u]
         else:
-            error = np.zeros(0)
-        tol = self.tol[track]
-        worst = np.zeros(nseg)
-        np.maximum.at(worst, seg, error)
-        number = np.bincount(seg, minlength=nseg)
-        mean = np.bincount(seg, weights=error, minlength=nseg) / np.maximum(number, 1)
+            before = 0
+        at = offset[inner_seg] + (1 if fine else 0) + rank + before
+        t[at] = grid.time[inner]
+        source[at] = inner
+        knot[at] = grid.knot[inner]
+        reference[:, at] = grid.ref[:, inner]
+        if fine:
+            first, last = offset, offset + size - 1
+            t[first], t[last] = ta, tb
+            source[first] = source[last] = -2          # keys already: never inserted again
+            reference[:, first] = keys.raw[a].T
+            reference[:, last] = keys.raw[b].T
+        if m:
+            t_u = ta[seg_u] + (k / (m + 1)) * h[seg_u]
+            at_u = offset[seg_u] + 1 + (k - 1) + grid_before
+            t[at_u] = t_u
+            ref_u = self.ref.evaluate(self.ref.locate(track[seg_u], t_u), t_u)
+            reference[:, at_u] = _unit(ref_u) if self.rotation else ref_u
+        pieces = self._pieces(keys, a)
+        error = self._error(reference, pieces(seg, (t - ta[seg]) / h[seg])) if total else np.zeros(0)
+
+        if total:
+            starts = offset[size > 0]
+            worst = np.zeros(nseg)
+            worst[size > 0] = np.maximum.reduceat(error, starts)
+        else:
+            worst = np.zeros(nseg)
+        if fine:  # time-weighted mean (trapezoids)
+            area = np.zeros(nseg)
+            pair = seg[1:] == seg[:-1]
+            np.add.at(area, seg[1:][pair], 0.5 * (error[1:] + error[:-1])[pair] * np.diff(t)[pair])
+            mean = area / h
+        else:
+            mean = np.bincount(seg, weights=error, minlength=nseg) / np.maximum(np.bincount(seg, minlength=nseg), 1)
+
+        extra_t = extra_seg = extra_error = None
+        if fine and total > 2:
+            # Parabolic refinement of every interior local maximum near the tolerance.
+            mid = np.arange(1, total - 1)
+            interior = (seg[mid] == seg[mid - 1]) & (seg[mid] == seg[mid + 1])
+            e0, e1, e2 = error[mid - 1], error[mid], error[mid + 1]
+            peak = interior & (e1 >= e0) & (e1 >= e2) & (e1 > (1.0 - REFINE_BAND) * tol[seg[mid]])
+            i = mid[peak]
+            if i.size:
+                t0, t1, t2 = t[i - 1], t[i], t[i + 1]
+                e0, e1, e2 = error[i - 1], error[i], error[i + 1]
+                d1, d2 = t1 - t0, t1 - t2
+                denominator = d1 * (e1 - e2) - d2 * (e1 - e0)
+                safe = np.abs(denominator) > 0
+                vertex = t1 - 0.5 * (d1 * d1 * (e1 - e2) - d2 * d2 * (e1 - e0)) / np.where(safe, denominator, 1.0)
+                vertex = np.where(safe, np.clip(vertex, t0, t2), 0.5 * (t0 + t2))
+                vs = seg[i]
+                ref_v = self.ref.evaluate(self.ref.locate(track[vs], vertex), vertex)
+                if self.rotation:
+                    ref_v = _unit(ref_v)
+                extra_error = self._error(ref_v, pieces(vs, (vertex - ta[vs]) / h[vs]))
+                extra_t, extra_seg = vertex, vs
+                np.maximum.at(worst, vs, extra_error)
 
         # Split point: the worst violating knot (original key), else the worst violating point.
+        if extra_t is not None:
+            t = np.concatenate([t, extra_t])
+            seg = np.concatenate([seg, extra_seg])
+            error = np.concatenate([error, extra_error])
+            source = np.concatenate([source, np.full(extra_t.size, -1)])
+            knot = np.concatenate([knot, np.zeros(extra_t.size, dtype=bool)])
         over = error > tol[seg]
-        score = np.where(over, np.where(knot, 2.0, 1.0), 0.0) * (1.0 + (error.max() if error.size else 0.0)) + error
+        priority = np.where(over, np.where(knot, 2.0, 1.0), 0.0)
+        score = priority * (1.0 + (error.max() if error.size else 0.0)) + error
+        score[source == -2] = -1.0
         best = np.full(nseg, -1.0)
         np.maximum.at(best, seg, score)
-        hit = np.flatnonzero(score == best[seg])
+        hit = np.flatnonzero((score == best[seg]) & (score >= 0))
         pick = np.full(nseg, t.size)
         np.minimum.at(pick, seg[hit], hit)
+        # Baking (``snap``): no knot over the bound but some point is: split at the knot nearest to
+        # that point, if any, so that keys stay on the frames wherever they can.
+        if self.snap and t.size:
+            chosen = np.minimum(pick, t.size - 1)
+            nearest = (pick < t.size) & ~knot[chosen] & (best > 0)
+            if nearest.any() and knot.any():
+                k_idx = np.flatnonzero(knot)
+                k_seg = seg[k_idx]
+                distance = np.abs(t[k_idx] - t[chosen][k_seg])
+                closest = np.full(nseg, np.inf)
+                np.minimum.at(closest, k_seg, distance)
+                winner = k_idx[distance == closest[k_seg]]
+                first_winner = np.full(nseg, t.size)
+                np.minimum.at(first_winner, seg[winner], winner)
+                use = nearest & (first_winner < t.size)
+                pick = np.where(use, first_winner, pick)
 
         splittable = h > MIN_SPLIT * np.maximum(1.0, np.abs(tb))
         violate = (worst > tol) & splittable & (pick < t.size)
+        if violate.any():
+            chosen = pick[violate]
+            violate[violate] = source[chosen] != -2
         passed = ~violate
         keys.done[a[passed]] = True
         keys.max[a[passed]] = worst[passed]
@@ -829,9 +922,9 @@ class _Refiner:
         new = self._new_keys(grid, track[violate], t[chosen], source[chosen])
         if self.mode == "squad":  # the neighbours' inner control points change: check them again
             last = keys.last_of_track()
-            before = a[violate] - 1
-            before = before[(before >= 0) & ~last[np.maximum(before, 0)]]
-            keys.done[before] = False
+            before_a = a[violate] - 1
+            before_a = before_a[(before_a >= 0) & ~last[np.maximum(before_a, 0)]]
+            keys.done[before_a] = False
             after = b[violate]
             keys.done[after[~last[after]]] = False
         keys.insert(b[violate], new)
@@ -1476,3 +1569,60 @@ def reduce_asset(asset: Asset, tolerance: float, method: str = DEFAULTS["method"
     for i, clip in zip(chosen, reduced):
         clips[i] = replace(clip, meta={**clip.meta, "index": clip.meta.get("index", i)})
     return replace(asset, clips=clips), report
+
+
+def bake_cubic(clip: Clip, tolerance: float, fps: float | None = None, method: str = "squad", *,
+               start: float | None = None, end: float | None = None, loop: bool = False,
+               position_tolerance: float | None = None, scale_tolerance: float | None = None,
+               quantize: str | None = None, float32: bool = False, samples: int = DEFAULTS["samples"],
+               segment_samples: int = DEFAULTS["segment_samples"]) -> tuple[Clip, ReduceReport]:
+    """Bake a clip's curves into compact glTF ``CUBICSPLINE`` form within ``tolerance``.
+
+    The curve played from the keys (``method="squad"``: Shoemake's squad and the
+    C1 cubic for vectors, as ``quatanim resample --method squad`` plays them;
+    ``"slerp"``: slerp and straight lines; ``"auto"``: each track's own
+    interpolation) is the reference. With ``fps`` the candidate key times are
+    the frames ``start + k/fps`` (:func:`quatanim.resample.frame_times`, the
+    clip's key range by default), so the result needs far fewer keys than the
+    ``LINEAR`` bake at that rate while a viewer's normalised Hermite stays
+    within ``tolerance`` of the reference everywhere; without ``fps`` the
+    candidates are the keys themselves. ``STEP`` tracks stay ``STEP``.
+
+    Returns
+    -------
+    (Clip, ReduceReport)
+        ``clip.meta`` gets ``reduced`` and ``resampled`` set (it replaces the
+        clip's samplers in a glTF output), ``fps`` and ``method``; the report
+        gives the maximum error reached.
+
+    Examples
+    --------
+    >>> baked, report = bake_cubic(clip, np.radians(0.1), fps=60)   # doctest: +SKIP
+    >>> report.max_error()                                           # doctest: +SKIP
+    0.00171...
+    """
+    if method not in ("squad", "slerp", "auto"):
+        raise InputError(f"unknown method {method!r}; expected squad, slerp or auto")
+    knots = None
+    if fps is not None:
+        from .resample import frame_times
+
+        first, last = clip.time_range
+        frames = frame_times(first if start is None else start, last if end is None else end, fps)
+
+        def knots(clip_, track):
+            lo, hi = max(track.times[0], frames[0]), min(track.times[-1], frames[-1])
+            if hi <= lo:
+                return np.array([lo])
+            return np.concatenate(([lo], frames[(frames > lo) & (frames < hi)], [hi]))
+
+    reference = {"squad": "squad", "slerp": "slerp", "auto": "auto"}[method]
+    clips, report = _reduce([clip], tolerance, "cubic", None, position_tolerance, scale_tolerance, quantize,
+                            float32, reference, None, False, samples, segment_samples, loop=loop, knots=knots)
+    baked = clips[0]
+    meta = {**baked.meta, "reduced": True, "resampled": True, "method": method}
+    if fps is not None:
+        meta["fps"] = fps
+        report.settings["fps"] = fps
+        report.settings["frames"] = int(frames.size)
+    return replace(baked, meta=meta), report
