@@ -30,8 +30,9 @@ they are kept untouched (sampler and accessors preserved on writing), listed in
 Errors are :class:`~quatanim.errors.FormatError` (not glTF/GLB at all: bad
 magic, truncated, invalid JSON) or :class:`~quatanim.errors.InputError` (a
 glTF element is wrong), and name the file and the element:
-``rig.glb: animations[0].samplers[2].input: expected `input` to be strictly
-increasing, got 0.5 after 0.5 at key 3``.
+``rig.glb: animations[0].samplers[2].input: key time 0.5 comes after 0.5 at
+key 3 (accessors[7]); expected strictly increasing key times``. Rotation keys
+that are the zero quaternion are rejected too (glTF requires unit quaternions).
 
 Writing
 -------
