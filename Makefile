@@ -34,7 +34,8 @@ bench: $(STAMP) ## Benchmarks against scipy and numpy-quaternion (prints ratios,
 	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
 	$(BIN)/python tests/bench/bench.py --json bench-results.json
 
-samples: $(STAMP) ## Regenerate the glTF/GLB samples from samples/make_samples.py
+samples: $(STAMP) ## Regenerate the bundled samples (CSV, glTF/GLB) from their scripts
+	$(BIN)/python samples/make_csv_samples.py
 	$(BIN)/python samples/make_samples.py
 
 clean: ## Remove the virtualenv, caches and validator install

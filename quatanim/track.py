@@ -124,12 +124,12 @@ def check_times(times: np.ndarray, name: str = "times", where: str | None = None
     """Raise unless ``times`` is finite and strictly increasing."""
     if not np.all(np.isfinite(times)):
         index = int(np.argmax(~np.isfinite(times)))
-        raise InputError(f"expected `{name}` to be finite, got {times[index]} at key {index}", where)
+        raise InputError(f"expected `{name}` to be finite, got {float(times[index])} at key {index}", where)
     steps = np.diff(times)
     if np.any(steps <= 0):
         index = int(np.argmax(steps <= 0)) + 1
         raise InputError(
-            f"expected `{name}` to be strictly increasing, got {times[index]!r} after {times[index - 1]!r} at key {index}",
+            f"expected `{name}` to be strictly increasing, got {float(times[index])!r} after {float(times[index - 1])!r} at key {index}",
             where,
         )
 
