@@ -69,6 +69,16 @@ def render(data: dict) -> str:
     def ns(x):
         return f"{x * 1e9:.3g} ns"
 
+    def off(fit):
+        error = fit["predicted_rig10"] / fit["measured_rig10"] - 1.0
+        return f"{abs(error) * 100:.0f}% {'high' if error > 0 else 'low'}"
+
+    def fixed_time(fit):
+        return f"{fit['fixed'] * 1e3:.2f} ms" if fit["fixed"] > 0 else f"≈ 0 (fit {fit['fixed'] * 1e3:.1f} ms)"
+
+    def fixed_memory(fit):
+        return f"{fit['fixed'] / 2**20:.2f} MiB" if fit["fixed"] > 0 else f"≈ 0 (fit {fit['fixed'] / 2**20:.2f} MiB)"
+
     lines.append(
         f"Resampling cost is linear in two things: the output samples (frames × tracks) and the keys. "
         f"Measured on one rig ({base['tracks']:,} tracks × {base['keys'] // base['tracks']:,} keys) at two frame "
@@ -81,11 +91,12 @@ def render(data: dict) -> str:
         f"To predict a rig, add up samples × per-sample + keys × per-key: for "
         f"{rig['tracks']:,} tracks × {rig['keys'] // rig['tracks']:,} keys at the same rate "
         f"({rig['samples']:,} samples) this predicts {slerp['time']['predicted_rig10'] * 1e3:.0f} ms for slerp "
-        f"(measured {slerp['time']['measured_rig10'] * 1e3:.0f} ms) and "
+        f"(measured {slerp['time']['measured_rig10'] * 1e3:.0f} ms: {off(slerp['time'])}) and "
         f"{squad['time']['predicted_rig10'] * 1e3:.0f} ms for squad "
-        f"(measured {squad['time']['measured_rig10'] * 1e3:.0f} ms), with a peak of "
+        f"(measured {squad['time']['measured_rig10'] * 1e3:.0f} ms: {off(squad['time'])}), with a peak of "
         f"{slerp['memory']['predicted_rig10'] / 2**20:.0f} MiB predicted "
-        f"({slerp['memory']['measured_rig10'] / 2**20:.0f} MiB measured) for slerp.")
+        f"({slerp['memory']['measured_rig10'] / 2**20:.0f} MiB measured) for slerp. Memory is dominated by "
+        f"the output (32 bytes per sample) and the per-key tables; peak memory is tracemalloc's.")
     lines.append("")
     lines.append("| case | tracks | keys | frames | samples | slerp time | slerp peak | squad time | squad peak |")
     lines.append("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
@@ -102,7 +113,6 @@ def render(data: dict) -> str:
                  f"{squad['memory']['per_sample']:.0f} B |")
     lines.append(f"| key | {us(slerp['time']['per_key'])} | {slerp['memory']['per_key']:.0f} B | "
                  f"{us(squad['time']['per_key'])} | {squad['memory']['per_key']:.0f} B |")
-    lines.append(f"| fixed (per call) | {slerp['time']['fixed'] * 1e3:.2f} ms | "
-                 f"{slerp['memory']['fixed'] / 2**20:.2f} MiB | {squad['time']['fixed'] * 1e3:.2f} ms | "
-                 f"{squad['memory']['fixed'] / 2**20:.2f} MiB |")
+    lines.append(f"| fixed (per call) | {fixed_time(slerp['time'])} | {fixed_memory(slerp['memory'])} | "
+                 f"{fixed_time(squad['time'])} | {fixed_memory(squad['memory'])} |")
     return "\n".join(lines)
