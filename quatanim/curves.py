@@ -305,7 +305,9 @@ def squad(t, a, p, q, b) -> np.ndarray:
 
 
 def _outer_slerp(x: np.ndarray, delta: np.ndarray, w: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """``slerp(w, x, x + δ)`` for unit ``x`` and ``x + δ``, component axis first (see :func:`squad`)."""
+    """``slerp(w, x, x + δ)`` for unit ``x`` and ``x + δ``, component axis first (see :func:`squad`).
+
+    Overwrites ``x`` and ``delta``."""
     rho2 = np.einsum("i...,i...->...", delta, delta)
     sigma = np.subtract(4.0, rho2)
     np.maximum(sigma, 0.0, out=sigma)
@@ -322,62 +324,94 @@ def _outer_slerp(x: np.ndarray, delta: np.ndarray, w: np.ndarray, out: np.ndarra
     c += rho                      # cos wθ + sin wθ ρ/σ
     s *= 2.0
     s /= rho_sigma                # 2 sin wθ / (ρσ)
-    if out is None:
-        out = x * c
-    else:
-        np.multiply(x, c, out=out)
+    x *= c
     delta *= s
-    out += delta
-    return out
+    return np.add(x, delta, out=out)
 
 
 # ---------------------------------------------------------------------------
 # The batched engine
+#
+# Keys of many tracks are kept flat and COMPONENT-MAJOR: key times ``(N,)``,
+# values ``(k, N)`` (one column per key), track ``i`` owning keys
+# ``offsets[i]:offsets[i+1]``. The table of a :class:`Batch` has one column per
+# key: the constants of the segment ``[t_j, t_{j+1})`` starting there, or, for
+# a track's last key, of a constant segment holding it. Each track's first
+# segment also serves the times before its first key: every kernel clamps its
+# segment parameter at 0 from below, so those times give the first key.
+
+
+class _Layout:
+    """Index bookkeeping for flat keys with track ``offsets``."""
+
+    def __init__(self, offsets: np.ndarray):
+        self.offsets = offsets
+        self.tracks = offsets.size - 1
+        self.size = int(offsets[-1])
+        self.lengths = np.diff(offsets)
+        self.first = offsets[:-1]                         # first key of each track
+        self.last = offsets[1:] - 1                       # last key of each track
+        self.key_track = np.repeat(np.arange(self.tracks), self.lengths)
+
+    def shifted(self, values: np.ndarray, step: int) -> np.ndarray:
+        """``values[:, j + step]`` within each track, ``values[:, j]`` past its end (``step`` = ±1)."""
+        out = np.empty_like(values)
+        if step > 0:
+            out[..., :-1] = values[..., 1:]
+            out[..., self.last] = values[..., self.last]
+        else:
+            out[..., 1:] = values[..., :-1]
+            out[..., self.first] = values[..., self.first]
+        return out
+
+    def mask(self, index: np.ndarray) -> np.ndarray:
+        mask = np.zeros(self.size, dtype=bool)
+        mask[index] = True
+        return mask
+
+    def segment_times(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per key: ``h = t_{j+1} - t_j`` and ``1/h``, both 0 for last keys."""
+        span = self.shifted(times, 1)
+        span -= times
+        inverse = np.divide(1.0, span, out=np.zeros_like(span), where=span > 0)
+        return span, inverse
 
 
 class Batch:
     """Many tracks' keys as one table of per-segment constants, sampled in one pass.
 
-    Built by the ``*_batch`` constructors below from flat key arrays: key
-    ``times`` of shape ``(N,)`` with track ``offsets`` ``(T + 1,)`` (track
-    ``i`` owns keys ``offsets[i]:offsets[i+1]``, each track strictly increasing
-    and non-empty). Each track ``i`` has ``n_i + 1`` *entries* (table
-    columns): a constant entry for times before its first key, one entry per
-    segment ``[t_j, t_{j+1})`` and a constant entry for times at or after its
-    last key. The column of key ``j`` (the segment starting there, or the
-    final constant) is ``j + i + 1``; the first-key constant is column
-    ``offsets[i] + i``.
+    Built by :func:`slerp_batch`, :func:`squad_batch`, :func:`step_batch`,
+    :func:`linear_batch`, :func:`hermite_batch` and :func:`cubic_batch` from
+    flat keys (see the comment above :class:`_Layout`).
 
     Parameters
     ----------
     times : ndarray, shape (N,)
-    offsets : ndarray of int, shape (T + 1,)
-    table : ndarray, shape (rows, N + T)
-        Per-entry constants; what the rows mean is the kernel's business.
+        Flat key times.
+    layout : _Layout
+    table : ndarray, shape (rows, N)
+        Per-segment constants, one column per key; what the rows mean is the
+        kernel's business.
     width : int
         Components per output value.
     kernel : callable
-        ``kernel(rows, frame_times, out)``: ``rows`` is the table repeated to
-        one column per sample, shaped ``(rows, tracks, frames)``;
-        ``frame_times`` has shape ``(frames,)``; the result goes to ``out``,
-        shape ``(width, tracks, frames)`` (a strided view of the output).
+    ``kernel(rows, frame_times, out)`` writes the values of a block of
+        samples to ``out``, shape ``(width, tracks, frames)`` (a strided view of
+        the C-contiguous output ``(m, T, width)``): ``rows`` is the table with
+        one column per sample, shape ``(rows, tracks, frames)`` (the kernel may
+        overwrite it), ``frame_times`` has shape ``(frames,)``.
     """
 
-    def __init__(self, times, offsets, table, width, kernel):
+    def __init__(self, times: np.ndarray, layout: _Layout, table: np.ndarray, width: int, kernel):
         self.times = times
-        self.offsets = offsets
-        self.table = np.ascontiguousarray(table)
+        self.layout = layout
+        self.table = table
         self.width = int(width)
         self.kernel = kernel
-        self.tracks = offsets.size - 1
-        lengths = np.diff(offsets)
-        #: track of every key
-        self.key_track = np.repeat(np.arange(self.tracks), lengths)
-        self.key_column = np.arange(times.size) + self.key_track + 1
-        self.first_column = offsets[:-1] + np.arange(self.tracks)
+        self.tracks = layout.tracks
 
     def sample(self, frames: np.ndarray) -> np.ndarray:
-        """Values at ``frames`` (finite, shape ``(m,)``, any order): ``(m, tracks, width)``."""
+        """Values at ``frames`` (finite, shape ``(m,)``, any order): C-contiguous ``(m, tracks, width)``."""
         frames = np.asarray(frames, dtype=np.float64)
         if frames.size > 1 and np.any(frames[1:] < frames[:-1]):
             order = np.argsort(frames, kind="stable")
@@ -387,33 +421,67 @@ class Batch:
         return self._sample_sorted(frames)
 
     def _sample_sorted(self, frames: np.ndarray) -> np.ndarray:
-        m, tracks, width = frames.size, self.tracks, self.width
-        out = np.empty((m, tracks, width))
+        m, tracks, layout = frames.size, self.tracks, self.layout
+        out = np.empty((m, tracks, self.width))
         if m == 0 or tracks == 0:
             return out
-        # First sample (in the track-major flat order track * m + frame) of every entry.
-        starts = np.empty(self.table.shape[1], dtype=np.int64)
-        starts[self.first_column] = np.arange(tracks) * m
-        starts[self.key_column] = np.searchsorted(frames, self.times, side="left") + self.key_track * m
+        # First sample of every segment in the track-major flat order ``track * m + frame``;
+        # a track's first segment starts at its first frame.
+        starts = np.searchsorted(frames, self.times, side="left")
+        starts[layout.first] = 0
+        starts += layout.key_track * m
         ends = np.empty_like(starts)
         ends[:-1] = starts[1:]
         ends[-1] = tracks * m
-        view = out.transpose(2, 1, 0)  # (width, tracks, m), strided
+        if m * tracks >= REPEAT_MIN_SAMPLES * starts.size:
+            self._sample_repeated(frames, starts, ends, out)
+        else:
+            self._sample_gathered(frames, np.repeat(np.arange(starts.size), ends - starts), out)
+        return out
+
+    def _sample_repeated(self, frames, starts, ends, out):
+        """Many samples per segment: blocks of whole tracks or of one track's frames, built by
+        repeating each segment's column of the table once per sample."""
+        m, tracks = out.shape[:2]
+        view = out.transpose(2, 1, 0)                     # (width, tracks, m)
         rows = self.table.shape[0]
         for track0, track1, frame0, frame1 in _blocks(tracks, m):
-            first = track0 * m + frame0
-            last = (track1 - 1) * m + frame1
-            e0 = int(np.searchsorted(starts, first, side="right")) - 1
-            e1 = int(np.searchsorted(starts, last, side="left"))
-            counts = np.minimum(ends[e0:e1], last) - np.maximum(starts[e0:e1], first)
+            lo, hi = track0 * m + frame0, (track1 - 1) * m + frame1
+            e0 = int(np.searchsorted(starts, lo, side="right")) - 1
+            e1 = int(np.searchsorted(starts, hi, side="left"))
+            counts = np.minimum(ends[e0:e1], hi) - np.maximum(starts[e0:e1], lo)
             block = np.repeat(self.table[:, e0:e1], counts, axis=1)
             block = block.reshape(rows, track1 - track0, frame1 - frame0)
             self.kernel(block, frames[frame0:frame1], view[:, track0:track1, frame0:frame1])
-        return out
+
+    def _sample_gathered(self, frames, segments, out):
+        """Few samples per segment: blocks of all tracks (up to :data:`BLOCK_SAMPLES`) over a
+        frame range, so that the block's output is one compact region, gathering each sample's
+        column of the table by its segment index (track-major: the table is read in runs)."""
+        m, tracks = out.shape[:2]
+        segments = segments.reshape(tracks, m)
+        block_tracks = min(tracks, BLOCK_SAMPLES)
+        block_frames = max(1, BLOCK_SAMPLES // block_tracks)
+        for track0 in range(0, tracks, block_tracks):
+            track1 = min(track0 + block_tracks, tracks)
+            for frame0 in range(0, m, block_frames):
+                frame1 = min(frame0 + block_frames, m)
+                block = np.take(self.table, segments[track0:track1, frame0:frame1], axis=1)
+                self.kernel(block, frames[frame0:frame1], out[frame0:frame1, track0:track1].transpose(2, 1, 0))
+
+
+#: Below this many samples per segment (on average) :class:`Batch` gathers
+#: table columns by index in frame-major blocks; above, it repeats them in
+#: track-major blocks (``np.repeat`` pays per run, a gather per sample).
+REPEAT_MIN_SAMPLES = 8
 
 
 def _blocks(tracks: int, m: int):
-    """Rectangular blocks ``(track0, track1, frame0, frame1)`` of about :data:`BLOCK_SAMPLES` samples."""
+    """Blocks ``(track0, track1, frame0, frame1)`` of about :data:`BLOCK_SAMPLES` samples.
+
+    Either whole tracks side by side (short tracks) or a frame range of one
+    track, so that a block's segments are one contiguous run of the table.
+    """
     if m >= BLOCK_SAMPLES:
         for track in range(tracks):
             for frame0 in range(0, m, BLOCK_SAMPLES):
@@ -424,48 +492,58 @@ def _blocks(tracks: int, m: int):
             yield track0, min(track0 + step, tracks), 0, m
 
 
-class _Layout:
-    """Index bookkeeping shared by the batch constructors (see :class:`Batch`)."""
-
-    def __init__(self, offsets: np.ndarray):
-        self.offsets = offsets
-        self.tracks = offsets.size - 1
-        self.size = int(offsets[-1])
-        self.first = offsets[:-1]                 # first key of each track
-        self.last = offsets[1:] - 1               # last key of each track
-        self.is_last = np.zeros(self.size, dtype=bool)
-        self.is_last[self.last] = True
-        key_track = np.repeat(np.arange(self.tracks), np.diff(offsets))
-        self.key_column = np.arange(self.size) + key_track + 1
-        self.first_column = self.first + np.arange(self.tracks)
-        # next key within the track (the key itself for a last key)
-        self.next = np.arange(self.size) + 1
-        self.next[self.last] = self.last
-
-    def table(self, per_key: np.ndarray, per_first: np.ndarray) -> np.ndarray:
-        """Assemble ``(rows, N + T)`` from per-key columns and first-key constant columns."""
-        table = np.empty((per_key.shape[0], self.size + self.tracks))
-        table[:, self.key_column] = per_key
-        table[:, self.first_column] = per_first
-        return table
+def _parameter(frames: np.ndarray, start: np.ndarray, rate: np.ndarray) -> np.ndarray:
+    """``max(t - t_j, 0) * rate``: a segment's parameter, clamped before its start."""
+    u = np.subtract(frames, start)
+    np.maximum(u, 0.0, out=u)
+    u *= rate
+    return u
 
 
-def _unflip(quats: np.ndarray, layout: _Layout) -> np.ndarray:
-    """Flip signs within each track so consecutive keys have ``a·b >= 0`` (quats ``(N, 4)``)."""
-    if quats.shape[0] < 2:
-        return quats
-    flip = np.einsum("ij,ij->i", quats[1:], quats[:-1]) < 0
-    flip[layout.last[:-1]] = False                     # pairs across tracks
-    count = np.concatenate(([0], np.cumsum(flip)))
-    count -= np.repeat(count[layout.first], np.diff(layout.offsets))
-    return np.where((count & 1)[:, None] == 1, -quats, quats)
+def _unit_unflipped(quats: np.ndarray, layout: _Layout, out: np.ndarray) -> np.ndarray:
+    """Normalise ``(4, N)`` quaternions into ``out`` and flip signs within each track so that
+    consecutive keys have ``a_j·a_{j+1} >= 0`` (a track's first key keeps its sign).
+
+    Returns those cosines ``a_j·a_{j+1}`` ``(N,)`` (1 at last keys).
+    """
+    factor = np.sqrt(np.einsum("ij,ij->j", quats, quats))
+    np.divide(1.0, factor, out=factor)
+    cosines = np.ones(layout.size)
+    if layout.size > 1:
+        np.einsum("ij,ij->j", quats[:, 1:], quats[:, :-1], out=cosines[:-1])
+        cosines[layout.last] = 1.0                         # no pair across tracks
+        # key j + 1 flips relative to key j where their dot product is negative
+        count = np.zeros(layout.size, dtype=np.int64)
+        np.cumsum(cosines[:-1] < 0, out=count[1:])
+        count -= np.repeat(count[layout.first], layout.lengths)
+        factor[(count & 1) == 1] *= -1.0
+        cosines[:-1] *= factor[:-1]
+        cosines[:-1] *= factor[1:]
+        cosines[layout.last] = 1.0
+    np.multiply(quats, factor, out=out)
+    return cosines
 
 
-def _intervals(times: np.ndarray, layout: _Layout) -> np.ndarray:
-    """``h_j = t_{j+1} - t_j`` within tracks; 1 for last keys (their entries are constant)."""
-    h = times[layout.next] - times
-    h[layout.is_last] = 1.0
-    return h
+def _arc_to_next(points: np.ndarray, layout: _Layout, directions: np.ndarray,
+                 cosines: np.ndarray | None = None) -> np.ndarray:
+    """:func:`_arc` from each of ``points`` ``(4, N)`` to the next in its track.
+
+    Writes the directions into ``directions`` (zero at last keys) and returns the
+    angles ``(N,)``; ``cosines`` are the ``p_j·p_{j+1}`` if already known.
+    """
+    if cosines is None:
+        cosines = np.ones(layout.size)
+        np.einsum("ij,ij->j", points[:, 1:], points[:, :-1], out=cosines[:-1])
+    r = directions[:, :-1]
+    np.multiply(points[:, :-1], cosines[:-1], out=r)
+    np.subtract(points[:, 1:], r, out=r)
+    directions[:, layout.last] = 0.0
+    sine = np.sqrt(np.einsum("ij,ij->j", directions, directions))
+    theta = np.arctan2(sine, cosines)
+    theta[layout.last] = 0.0
+    np.maximum(sine, TINY, out=sine)
+    directions /= sine
+    return theta
 
 
 # --- slerp ------------------------------------------------------------------
@@ -473,33 +551,29 @@ def _intervals(times: np.ndarray, layout: _Layout) -> np.ndarray:
 
 
 def _slerp_kernel(rows, frames, out):
-    phi = np.subtract(frames, rows[0])
-    phi *= rows[1]
-    c, s = _cos_sin_double(phi)
-    np.multiply(rows[2:6], c, out=out)
+    c, s = _cos_sin_double(_parameter(frames, rows[0], rows[1]))
+    a = rows[2:6]
+    a *= c
     e = rows[6:10]
     e *= s
-    out += e
+    np.add(a, e, out=out)
 
 
 def slerp_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray) -> Batch:
-    """A :class:`Batch` of slerp tracks (keys unflipped within each track, then the short way).
+    """A :class:`Batch` of slerp tracks: keys unflipped within each track, every segment the short way.
 
-    ``times`` ``(N,)``, ``quats`` ``(N, 4)`` unit, ``offsets`` ``(T + 1,)``; validated by the caller.
+    ``times`` ``(N,)``; ``quats`` ``(4, N)``, one column per key (normalised
+    here); ``offsets`` ``(T + 1,)``. Validated by the caller.
     """
     layout = _Layout(offsets)
-    quats = _unflip(quats, layout)
-    a = quats.T
-    b = a[:, layout.next]
-    e, theta = _arc(a, b)
-    per_key = np.empty((10, layout.size))
-    per_key[0] = times
-    per_key[1] = 0.5 * theta / _intervals(times, layout)
-    per_key[2:6] = a
-    per_key[6:10] = e
-    per_first = np.zeros((10, layout.tracks))
-    per_first[2:6] = a[:, layout.first]
-    return Batch(times, offsets, layout.table(per_key, per_first), 4, _slerp_kernel)
+    table = np.empty((10, layout.size))
+    cosines = _unit_unflipped(quats, layout, out=table[2:6])
+    theta = _arc_to_next(table[2:6], layout, table[6:10], cosines)
+    _, inverse = layout.segment_times(times)
+    table[0] = times
+    theta *= 0.5
+    np.multiply(theta, inverse, out=table[1])
+    return Batch(times, layout, table, 4, _slerp_kernel)
 
 
 # --- squad ------------------------------------------------------------------
@@ -507,8 +581,7 @@ def slerp_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray) -> Ba
 
 
 def _squad_kernel(rows, frames, out):
-    u = np.subtract(frames, rows[0])
-    u *= rows[1]
+    u = _parameter(frames, rows[0], rows[1])
     shape = rows.shape[1:]
     phi = np.multiply(rows[2:4], u)                       # (2, ...) half angles of both arcs
     c, s = _cos_sin_double(phi)
@@ -522,73 +595,55 @@ def _squad_kernel(rows, frames, out):
     w = np.subtract(1.0, u)
     w *= u
     w *= 2.0
-    _outer_slerp(x, delta, w, out=out)
+    _outer_slerp(x, delta, w, out)
 
 
 def _squad_controls(times: np.ndarray, quats: np.ndarray, layout: _Layout, loop: bool) -> np.ndarray:
-    """Inner control points ``s_i`` ``(4, N)`` for unflipped unit keys ``(4, N)``; see :class:`Squad`."""
-    size = layout.size
-    index = np.arange(size)
-    log_next = _relative_log(quats, quats[:, layout.next])          # L_i = log(a_i⁻¹ a_{i+1}); 0 at last keys
-    h = _intervals(times, layout)
-    prev = index - 1
-    lengths = np.diff(layout.offsets)
-    interior = ~layout.is_last
-    interior[layout.first] = False
+    """Inner control points ``s_i`` ``(4, N)`` of unflipped unit keys ``(4, N)``; see :class:`Squad`."""
+    # L_i = log(a_i⁻¹ a_{i+1}) and h_i after each key (zero at last keys), and before it.
+    after = _relative_log(quats, layout.shifted(quats, 1))
+    h_after, _ = layout.segment_times(times)
+    before = layout.shifted(after, -1)
+    h_before = layout.shifted(h_after, -1)
+    interior = ~(layout.mask(layout.first) | layout.mask(layout.last))
     if loop:
-        # Tracks of at least 3 keys wrap: the neighbours of the first and last key
-        # are a_{n-2} and a_1 (the last key repeats the first rotation).
-        wrap = lengths >= 3
+        # Tracks of at least 3 keys wrap: the key before a_0 is a_{n-2}, the key after
+        # a_{n-1} is a_1 (the last key repeats the first rotation).
+        wrap = layout.lengths >= 3
         first, last = layout.first[wrap], layout.last[wrap]
-        log_prev = np.empty_like(log_next)
-        log_prev[:, 1:] = log_next[:, :-1]
-        h_prev = np.empty_like(h)
-        h_prev[1:] = h[:-1]
-        log_prev[:, first] = log_next[:, last - 1]
-        h_prev[first] = h[last - 1]
-        log_prev[:, last] = log_next[:, last - 1]
-        h_prev[last] = h[last - 1]
-        log_here = log_next.copy()
-        log_here[:, last] = log_next[:, first]
-        h_here = h.copy()
-        h_here[last] = h[first]
+        before[:, first] = after[:, last - 1]
+        h_before[first] = h_after[last - 1]
+        after[:, last] = after[:, first]
+        h_after[last] = h_after[first]
         interior[first] = True
         interior[last] = True
-    else:
-        prev = np.maximum(prev, 0)
-        log_prev = log_next[:, prev]
-        h_prev = h[prev]
-        log_here, h_here = log_next, h
-    # T_i = (h_i L_{i-1} - h_{i-1} L_i) / (2 (h_{i-1} + h_i)), zero at open ends.
-    weight = np.where(interior, 0.5 / (h_prev + h_here), 0.0)
-    tangent = (log_prev * h_here - log_here * h_prev) * weight
-    return _times_exp(quats, tangent)
+    # T_i = (h_i L_{i-1} - h_{i-1} L_i) / (2 (h_{i-1} + h_i)); zero at open ends.
+    weight = np.divide(0.5, h_before + h_after, out=np.zeros_like(h_after), where=interior)
+    h_after *= weight
+    h_before *= weight
+    before *= h_after
+    after *= h_before
+    before -= after
+    return _times_exp(quats, before)
 
 
-def squad_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, loop: bool = False,
-                controls: bool = False):
-    """A :class:`Batch` of squad tracks; with ``controls=True`` also the control points ``(N, 4)``."""
+def squad_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, loop: bool = False) -> Batch:
+    """A :class:`Batch` of squad tracks; ``quats`` ``(4, N)`` (see :func:`slerp_batch`).
+
+    The control points ``(4, N)`` are kept as ``batch.controls``.
+    """
     layout = _Layout(offsets)
-    a = _unflip(quats, layout).T
-    s = _squad_controls(times, a, layout, loop)
-    e1, theta1 = _arc(a, a[:, layout.next])
-    e2, theta2 = _arc(s, s[:, layout.next])
-    per_key = np.empty((20, layout.size))
-    per_key[0] = times
-    per_key[1] = np.where(layout.is_last, 0.0, 1.0 / _intervals(times, layout))
-    per_key[2] = 0.5 * theta1
-    per_key[3] = 0.5 * theta2
-    per_key[4:8] = a
-    per_key[8:12] = s
-    per_key[12:16] = e1
-    per_key[16:20] = e2
-    last = layout.last
-    per_key[8:12, last] = a[:, last]          # constant entries: x = y = the key
-    per_first = np.zeros((20, layout.tracks))
-    per_first[4:8] = a[:, layout.first]
-    per_first[8:12] = a[:, layout.first]
-    batch = Batch(times, offsets, layout.table(per_key, per_first), 4, _squad_kernel)
-    return (batch, s.T) if controls else batch
+    table = np.empty((20, layout.size))
+    a, s = table[4:8], table[8:12]
+    cosines = _unit_unflipped(quats, layout, out=a)
+    s[...] = _squad_controls(times, a, layout, loop)
+    np.multiply(_arc_to_next(a, layout, table[12:16], cosines), 0.5, out=table[2])
+    np.multiply(_arc_to_next(s, layout, table[16:20]), 0.5, out=table[3])
+    table[0] = times
+    _, table[1] = layout.segment_times(times)
+    batch = Batch(times, layout, table, 4, _squad_kernel)
+    batch.controls = s
+    return batch
 
 
 # --- step -------------------------------------------------------------------
@@ -599,10 +654,8 @@ def _step_kernel(rows, frames, out):
 
 
 def step_batch(times: np.ndarray, values: np.ndarray, offsets: np.ndarray) -> Batch:
-    """A :class:`Batch` holding the previous key; ``values`` ``(N, k)``."""
-    layout = _Layout(offsets)
-    per_key = values.T
-    return Batch(times, offsets, layout.table(per_key, per_key[:, layout.first]), values.shape[1], _step_kernel)
+    """A :class:`Batch` holding the previous key; ``values`` ``(k, N)``."""
+    return Batch(times, _Layout(offsets), np.ascontiguousarray(values), values.shape[0], _step_kernel)
 
 
 # --- linear -----------------------------------------------------------------
@@ -611,55 +664,46 @@ def step_batch(times: np.ndarray, values: np.ndarray, offsets: np.ndarray) -> Ba
 
 def _linear_kernel(rows, frames, out):
     width = out.shape[0]
-    dt = np.subtract(frames, rows[0])
-    np.multiply(rows[1 + width:], dt, out=out)
-    out += rows[1:1 + width]
+    slope = rows[1 + width:]
+    slope *= _parameter(frames, rows[0], 1.0)
+    np.add(slope, rows[1:1 + width], out=out)
 
 
 def linear_batch(times: np.ndarray, values: np.ndarray, offsets: np.ndarray) -> Batch:
-    """A :class:`Batch` of straight lines between keys; ``values`` ``(N, k)``."""
+    """A :class:`Batch` of straight lines between keys; ``values`` ``(k, N)``."""
     layout = _Layout(offsets)
-    width = values.shape[1]
-    v = values.T
-    per_key = np.empty((1 + 2 * width, layout.size))
-    per_key[0] = times
-    per_key[1:1 + width] = v
-    per_key[1 + width:] = (v[:, layout.next] - v) / _intervals(times, layout)
-    per_first = np.zeros((1 + 2 * width, layout.tracks))
-    per_first[1:1 + width] = v[:, layout.first]
-    return Batch(times, offsets, layout.table(per_key, per_first), width, _linear_kernel)
+    width = values.shape[0]
+    _, inverse = layout.segment_times(times)
+    table = np.empty((1 + 2 * width, layout.size))
+    table[0] = times
+    table[1:1 + width] = values
+    np.subtract(layout.shifted(values, 1), values, out=table[1 + width:])
+    table[1 + width:] *= inverse
+    return Batch(times, layout, table, width, _linear_kernel)
 
 
 # --- cubic Hermite ----------------------------------------------------------
 # rows: 0 t_j, 1 1/h, then c0, c1, c2, c3 (k rows each): p(u) = c0 + u (c1 + u (c2 + u c3))
 
 
-def _hermite_kernel(rows, frames, out):
-    width = out.shape[0]
-    u = np.subtract(frames, rows[0])
-    u *= rows[1]
-    c = rows[2:].reshape((4, width) + rows.shape[1:])
+def _horner(rows, frames, out=None):
+    u = _parameter(frames, rows[0], rows[1])
+    c = rows[2:].reshape((4, -1) + rows.shape[1:])
     value = c[3]
     value *= u
     value += c[2]
     value *= u
     value += c[1]
     value *= u
-    np.add(value, c[0], out=out)
+    return np.add(value, c[0], out=out)
+
+
+def _hermite_kernel(rows, frames, out):
+    _horner(rows, frames, out)
 
 
 def _normalized_hermite_kernel(rows, frames, out):
-    width = out.shape[0]
-    u = np.subtract(frames, rows[0])
-    u *= rows[1]
-    c = rows[2:].reshape((4, width) + rows.shape[1:])
-    value = c[3]
-    value *= u
-    value += c[2]
-    value *= u
-    value += c[1]
-    value *= u
-    value += c[0]
+    value = _horner(rows, frames)
     length = np.sqrt(np.einsum("i...,i...->...", value, value))
     np.maximum(length, TINY, out=length)
     np.divide(value, length, out=out)
@@ -667,7 +711,7 @@ def _normalized_hermite_kernel(rows, frames, out):
 
 def hermite_batch(times: np.ndarray, values: np.ndarray, out_tangents: np.ndarray, in_tangents: np.ndarray,
                   offsets: np.ndarray, normalize: bool = False) -> Batch:
-    """A :class:`Batch` of cubic Hermite segments (glTF ``CUBICSPLINE`` form).
+    """A :class:`Batch` of cubic Hermite segments (glTF ``CUBICSPLINE`` form); arrays ``(k, N)``.
 
     On ``[t_j, t_{j+1}]`` with ``h = t_{j+1} - t_j`` and ``u = (t - t_j)/h``:
     ``p = (2u³-3u²+1) v_j + h (u³-2u²+u) b_j + (-2u³+3u²) v_{j+1} + h (u³-u²) a_{j+1}``
@@ -677,51 +721,44 @@ def hermite_batch(times: np.ndarray, values: np.ndarray, out_tangents: np.ndarra
     ``normalize=True`` divides each value by its norm (rotations).
     """
     layout = _Layout(offsets)
-    width = values.shape[1]
-    v, b, a = values.T, out_tangents.T, in_tangents.T
-    nxt = layout.next
-    h = _intervals(times, layout)
-    hb, ha = b * h, a[:, nxt] * h
-    chord = v[:, nxt] - v
-    per_key = np.empty((2 + 4 * width, layout.size))
-    per_key[0] = times
-    per_key[1] = np.where(layout.is_last, 0.0, 1.0 / h)
-    c = per_key[2:].reshape(4, width, layout.size)
-    c[0] = v
+    width = values.shape[0]
+    span, inverse = layout.segment_times(times)           # both 0 at last keys
+    hb = out_tangents * span
+    ha = layout.shifted(in_tangents, 1) * span
+    chord = layout.shifted(values, 1) - values
+    table = np.empty((2 + 4 * width, layout.size))
+    table[0] = times
+    table[1] = inverse
+    c = table[2:].reshape(4, width, layout.size)
+    c[0] = values
     c[1] = hb
     c[2] = 3.0 * chord - 2.0 * hb - ha
     c[3] = hb + ha - 2.0 * chord
-    c[1:, :, layout.last] = 0.0
-    per_first = np.zeros((2 + 4 * width, layout.tracks))
-    per_first[2:2 + width] = v[:, layout.first]
     kernel = _normalized_hermite_kernel if normalize else _hermite_kernel
-    return Batch(times, offsets, layout.table(per_key, per_first), width, kernel)
+    return Batch(times, layout, table, width, kernel)
 
 
 def _cubic_tangents(times: np.ndarray, values: np.ndarray, layout: _Layout, loop: bool) -> np.ndarray:
-    """Per-second tangents ``(N, k)`` of :class:`Cubic` (the rule is in its docstring)."""
-    nxt = layout.next
-    prev = np.maximum(np.arange(layout.size) - 1, 0)
-    prev[layout.first] = layout.first
-    forward = values[nxt]
-    backward = values[prev]
-    span = times[nxt] - times[prev]
-    lengths = np.diff(layout.offsets)
+    """Per-second tangents ``(k, N)`` of :class:`Cubic` (the rule is in its docstring)."""
+    forward = layout.shifted(values, 1)
+    backward = layout.shifted(values, -1)
+    span = layout.shifted(times, 1) - layout.shifted(times, -1)
     if loop:
-        wrap = lengths >= 3
+        wrap = layout.lengths >= 3
         first, last = layout.first[wrap], layout.last[wrap]
         ends = np.concatenate((first, last))
-        backward[ends] = np.tile(values[last - 1], (2, 1))
-        forward[ends] = np.tile(values[first + 1], (2, 1))
+        backward[:, ends] = np.tile(values[:, last - 1], 2)
+        forward[:, ends] = np.tile(values[:, first + 1], 2)
         span[ends] = np.tile((times[last] - times[last - 1]) + (times[first + 1] - times[first]), 2)
     span[span == 0] = 1.0                      # single-key tracks: zero tangent
-    return (forward - backward) / span[:, None]
+    forward -= backward
+    forward /= span
+    return forward
 
 
 def cubic_batch(times: np.ndarray, values: np.ndarray, offsets: np.ndarray, loop: bool = False) -> Batch:
-    """A :class:`Batch` of :class:`Cubic` tracks; ``values`` ``(N, k)``."""
-    layout = _Layout(offsets)
-    tangents = _cubic_tangents(times, values, layout, loop)
+    """A :class:`Batch` of :class:`Cubic` tracks; ``values`` ``(k, N)``."""
+    tangents = _cubic_tangents(times, values, _Layout(offsets), loop)
     return hermite_batch(times, values, tangents, tangents, offsets)
 
 
@@ -741,11 +778,22 @@ class _Curve:
         self.times, values, self._value_shape = _as_keys(times, values, self._quaternions, where, name,
                                                          normalize=self._normalize_keys, stacklevel=4)
         n, tracks, width = values.shape
-        # Track-major flat keys: track i owns keys i*n:(i+1)*n.
+        # Flat keys, track i owning keys i*n:(i+1)*n, component-major (width, tracks * n).
         self._flat_times = np.tile(self.times, tracks)
-        self._flat_values = values.transpose(1, 0, 2).reshape(tracks * n, width)
+        self._flat_values = self._flat(values)
         self._offsets = np.arange(tracks + 1) * n
         self._batch = None
+
+    @staticmethod
+    def _flat(values: np.ndarray) -> np.ndarray:
+        """``(n, tracks, k)`` -> component-major flat ``(k, tracks * n)``."""
+        n, tracks, width = values.shape
+        return np.ascontiguousarray(values.transpose(2, 1, 0)).reshape(width, tracks * n)
+
+    def _unflat(self, flat: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`_flat`, reshaped to ``(n,) + value shape``."""
+        n, tracks = self.times.size, self._offsets.size - 1
+        return flat.reshape(-1, tracks, n).transpose(2, 1, 0).reshape((n,) + self._value_shape)
 
     def _finish(self, batch: Batch) -> None:
         self._batch = batch
@@ -753,10 +801,7 @@ class _Curve:
     @property
     def values(self) -> np.ndarray:
         """The key values as used (normalised, unflipped for rotation curves), shape ``(n,) + value shape``."""
-        n = self.times.size
-        tracks = self._offsets.size - 1
-        flat = self._key_values()
-        return flat.reshape(tracks, n, -1).transpose(1, 0, 2).reshape((n,) + self._value_shape)
+        return self._unflat(self._key_values())
 
     def _key_values(self) -> np.ndarray:
         return self._flat_values
@@ -815,7 +860,7 @@ class Slerp(_Curve):
         self._finish(slerp_batch(self._flat_times, self._flat_values, self._offsets))
 
     def _key_values(self):
-        return np.ascontiguousarray(self._batch.table[2:6, self._batch.key_column].T)
+        return self._batch.table[2:6, :]
 
 
 class Squad(_Curve):
@@ -884,19 +929,15 @@ class Squad(_Curve):
     def __init__(self, times, quats, loop=False, where=None):
         super().__init__(times, quats, where)
         self.loop = bool(loop)
-        batch, controls = squad_batch(self._flat_times, self._flat_values, self._offsets, loop=self.loop,
-                                      controls=True)
-        self._controls = controls
-        self._finish(batch)
+        self._finish(squad_batch(self._flat_times, self._flat_values, self._offsets, loop=self.loop))
 
     def _key_values(self):
-        return np.ascontiguousarray(self._batch.table[4:8, self._batch.key_column].T)
+        return self._batch.table[4:8, :]
 
     @property
     def controls(self) -> np.ndarray:
         """The inner control points ``s_i``, shape ``(n, 4)`` or ``(n, tracks, 4)``."""
-        n, tracks = self.times.size, self._offsets.size - 1
-        return self._controls.reshape(tracks, n, 4).transpose(1, 0, 2).reshape((n,) + self._value_shape)
+        return self._unflat(self._batch.controls)
 
 
 class Step(_Curve):
@@ -1017,8 +1058,7 @@ class CubicSpline(_Curve):
                 raise InputError(f"expected `{name}` to have the shape of `values` {(n,) + shape}, got {array.shape}",
                                  where)
             check_finite(array, name, where=where)
-            tracks = self._offsets.size - 1
-            tangents.append(array.reshape(n, tracks, -1).transpose(1, 0, 2).reshape(self._flat_values.shape))
+            tangents.append(self._flat(array.reshape(n, self._offsets.size - 1, -1)))
         self.normalize = bool(normalize)
         self._finish(hermite_batch(self._flat_times, self._flat_values, tangents[1], tangents[0], self._offsets,
                                    normalize=self.normalize))

@@ -1,0 +1,384 @@
+"""Resampling: every track of a clip on one frame grid, in one vectorised pass per kind of curve.
+
+- :func:`frame_times` builds the grid ``t_k = start + k/fps``.
+- :func:`sample_tracks` samples many rotation tracks, each with its own key
+  times, at common frame times: the performance-critical entry point, one
+  batched pass over all tracks (no Python loop per track, key or frame).
+- :func:`resample_clip` resamples a :class:`~quatanim.track.Clip`: rotations
+  and vectors (translation, scale, morph weights), each track with the curve
+  its interpolation or the chosen method asks for.
+
+Examples
+--------
+>>> import numpy as np
+>>> frame_times(0.0, 0.1, 30)        # 0.1 s is off the 1/30 s grid: appended
+array([0.        , 0.03333333, 0.06666667, 0.1       ])
+>>> keys = [np.array([[1.0, 0, 0, 0], [0, 0, 0, 1.0]])]
+>>> sample_tracks([np.array([0.0, 1.0])], keys, np.array([0.0, 0.5, 1.0])).shape
+(3, 1, 4)
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+
+import numpy as np
+
+from . import curves
+from .errors import ClampWarning, InputError, RenormalizedWarning
+from .quat import ZERO_NORM
+from .track import Clip, Track
+
+logger = logging.getLogger(__name__)
+
+__all__ = ["METHODS", "DEFAULTS", "GRID_TOLERANCE", "frame_times", "sample_tracks", "resample_clip"]
+
+#: ``auto``: each track's own interpolation (glTF's STEP, LINEAR, CUBICSPLINE;
+#: CSV keys are LINEAR, i.e. slerp); ``slerp``: slerp rotations, straight lines
+#: for vectors; ``squad``: squad rotations, C1 cubics for vectors; ``step``: hold.
+METHODS = ("auto", "slerp", "squad", "step")
+
+#: Defaults of :func:`resample_clip`, reused by the ``resample`` command.
+DEFAULTS = {"method": "auto", "loop": False}
+
+#: An end time further than this (seconds) from the last grid frame is appended as an extra frame.
+GRID_TOLERANCE = 1e-9
+
+#: Largest frame grid :func:`frame_times` builds (a guard against a mistyped fps or range).
+MAX_FRAMES = 200_000_000
+
+#: Methods :func:`sample_tracks` accepts.
+TRACK_METHODS = ("slerp", "squad", "step")
+
+
+def frame_times(start: float, end: float, fps: float) -> np.ndarray:
+    """Frame times ``t_k = start + k/fps`` for ``k = 0 … K``, ending with ``end``.
+
+    Parameters
+    ----------
+    start, end : float
+        Seconds, ``start <= end``.
+    fps : float
+        Frames per second, finite and positive.
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        Each ``t_k`` is computed directly as ``start + k / fps`` (never
+        accumulated, so there is no drift over long ranges). ``K`` is the
+        last grid frame not after ``end + GRID_TOLERANCE``. The end time is
+        always the last frame: when ``end`` is more than :data:`GRID_TOLERANCE`
+        (1e-9 s) after the last grid frame it is appended after it, so the
+        last interval is shorter than ``1/fps``; within the tolerance the grid
+        frame itself is the last frame.
+
+    Raises
+    ------
+    InputError
+        ``fps`` not finite and positive, ``start``/``end`` not finite, or ``start > end``.
+
+    Examples
+    --------
+    >>> frame_times(1.0, 1.1, 20)
+    array([1.  , 1.05, 1.1 ])
+    >>> frame_times(0.0, 0.125, 10)
+    array([0.   , 0.1  , 0.125])
+    """
+    fps, start, end = _as_float(fps, "fps"), _as_float(start, "start"), _as_float(end, "end")
+    if not np.isfinite(fps) or fps <= 0:
+        raise InputError(f"expected `fps` to be finite and positive, got {fps:g}")
+    for name, value in (("start", start), ("end", end)):
+        if not np.isfinite(value):
+            raise InputError(f"expected `{name}` to be finite, got {value:g}")
+    if start > end:
+        raise InputError(f"expected `start` <= `end`, got start {start:g} after end {end:g}")
+    steps = (end - start) * fps
+    if steps > MAX_FRAMES:
+        raise InputError(f"{steps:.3g} frames from {start:g} s to {end:g} s at {fps:g} fps; "
+                         f"expected at most {MAX_FRAMES:,} (check --fps and the time range)")
+    last = int(np.floor(steps))
+    # floor() may be one off either way when (end - start) * fps rounds; decide on the times themselves.
+    if start + (last + 1) / fps <= end + GRID_TOLERANCE:
+        last += 1
+    while last > 0 and start + last / fps > end + GRID_TOLERANCE:
+        last -= 1
+    times = start + np.arange(last + 1) / fps
+    if end - times[-1] > GRID_TOLERANCE:
+        times = np.append(times, end)
+    return times
+
+
+def _as_float(value, name: str) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"expected `{name}` to be a number, got {value!r}") from None
+
+
+# ---------------------------------------------------------------------------
+# Flat keys for the batched curves
+
+
+def _flat_location(offsets: np.ndarray, index: int) -> tuple[int, int]:
+    """``(track, key)`` of flat key ``index``."""
+    track = int(np.searchsorted(offsets, index, side="right")) - 1
+    return track, int(index - offsets[track])
+
+
+def _flatten_times(key_times, name: str = "key_times") -> tuple[np.ndarray, np.ndarray]:
+    """Concatenate per-track key times; validate; return ``(times (N,), offsets (T + 1,))``."""
+    try:
+        lengths = np.fromiter((len(t) for t in key_times), dtype=np.int64, count=len(key_times))
+    except TypeError:
+        raise InputError(f"expected `{name}` to be a list of (n_i,) arrays of key times") from None
+    offsets = np.zeros(lengths.size + 1, dtype=np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    if lengths.size and lengths.min() == 0:
+        track = int(np.argmin(lengths))
+        raise InputError(f"expected `{name}[{track}]` to have at least one key, got none")
+    try:
+        times = np.concatenate(key_times).astype(np.float64, copy=False) if lengths.size else np.zeros(0)
+    except (TypeError, ValueError):
+        times = None
+    if times is None or times.ndim != 1 or times.size != offsets[-1]:
+        for track, t in enumerate(key_times):
+            shape = np.shape(t)
+            if len(shape) != 1:
+                raise InputError(f"expected `{name}[{track}]` to have shape (n,), got {shape}")
+        raise InputError(f"expected `{name}` to hold numeric (n_i,) arrays")
+    if not np.all(np.isfinite(times)):
+        track, key = _flat_location(offsets, int(np.argmax(~np.isfinite(times))))
+        raise InputError(f"expected `{name}[{track}]` to be finite, got {key_times[track][key]} at key {key}")
+    steps = np.diff(times)
+    steps[offsets[1:-1] - 1] = 1.0              # pairs across tracks
+    if np.any(steps <= 0):
+        track, key = _flat_location(offsets, int(np.argmax(steps <= 0)) + 1)
+        t = key_times[track]
+        raise InputError(f"expected `{name}[{track}]` to be strictly increasing, "
+                         f"got {float(t[key])!r} after {float(t[key - 1])!r} at key {key}")
+    return times, offsets
+
+
+def _flatten_values(key_values, offsets: np.ndarray, width: int | None, name: str) -> np.ndarray:
+    """Concatenate per-track values ``(n_i, k)`` matching ``offsets``; return ``(N, k)``."""
+    tracks = offsets.size - 1
+    if len(key_values) != tracks:
+        raise InputError(f"expected `{name}` to hold {tracks} arrays (one per track), got {len(key_values)}")
+    if tracks == 0:
+        return np.zeros((0, width or 1))
+    try:
+        values = np.concatenate(key_values).astype(np.float64, copy=False)
+    except (TypeError, ValueError):
+        values = None
+    lengths = np.fromiter((len(v) for v in key_values), dtype=np.int64, count=tracks)
+    bad = values is None or values.ndim != 2 or (width is not None and values.shape[1] != width)
+    if bad or np.any(lengths != np.diff(offsets)):
+        for track, v in enumerate(key_values):
+            shape = np.shape(v)
+            n = int(offsets[track + 1] - offsets[track])
+            if len(shape) != 2 or shape[0] != n or (width is not None and shape[1] != width):
+                expected = f"({n}, {width})" if width else f"({n}, k)"
+                raise InputError(f"expected `{name}[{track}]` to have shape {expected}, got {shape}")
+        raise InputError(f"expected `{name}` to hold numeric arrays of one width")
+    if not np.all(np.isfinite(values)):
+        row, column = (int(i) for i in np.argwhere(~np.isfinite(values))[0])
+        track, key = _flat_location(offsets, row)
+        raise InputError(f"expected `{name}[{track}]` to be finite, got {values[row, column]} at index ({key}, {column})")
+    return values
+
+
+def _check_norms(quats: np.ndarray, offsets: np.ndarray, name: str, where: str | None = None) -> np.ndarray:
+    """Norms ``(N,)`` of component-major ``(4, N)`` quaternions; zero ones raise, non-unit ones warn
+    (the batched curves normalise)."""
+    norms = np.sqrt(np.einsum("ij,ij->j", quats, quats))
+    prefix = f"{where}: " if where else ""
+    if np.any(norms < ZERO_NORM):
+        track, key = _flat_location(offsets, int(np.argmax(norms < ZERO_NORM)))
+        raise InputError(f"{prefix}expected `{name}[{track}]` to have non-zero norms, got a zero quaternion at key {key}")
+    off = np.abs(norms - 1.0) > curves.UNIT_TOLERANCE
+    if np.any(off):
+        first = int(np.argmax(off))
+        track, key = _flat_location(offsets, first)
+        warnings.warn(f"{prefix}{int(np.count_nonzero(off))} of the `{name}` are not unit quaternions "
+                      f"(first in track {track} at key {key}, norm {norms[first]:.9g}); they were normalised",
+                      RenormalizedWarning, stacklevel=3)
+    return norms
+
+
+def _as_frames(frames) -> np.ndarray:
+    try:
+        frames = np.asarray(frames, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise InputError(f"expected `frame_times` to be numeric, got {error}") from None
+    if frames.ndim != 1:
+        raise InputError(f"expected `frame_times` to have shape (m,), got {frames.shape}")
+    if not np.all(np.isfinite(frames)):
+        index = int(np.argmax(~np.isfinite(frames)))
+        raise InputError(f"expected `frame_times` to be finite, got {frames[index]} at index {index}")
+    return frames
+
+
+def sample_tracks(key_times, key_quats, frame_times, method: str = "slerp", loop: bool = False) -> np.ndarray:
+    """Sample many rotation tracks at common frame times in one vectorised pass.
+
+    Parameters
+    ----------
+    key_times : list of array_like, each shape (n_i,)
+        Each track's strictly increasing, finite key times (seconds).
+    key_quats : list of array_like, each shape (n_i, 4)
+        Each track's key rotations ``(w, x, y, z)`` (normalised; signs free).
+    frame_times : array_like, shape (m,)
+        Times to sample at (sorted is fastest; any order works).
+    method : {"slerp", "squad", "step"}
+        As :class:`~quatanim.curves.Slerp`, :class:`~quatanim.curves.Squad`
+        and :class:`~quatanim.curves.Step`.
+    loop : bool
+        For ``squad``: every track is a cycle (see :class:`~quatanim.curves.Squad`).
+
+    Returns
+    -------
+    ndarray, shape (m, tracks, 4)
+        Track ``i`` sampled at every frame; clamped to its first/last key
+        outside its own key range.
+
+    Notes
+    -----
+    All tracks' keys are concatenated with offsets and validated at once; the
+    per-segment constants (arc angle and direction, squad control points) are
+    computed once per key for all tracks; the frames' segments come from one
+    ``np.searchsorted`` of all key times into the frame times and
+    ``np.repeat`` (see :mod:`quatanim.curves`). No Python loop runs per
+    track, key or frame; the result is C-contiguous.
+
+    Examples
+    --------
+    >>> quarter = np.array([[1.0, 0, 0, 0], [np.sqrt(0.5), 0, 0, np.sqrt(0.5)]])
+    >>> out = sample_tracks([np.array([0.0, 1.0])] * 2, [quarter, quarter[::-1]], [0.0, 1.0])
+    >>> out[:, 1].round(4)
+    array([[0.7071, 0.    , 0.    , 0.7071],
+           [1.    , 0.    , 0.    , 0.    ]])
+    """
+    if method not in TRACK_METHODS:
+        raise InputError(f"unknown method {method!r}; expected one of {', '.join(TRACK_METHODS)}")
+    times, offsets = _flatten_times(key_times)
+    quats = np.ascontiguousarray(_flatten_values(key_quats, offsets, 4, "key_quats").T)
+    norms = _check_norms(quats, offsets, "key_quats")
+    frames = _as_frames(frame_times)
+    if method == "slerp":
+        batch = curves.slerp_batch(times, quats, offsets)
+    elif method == "squad":
+        batch = curves.squad_batch(times, quats, offsets, loop=bool(loop))
+    else:
+        batch = curves.step_batch(times, quats / norms, offsets)
+    return batch.sample(frames)
+
+
+# ---------------------------------------------------------------------------
+# Clips
+
+
+def _engine(track: Track, method: str) -> str:
+    """Which batched curve samples ``track`` under ``method``."""
+    rotation = track.path == "rotation"
+    if method == "auto":
+        if track.interpolation == "STEP":
+            return "step"
+        if track.interpolation == "CUBICSPLINE":
+            return "hermite-normalized" if rotation else "hermite"
+        return "slerp" if rotation else "linear"
+    if method == "step":
+        return "step"
+    if method == "slerp":
+        return "slerp" if rotation else "linear"
+    return "squad" if rotation else "cubic"
+
+
+def _sample_group(engine: str, tracks: list[Track], frames: np.ndarray, loop: bool) -> np.ndarray:
+    """Sample tracks of one engine and one width together: ``(m, len(tracks), k)``."""
+    times, offsets = _flatten_times([track.times for track in tracks], "times")
+    values = np.ascontiguousarray(np.concatenate([track.values for track in tracks]).T)
+    if engine in ("slerp", "squad"):
+        where = tracks[0].where if len({track.where for track in tracks}) == 1 else None
+        _check_norms(values, offsets, "rotation values", where)
+    if engine == "slerp":
+        batch = curves.slerp_batch(times, values, offsets)
+    elif engine == "squad":
+        batch = curves.squad_batch(times, values, offsets, loop=loop)
+    elif engine == "step":
+        batch = curves.step_batch(times, values, offsets)
+    elif engine == "linear":
+        batch = curves.linear_batch(times, values, offsets)
+    elif engine == "cubic":
+        batch = curves.cubic_batch(times, values, offsets, loop=loop)
+    else:
+        in_tangents = np.ascontiguousarray(np.concatenate([track.in_tangents for track in tracks]).T)
+        out_tangents = np.ascontiguousarray(np.concatenate([track.out_tangents for track in tracks]).T)
+        batch = curves.hermite_batch(times, values, out_tangents, in_tangents, offsets,
+                                     normalize=engine == "hermite-normalized")
+    return batch.sample(frames)
+
+
+def resample_clip(clip: Clip, fps: float, method: str = DEFAULTS["method"], start: float | None = None,
+                  end: float | None = None, loop: bool = DEFAULTS["loop"]) -> Clip:
+    """Resample every track of ``clip`` on one frame grid.
+
+    Parameters
+    ----------
+    clip : Clip
+    fps : float
+        Frames per second of the grid (:func:`frame_times`).
+    method : {"auto", "slerp", "squad", "step"}
+        ``auto``: each track as its own interpolation plays in glTF — STEP
+        holds, LINEAR slerps rotations and interpolates vectors linearly,
+        CUBICSPLINE evaluates the Hermite with its tangents scaled by the
+        key interval (normalised for rotations). ``slerp``: rotations
+        :class:`~quatanim.curves.Slerp`, vectors :class:`~quatanim.curves.Linear`.
+        ``squad``: rotations :class:`~quatanim.curves.Squad`, vectors
+        :class:`~quatanim.curves.Cubic`. ``step``: :class:`~quatanim.curves.Step`.
+        Morph ``weights`` behave like vectors.
+    start, end : float, optional
+        Grid range; default the first and last key over all tracks. A range
+        reaching outside the keys holds the first/last key there (with a
+        :class:`~quatanim.errors.ClampWarning`).
+    loop : bool
+        For ``squad``: tracks are cycles whose last key repeats the first.
+
+    Returns
+    -------
+    Clip
+        Same name; ``meta`` is the input's plus ``resampled=True`` and
+        ``fps``. Each track keeps its target, path, ``where`` and ``meta``, has
+        the frame times as keys and interpolation ``"LINEAR"`` (``"STEP"`` for
+        method ``step``). Tracks of the same kind are sampled together through
+        the batched curves.
+
+    Examples
+    --------
+    >>> track = Track("hip", "translation", [0.0, 1.0], [[0.0, 0, 0], [1.0, 0, 0]])
+    >>> out = resample_clip(Clip("walk", [track]), fps=4)
+    >>> out.tracks[0].values[:, 0]
+    array([0.  , 0.25, 0.5 , 0.75, 1.  ])
+    """
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+    first, last = clip.time_range
+    lo = first if start is None else _as_float(start, "start")
+    hi = last if end is None else _as_float(end, "end")
+    frames = frame_times(lo, hi, fps)
+    if clip.tracks and (lo < first or hi > last):
+        warnings.warn(f"clip {clip.name!r}: the range [{lo:g}, {hi:g}] s reaches outside the keys "
+                      f"[{first:g}, {last:g}] s; the first/last key is held there", ClampWarning, stacklevel=2)
+    groups: dict[tuple[str, int], list[int]] = {}
+    for index, track in enumerate(clip.tracks):
+        groups.setdefault((_engine(track, method), track.values.shape[1]), []).append(index)
+    sampled: list[np.ndarray | None] = [None] * len(clip.tracks)
+    for (engine, width), members in groups.items():
+        logger.debug("resampling %d %s track(s) of width %d at %d frames", len(members), engine, width, frames.size)
+        values = _sample_group(engine, [clip.tracks[i] for i in members], frames, bool(loop))
+        for column, index in enumerate(members):
+            sampled[index] = values[:, column]
+    interpolation = "STEP" if method == "step" else "LINEAR"
+    tracks = [Track(track.target, track.path, frames, values, interpolation, where=track.where, meta=track.meta)
+              for track, values in zip(clip.tracks, sampled)]
+    return Clip(clip.name, tracks, {**clip.meta, "resampled": True, "fps": float(fps)})
