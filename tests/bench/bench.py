@@ -454,7 +454,9 @@ def environment(removed: str, load_before) -> dict:
             info[key] = "not installed"
     info["thread_variables"] = {key: os.environ[key] for key in
                                 ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS") if key in os.environ}
-    info["openblas_variables_removed"] = removed or "none were set"
+    kept = {key: os.environ[key] for key in OPENBLAS_VARIABLES if key in os.environ}
+    info["openblas_variables_removed"] = removed or (
+        "none (kept: " + ",".join(f"{k}={v}" for k, v in kept.items()) + ")" if kept else "none were set")
     try:
         import threadpoolctl
 
