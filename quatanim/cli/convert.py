@@ -1,10 +1,12 @@
-"""``quatanim convert``: Euler angles, quaternions and matrices, CSV in and CSV out.
+"""``quatanim convert``: Euler angles, quaternions and matrices, CSV out.
 
 Each subcommand reads a CSV table (``INPUT``, ``-`` for stdin), converts
 every row with :mod:`quatanim.convert` and writes a CSV table (``-o``,
 default stdout). ``time`` and ``node`` columns are passed through unchanged,
 first, in their input order. The column rules are those of
-:mod:`quatanim.io.csv`.
+:mod:`quatanim.io.csv`. ``quat-to-euler`` and ``quat-to-matrix`` also read
+the rotation tracks of keyframe files (``.bvh``, ``.gltf``, ``.glb``) as
+rows ``[animation,]node,time`` (:mod:`quatanim.io.table`).
 """
 
 from __future__ import annotations
@@ -17,14 +19,20 @@ from .options import (
     global_options,
     input_argument,
     order_option,
-    output_option,
     overwrite_option,
+)
+
+#: convert always writes CSV (there is no --format), so it has its own -o text.
+table_output_option = click.option(
+    "-o", "--output", default="-", show_default=True, type=click.Path(dir_okay=False, allow_dash=True),
+    help="Output CSV file; '-' writes to stdout.",
 )
 
 EPILOG = """\b
 Examples:
   quatanim convert euler-to-quat angles.csv --order ZYX -o quats.csv
   quatanim convert quat-to-euler samples/walk_cycle.csv --order ZYX
+  quatanim convert quat-to-euler samples/walk.bvh --order ZXY -o angles.csv
   quatanim convert matrix-to-quat transforms.csv -o quats.csv
   quatanim convert quat-to-matrix samples/rig.csv -o matrices.csv
 """
@@ -41,18 +49,20 @@ def _order(order: str) -> str:
 @click.group("convert", epilog=EPILOG, context_settings={"help_option_names": ["-h", "--help"]})
 @global_options
 def convert():
-    """Convert between Euler angles, quaternions and matrices (CSV in, CSV out).
+    """Convert between Euler angles, quaternions and matrices (CSV out).
 
     Columns are found by name (case-insensitive, any order): quaternions
     w,x,y,z (scalar first); matrices m00…m22 or m00…m33 (m<row><column>,
     column vectors v' = M v); Euler angles are the three numeric columns
     besides time and node, in file order. time and node are passed through.
+    quat-to-euler and quat-to-matrix also read the rotation keys of .bvh,
+    .gltf and .glb files, written as rows [animation,]node,time,...
     """
 
 
 @convert.command("euler-to-quat")
 @input_argument
-@output_option
+@table_output_option
 @order_option
 @degrees_option
 @overwrite_option
@@ -75,7 +85,7 @@ def euler_to_quat(input, output, order, degrees, overwrite):
 
 @convert.command("quat-to-euler")
 @input_argument
-@output_option
+@table_output_option
 @order_option
 @degrees_option
 @click.option("--continuous/--no-continuous", default=True, show_default=True,
@@ -89,6 +99,8 @@ def quat_to_euler(input, output, order, degrees, continuous, overwrite):
     angle1 is the first rotation of --order, angle3 the last. With
     --continuous (the default) each angle follows the previous row of the
     same node, unwrapped by 360°; gimbal lock is reported as a warning.
+    INPUT is a CSV table, or a .bvh/.gltf/.glb file whose rotation tracks
+    become rows [animation,]node,time (animation when there are several).
 
     \b
     Example:
@@ -97,8 +109,9 @@ def quat_to_euler(input, output, order, degrees, continuous, overwrite):
     _order(order)
     from ..convert import to_euler
     from ..io import csv as csv_io
+    from ..io.table import read_rotations
 
-    table = csv_io.read_quats(input)
+    table = read_rotations(input)
     angles = csv_io.apply(table, to_euler, table.values, order=order, degrees=degrees,
                           continuous=continuous, per_node=True)
     names = ("angle1", "angle2", "angle3")
@@ -107,7 +120,7 @@ def quat_to_euler(input, output, order, degrees, continuous, overwrite):
 
 @convert.command("matrix-to-quat")
 @input_argument
-@output_option
+@table_output_option
 @overwrite_option
 @global_options
 def matrix_to_quat(input, output, overwrite):
@@ -137,14 +150,16 @@ def matrix_to_quat(input, output, overwrite):
 
 @convert.command("quat-to-matrix")
 @input_argument
-@output_option
+@table_output_option
 @overwrite_option
 @global_options
 def quat_to_matrix(input, output, overwrite):
     """Quaternions w,x,y,z to matrices m00…m22 (m00…m33 with tx,ty,tz / sx,sy,sz).
 
     With translation or scale columns the 4x4 transform T · R · S is
-    written (a missing translation is 0, a missing scale 1).
+    written (a missing translation is 0, a missing scale 1). INPUT may
+    also be a .bvh/.gltf/.glb file: its rotation tracks become rows
+    [animation,]node,time,m00…m22.
 
     \b
     Example:
@@ -152,8 +167,9 @@ def quat_to_matrix(input, output, overwrite):
     """
     from ..convert import to_matrix, to_transform
     from ..io import csv as csv_io
+    from ..io.table import read_rotations
 
-    table = csv_io.read_quats(input, transform=True)
+    table = read_rotations(input, transform=True)
     if table.translation is None and table.scale is None:
         matrices, names = to_matrix(table.values), csv_io.MATRIX3_COLUMNS
     else:

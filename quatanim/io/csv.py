@@ -786,30 +786,57 @@ class Table:
     ----------
     name : str
         The file as named in messages.
-    lines : ndarray, shape (n,)
-        Line of each row in the file (1-based, header = 1).
-    passthrough : list of (str, list of str)
-        ``time`` and ``node`` cells as written, in their input column order.
+    lines : ndarray, shape (n,), or None
+        Line of each row in the file (1-based, header = 1); None for rows
+        that have no line (glTF keys, see ``keys``).
+    passthrough : list of (str, list of str or ndarray)
+        Columns written before the converted ones: ``time`` and ``node``
+        cells as written, in their input column order (or, for keyframe
+        files, ``animation``, ``node`` and ``time`` values).
     values : ndarray
         ``(n, 4)`` unit quaternions, ``(n, 3)`` angles, ``(n, 3, 3)`` or ``(n, 4, 4)`` matrices.
     translation, scale : ndarray, shape (n, 3), or None
         ``tx, ty, tz`` / ``sx, sy, sz`` when present (quaternion tables).
     nodes : ndarray of int, shape (n,), or None
-        Node of each row (index into ``node_names``) when there is a ``node`` column.
+        Node of each row (index into ``node_names``) when there is a ``node``
+        column (for keyframe files: the track of each row).
     node_names : list of str
+    keys, places : ndarray of int, shape (n,), and list of str, or None
+        Without ``lines``: the key index of each row within its track and
+        each track's location (``places[nodes[row]]``, a glTF path such as
+        ``animations[0].channels[2]``); rows are then located as
+        ``file: animations[0].channels[2] key 4``.
     """
 
     name: str
-    lines: np.ndarray
-    passthrough: list[tuple[str, list[str]]]
+    lines: np.ndarray | None
+    passthrough: list[tuple[str, object]]
     values: np.ndarray
     translation: np.ndarray | None = None
     scale: np.ndarray | None = None
     nodes: np.ndarray | None = None
     node_names: list[str] = field(default_factory=list)
+    keys: np.ndarray | None = None
+    places: list[str] | None = None
 
     def __len__(self) -> int:
-        return self.lines.size
+        return len(self.values)
+
+    def location(self, row: int) -> str:
+        """Where row ``row`` is, for a message: ``file:line`` or ``file: <track> key k``."""
+        if self.lines is not None:
+            return f"{self.name}:{int(self.lines[row])}"
+        return f"{self.name}: {self._place(row)}"
+
+    def _place(self, row: int) -> str:
+        return f"{self.places[self.nodes[row]]} key {int(self.keys[row])}"
+
+    def listing(self, rows: Sequence[int]) -> str:
+        """``line 3, 4`` / ``lines 3, 4, … (12 in all)`` for ``rows``, or their track keys."""
+        if self.lines is not None:
+            return _lines_listing(self.lines[rows])
+        shown = ", ".join(self._place(row) for row in rows[:5])
+        return shown + (f", ... ({len(rows)} in all)" if len(rows) > 5 else "")
 
 
 def _table(columns: _Columns, values: np.ndarray, **extra) -> Table:
@@ -825,13 +852,35 @@ def _table(columns: _Columns, values: np.ndarray, **extra) -> Table:
                  node_names=columns.node_names, **extra)
 
 
+def refuse_keyframe_file(path: str, expected: str) -> None:
+    """Raise :class:`InputError` when ``path``'s suffix names a keyframe format other than CSV (BVH, glTF).
+
+    Tables are CSV only; ``expected`` says what table was wanted, e.g.
+    ``"a CSV table of Euler angles"``.
+    """
+    from . import input_format
+
+    if path == "-" or os.path.splitext(path)[1].lower() == ".csv":
+        return
+    try:
+        fmt = input_format(path)
+    except InputError:  # an unknown suffix: read as CSV
+        return
+    kind = {"bvh": "BVH", "gltf": "glTF", "glb": "GLB"}.get(fmt, fmt)
+    raise InputError(f"a {kind} file (by its suffix) holds keyframes, not a table; expected {expected} in a "
+                     f".csv file or '-' ({kind} rotations are read by quat-to-euler, quat-to-matrix and resample)",
+                     display_name(path))
+
+
 def read_quats(path: str, transform: bool = False) -> Table:
     """Read a quaternion table (``w, x, y, z``; ``time``, ``node`` passed through).
 
     With ``transform=True`` the optional ``tx, ty, tz`` and ``sx, sy, sz``
     columns are read too (``quat-to-matrix``); otherwise they are ignored
     with a warning. Keys are normalised (see :data:`RENORMALIZE_TOLERANCE`).
+    For BVH and glTF rotations use :func:`quatanim.io.table.read_rotations`.
     """
+    refuse_keyframe_file(path, "a CSV table of quaternions w, x, y, z")
     columns = _scan(path, _quat_plan(transform=transform, keys=False))
     quats, _ = _unit_quats(columns)
     return _table(columns, quats, translation=_vectors(columns, TRANSLATION_COLUMNS),
@@ -840,6 +889,7 @@ def read_quats(path: str, transform: bool = False) -> Table:
 
 def read_euler(path: str) -> Table:
     """Read an Euler-angle table: the three numeric columns besides ``time`` / ``node``, shape (n, 3)."""
+    refuse_keyframe_file(path, "a CSV table of Euler angles (three angle columns; time and node optional)")
     columns = _scan(path, _euler_plan)
     angles = np.stack([columns.numeric[f"angle{k}"] for k in (1, 2, 3)], axis=-1)
     return _table(columns, angles)
@@ -853,6 +903,7 @@ def read_matrices(path: str) -> Table:
     :func:`~quatanim.convert.from_transform`'s job, run through :func:`apply`
     so that its errors name the line.
     """
+    refuse_keyframe_file(path, "a CSV table of matrices m00 … m22 or m00 … m33")
     columns = _scan(path, _matrix_plan)
     size = 4 if "m33" in columns.numeric else 3
     names = MATRIX4_COLUMNS if size == 4 else MATRIX3_COLUMNS
@@ -924,18 +975,18 @@ def _relocate_warning(table: Table, record) -> str:
         rows = [int(row) for row in np.asarray(rows).ravel()]
         shown = ", ".join(str(row) for row in rows[:5])
         more = f", ... ({len(rows)} rows in all)" if len(rows) > 5 else ""
-        lines = table.lines[rows_map[rows]]
+        rows = rows_map[rows]
         old = f"({shown}{more})"
         if old in text:
-            text = text.replace(old, f"({_lines_listing(lines)})", 1)
+            text = text.replace(old, f"({table.listing(rows)})", 1)
             return f"{table.name}: {text}"
-        return f"{table.name}:{lines[0]}: {text}"
+        return f"{table.location(rows[0])}: {text}"
     if isinstance(index, tuple) and len(index) >= 1:
-        line = table.lines[rows_map[index[0]]]
+        where = table.location(rows_map[index[0]])
         old = f" at row {index[0]}" if len(index) == 1 else f" at index {index}"
         if old in text:
-            return f"{table.name}:{line}: {text.replace(old, '', 1)}"
-        return f"{table.name}:{line}: {text}"
+            return f"{where}: {text.replace(old, '', 1)}"
+        return f"{where}: {text}"
     return f"{table.name}: {text}"
 
 
@@ -979,7 +1030,7 @@ def _located(table: Table, rows: np.ndarray, function: Callable, arrays: list, o
         position = high - 1
     single = _quiet_call(function, [array[position] for array in arrays], options)
     reason = single.reason if single is not None else failure.reason
-    raise InputError(reason, f"{table.name}:{table.lines[rows[position]]}")
+    raise InputError(reason, table.location(rows[position]))
 
 
 # ------------------------------------------------------------------ writing
