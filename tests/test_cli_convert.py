@@ -354,3 +354,134 @@ def test_command_modules_import_only_click_at_module_level():
     code = "import sys, quatanim.cli.convert, quatanim.cli.resample; print('numpy' in sys.modules)"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "False"
+
+
+# ------------------------------------------------------------------ keyframe files (BVH, glTF) as input
+
+SAMPLES = Path(__file__).resolve().parent.parent / "samples"
+
+
+def read_rows(path):
+    """Header and columns of a written CSV: text columns as lists, the rest as float arrays."""
+    import csv
+
+    with open(path, newline="") as stream:
+        header, *rows = list(csv.reader(stream))
+    columns = {}
+    for k, name in enumerate(header):
+        cells = [row[k] for row in rows]
+        columns[name] = cells if name in ("animation", "node") else np.array(cells, dtype=np.float64)
+    return header, columns
+
+
+def library_tracks(sample):
+    """(animation, node, times, unit quaternions) of every rotation track, read by the library."""
+    from quatanim import io
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        asset = io.load(str(sample))
+    return [(clip.name, track.target, track.times, track.values / np.linalg.norm(track.values, axis=1)[:, None])
+            for clip in asset.clips for track in clip.tracks if track.path == "rotation"]
+
+
+@pytest.mark.parametrize("sample, order", [("walk.bvh", "ZXY"), ("multi_animation.glb", "xyz"),
+                                           ("interpolations.gltf", "YXZ")])
+def test_quat_to_euler_of_keyframe_files_matches_the_library(run_cli, tmp_path, sample, order):
+    from quatanim.convert import to_euler
+
+    out = tmp_path / "angles.csv"
+    ok(run_cli(["convert", "quat-to-euler", SAMPLES / sample, "--order", order, "-o", out]))
+    header, columns = read_rows(out)
+    tracks = library_tracks(SAMPLES / sample)
+    several = len({clip for clip, *_ in tracks}) > 1
+    assert header == (["animation"] if several else []) + ["node", "time", "angle1", "angle2", "angle3"]
+    angles = np.column_stack([columns["angle1"], columns["angle2"], columns["angle3"]])
+    animation = columns.get("animation", [tracks[0][0]] * len(columns["node"]))
+    seen = 0
+    for clip, node, times, quats in tracks:
+        mine = np.array([(a, n) == (clip, node) for a, n in zip(animation, columns["node"])])
+        assert np.array_equal(columns["time"][mine], times)
+        expected = to_euler(quats, order, degrees=True, continuous=True)
+        assert np.allclose(angles[mine], expected, rtol=0, atol=1e-12)
+        seen += mine.sum()
+    assert seen == len(columns["node"])
+    if several:  # clips in file order, time order inside a clip
+        names = list(dict.fromkeys(clip for clip, *_ in tracks))
+        rank = np.array([names.index(a) for a in animation])
+        assert np.all(np.diff(rank) >= 0)
+        assert all(np.all(np.diff(columns["time"][rank == r]) >= 0) for r in range(len(names)))
+
+
+def test_quat_to_matrix_of_a_glb_matches_the_library(run_cli, tmp_path):
+    from quatanim.convert import to_matrix
+
+    out = tmp_path / "m.csv"
+    ok(run_cli(["convert", "quat-to-matrix", SAMPLES / "rig.glb", "-o", out]))
+    header, columns = read_rows(out)
+    assert header == ["animation", "node", "time"] + [f"m{r}{c}" for r in range(3) for c in range(3)]
+    matrices = np.column_stack([columns[f"m{r}{c}"] for r in range(3) for c in range(3)]).reshape(-1, 3, 3)
+    for clip, node, times, quats in library_tracks(SAMPLES / "rig.glb"):
+        mine = np.array([(a, n) == (clip, node) for a, n in zip(columns["animation"], columns["node"])])
+        assert np.array_equal(columns["time"][mine], times)
+        assert np.allclose(matrices[mine], to_matrix(quats), rtol=0, atol=1e-15)
+
+
+#: A hand-written BVH, one order (ZXY) on both joints: the root spins 35° a frame in Z past 180°, the
+#: arm turns -50° a frame in Z and its Y runs from -170° down through -180°, so only continuous
+#: unwrapping gives the file's angles back.
+def hand_bvh(frames=12):
+    k = np.arange(frames)
+    root = np.column_stack([35.0 * k, 20.0 * np.sin(k / 2), 30.0 * np.cos(k / 3)])
+    arm = np.column_stack([-50.0 * k, 10.0 + k, -170.0 - 15.0 * k])
+    positions = np.column_stack([k * 0.1, np.ones(frames), np.zeros(frames)])
+    lines = ["HIERARCHY", "ROOT Root", "{", "  OFFSET 0 0 0",
+             "  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+             "  JOINT Arm", "  {", "    OFFSET 0 1 0", "    CHANNELS 3 Zrotation Xrotation Yrotation",
+             "    End Site", "    {", "      OFFSET 0 1 0", "    }", "  }", "}",
+             "MOTION", f"Frames: {frames}", "Frame Time: 0.04"]
+    data = np.column_stack([positions, root, arm])
+    lines += [" ".join(f"{v:.4f}" for v in row) for row in data]
+    return "\n".join(lines) + "\n", np.round(root, 4), np.round(arm, 4)
+
+
+def test_quat_to_euler_with_the_bvh_order_gives_the_file_angles_back(run_cli, tmp_path):
+    text, root, arm = hand_bvh()
+    source = tmp_path / "spin.bvh"
+    source.write_text(text)
+    out = tmp_path / "angles.csv"
+    ok(run_cli(["convert", "quat-to-euler", source, "--order", "ZXY", "-o", out]))
+    header, columns = read_rows(out)
+    assert header == ["node", "time", "angle1", "angle2", "angle3"]
+    assert columns["node"] == ["Root", "Arm"] * len(root)  # per frame, joints in file order
+    assert np.allclose(columns["time"][::2], 0.04 * np.arange(len(root)), rtol=0, atol=1e-12)
+    angles = np.column_stack([columns["angle1"], columns["angle2"], columns["angle3"]])
+    assert np.allclose(angles[0::2], root, rtol=0, atol=1e-9)
+    assert np.allclose(angles[1::2], arm, rtol=0, atol=1e-9)
+    assert angles[0::2][-1, 0] > 360.0 and angles[1::2][-1, 2] < -300.0  # unwrapped, as in the file
+
+
+@pytest.mark.parametrize("command, extra, kind", [
+    ("euler-to-quat", ["--order", "ZXY"], "Euler angles"),
+    ("matrix-to-quat", [], "matrices"),
+])
+@pytest.mark.parametrize("sample", ["walk.bvh", "rig.glb", "interpolations.gltf"])
+def test_euler_and_matrix_input_must_be_csv(run_cli, tmp_path, command, extra, kind, sample):
+    out = tmp_path / "out.csv"
+    result = run_cli(["convert", command, SAMPLES / sample, *extra, "-o", out])
+    assert result.status == 1
+    label = {"bvh": "BVH", "glb": "GLB", "gltf": "glTF"}[sample.rsplit(".", 1)[1]]
+    (line,) = result.stderr_lines
+    assert line.startswith(f"Error: {SAMPLES / sample}: a {label} file (by its suffix) holds keyframes, not a "
+                           f"table; expected a CSV table of {kind}")
+    assert line.endswith(f"in a .csv file or '-' ({label} rotations are read by quat-to-euler, quat-to-matrix "
+                         "and resample)")
+    assert not out.exists()
+
+
+def test_convert_output_help_does_not_mention_format(run_cli):
+    for command in ("euler-to-quat", "quat-to-euler", "matrix-to-quat", "quat-to-matrix"):
+        result = ok(run_cli(["convert", command, "--help"]))
+        text = result.stdout.decode()
+        assert "--format" not in text
+        assert "Output CSV file; '-' writes to stdout." in " ".join(text.split())
