@@ -320,3 +320,176 @@ def test_command_help_exit_0(name):
                             timeout=60)
     assert result.returncode == 0, result.stderr
     assert "--strict" in result.stdout and "--quiet" in result.stdout
+
+
+# --- the output contract through the real commands ----------------------------------------------
+
+SAMPLES = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "samples")
+
+
+def real(name):
+    if name not in existing_commands():
+        pytest.skip(f"quatanim/cli/{COMMANDS[name][0]}.py not written yet")
+
+
+def copy_sample(tmp_path, name):
+    target = tmp_path / name
+    target.write_bytes(open(os.path.join(SAMPLES, name), "rb").read())
+    return target
+
+
+WRITING_COMMANDS = [
+    ("resample", "walk_cycle.csv", ["resample", "{in}", "--fps", "30", "-o", "{out}"]),
+    ("resample", "rig.glb", ["resample", "{in}", "--fps", "30", "-o", "{out}"]),
+    ("convert", "walk_cycle.csv", ["convert", "quat-to-euler", "{in}", "--order", "ZYX", "-o", "{out}"]),
+    ("convert", "walk_cycle.csv", ["convert", "quat-to-matrix", "{in}", "-o", "{out}"]),
+]
+
+
+def fill(argv, source, output):
+    return [str(source) if a == "{in}" else str(output) if a == "{out}" else a for a in argv]
+
+
+@pytest.mark.parametrize("command, sample, argv", WRITING_COMMANDS, ids=lambda v: v if isinstance(v, str) else None)
+@pytest.mark.parametrize("how", ["same path", "hard link"])
+def test_real_output_is_input_refused(run_cli, tmp_path, command, sample, argv, how):
+    real(command)
+    source = copy_sample(tmp_path, sample)
+    before = source.read_bytes()
+    output = source
+    if how == "hard link":
+        output = tmp_path / ("link" + source.suffix)
+        os.link(source, output)
+    result = run_cli(fill(argv, source.name, output.name), cwd=tmp_path)
+    assert result.status == 1
+    assert only_line(result) == (
+        f"Error: {output.name}: output is the input file {source.name!r}; expected a different output path, "
+        "or --overwrite to replace the input"
+    )
+    assert source.read_bytes() == before
+    assert sorted(os.listdir(tmp_path)) == sorted({source.name, output.name})
+
+
+@pytest.mark.parametrize("command, sample, argv", WRITING_COMMANDS, ids=lambda v: v if isinstance(v, str) else None)
+def test_real_overwrite_replaces_the_input_atomically(run_cli, tmp_path, command, sample, argv):
+    real(command)
+    source = copy_sample(tmp_path, sample)
+    before = source.read_bytes()
+    link = tmp_path / "other_name"
+    os.link(source, link)
+    result = run_cli(fill(argv, source.name, source.name) + ["--overwrite"], cwd=tmp_path)
+    assert result.status == 0, result.stderr
+    assert source.read_bytes() != before
+    assert link.read_bytes() == before, "--overwrite renames a new file over the input; other names keep the old"
+    assert sorted(os.listdir(tmp_path)) == sorted([source.name, "other_name"])
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+@pytest.mark.parametrize("argv", [
+    ["resample", "walk_cycle.csv", "--fps", "30", "-o", "/dev/full", "--format", "csv"],
+    ["resample", "walk_cycle.csv", "--fps", "30", "-o", "/dev/full", "--format", "npy"],
+    ["convert", "quat-to-euler", "walk_cycle.csv", "--order", "ZYX", "-o", "/dev/full"],
+])
+def test_real_output_on_full_device(tmp_path, argv):
+    real(argv[0])
+    copy_sample(tmp_path, "walk_cycle.csv")
+    result = subprocess.run([sys.executable, "-m", "quatanim", *argv], capture_output=True, text=True,
+                            cwd=tmp_path, timeout=60)
+    assert result.returncode == 1
+    assert result.stderr.splitlines() == [
+        "Error: /dev/full: cannot write: no space left on device; expected a device with enough free space"
+    ]
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+@pytest.mark.parametrize("argv", [
+    ["resample", "walk_cycle.csv", "--fps", "30"],
+    ["resample", "walk_cycle.csv", "--fps", "30", "-o", "-"],
+    ["convert", "quat-to-euler", "walk_cycle.csv", "--order", "ZYX"],
+    ["inspect", "walk_cycle.csv"],
+    ["inspect", "walk_cycle.csv", "--json"],
+])
+def test_real_stdout_on_full_device(tmp_path, argv):
+    real(argv[0])
+    copy_sample(tmp_path, "walk_cycle.csv")
+    with open("/dev/full", "wb") as full:
+        result = subprocess.run([sys.executable, "-m", "quatanim", *argv], stdout=full, stderr=subprocess.PIPE,
+                                text=True, cwd=tmp_path, timeout=60)
+    assert result.returncode == 1
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and TRACEBACK not in result.stderr, result.stderr
+    assert lines[0] in (
+        "Error: <stdout>: cannot write: no space left on device; expected a device with enough free space",
+        "Error: <stdout>: no space left on device; expected a device with enough free space",
+    )
+
+
+@pytest.mark.parametrize("output", ["no/such/dir/out.csv", "no/out.glb"])
+def test_real_output_in_missing_directory(run_cli, tmp_path, output):
+    real("resample")
+    copy_sample(tmp_path, "walk_cycle.csv")
+    result = run_cli(["resample", "walk_cycle.csv", "--fps", "30", "-o", output], cwd=tmp_path)
+    assert result.status == 1
+    assert only_line(result) == (
+        f"Error: {output}: cannot write: directory {os.path.dirname(output)!r} does not exist; "
+        "expected an existing directory"
+    )
+    assert sorted(os.listdir(tmp_path)) == ["walk_cycle.csv"]
+
+
+@pytest.mark.parametrize("sample", ["walk_cycle.csv", "rig.glb", "walk.bvh"])
+def test_real_missing_input(run_cli, tmp_path, sample):
+    real("resample")
+    missing = "missing" + os.path.splitext(sample)[1]
+    result = run_cli(["resample", missing, "--fps", "30", "-o", "out.csv"], cwd=tmp_path)
+    assert result.status == 1
+    line = only_line(result)
+    assert line.startswith(f"Error: {missing}: ") and "no such file" in line.lower() and "; " in line, line
+    assert os.listdir(tmp_path) == []
+
+
+READ_ONLY_RUNS = [
+    ["resample", "{rig.csv}", "--fps", "30", "-o", "out.csv"],
+    ["resample", "{rig.glb}", "--fps", "30", "-o", "out.glb"],
+    ["resample", "{interpolations.gltf}", "--fps", "30", "-o", "out.gltf"],
+    ["resample", "{walk.bvh}", "--fps", "30", "-o", "out.csv"],
+    ["convert", "quat-to-matrix", "{walk_cycle.csv}", "-o", "out.csv"],
+    ["inspect", "{rig.glb}"],
+    ["check", "{rig.csv}"],
+]
+
+
+def test_inputs_are_opened_read_only(tmp_path):
+    """Every input read-only (mode 0444, enforced even for root by dropping CAP_DAC_OVERRIDE):
+    the commands still succeed, and no input changes, not even its modification time."""
+    prefix = []
+    if os.geteuid() == 0:
+        import shutil
+
+        if not shutil.which("setpriv"):
+            pytest.skip("running as root without setpriv: permissions are not enforced")
+        prefix = ["setpriv", "--bounding-set=-dac_override,-dac_read_search,-fowner"]
+    inputs = tmp_path / "inputs"
+    inputs.mkdir()
+    for name in ("rig.csv", "rig.glb", "interpolations.gltf", "interpolations.bin", "walk.bvh", "walk_cycle.csv"):
+        copy_sample(inputs, name)
+    stats = {}
+    for path in inputs.iterdir():
+        path.chmod(0o444)
+        stats[path.name] = (path.read_bytes(), path.stat().st_mtime_ns)
+    inputs.chmod(0o555)
+    try:
+        for index, template in enumerate(READ_ONLY_RUNS):
+            real(template[0])
+            run_dir = tmp_path / f"run{index}"
+            run_dir.mkdir()
+            argv = [str(inputs / a[1:-1]) if a.startswith("{") else a for a in template]
+            result = subprocess.run([*prefix, sys.executable, "-m", "quatanim", *argv], capture_output=True,
+                                    text=True, cwd=run_dir, timeout=120)
+            assert result.returncode in (0, 1) and TRACEBACK not in result.stderr, (argv, result.stderr)
+            if template[0] != "check":
+                assert result.returncode == 0, (argv, result.stderr)
+    finally:
+        inputs.chmod(0o755)
+    for path in inputs.iterdir():
+        assert (path.read_bytes(), path.stat().st_mtime_ns) == stats[path.name], f"{path.name} was touched"

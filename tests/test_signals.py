@@ -187,3 +187,41 @@ def test_in_process_run_restores_handlers(run_cli, fake_command, tmp_path):
     run_cli(["fake", "ok", "-o", tmp_path / "o.csv"])
     run_cli(["fake", "input-error"])
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+
+
+# --- the real command on a large input ---------------------------------------------------------------
+
+
+def large_keyframes(path, count=50_000):
+    with open(path, "w") as stream:
+        stream.write("node,time,w,x,y,z\n")
+        for k in range(count):
+            stream.write(f"n{k % 4},{k // 4 * 0.01!r},1.0,0.0,0.0,0.0\n")
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".glb", ".npy"])
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_resample_interrupted_mid_write(tmp_path, signum, suffix):
+    """``quatanim resample`` of 50,000 keys (4 nodes, 125 s) at 240 fps, signalled after its first write."""
+    try:
+        import quatanim.cli.resample  # noqa: F401
+    except ModuleNotFoundError:
+        pytest.skip("quatanim/cli/resample.py not written yet")
+    source = tmp_path / "big.csv"
+    large_keyframes(source)
+    before = source.read_bytes()
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    output = out_dir / f"frames{suffix}"
+    output.write_bytes(OLD)
+    status, stderr = interrupt_mid_write(
+        [sys.executable, "-m", "quatanim", "resample", str(source), "--fps", "240", "-o", str(output)],
+        output, tmp_path / "marker", signum,
+    )
+    assert status == STATUS[signum], stderr
+    assert stderr.splitlines() == [
+        f"Error: interrupted by {signal.Signals(signum).name}; unfinished output was discarded"
+    ]
+    assert output.read_bytes() == OLD
+    assert sorted(os.listdir(out_dir)) == [output.name]
+    assert source.read_bytes() == before
