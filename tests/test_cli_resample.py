@@ -1,4 +1,4 @@
-"""`quatanim resample` on CSV keyframes: frames, output formats (CSV, .npy, .json, matrices), errors.
+"""`quatanim resample` on CSV (and BVH) keyframes: frames, output formats (CSV, .npy, .json, matrices, .glb), errors.
 
 Runs are in-process through the ``run_cli`` fixture (``quatanim.cli.main``), plus one
 subprocess run of the ``make demo`` command. Outputs are reopened with the library (and numpy /
@@ -374,3 +374,90 @@ def test_help_shows_the_library_default_method(run_cli):
     text = " ".join(result.stdout.decode().split())
     assert "[auto|slerp|squad|step]" in text
     assert "[default: auto]" in text
+
+
+# ------------------------------------------------------------------ BVH input to every output
+
+#: Root: positions and Zrotation Xrotation Yrotation (intrinsic ZXY); Arm: Xrotation Yrotation Zrotation.
+BVH_ROOT = np.array([[0, 10, 20], [30, 15, 10], [60, 20, 0], [90, 15, -10], [120, 10, -20.0]])
+BVH_ARM = np.array([[5, 0, 0], [25, 10, -5], [45, 20, -10], [65, 10, -15], [85, 0, -20.0]])
+BVH_POSITIONS = np.array([[0, 90, 0], [1, 91, 0], [2, 90, 0.5], [3, 91, 1], [4, 90, 1.5]])
+
+
+def bvh_file(tmp_path):
+    lines = ["HIERARCHY", "ROOT Hips", "{", "OFFSET 0 90 0",
+             "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+             "JOINT Arm", "{", "OFFSET 0 10 0", "CHANNELS 3 Xrotation Yrotation Zrotation",
+             "End Site", "{", "OFFSET 0 5 0", "}", "}", "}", "MOTION", "Frames: 5", "Frame Time: 0.1"]
+    lines += [" ".join(map(repr, row.tolist())) for row in np.hstack([BVH_POSITIONS, BVH_ROOT, BVH_ARM])]
+    path = tmp_path / "arm.bvh"
+    path.write_text("\n".join(lines) + "\n")
+    return str(path)
+
+
+def bvh_expected(frames):
+    """scipy oracle: the BVH keys (intrinsic Euler in channel order) slerped, positions lerped."""
+    keys = np.arange(5) * 0.1
+    rotations = [Slerp(keys, Rotation.from_euler(order, angles, degrees=True))(frames).as_quat(scalar_first=True)
+                 for order, angles in (("ZXY", BVH_ROOT), ("XYZ", BVH_ARM))]
+    positions = np.column_stack([np.interp(frames, keys, BVH_POSITIONS[:, k]) for k in range(3)])
+    return np.stack(rotations, axis=1), positions
+
+
+def test_bvh_resamples_to_every_output(run_cli, tmp_path):
+    from quatanim import io as quatanim_io
+
+    source = bvh_file(tmp_path)
+    frames = np.arange(11) * 0.04  # 0 .. 0.4 s at 25 fps
+    rotations, positions = bvh_expected(frames)
+    outputs = {suffix: tmp_path / f"frames.{suffix}" for suffix in ("csv", "npy", "json", "glb")}
+    for path in outputs.values():
+        ok(run_cli(["resample", source, "--fps", "25", "-o", path]))
+
+    header, rows = table(outputs["csv"].read_text())
+    assert header == ["node", "time", "w", "x", "y", "z", "tx", "ty", "tz"]
+    assert [row[0] for row in rows] == ["Hips", "Arm"] * frames.size
+    assert np.allclose(numbers(rows[0::2], 1)[:, 0], frames, rtol=0, atol=1e-12)
+    assert same_rotation(numbers(rows[0::2], 2)[:, :4], rotations[:, 0])
+    assert same_rotation(numbers([row[:6] for row in rows[1::2]], 2), rotations[:, 1])
+    assert np.allclose(numbers(rows[0::2], 6), positions, rtol=0, atol=1e-12)
+    assert all(row[6:] == ["", "", ""] for row in rows[1::2])  # the arm has no position channels
+
+    array = np.load(outputs["npy"])
+    assert array.shape == (frames.size, 2, 4)
+    assert same_rotation(array, rotations)
+
+    document = json.loads(outputs["json"].read_text())
+    (clip,) = document["clips"]
+    assert (clip["name"], clip["resampled"], clip["fps"]) == ("arm", True, 25.0)
+    assert np.allclose(clip["times"], frames, rtol=0, atol=1e-12)
+    by = {(track["node"], track["path"]): np.array(track["values"]) for track in clip["tracks"]}
+    assert sorted(by) == [("Arm", "rotation"), ("Hips", "rotation"), ("Hips", "translation")]
+    assert same_rotation(by[("Arm", "rotation")], rotations[:, 1])
+    assert np.allclose(by[("Hips", "translation")], positions, rtol=0, atol=1e-12)
+
+    glb = quatanim_io.load(str(outputs["glb"]))
+    tracks = {(track.target, track.path): track for clip in glb.clips for track in clip.tracks}
+    for node, k in (("Hips", 0), ("Arm", 1)):
+        track = tracks[(node, "rotation")]
+        assert np.allclose(track.times, frames, rtol=0, atol=1e-6)  # float32 in the file
+        assert same_rotation(track.values / np.linalg.norm(track.values, axis=1)[:, None], rotations[:, k],
+                             atol=1e-6)
+    assert np.allclose(tracks[("Hips", "translation")].values, positions, rtol=0, atol=1e-5)
+
+
+def test_bvh_matrices_and_squad(run_cli, tmp_path):
+    source = bvh_file(tmp_path)
+    out = tmp_path / "m.npy"
+    ok(run_cli(["resample", source, "--fps", "25", "--matrices", "-o", out]))
+    frames = np.arange(11) * 0.04
+    rotations, positions = bvh_expected(frames)
+    matrices = np.load(out)
+    assert matrices.shape == (frames.size, 2, 4, 4)
+    assert np.allclose(matrices[:, 0, :3, 3], positions, rtol=0, atol=1e-12)
+    expected = Rotation.from_quat(rotations.reshape(-1, 4), scalar_first=True).as_matrix().reshape(-1, 2, 3, 3)
+    assert np.allclose(matrices[:, :, :3, :3], expected, rtol=0, atol=1e-12)
+    squad = tmp_path / "squad.npy"
+    ok(run_cli(["resample", source, "--fps", "25", "--method", "squad", "-o", squad]))
+    values = np.load(squad)
+    assert same_rotation(values[::5], rotations[::5])  # squad passes through the keys (every 5th frame)
