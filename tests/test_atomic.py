@@ -374,3 +374,11 @@ def test_signals_deferred_while_creating_the_temporary_file():
     finally:
         signal.signal(signal.SIGTERM, previous)
     assert reached_end_of_block
+
+
+def test_parent_is_a_file(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_bytes(b"")
+    with pytest.raises(OutputError) as caught:
+        write_bytes("afile/out.csv", b"x")
+    assert str(caught.value) == "afile/out.csv: cannot write: 'afile' is not a directory; expected an existing directory"

@@ -242,6 +242,8 @@ def _write_replacing(path: str, binary: bool, target_stat: os.stat_result | None
     directory = os.path.dirname(os.path.abspath(real_path))
     if not os.path.isdir(directory):
         shown = os.path.dirname(path) or "."
+        if os.path.exists(directory):
+            raise OutputError(f"{path}: cannot write: {shown!r} is not a directory; expected an existing directory")
         raise OutputError(f"{path}: cannot write: directory {shown!r} does not exist; expected an existing directory")
     prefix = "." + os.path.basename(real_path)[:TEMPORARY_NAME_STEM] + "."
     temporary = None
