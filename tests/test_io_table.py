@@ -115,3 +115,14 @@ def test_table_readers_refuse_keyframe_files(reader):
     with pytest.raises(InputError, match=rf"^{path}: a BVH file \(by its suffix\) holds keyframes, not a table; "
                                          r"expected a CSV table of .* in a \.csv file or '-'"):
         reader(path)
+
+
+def test_many_locked_keys_are_counted():
+    keys = from_euler(np.tile([[10.0, 90.0, 30.0]], (7, 1)), "ZXY", degrees=True)
+    asset = Asset([Clip("spin", [Track("top", "rotation", np.arange(7.0), keys, where="animations[0].channels[0]")])],
+                  "spin.glb", "glb")
+    table = rotation_table(asset)
+    with pytest.warns(GimbalLockWarning) as record:
+        csv_io.apply(table, to_euler, table.values, order="ZXY", degrees=True, per_node=True)
+    places = ", ".join(f"animations[0].channels[0] key {k}" for k in range(5))
+    assert f"7 rows ({places}, ... (7 in all)) are within" in str(record[0].message)

@@ -489,8 +489,12 @@ def _representations(index: dict[str, int]) -> dict[str, list[str]]:
 
 def _refuse_mix(header: _Header, found: dict[str, list[str]], expected: str) -> None:
     if len(found) > 1:
-        parts = " and ".join(f"{kind} columns ({_listing(columns)})" for kind, columns in found.items())
-        raise InputError(f"the file mixes {parts}; expected only {expected} columns", header.where)
+        raise InputError(f"the file mixes {_kinds(found)}; expected only {expected} columns", header.where)
+
+
+def _kinds(found: dict[str, list[str]]) -> str:
+    """``quaternion columns (w, x, y, z) and matrix columns (m00)``."""
+    return " and ".join(f"{kind} columns ({_listing(columns)})" for kind, columns in found.items())
 
 
 def _passthrough(index: dict[str, int], spec: _Spec) -> set[int]:
@@ -576,9 +580,8 @@ def _euler_plan(header: _Header, first_row: list[str]) -> _Spec:
     found = _representations(index)
     if _group_present(index, QUAT_COLUMNS) or "matrix" in found:
         kinds = {kind: columns for kind, columns in found.items() if kind != "Euler angle"}
-        parts = " and ".join(f"{kind} columns ({_listing(columns)})" for kind, columns in kinds.items())
         raise InputError(
-            f"the file has {parts}; expected three Euler angle columns (and optionally time, node)",
+            f"the file has {_kinds(kinds)}; expected three Euler angle columns (and optionally time, node)",
             header.where,
         )
     spec = _Spec()
@@ -835,8 +838,7 @@ class Table:
         """``line 3, 4`` / ``lines 3, 4, … (12 in all)`` for ``rows``, or their track keys."""
         if self.lines is not None:
             return _lines_listing(self.lines[rows])
-        shown = ", ".join(self._place(row) for row in rows[:5])
-        return shown + (f", ... ({len(rows)} in all)" if len(rows) > 5 else "")
+        return _first_rows(rows, self._place)
 
 
 def _table(columns: _Columns, values: np.ndarray, **extra) -> Table:
@@ -958,10 +960,18 @@ def apply(table: Table, function: Callable, *arrays, per_node: bool = False, **o
     return _assemble(len(table), groups, results)
 
 
+#: Rows (lines, keys) a warning names before it counts the rest.
+LISTED_ROWS = 5
+
+
+def _first_rows(items: Sequence, text: Callable = str, unit: str = "") -> str:
+    """``3, 4, 5, 6, 7, ... (12<unit> in all)``: the first :data:`LISTED_ROWS` items, then the count."""
+    shown = ", ".join(text(item) for item in items[:LISTED_ROWS])
+    return shown + (f", ... ({len(items)}{unit} in all)" if len(items) > LISTED_ROWS else "")
+
+
 def _lines_listing(lines: Sequence[int]) -> str:
-    shown = ", ".join(str(int(line)) for line in lines[:5])
-    more = f", ... ({len(lines)} in all)" if len(lines) > 5 else ""
-    return f"line{'s' if len(lines) != 1 else ''} {shown}{more}"
+    return f"line{'s' if len(lines) != 1 else ''} {_first_rows(lines, lambda line: str(int(line)))}"
 
 
 def _relocate_warning(table: Table, record) -> str:
@@ -973,10 +983,8 @@ def _relocate_warning(table: Table, record) -> str:
     index = getattr(message, "index", None)
     if rows is not None and len(rows):
         rows = [int(row) for row in np.asarray(rows).ravel()]
-        shown = ", ".join(str(row) for row in rows[:5])
-        more = f", ... ({len(rows)} rows in all)" if len(rows) > 5 else ""
+        old = f"({_first_rows(rows, unit=' rows')})"  # as quatanim.convert lists them
         rows = rows_map[rows]
-        old = f"({shown}{more})"
         if old in text:
             text = text.replace(old, f"({table.listing(rows)})", 1)
             return f"{table.name}: {text}"
