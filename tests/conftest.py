@@ -129,6 +129,9 @@ def fake(ctx, kind, output, input_path, size, overwrite):
     elif kind == "warn":
         warnings.warn("walk.csv:3: quaternion norm 0.98 renormalised; expected |q| = 1", RenormalizedWarning)
         write()
+    elif kind == "foreign-warn":
+        warnings.warn("overflow encountered in multiply", RuntimeWarning)
+        write()
     elif kind == "missing-file":
         open("missing.csv", "rb")
     elif kind == "internal":

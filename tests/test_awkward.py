@@ -184,6 +184,19 @@ def test_keys_slightly_off_unit_are_renormalised_with_a_warning(run_cli, tmp_pat
     assert same_rotation(values[:, 1:], about_z(ANGLES))
 
 
+@pytest.mark.parametrize("scale", [1e200, 1e300])
+def test_keys_far_from_unit_but_finite_are_renormalised(run_cli, tmp_path, scale):
+    """|q|² overflows float64 though |q| does not: still the same rotation, renormalised with a warning."""
+    quats = about_z(ANGLES)
+    quats[2] *= scale
+    result, out = resample(run_cli, tmp_path, write_keys(TIMES, quats), fps="2")
+    assert result.status == 0, result.stderr
+    assert [line.startswith("Warning: keys.csv:") for line in result.stderr_lines] == [True]
+    assert "internal" not in result.stderr and "inf" not in result.stderr
+    _, values = read_csv_output(out)
+    assert same_rotation(values[:, 1:], about_z(ANGLES))
+
+
 def test_keys_within_print_precision_of_unit_are_silent(run_cli, tmp_path):
     quats = np.round(about_z(ANGLES), 6)
     result, _ = resample(run_cli, tmp_path, write_keys(TIMES, quats), fps="2")

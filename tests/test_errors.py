@@ -192,6 +192,19 @@ def test_settings_do_not_leak_between_runs(run_cli, tmp_path):
     assert not quatanim.cli.state.strict and not quatanim.cli.state.quiet
 
 
+def test_foreign_warning_is_shown_as_internal(run_cli, tmp_path):
+    """A warning that is not quatanim's (numpy's overflow, say) is a bug to report, not a message."""
+    result = run_cli(["fake", "foreign-warn", "-o", tmp_path / "o.csv"])
+    assert result.status == 0
+    assert result.stderr_lines == [
+        "Warning: internal warning (RuntimeWarning: overflow encountered in multiply); rerun with --debug or "
+        "QUATANIM_DEBUG=1 and report it"
+    ]
+    assert run_cli(["fake", "foreign-warn", "-q", "-o", tmp_path / "p.csv"]).stderr == ""
+    strict = run_cli(["fake", "foreign-warn", "--strict", "-o", tmp_path / "s.csv"])
+    assert strict.status == 0, "--strict is about quatanim's warnings"
+
+
 def test_same_warning_printed_again_on_the_next_run(run_cli, tmp_path):
     for name in "ab":
         result = run_cli(["fake", "warn", "-o", tmp_path / f"{name}.csv"])

@@ -106,6 +106,7 @@ def run_case(run_cli, root: str, suite: str, files: dict[str, bytes], argv: list
         assert result.status in (0, 1, 2), describe
         assert TRACEBACK not in result.stderr, describe
         assert "internal error" not in result.stderr, describe
+        assert "internal warning" not in result.stderr, describe
         lines = result.stderr_lines
         command = next(arg for arg in argv if not arg.startswith("-"))
         if command != "check":  # check prints its findings' summary on stderr

@@ -78,9 +78,26 @@ def _one_line(text: str) -> str:
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """Print a warning as one ``Warning: …`` line (nothing with ``-q``).
+
+    quatanim's own warnings (:class:`~quatanim.errors.QuatanimWarning`) are messages for the
+    user. Any other warning (numpy's "overflow encountered in …", a dependency's deprecation)
+    means an input reached code that did not expect it: it is shown as an internal warning
+    to report, like an internal error, with its source location under ``--debug``.
+    """
+    from ..errors import QuatanimWarning
+
     if state.quiet:
         return
-    click.echo(f"Warning: {_one_line(message)}", err=True)
+    if issubclass(category, QuatanimWarning):
+        click.echo(f"Warning: {_one_line(message)}", err=True)
+        return
+    origin = f" at {filename}:{lineno}" if state.debug else ""
+    click.echo(
+        f"Warning: internal warning ({category.__name__}: {_one_line(message)}{origin}); rerun with --debug "
+        "or QUATANIM_DEBUG=1 and report it",
+        err=True,
+    )
 
 
 class _Signalled(BaseException):
