@@ -192,46 +192,45 @@ def _cos_sin_double(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return v, tau
 
 
-def _pure_times(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Hamilton product ``q (0, v)``: ``q`` shape ``(4, ...)``, ``v`` shape ``(3, ...)``."""
-    w, x, y, z = q
-    vx, vy, vz = v
-    return np.stack((
-        -x * vx - y * vy - z * vz,
-        w * vx + y * vz - z * vy,
-        w * vy - x * vz + z * vx,
-        w * vz + x * vy - y * vx,
-    ))
+def _body_axis(a: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Vector part ``(3, ...)`` of ``a* e`` for ``e`` orthogonal to ``a`` (both ``(4, ...)``).
 
-
-def _relative_log(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``log(a⁻¹ b)`` as a 3-vector (vector part; half the rotation vector) for unit ``a``, ``b``.
-
-    Shapes ``(4, ...)`` -> ``(3, ...)``; ``a⁻¹ b = (a·b, a_w b_v - b_w a_v - a_v × b_v)``,
-    and ``log(w, v) = atan2(|v|, w) v / |v|`` (zero for ``v = 0``).
+    For the arc ``a cos φ + e sin φ = a exp(φ (0, n))`` this is the body-frame
+    axis ``n`` (``e = a (0, n)``): ``a_w e_v - e_w a_v - a_v × e_v``.
     """
     aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    w = aw * bw + ax * bx + ay * by + az * bz
-    v = np.stack((
-        aw * bx - bw * ax - (ay * bz - az * by),
-        aw * by - bw * ay - (az * bx - ax * bz),
-        aw * bz - bw * az - (ax * by - ay * bx),
+    ew, ex, ey, ez = e
+    return np.stack((
+        aw * ex - ew * ax - (ay * ez - az * ey),
+        aw * ey - ew * ay - (az * ex - ax * ez),
+        aw * ez - ew * az - (ax * ey - ay * ex),
     ))
-    length = np.sqrt(np.einsum("i...,i...->...", v, v))
-    angle = np.arctan2(length, w)
-    return v * (angle / np.maximum(length, TINY))
 
 
-def _times_exp(a: np.ndarray, v: np.ndarray) -> np.ndarray:
+def _times_exp(a: np.ndarray, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """``a exp((0, v))`` for a unit ``a`` ``(4, ...)`` and a 3-vector ``v`` ``(3, ...)``.
 
-    ``exp((0, v)) = (cos |v|, sin |v| v/|v|)``; ``sin`` and ``cos`` from one
+    ``exp((0, v)) = (cos |v|, sin |v| v/|v|) = (c, u)`` and ``a (c, u) =
+    (a_w c - a_v·u, a_w u + c a_v + a_v × u)``; ``sin`` and ``cos`` from one
     ``tan(|v|/2)``; ``v = 0`` gives ``a``.
     """
     length = np.sqrt(np.einsum("i...,i...->...", v, v))
     c, s = _cos_sin_double(0.5 * length)
-    return a * c + _pure_times(a, v * (s / np.maximum(length, TINY)))
+    np.maximum(length, TINY, out=length)
+    s /= length
+    ux, uy, uz = v * s
+    aw, ax, ay, az = a
+    if out is None:
+        out = np.empty(a.shape)
+    np.multiply(aw, c, out=out[0])
+    out[0] -= ax * ux + ay * uy + az * uz
+    np.multiply(ax, c, out=out[1])
+    out[1] += aw * ux + ay * uz - az * uy
+    np.multiply(ay, c, out=out[2])
+    out[2] += aw * uy + az * ux - ax * uz
+    np.multiply(az, c, out=out[3])
+    out[3] += aw * uz + ax * uy - ay * ux
+    return out
 
 
 # ---------------------------------------------------------------------------
@@ -427,7 +426,7 @@ class Batch:
             return out
         # First sample of every segment in the track-major flat order ``track * m + frame``;
         # a track's first segment starts at its first frame.
-        starts = np.searchsorted(frames, self.times, side="left")
+        starts = _first_at_or_after(frames, self.times)
         starts[layout.first] = 0
         starts += layout.key_track * m
         ends = np.empty_like(starts)
@@ -476,6 +475,31 @@ class Batch:
 REPEAT_MIN_SAMPLES = 8
 
 
+def _first_at_or_after(frames: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """``np.searchsorted(frames, times, side="left")`` for sorted ``frames``.
+
+    Frame grids are (nearly) uniform, so the index is first estimated as
+    ``ceil((t - f_0) (m - 1) / (f_{m-1} - f_0))`` and then checked exactly
+    (``frames[k-1] < t <= frames[k]``); only the estimates that fail are
+    searched. Several times faster than a binary search per key.
+    """
+    m = frames.size
+    if m < 2 or not frames[-1] > frames[0]:
+        return np.searchsorted(frames, times, side="left")
+    guess = np.subtract(times, frames[0])
+    guess *= (m - 1) / (frames[-1] - frames[0])
+    np.ceil(guess, out=guess)
+    np.clip(guess, 0, m, out=guess)
+    index = guess.astype(np.intp)
+    bounds = np.empty(m + 2)
+    bounds[0], bounds[1:-1], bounds[-1] = -np.inf, frames, np.inf     # bounds[k + 1] = frames[k]
+    wrong = bounds[index] >= times
+    wrong |= bounds[index + 1] < times
+    if np.any(wrong):
+        index[wrong] = np.searchsorted(frames, times[wrong], side="left")
+    return index
+
+
 def _blocks(tracks: int, m: int):
     """Blocks ``(track0, track1, frame0, frame1)`` of about :data:`BLOCK_SAMPLES` samples.
 
@@ -498,6 +522,25 @@ def _parameter(frames: np.ndarray, start: np.ndarray, rate: np.ndarray) -> np.nd
     np.maximum(u, 0.0, out=u)
     u *= rate
     return u
+
+
+#: Keys per construction group: a batch's table is built group by group of
+#: whole tracks, so that the per-key intermediates stay in cache.
+BLOCK_KEYS = 8192
+
+
+def _build_table(rows: int, offsets: np.ndarray, build, times: np.ndarray, *columns, **options) -> np.ndarray:
+    """The ``(rows, N)`` table, filled by ``build(table_part, layout, times, *columns, **options)``
+    for groups of whole tracks of about :data:`BLOCK_KEYS` keys (``columns`` are ``(k, N)``)."""
+    size = int(offsets[-1])
+    table = np.empty((rows, size))
+    groups = np.unique(np.searchsorted(offsets, np.arange(0, size, BLOCK_KEYS), side="right") - 1)
+    groups = np.append(groups, offsets.size - 1)
+    for track0, track1 in zip(groups[:-1], groups[1:]):
+        key0, key1 = offsets[track0], offsets[track1]
+        layout = _Layout(offsets[track0:track1 + 1] - key0)
+        build(table[:, key0:key1], layout, times[key0:key1], *(c[:, key0:key1] for c in columns), **options)
+    return table
 
 
 def _unit_unflipped(quats: np.ndarray, layout: _Layout, out: np.ndarray) -> np.ndarray:
@@ -559,21 +602,23 @@ def _slerp_kernel(rows, frames, out):
     np.add(a, e, out=out)
 
 
-def slerp_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray) -> Batch:
-    """A :class:`Batch` of slerp tracks: keys unflipped within each track, every segment the short way.
-
-    ``times`` ``(N,)``; ``quats`` ``(4, N)``, one column per key (normalised
-    here); ``offsets`` ``(T + 1,)``. Validated by the caller.
-    """
-    layout = _Layout(offsets)
-    table = np.empty((10, layout.size))
+def _slerp_columns(table, layout, times, quats):
     cosines = _unit_unflipped(quats, layout, out=table[2:6])
     theta = _arc_to_next(table[2:6], layout, table[6:10], cosines)
     _, inverse = layout.segment_times(times)
     table[0] = times
     theta *= 0.5
     np.multiply(theta, inverse, out=table[1])
-    return Batch(times, layout, table, 4, _slerp_kernel)
+
+
+def slerp_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray) -> Batch:
+    """A :class:`Batch` of slerp tracks: keys unflipped within each track, every segment the short way.
+
+    ``times`` ``(N,)``; ``quats`` ``(4, N)``, one column per key (normalised
+    here); ``offsets`` ``(T + 1,)``. Validated by the caller.
+    """
+    table = _build_table(10, offsets, _slerp_columns, times, quats)
+    return Batch(times, _Layout(offsets), table, 4, _slerp_kernel)
 
 
 # --- squad ------------------------------------------------------------------
@@ -598,13 +643,15 @@ def _squad_kernel(rows, frames, out):
     _outer_slerp(x, delta, w, out)
 
 
-def _squad_controls(times: np.ndarray, quats: np.ndarray, layout: _Layout, loop: bool) -> np.ndarray:
-    """Inner control points ``s_i`` ``(4, N)`` of unflipped unit keys ``(4, N)``; see :class:`Squad`."""
-    # L_i = log(a_i⁻¹ a_{i+1}) and h_i after each key (zero at last keys), and before it.
-    after = _relative_log(quats, layout.shifted(quats, 1))
-    h_after, _ = layout.segment_times(times)
-    before = layout.shifted(after, -1)
-    h_before = layout.shifted(h_after, -1)
+def _squad_controls(times: np.ndarray, quats: np.ndarray, after: np.ndarray, layout: _Layout, loop: bool,
+                    out: np.ndarray) -> None:
+    """Inner control points ``s_i`` of unflipped unit keys ``quats`` ``(4, N)`` into ``out``; see :class:`Squad`.
+
+    ``after`` ``(3, N)`` holds ``L_i = log(a_i⁻¹ a_{i+1})`` (zero at last keys); it is overwritten.
+    """
+    h_after, _ = layout.segment_times(times)                 # h_i, zero at last keys
+    before = layout.shifted(after, -1)                       # L_{i-1}
+    h_before = layout.shifted(h_after, -1)                   # h_{i-1}
     interior = ~(layout.mask(layout.first) | layout.mask(layout.last))
     if loop:
         # Tracks of at least 3 keys wrap: the key before a_0 is a_{n-2}, the key after
@@ -624,7 +671,21 @@ def _squad_controls(times: np.ndarray, quats: np.ndarray, layout: _Layout, loop:
     before *= h_after
     after *= h_before
     before -= after
-    return _times_exp(quats, before)
+    _times_exp(quats, before, out=out)
+
+
+def _squad_columns(table, layout, times, quats, loop):
+    a, s = table[4:8], table[8:12]
+    cosines = _unit_unflipped(quats, layout, out=a)
+    theta = _arc_to_next(a, layout, table[12:16], cosines)
+    # L_j = log(a_j⁻¹ a_{j+1}) = θ_j n_j, with n_j the body axis of the arc (zero at last keys).
+    log_after = _body_axis(a, table[12:16])
+    log_after *= theta
+    np.multiply(theta, 0.5, out=table[2])
+    _squad_controls(times, a, log_after, layout, loop, out=s)
+    np.multiply(_arc_to_next(s, layout, table[16:20]), 0.5, out=table[3])
+    table[0] = times
+    _, table[1] = layout.segment_times(times)
 
 
 def squad_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, loop: bool = False) -> Batch:
@@ -632,17 +693,9 @@ def squad_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, loop:
 
     The control points ``(4, N)`` are kept as ``batch.controls``.
     """
-    layout = _Layout(offsets)
-    table = np.empty((20, layout.size))
-    a, s = table[4:8], table[8:12]
-    cosines = _unit_unflipped(quats, layout, out=a)
-    s[...] = _squad_controls(times, a, layout, loop)
-    np.multiply(_arc_to_next(a, layout, table[12:16], cosines), 0.5, out=table[2])
-    np.multiply(_arc_to_next(s, layout, table[16:20]), 0.5, out=table[3])
-    table[0] = times
-    _, table[1] = layout.segment_times(times)
-    batch = Batch(times, layout, table, 4, _squad_kernel)
-    batch.controls = s
+    table = _build_table(20, offsets, _squad_columns, times, quats, loop=loop)
+    batch = Batch(times, _Layout(offsets), table, 4, _squad_kernel)
+    batch.controls = table[8:12]
     return batch
 
 

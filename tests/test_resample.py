@@ -1,0 +1,362 @@
+"""Tests for quatanim.resample: frame_times, sample_tracks and resample_clip.
+
+References: per-track curves (tested on their own against scipy and plain
+formulas in test_curves.py), scipy's Slerp, the glTF CUBICSPLINE formula
+written out, and exact ``start + k/fps`` arithmetic.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from quatanim import curves
+from quatanim.curves import Cubic, Linear, Slerp, Squad, Step
+from quatanim.errors import ClampWarning, InputError, RenormalizedWarning
+from quatanim.resample import DEFAULTS, METHODS, frame_times, resample_clip, sample_tracks
+from quatanim.track import Clip, Track
+
+Rotation = pytest.importorskip("scipy.spatial.transform").Rotation
+ScipySlerp = pytest.importorskip("scipy.spatial.transform").Slerp
+
+
+def random_unit(rng, n):
+    q = rng.normal(size=(n, 4))
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def random_track(rng, n, start=0.0, spread=(0.05, 1.0)):
+    times = start + np.concatenate(([0.0], rng.uniform(*spread, n - 1))).cumsum()
+    keys = random_unit(rng, n)
+    return times, keys
+
+
+def same_rotation_error(p, q):
+    return float(np.max(1.0 - np.abs(np.sum(np.asarray(p) * np.asarray(q), axis=-1))))
+
+
+# ---------------------------------------------------------------------------
+# frame_times
+
+
+def test_methods_and_defaults():
+    assert METHODS == ("auto", "slerp", "squad", "step")
+    assert DEFAULTS == {"method": "auto", "loop": False}
+
+
+def test_frame_times_end_on_the_grid():
+    times = frame_times(0.0, 1.0, 10)
+    np.testing.assert_array_equal(times, np.arange(11) / 10)
+    np.testing.assert_array_equal(frame_times(1.5, 2.5, 4), 1.5 + np.arange(5) / 4)
+    np.testing.assert_array_equal(frame_times(2.0, 2.0, 30), [2.0])
+
+
+@pytest.mark.parametrize("fps", [24, 25, 30, 60, 29.97, 1000])
+def test_frame_times_ends_that_are_grid_frames_add_nothing(fps):
+    for k in [1, 3, 7, 10, 23, 99, 1001]:
+        end = 0.25 + k / fps
+        times = frame_times(0.25, end, fps)
+        assert times.size == k + 1, (fps, k)
+        np.testing.assert_array_equal(times, 0.25 + np.arange(k + 1) / fps)
+
+
+def test_frame_times_off_grid_end():
+    near = frame_times(0.0, 1.0 + 1e-10, 10)        # within 1e-9: the grid frame is the last frame
+    np.testing.assert_array_equal(near, np.arange(11) / 10)
+    far = frame_times(0.0, 1.0 + 1e-3, 10)          # appended after the last grid frame
+    np.testing.assert_array_equal(far, np.append(np.arange(11) / 10, 1.001))
+    short = frame_times(0.0, 0.125, 10)
+    np.testing.assert_array_equal(short, [0.0, 0.1, 0.125])
+    below = frame_times(0.0, 1.0 - 1e-10, 10)       # the grid frame 1.0 is 1e-10 past the end: still within
+    np.testing.assert_array_equal(below, np.arange(11) / 10)
+
+
+def test_frame_times_are_computed_directly_not_accumulated():
+    times = frame_times(0.0, 1000.0, 1000)
+    assert times.size == 1_000_001
+    k = np.arange(times.size)
+    np.testing.assert_array_equal(times, k / 1000)            # start + k/fps, bit for bit
+    accumulated = np.cumsum(np.full(times.size - 1, 1 / 1000))
+    assert np.abs(accumulated - times[1:]).max() > 1e-12       # what accumulation would drift to
+    np.testing.assert_array_equal(frame_times(0.1, 0.4, 10), 0.1 + np.arange(4) / 10)
+
+
+@pytest.mark.parametrize("args, message", [
+    ((1.0, 0.0, 30), r"expected `start` <= `end`, got start 1 after end 0"),
+    ((0.0, 1.0, 0), r"expected `fps` to be finite and positive, got 0"),
+    ((0.0, 1.0, -5), r"expected `fps` to be finite and positive, got -5"),
+    ((0.0, 1.0, float("nan")), r"expected `fps` to be finite and positive, got nan"),
+    ((0.0, 1.0, float("inf")), r"expected `fps` to be finite and positive, got inf"),
+    ((0.0, float("nan"), 30), r"expected `end` to be finite, got nan"),
+    ((0.0, 1.0, "fast"), r"expected `fps` to be a number, got 'fast'"),
+    ((0.0, 1e9, 1e6), r"expected at most"),
+])
+def test_frame_times_bad_input(args, message):
+    with pytest.raises(InputError, match=message):
+        frame_times(*args)
+
+
+# ---------------------------------------------------------------------------
+# sample_tracks
+
+
+def mixed_tracks(rng, tracks=6):
+    """Tracks with different key counts (including one key) and time ranges."""
+    key_times, key_quats = [], []
+    for i in range(tracks):
+        n = [1, 2, 3, 17, 40, 5][i % 6]
+        times, keys = random_track(rng, n, start=rng.uniform(-0.5, 1.0))
+        key_times.append(times)
+        key_quats.append(keys * np.where(rng.random(n) < 0.3, -1.0, 1.0)[:, None])
+    return key_times, key_quats
+
+
+@pytest.mark.parametrize("method, curve", [("slerp", Slerp), ("squad", Squad), ("step", Step)])
+@pytest.mark.parametrize("frames_per_key", ["few", "many"])
+def test_sample_tracks_agrees_with_per_track_curves(method, curve, frames_per_key):
+    rng = np.random.default_rng(20)
+    key_times, key_quats = mixed_tracks(rng)
+    lo = min(t[0] for t in key_times) - 0.3
+    hi = max(t[-1] for t in key_times) + 0.3
+    frames = np.linspace(lo, hi, 15 if frames_per_key == "few" else 3000)
+    out = sample_tracks(key_times, key_quats, frames, method=method)
+    assert out.shape == (frames.size, len(key_times), 4)
+    assert out.flags.c_contiguous
+    for i, (times, keys) in enumerate(zip(key_times, key_quats)):
+        expected = curve(times, keys)(frames)
+        if method == "step":
+            expected = expected / np.linalg.norm(expected, axis=1, keepdims=True)
+        np.testing.assert_allclose(out[:, i], expected, atol=1e-14)
+
+
+def test_sample_tracks_slerp_matches_scipy():
+    rng = np.random.default_rng(21)
+    key_times, key_quats = [], []
+    for _ in range(8):
+        times, keys = random_track(rng, int(rng.integers(2, 30)))
+        key_times.append(times)
+        key_quats.append(keys)
+    frames = np.linspace(0.0, min(t[-1] for t in key_times), 500)
+    out = sample_tracks(key_times, key_quats, frames)
+    for i, (times, keys) in enumerate(zip(key_times, key_quats)):
+        theirs = ScipySlerp(times, Rotation.from_quat(keys[:, [1, 2, 3, 0]]))(frames).as_quat()[:, [3, 0, 1, 2]]
+        assert same_rotation_error(out[:, i], theirs) < 1e-13
+
+
+@pytest.mark.parametrize("method", ["slerp", "squad", "step"])
+def test_sample_tracks_small_blocks_and_groups(method, monkeypatch):
+    """Block and group boundaries fall inside tracks and segments; results do not change."""
+    rng = np.random.default_rng(22)
+    key_times, key_quats = mixed_tracks(rng, tracks=12)
+    frames = np.sort(rng.uniform(-1.0, 8.0, 257))
+    expected = sample_tracks(key_times, key_quats, frames, method=method, loop=True)
+    monkeypatch.setattr(curves, "BLOCK_SAMPLES", 7)
+    monkeypatch.setattr(curves, "BLOCK_KEYS", 5)
+    for repeat_min in (0, 10**9):                     # both sampling strategies
+        monkeypatch.setattr(curves, "REPEAT_MIN_SAMPLES", repeat_min)
+        np.testing.assert_allclose(sample_tracks(key_times, key_quats, frames, method=method, loop=True),
+                                   expected, atol=1e-15)
+
+
+def test_sample_tracks_unsorted_frames_and_keys_at_their_times():
+    rng = np.random.default_rng(23)
+    key_times, key_quats = mixed_tracks(rng)
+    frames = rng.uniform(-1, 3, 101)
+    out = sample_tracks(key_times, key_quats, frames, method="squad")
+    order = np.argsort(frames)
+    np.testing.assert_array_equal(sample_tracks(key_times, key_quats, frames[order], method="squad"), out[order])
+    for method in ("slerp", "squad", "step"):
+        for i, (times, keys) in enumerate(zip(key_times, key_quats)):
+            at_keys = sample_tracks([times], [keys], times, method=method)[:, 0]
+            assert same_rotation_error(at_keys, keys / np.linalg.norm(keys, axis=1, keepdims=True)) < 1e-14
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 9), st.integers(1, 60))
+def test_sample_tracks_property(seed, tracks, frames):
+    rng = np.random.default_rng(seed)
+    key_times, key_quats = [], []
+    for _ in range(tracks):
+        times, keys = random_track(rng, int(rng.integers(1, 12)), start=rng.uniform(-2, 2), spread=(1e-3, 2.0))
+        key_times.append(times)
+        key_quats.append(keys)
+    times = np.sort(rng.uniform(-3, 10, frames))
+    for method, curve in (("slerp", Slerp), ("squad", Squad)):
+        out = sample_tracks(key_times, key_quats, times, method=method)
+        np.testing.assert_allclose(np.linalg.norm(out, axis=2), 1.0, atol=1e-14)
+        for i in range(tracks):
+            np.testing.assert_allclose(out[:, i], curve(key_times[i], key_quats[i])(times), atol=1e-14)
+
+
+def test_sample_tracks_empty_inputs():
+    assert sample_tracks([], [], np.linspace(0, 1, 5)).shape == (5, 0, 4)
+    assert sample_tracks([np.array([0.0, 1.0])], [np.eye(4)[:2]], np.array([])).shape == (0, 1, 4)
+
+
+@pytest.mark.parametrize("times, quats, message", [
+    ([[0.0, 1.0], [0.0, 1.0, 1.0]], None,
+     r"expected `key_times\[1\]` to be strictly increasing, got 1\.0 after 1\.0 at key 2"),
+    ([[0.0, 1.0], [0.0, 2.0, 1.0]], None,
+     r"expected `key_times\[1\]` to be strictly increasing, got 1\.0 after 2\.0 at key 2"),
+    ([[0.0, np.nan], [0.0, 1.0, 2.0]], None, r"expected `key_times\[0\]` to be finite, got nan at key 1"),
+    ([[0.0, 1.0], []], None, r"expected `key_times\[1\]` to have at least one key, got none"),
+    ([[0.0, 1.0], [[0.0, 1.0, 2.0]]], None, r"expected `key_times\[1\]` to have shape \(n,\), got \(1, 3\)"),
+    ([[0.0, 1.0], [0.0, 1.0, 2.0]], [np.eye(4)[:2], np.eye(4)[:2]],
+     r"expected `key_quats\[1\]` to have shape \(3, 4\), got \(2, 4\)"),
+    ([[0.0, 1.0], [0.0, 1.0, 2.0]], [np.eye(4)[:2], np.eye(3)],
+     r"expected `key_quats\[1\]` to have shape \(3, 4\), got \(3, 3\)"),
+    ([[0.0, 1.0], [0.0, 1.0, 2.0]], [np.eye(4)[:2], [[1, 0, 0, 0], [0, 0, 0, 0], [0, 1, 0, 0]]],
+     r"expected `key_quats\[1\]` to have non-zero norms, got a zero quaternion at key 1"),
+    ([[0.0, 1.0], [0.0, 1.0, 2.0]], [np.eye(4)[:2], [[1, 0, 0, 0], [0, np.nan, 0, 0], [0, 1, 0, 0]]],
+     r"expected `key_quats\[1\]` to be finite, got nan at index \(1, 1\)"),
+    ([[0.0, 1.0], [0.0, 1.0, 2.0]], [np.eye(4)[:2]], r"expected `key_quats` to hold 2 arrays \(one per track\), got 1"),
+])
+def test_sample_tracks_bad_input(times, quats, message):
+    if quats is None:
+        quats = [np.tile([1.0, 0, 0, 0], (len(t), 1)) for t in times]
+    with pytest.raises(InputError, match=message):
+        sample_tracks([np.asarray(t, dtype=float) for t in times], quats, np.linspace(0, 1, 3))
+
+
+def test_sample_tracks_bad_method_frames_and_renormalised_keys():
+    good_times, good_quats = [np.array([0.0, 1.0])], [np.eye(4)[:2]]
+    with pytest.raises(InputError, match=r"unknown method 'cubic'; expected one of slerp, squad, step"):
+        sample_tracks(good_times, good_quats, [0.0], method="cubic")
+    with pytest.raises(InputError, match=r"expected `frame_times` to be finite, got nan at index 1"):
+        sample_tracks(good_times, good_quats, [0.0, np.nan])
+    with pytest.raises(InputError, match=r"expected `frame_times` to have shape \(m,\)"):
+        sample_tracks(good_times, good_quats, [[0.0]])
+    with pytest.warns(RenormalizedWarning, match=r"1 of the `key_quats` are not unit quaternions \(first in track 0 at key 1"):
+        out = sample_tracks(good_times, [np.array([[1.0, 0, 0, 0], [0, 3.0, 0, 0]])], [1.0])
+    np.testing.assert_allclose(out[0, 0], [0, 1, 0, 0])
+
+
+# ---------------------------------------------------------------------------
+# resample_clip
+
+
+def spec_cubic_spline(times, values, in_tangents, out_tangents, t, normalize):
+    if t <= times[0]:
+        p = values[0]
+    elif t >= times[-1]:
+        p = values[-1]
+    else:
+        k = np.searchsorted(times, t, side="right") - 1
+        td = times[k + 1] - times[k]
+        s = (t - times[k]) / td
+        p = ((2 * s**3 - 3 * s**2 + 1) * values[k] + td * (s**3 - 2 * s**2 + s) * out_tangents[k]
+             + (-2 * s**3 + 3 * s**2) * values[k + 1] + td * (s**3 - s**2) * in_tangents[k + 1])
+    return p / np.linalg.norm(p) if normalize else p
+
+
+def mixed_clip(rng):
+    rot_times, rot_keys = random_track(rng, 6, start=0.2)
+    cubic_times, cubic_keys = random_track(rng, 5, start=0.0)
+    tracks = [
+        Track("hip", "rotation", rot_times, rot_keys, "LINEAR", where="walk.gltf", meta={"channel": 0}),
+        Track("hip", "translation", [0.0, 0.5, 2.0], rng.normal(size=(3, 3)), "LINEAR", meta={"channel": 1}),
+        Track("knee", "scale", [0.1, 1.0, 1.5], rng.uniform(0.5, 2, (3, 3)), "STEP", meta={"channel": 2}),
+        Track("knee", "rotation", cubic_times, cubic_keys, "CUBICSPLINE",
+              in_tangents=rng.normal(size=(5, 4)), out_tangents=rng.normal(size=(5, 4)), meta={"channel": 3}),
+        Track("face", "weights", [0.0, 1.0, 2.2], rng.uniform(0, 1, (3, 2)), "CUBICSPLINE",
+              in_tangents=rng.normal(size=(3, 2)), out_tangents=rng.normal(size=(3, 2)), meta={"channel": 4}),
+        Track("knee", "rotation", [0.5], random_unit(rng, 1), "STEP", meta={"channel": 5}),
+    ]
+    return Clip("Walk", tracks, {"index": 3})
+
+
+def test_resample_clip_auto_follows_each_tracks_interpolation():
+    rng = np.random.default_rng(30)
+    clip = mixed_clip(rng)
+    out = resample_clip(clip, fps=10)
+    first = min(t.times[0] for t in clip.tracks)
+    last = max(t.times[-1] for t in clip.tracks)
+    frames = frame_times(first, last, 10)
+    assert out.name == "Walk"
+    assert out.meta == {"index": 3, "resampled": True, "fps": 10.0}
+    assert [(t.target, t.path, t.where, t.meta) for t in out.tracks] == \
+        [(t.target, t.path, t.where, t.meta) for t in clip.tracks]
+    for new, old in zip(out.tracks, clip.tracks):
+        assert new.interpolation == "LINEAR"
+        np.testing.assert_array_equal(new.times, frames)
+        if old.interpolation == "CUBICSPLINE":
+            expected = np.array([spec_cubic_spline(old.times, old.values, old.in_tangents, old.out_tangents, t,
+                                                   old.path == "rotation") for t in frames])
+        elif old.interpolation == "STEP":
+            expected = Step(old.times, old.values)(frames)
+        elif old.path == "rotation":
+            expected = Slerp(old.times, old.values)(frames)
+        else:
+            expected = Linear(old.times, old.values)(frames)
+        np.testing.assert_allclose(new.values, expected, atol=1e-12, err_msg=f"{old.path} {old.interpolation}")
+
+
+@pytest.mark.parametrize("method", ["slerp", "squad", "step"])
+def test_resample_clip_methods_override_interpolations(method):
+    rng = np.random.default_rng(31)
+    clip = mixed_clip(rng)
+    out = resample_clip(clip, fps=8, method=method, loop=True)
+    frames = out.tracks[0].times
+    for new, old in zip(out.tracks, clip.tracks):
+        rotation = old.path == "rotation"
+        if method == "step":
+            expected = Step(old.times, old.values)(frames)
+        elif method == "slerp":
+            expected = (Slerp if rotation else Linear)(old.times, old.values)(frames)
+        else:
+            expected = (Squad(old.times, old.values, loop=True) if rotation
+                        else Cubic(old.times, old.values, loop=True))(frames)
+        assert new.interpolation == ("STEP" if method == "step" else "LINEAR")
+        np.testing.assert_allclose(new.values, expected, atol=1e-13)
+
+
+def test_resampling_at_the_keys_own_times_returns_the_keys():
+    rng = np.random.default_rng(32)
+    times = np.arange(9) / 4.0                         # on a 4 fps grid
+    keys = random_unit(rng, 9)
+    vectors = rng.normal(size=(9, 3))
+    clip = Clip("c", [Track("a", "rotation", times, keys), Track("a", "translation", times, vectors)])
+    for method in ("auto", "slerp", "squad", "step"):
+        out = resample_clip(clip, fps=4, method=method)
+        np.testing.assert_array_equal(out.tracks[0].times, times)
+        assert same_rotation_error(out.tracks[0].values, keys) < 1e-14
+        np.testing.assert_allclose(out.tracks[1].values, vectors, atol=1e-14)
+
+
+def test_resample_clip_range_options_and_clamping():
+    rng = np.random.default_rng(33)
+    clip = mixed_clip(rng)
+    inside = resample_clip(clip, fps=5, start=0.5, end=1.0)
+    np.testing.assert_array_equal(inside.tracks[0].times, np.append(0.5 + np.arange(3) / 5, 1.0))
+    with pytest.warns(ClampWarning, match=r"clip 'Walk': the range \[-1, 3\] s reaches outside the keys"):
+        wide = resample_clip(clip, fps=2, start=-1.0, end=3.0)
+    np.testing.assert_allclose(wide.tracks[1].values[0], clip.tracks[1].values[0])
+    np.testing.assert_allclose(wide.tracks[1].values[-1], clip.tracks[1].values[-1])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        resample_clip(clip, fps=5)                     # the default range never warns
+
+
+def test_resample_clip_bad_options():
+    clip = mixed_clip(np.random.default_rng(34))
+    with pytest.raises(InputError, match=r"unknown method 'cubic'; expected one of auto, slerp, squad, step"):
+        resample_clip(clip, fps=30, method="cubic")
+    with pytest.raises(InputError, match=r"expected `fps` to be finite and positive, got 0"):
+        resample_clip(clip, fps=0)
+    with pytest.raises(InputError, match=r"expected `start` <= `end`"):
+        resample_clip(clip, fps=30, start=2.0, end=1.0)
+
+
+def test_resample_clip_zero_rotation_names_its_source():
+    tracks = [Track("a", "rotation", [0.0, 1.0], [[1.0, 0, 0, 0], [0.0, 0, 0, 0]], where="walk.csv")]
+    with pytest.raises(InputError, match=r"^walk\.csv: expected `rotation values\[0\]` to have non-zero norms"):
+        resample_clip(Clip("c", tracks), fps=10)
+
+
+def test_resample_clip_without_tracks():
+    out = resample_clip(Clip("empty", [], {"a": 1}), fps=30)
+    assert out.tracks == [] and out.meta == {"a": 1, "resampled": True, "fps": 30.0}
