@@ -142,6 +142,8 @@ FD_STEP = 1e-4
 #: the tolerance is refined at the vertex of the parabola through it and its neighbours,
 #: so that a peak between two check points is not missed.
 REFINE_BAND = 0.1
+#: Rounds of adding candidate times where the dense check wants keys between candidates.
+DISCOVERY_ROUNDS = 4
 
 _STEP, _LINEAR, _CUBIC, _SQUAD = 0, 1, 2, 3
 _CODES = {"STEP": _STEP, "LINEAR": _LINEAR, "CUBICSPLINE": _CUBIC}
@@ -640,9 +642,12 @@ class _Refiner:
     """
 
     def __init__(self, reference: _Reference, mode: str, tolerance: np.ndarray, storage: _Storage,
-                 samples: int, segment_samples: int, knots: list[np.ndarray] | None = None):
+                 samples: int, segment_samples: int, knots: list[np.ndarray] | None = None,
+                 snap: bool = False, discover: bool = False):
         self.ref = reference
-        self.snap = knots is not None
+        self.snap = snap
+        self.discover = discover
+        self.discovered: list[tuple[int, float]] = []
         self.mode = mode
         self.rotation = reference.rotation
         self.tol = np.asarray(tolerance, dtype=np.float64)
@@ -912,6 +917,18 @@ class _Refiner:
         if violate.any():
             chosen = pick[violate]
             violate[violate] = source[chosen] != -2
+        if fine and self.discover and violate.any():
+            # A split at a point that is not a candidate: make it one and refine the track again
+            # from scratch (see _run), so that every key of the result is a candidate's.
+            chosen = pick[violate]
+            odd = violate.copy()
+            odd[violate] = ~knot[chosen]
+            if odd.any():
+                self.discovered.extend(zip(track[odd].tolist(), t[pick[odd]].tolist()))
+                restart = np.zeros(self.knots.count.size, dtype=bool)
+                restart[track[odd]] = True
+                keys.done |= restart[keys.track]
+                violate &= ~restart[track]
         passed = ~violate
         keys.done[a[passed]] = True
         keys.max[a[passed]] = worst[passed]
@@ -1301,26 +1318,43 @@ def _code(track: Track, reference: str, method: str) -> int:
 
 def _run(jobs: list[_Job], storage: _Storage, samples: int, segment_samples: int, loop: bool,
          required: dict[int, np.ndarray] | None = None) -> dict[int, tuple]:
-    """Reduce every job, batched by (rotation or vector, output mode); returns per job index its results."""
+    """Reduce every job, batched by (rotation or vector, output mode); returns per job index its results.
+
+    A track whose dense check wants a key where no candidate is gets that point
+    as a candidate and is refined again, up to :data:`DISCOVERY_ROUNDS` times
+    (after that such keys are inserted directly). Then every key comes from a
+    candidate, and reducing the result again replays the same decisions.
+    """
     groups: dict[tuple, list[int]] = {}
     for i, job in enumerate(jobs):
         groups.setdefault((job.track.path == "rotation", job.mode), []).append(i)
     out = {}
     for (rotation, mode), members in groups.items():
-        tracks = [jobs[i].track for i in members]
-        reference = _Reference(tracks, [jobs[i].code for i in members], rotation, loop)
-        knots = None
-        if any(jobs[i].knots is not None for i in members):
-            knots = [jobs[i].knots if jobs[i].knots is not None else jobs[i].track.times for i in members]
-        refiner = _Refiner(reference, mode, np.array([jobs[i].tolerance for i in members]), storage,
-                           samples, segment_samples, knots)
-        wanted = None
-        if required is not None:
-            wanted = [required.get(i) for i in members]
-        result = refiner.run(wanted)
-        for k, i in enumerate(members):
-            out[i] = (result.times[k], result.values[k], result.in_tangents[k], result.out_tangents[k],
-                      float(result.max_error[k]), float(result.mean_error[k]), bool(result.constant[k]))
+        snap = any(jobs[i].knots is not None for i in members)
+        knots = {i: jobs[i].knots if jobs[i].knots is not None else jobs[i].track.times for i in members}
+        pending = list(members)
+        for round_ in range(DISCOVERY_ROUNDS + 1):
+            tracks = [jobs[i].track for i in pending]
+            reference = _Reference(tracks, [jobs[i].code for i in pending], rotation, loop)
+            refiner = _Refiner(reference, mode, np.array([jobs[i].tolerance for i in pending]), storage,
+                               samples, segment_samples, [knots[i] for i in pending], snap=snap,
+                               discover=round_ < DISCOVERY_ROUNDS)
+            wanted = None if required is None else [required.get(i) for i in pending]
+            result = refiner.run(wanted)
+            found: dict[int, list[float]] = {}
+            for k, time in refiner.discovered:
+                found.setdefault(pending[k], []).append(time)
+            for k, i in enumerate(pending):
+                if i in found:
+                    knots[i] = np.union1d(knots[i], found[i])
+                    continue
+                out[i] = (result.times[k], result.values[k], result.in_tangents[k], result.out_tangents[k],
+                          float(result.max_error[k]), float(result.mean_error[k]), bool(result.constant[k]))
+            pending = [i for i in pending if i in found]
+            if not pending:
+                break
+            logger.debug("refining %d track(s) again with %d new candidate times", len(pending),
+                         sum(len(v) for v in found.values()))
     return out
 
 
