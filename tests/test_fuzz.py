@@ -463,7 +463,7 @@ def gltf_files(draw) -> tuple[dict[str, bytes], str]:
 
 @st.composite
 def gltf_commands(draw, source: str):
-    kind = draw(st.sampled_from(["resample"] * 6 + ["inspect", "csv", "check"]))
+    kind = draw(st.sampled_from(["resample"] * 6 + ["inspect", "csv", "check", "convert"]))
     flags = draw(GLOBAL_FLAGS)
     fps = draw(st.sampled_from(["30", "24", "60", "0.5", "1000"]))
     method = draw(st.sampled_from(["auto", "auto", "slerp", "squad", "step"]))
@@ -476,6 +476,9 @@ def gltf_commands(draw, source: str):
         return [*flags, "resample", source, "--fps", fps, "--method", method, *extra, "-o", output], output
     if kind == "inspect":
         return [*flags, "inspect", source, *draw(st.sampled_from([[], ["--json"]]))], None
+    if kind == "convert":
+        sub = draw(st.sampled_from([["quat-to-euler", "--order", "ZYX"], ["quat-to-matrix"]]))
+        return [*flags, "convert", sub[0], source, *sub[1:], "-o", "out.csv"], "out.csv"
     return [*flags, "check", source], None
 
 
