@@ -506,3 +506,42 @@ def test_inputs_are_opened_read_only(tmp_path):
         inputs.chmod(0o755)
     for path in inputs.iterdir():
         assert (path.read_bytes(), path.stat().st_mtime_ns) == stats[path.name], f"{path.name} was touched"
+
+
+# --- each kind of warning: one line, -q hides it, --strict makes it an error -----------------------
+
+WARNING_CASES = {
+    "renormalised": ("time,w,x,y,z\n0,1,0,0,0\n1,0.99,0,0.1,0\n", ["resample", "k.csv", "--fps", "2", "-o", "o.csv"]),
+    "ignored column": ("time,w,x,y,z,note\n0,1,0,0,0,a\n1,1,0,0,0,b\n",
+                       ["resample", "k.csv", "--fps", "2", "-o", "o.csv"]),
+    "clamped range": ("time,w,x,y,z\n0,1,0,0,0\n1,1,0,0,0\n",
+                      ["resample", "k.csv", "--fps", "2", "--start", "-1", "-o", "o.csv"]),
+    "gimbal lock": ("time,w,x,y,z\n0,0.7071067811865476,0,0.7071067811865476,0\n",
+                    ["convert", "quat-to-euler", "k.csv", "--order", "ZYX", "-o", "o.csv"]),
+    "keys 180 degrees apart": ("time,w,x,y,z\n0,1,0,0,0\n1,0,0,0,1\n",
+                               ["resample", "k.csv", "--fps", "2", "-o", "o.csv"]),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(WARNING_CASES))
+def test_warning_kinds(run_cli, tmp_path, kind):
+    data, argv = WARNING_CASES[kind]
+    real(argv[0])
+    (tmp_path / "k.csv").write_text(data)
+    shown = run_cli(argv, cwd=tmp_path)
+    assert shown.status == 0, shown.stderr
+    assert len(shown.stderr_lines) == 1 and shown.stderr_lines[0].startswith("Warning: "), (
+        f"expected one 'Warning: …' line for {kind}, got {shown.stderr_lines}"
+    )
+    assert "k.csv" in shown.stderr_lines[0] or "'k'" in shown.stderr_lines[0], "a warning should say where"
+    assert (tmp_path / "o.csv").exists()
+    (tmp_path / "o.csv").unlink()
+
+    quiet = run_cli(["-q", *argv], cwd=tmp_path)
+    assert (quiet.status, quiet.stderr) == (0, "")
+    (tmp_path / "o.csv").unlink()
+
+    strict = run_cli(["--strict", *argv], cwd=tmp_path)
+    assert strict.status == 1
+    assert only_line(strict) == "Error: " + shown.stderr_lines[0][len("Warning: "):]
+    assert not (tmp_path / "o.csv").exists()
