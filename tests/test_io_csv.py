@@ -473,3 +473,13 @@ def test_one_gigabyte_file(tmp_path):
     assert size > 1e9
     base, peak = _peak_read(str(tmp_path / "big.csv"))
     assert peak - base < 3 * size, (size, peak - base)
+
+
+@pytest.mark.parametrize("scale", [1e160, 1e300])
+def test_huge_finite_keys_are_renormalised_not_zeroed(tmp_path, scale):
+    # |q|² overflows float64; |q| = 5 * scale does not.
+    path = write(tmp_path, f"time,w,x,y,z\n0,1,0,0,0\n1,{3 * scale!r},0,0,{4 * scale!r}\n")
+    with pytest.warns(RenormalizedWarning, match=r"largest [0-9.]+e\+[0-9]+, line 3"):
+        (track,) = csv_io.read(path).clips[0].tracks
+    assert np.allclose(track.values[1], [0.6, 0.0, 0.0, 0.8], rtol=0, atol=1e-15)
+    assert np.allclose(track.meta["norms"] / scale, [1 / scale, 5.0], rtol=1e-15, atol=0)

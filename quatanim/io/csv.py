@@ -646,6 +646,11 @@ def _unit_quats(columns: _Columns) -> tuple[np.ndarray, np.ndarray]:
     """
     quats = np.stack([columns.numeric.pop(c) for c in QUAT_COLUMNS], axis=-1)
     norms = np.sqrt(np.einsum("...i,...i->...", quats, quats))
+    overflow = np.flatnonzero(np.isinf(norms))  # |q|² beyond float64 though |q| is not (|q| > 1e154)
+    if overflow.size:
+        scale = np.abs(quats[overflow]).max(axis=-1)
+        scaled = quats[overflow] / scale[:, None]
+        norms[overflow] = scale * np.sqrt(np.einsum("...i,...i->...", scaled, scaled))
     zero = norms < ZERO_NORM
     if zero.any():
         index = int(np.argmax(zero))
