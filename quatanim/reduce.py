@@ -1013,6 +1013,7 @@ class ChannelReport:
     tolerance: float
     reduced: bool = True
     lever: float | None = None
+    source_interpolation: str = ""
 
     @property
     def within_tolerance(self) -> bool:
@@ -1028,6 +1029,7 @@ class ChannelReport:
     def to_dict(self) -> dict:
         data = {
             "clip": self.clip, "node": self.target, "path": self.path, "interpolation": self.interpolation,
+            "input_interpolation": self.source_interpolation or self.interpolation,
             "keys_before": self.keys_before, "keys_after": self.keys_after, "reduced": self.reduced,
             "max_error": self.max_error, "mean_error": self.mean_error, "tolerance": self.tolerance,
             "within_tolerance": self.within_tolerance,
@@ -1125,7 +1127,10 @@ class ReduceReport:
             else:
                 err = (f"{c.max_error:.4g}", f"{c.mean_error:.4g}")
             kept = str(c.keys_after) if c.reduced else f"{c.keys_after} (kept)"
-            rows.append((c.clip, c.target, f"{c.path} {c.interpolation}", str(c.keys_before), kept) + err)
+            how = c.interpolation
+            if c.source_interpolation and c.source_interpolation != c.interpolation:
+                how = f"{c.source_interpolation}->{c.interpolation}"
+            rows.append((c.clip, c.target, f"{c.path} {how}", str(c.keys_before), kept) + err)
         widths = [max(len(r[k]) for r in rows) for k in range(len(rows[0]))]
         for r in rows:
             lines.append("  ".join(cell.ljust(w) if k < 3 else cell.rjust(w) for k, (cell, w) in
@@ -1360,7 +1365,7 @@ def _run(jobs: list[_Job], storage: _Storage, samples: int, segment_samples: int
 
 def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, scale_tolerance, quantize,
             float32, reference, skeleton, shared_keys, samples, segment_samples, loop=False, knots=None,
-            clip_names=None):
+            clip_names=None, keep_smaller=True):
     """Shared body of :func:`reduce_clip`, :func:`reduce_asset` and :func:`bake_cubic`."""
     import time as _time
 
@@ -1404,6 +1409,18 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
         placement.append(slots)
 
     results = _run(jobs, storage, samples, segment_samples, loop)
+    originals = set()
+    if keep_smaller and quantize is None:
+        # Never make a channel bigger: where the output would store as much as the input or more (a
+        # sparse CUBICSPLINE played as slerp, a LINEAR channel without redundant keys as CUBICSPLINE),
+        # keep the input channel as it is (exact).
+        for i, job in enumerate(jobs):
+            track = job.track
+            same = job.code == _CODES.get(track.interpolation) and (not shared_keys or track.interpolation == "LINEAR")
+            if same and _stored_size(results[i][0].size, _OUTPUT_INTERPOLATION[job.mode], track.values.shape[1]) >= \
+                    _stored_size(track.times.size, track.interpolation, track.values.shape[1]):
+                results[i] = (track.times, track.values, track.in_tangents, track.out_tangents, 0.0, 0.0, False)
+                originals.add(i)
     if shared_keys:
         results = _share_keys(jobs, results, storage, samples, segment_samples, loop)
 
@@ -1419,10 +1436,17 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
             if kind == "keep":
                 built.append(track)
                 channels.append(ChannelReport(name, track.target, track.path, track.interpolation,
-                                              track.times.size, track.times.size, 0.0, 0.0, 0.0, reduced=False))
+                                              track.times.size, track.times.size, 0.0, 0.0, 0.0, reduced=False,
+                                              source_interpolation=track.interpolation))
                 continue
             job = jobs[index]
             times, values, tin, tout, max_error, mean_error, constant = results[index]
+            if index in originals and np.array_equal(times, track.times):
+                built.append(track)
+                channels.append(ChannelReport(name, track.target, track.path, track.interpolation, track.times.size,
+                                              track.times.size, 0.0, 0.0, job.tolerance, reduced=False,
+                                              lever=job.lever, source_interpolation=track.interpolation))
+                continue
             if index in collapse:
                 times, values = times[:1], values[:1]
                 tin = tin[:1] if tin is not None else None
@@ -1433,7 +1457,8 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
             built.append(track.replace(times=times, values=values, interpolation=interpolation,
                                        in_tangents=tin, out_tangents=tout, meta=meta))
             channels.append(ChannelReport(name, track.target, track.path, interpolation, track.times.size,
-                                          times.size, max_error, mean_error, job.tolerance, lever=job.lever))
+                                          times.size, max_error, mean_error, job.tolerance, lever=job.lever,
+                                          source_interpolation=track.interpolation))
             if track.path == "rotation":
                 errors[track.target] = max(errors.get(track.target, 0.0), max_error)
         out_clips.append(replace(clip, tracks=built, meta={**clip.meta, "reduced": True}))
@@ -1455,6 +1480,11 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
         warnings.warn(f"{len(unmet)} channel(s) could not be brought within the tolerance: {listing}"
                       + (" ..." if len(unmet) > 5 else ""), ToleranceWarning, stacklevel=3)
     return out_clips, report
+
+
+def _stored_size(keys: int, interpolation: str, width: int) -> int:
+    """Numbers a glTF sampler stores: a time and a value per key, plus two tangents for CUBICSPLINE."""
+    return keys * (1 + width * (3 if interpolation == "CUBICSPLINE" else 1))
 
 
 def _collapsible(jobs, results, job_ids) -> set[int]:
@@ -1494,7 +1524,8 @@ def _share_keys(jobs, results, storage, samples, segment_samples, loop, rounds: 
 def reduce_track(track: Track, tolerance: float, method: str = DEFAULTS["method"], *, distance: float | None = None,
                  position_tolerance: float | None = None, scale_tolerance: float | None = None,
                  quantize: str | None = None, float32: bool = False, reference: str = DEFAULTS["reference"],
-                 samples: int = DEFAULTS["samples"], segment_samples: int = DEFAULTS["segment_samples"]) -> Track:
+                 samples: int = DEFAULTS["samples"], segment_samples: int = DEFAULTS["segment_samples"],
+                 never_larger: bool = True) -> Track:
     """Remove keys of one track while its curve stays within ``tolerance`` of the original.
 
     Parameters
@@ -1519,6 +1550,12 @@ def reduce_track(track: Track, tolerance: float, method: str = DEFAULTS["method"
         keys played with slerp (linear) or squad (C1 cubic).
     samples, segment_samples : int
         Check grid density (see :data:`DEFAULTS`).
+    never_larger : bool
+        Keep the input track as it is where the output would store as many
+        numbers or more (a sparse ``CUBICSPLINE`` played as slerp needs keys
+        between its keys; a ``LINEAR`` track without redundant keys costs three
+        times as much as ``CUBICSPLINE``). Not with ``quantize`` (the input's
+        stored form is not checked then).
 
     Returns
     -------
@@ -1538,7 +1575,8 @@ def reduce_track(track: Track, tolerance: float, method: str = DEFAULTS["method"
     array([0., 1.])
     """
     clips, _ = _reduce([Clip("track", [track])], tolerance, method, distance, position_tolerance,
-                       scale_tolerance, quantize, float32, reference, None, False, samples, segment_samples)
+                       scale_tolerance, quantize, float32, reference, None, False, samples, segment_samples,
+                       keep_smaller=never_larger)
     return clips[0].tracks[0]
 
 
@@ -1546,8 +1584,8 @@ def reduce_clip(clip: Clip, tolerance: float, method: str = DEFAULTS["method"], 
                 position_tolerance: float | None = None, scale_tolerance: float | None = None,
                 quantize: str | None = None, float32: bool = False, reference: str = DEFAULTS["reference"],
                 skeleton: Skeleton | None = None, shared_keys: bool = False,
-                samples: int = DEFAULTS["samples"],
-                segment_samples: int = DEFAULTS["segment_samples"]) -> tuple[Clip, ReduceReport]:
+                samples: int = DEFAULTS["samples"], segment_samples: int = DEFAULTS["segment_samples"],
+                never_larger: bool = True) -> tuple[Clip, ReduceReport]:
     """Reduce every track of ``clip`` (all in one vectorised pass); see :func:`reduce_track`.
 
     Additional parameters
@@ -1564,7 +1602,8 @@ def reduce_clip(clip: Clip, tolerance: float, method: str = DEFAULTS["method"], 
         keys are kept as they are.
     """
     clips, report = _reduce([clip], tolerance, method, distance, position_tolerance, scale_tolerance, quantize,
-                            float32, reference, skeleton, shared_keys, samples, segment_samples)
+                            float32, reference, skeleton, shared_keys, samples, segment_samples,
+                            keep_smaller=never_larger)
     return clips[0], report
 
 
@@ -1572,8 +1611,8 @@ def reduce_asset(asset: Asset, tolerance: float, method: str = DEFAULTS["method"
                  distance: float | None = None, position_tolerance: float | None = None,
                  scale_tolerance: float | None = None, quantize: str | None = None, float32: bool = False,
                  reference: str = DEFAULTS["reference"], shared_keys: bool = False,
-                 samples: int = DEFAULTS["samples"],
-                 segment_samples: int = DEFAULTS["segment_samples"]) -> tuple[Asset, ReduceReport]:
+                 samples: int = DEFAULTS["samples"], segment_samples: int = DEFAULTS["segment_samples"],
+                 never_larger: bool = True) -> tuple[Asset, ReduceReport]:
     """Reduce the clips of ``asset`` chosen by ``animations`` (names or indices; all when empty).
 
     All tracks of all chosen clips are reduced in one pass. The hierarchy for
@@ -1599,7 +1638,7 @@ def reduce_asset(asset: Asset, tolerance: float, method: str = DEFAULTS["method"
     clips = list(asset.clips)
     reduced, report = _reduce([clips[i] for i in chosen], tolerance, method, distance, position_tolerance,
                               scale_tolerance, quantize, float32, reference, skeleton, shared_keys, samples,
-                              segment_samples)
+                              segment_samples, keep_smaller=never_larger)
     for i, clip in zip(chosen, reduced):
         clips[i] = replace(clip, meta={**clip.meta, "index": clip.meta.get("index", i)})
     return replace(asset, clips=clips), report
@@ -1652,7 +1691,8 @@ def bake_cubic(clip: Clip, tolerance: float, fps: float | None = None, method: s
 
     reference = {"squad": "squad", "slerp": "slerp", "auto": "auto"}[method]
     clips, report = _reduce([clip], tolerance, "cubic", None, position_tolerance, scale_tolerance, quantize,
-                            float32, reference, None, False, samples, segment_samples, loop=loop, knots=knots)
+                            float32, reference, None, False, samples, segment_samples, loop=loop, knots=knots,
+                            keep_smaller=False)
     baked = clips[0]
     meta = {**baked.meta, "reduced": True, "resampled": True, "method": method}
     if fps is not None:

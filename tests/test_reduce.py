@@ -186,7 +186,10 @@ def test_bound_on_random_walks_and_smooth_bakes(seed, method):
         assert channel.max_error <= TOL * (1 + 1e-9)
         # the report is honest: it is the worst error, found to within the independent grid's resolution
         assert abs(channel.max_error - error) < 0.05 * TOL
-        assert reduced.interpolation == ("CUBICSPLINE" if method == "cubic" else "LINEAR")
+        if channel.reduced:
+            assert reduced.interpolation == ("CUBICSPLINE" if method == "cubic" else "LINEAR")
+        else:  # kept as it was: the output would not have been smaller
+            assert reduced is original and method == "cubic"
     smooth_before = tracks[1].times.size
     assert clip.tracks[1].times.size < smooth_before / 3  # a smooth bake shrinks a lot
 
@@ -204,10 +207,11 @@ def test_cubic_needs_far_fewer_keys_than_slerp_on_smooth_curves():
 def test_bound_on_a_cubicspline_original(method):
     rng = np.random.default_rng(11)
     track = cubic_track(rng)
-    reduced = R.reduce_track(track, math.radians(0.2), method)
+    reduced = R.reduce_track(track, math.radians(0.2), method, never_larger=False)
     assert true_error(track, reduced) <= math.radians(0.2) + SLACK
     if method == "slerp":  # a smooth sparse curve needs keys between its keys
         assert reduced.times.size > track.times.size
+        assert R.reduce_track(track, math.radians(0.2), method) is track  # unless kept as it was
 
 
 def test_near_half_turn_steps():
@@ -298,7 +302,7 @@ def test_reducing_twice_changes_nothing(method):
     for a, b in zip(once.tracks, twice.tracks):
         assert np.array_equal(a.times, b.times), (method, a.target)
         assert np.allclose(a.values, b.values, atol=1e-12)
-        if method == "cubic":
+        if a.interpolation == "CUBICSPLINE":
             assert np.allclose(a.in_tangents, b.in_tangents, atol=1e-6)
             assert np.allclose(a.out_tangents, b.out_tangents, atol=1e-6)
     assert report.keys_before == report.keys_after
@@ -346,7 +350,7 @@ def test_quantized_output_stays_within_the_bound(method, quantize, tolerance):
     if method == "cubic":
         assert np.all(np.abs(reduced.in_tangents) <= 1) and np.all(np.abs(reduced.out_tangents) <= 1)
     # without counting the quantisation the same keys would look better than they are
-    assert R.reduce_track(track, tolerance, method).times.size <= reduced.times.size
+    assert R.reduce_track(track, tolerance, method, never_larger=False).times.size <= reduced.times.size
 
 
 def test_float32_storage_is_part_of_the_check():

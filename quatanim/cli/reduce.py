@@ -1,0 +1,162 @@
+"""``quatanim reduce``: remove keys while the curve, as it will be played, stays within a bound.
+
+Reads any keyframe file (:func:`quatanim.io.load`), reduces the chosen clips
+with :func:`quatanim.reduce.reduce_asset`, writes with :func:`quatanim.io.save`
+(a glTF output keeps everything else of a glTF input, as ``resample`` does),
+prints the summary on stderr and, with ``--report``, writes it as JSON.
+"""
+
+from __future__ import annotations
+
+import math
+
+import click
+
+from .options import POSITIVE_ANGLE, global_options, input_argument, output_option, overwrite_option, state
+
+EPILOG = """\b
+Examples:
+  quatanim reduce rig60.glb --tolerance 0.1deg -o rig_small.glb
+  quatanim reduce rig60.glb --tolerance 0.05deg --method cubic --quantize int16 -o rig_tiny.glb
+  quatanim reduce mocap.bvh --tolerance 0.5deg --distance 0.1 --report report.json -o mocap.glb
+  quatanim reduce walk30.csv --tolerance 0.2deg --method squad -o walk_keys.csv
+"""
+
+#: Output formats --format accepts (glTF output is chosen by the .gltf / .glb suffix).
+FORMATS = ("csv", "json")
+
+
+def _library():
+    from .. import reduce as library
+
+    return library
+
+
+class _MethodChoice(click.Choice):
+    """``click.Choice`` over :data:`quatanim.reduce.METHODS`, imported only when needed."""
+
+    def __init__(self):
+        super().__init__(())
+
+    @property
+    def choices(self):
+        return tuple(_library().METHODS)
+
+    @choices.setter
+    def choices(self, value):  # click.Choice.__init__ assigns it; the library owns the list
+        pass
+
+
+class _LibraryDefault(click.Option):
+    """An option whose default is ``quatanim.reduce.DEFAULTS[name]``, looked up when needed."""
+
+    def get_default(self, ctx, call=True):
+        return _library().DEFAULTS[self.name]
+
+
+def _positive(ctx, param, value):
+    if value is not None and (not math.isfinite(value) or value <= 0):
+        raise click.BadParameter(f"expected a finite number > 0, got {value}")
+    return value
+
+
+def _check_options(ctx, output, fmt, method, quantize, tolerance, report):
+    """Usage errors (exit 2) that need more than one option, before anything is read."""
+    from ..errors import InputError
+    from ..io import output_format
+
+    try:
+        chosen = output_format(output, fmt)
+    except InputError as error:
+        raise click.BadParameter(str(error), ctx=ctx, param_hint="'-o' / '--output'") from None
+    gltf = chosen in ("gltf", "glb")
+    if method == "cubic" and not gltf:
+        raise click.UsageError(
+            f"--method cubic writes glTF CUBICSPLINE samplers (values and tangents); a {chosen} output holds "
+            "keys only (write .gltf/.glb, or use --method slerp or squad)", ctx=ctx)
+    if method == "squad" and gltf:
+        raise click.UsageError(
+            "--method squad keeps keys to be played with squad, which glTF cannot say; for a smooth glTF "
+            "use --method cubic (CUBICSPLINE fitted to the curve), or --method slerp", ctx=ctx)
+    if quantize and not gltf:
+        raise click.UsageError(f"--quantize stores glTF rotation outputs as normalized integers; a {chosen} "
+                               "output has no such storage (write .gltf/.glb)", ctx=ctx)
+    floor = _library().quantization_error(quantize)
+    if quantize and tolerance <= floor:
+        raise click.BadParameter(
+            f"a rotation stored as {quantize} can be off by up to {math.degrees(floor):.3g}°; expected a "
+            f"tolerance above that (got {math.degrees(tolerance):.3g}°)"
+            + ("; or use --quantize int16" if quantize == "int8" else ""),
+            ctx=ctx, param_hint="'--tolerance'")
+    if report == "-" and output == "-":
+        raise click.UsageError("the output and --report cannot both go to stdout ('-')", ctx=ctx)
+    return chosen
+
+
+@click.command("reduce", epilog=EPILOG, context_settings={"help_option_names": ["-h", "--help"]})
+@input_argument
+@output_option
+@click.option("--tolerance", required=True, type=POSITIVE_ANGLE, metavar="ANGLE",
+              help="Largest rotation error, as a geodesic angle: 0.1deg, 0.002rad (a plain number is degrees).")
+@click.option("--method", cls=_LibraryDefault, type=_MethodChoice(), show_default=True,
+              help="How the output is played: slerp (glTF LINEAR), squad (keys for 'resample --method "
+                   "squad', CSV), cubic (glTF CUBICSPLINE with fitted tangents).")
+@click.option("--distance", type=float, callback=_positive, metavar="D",
+              help="Measure rotation error as the displacement of a point D (file units) from the joint; "
+                   "with a node hierarchy the end of every chain stays within 2·D·sin(tolerance/2).")
+@click.option("--position-tolerance", type=float, callback=_positive, metavar="X",
+              help="Largest translation error (Euclidean, file units) [default: lossless].")
+@click.option("--scale-tolerance", type=float, callback=_positive, metavar="X",
+              help="Largest scale error (Euclidean) [default: lossless].")
+@click.option("--quantize", type=click.Choice(["int16", "int8"]),
+              help="Store glTF rotation outputs as normalized SHORT/BYTE; the error bound includes it.")
+@click.option("--report", "report", type=click.Path(dir_okay=False, allow_dash=True), metavar="FILE",
+              help="Also write the summary as JSON ('-' for stdout).")
+@click.option("--format", "fmt", type=click.Choice(FORMATS), default=None,
+              help="Output format when the suffix does not say (needed for '-' other than CSV).")
+@click.option("--animation", "animations", multiple=True, metavar="NAME|INDEX",
+              help="Reduce only this animation (repeatable) [default: all].")
+@overwrite_option
+@global_options
+@click.pass_context
+def reduce(ctx, input, output, tolerance, method, distance, position_tolerance, scale_tolerance, quantize, report,
+           fmt, animations, overwrite):
+    """Remove keys while staying within a rotation error bound.
+
+    The bound is checked the way the output will be played (slerp for glTF
+    LINEAR, squad, or glTF CUBICSPLINE), against the input's own curves, on
+    a dense grid inside every kept segment -- not only at the removed keys.
+    Translation and scale are reduced within --position-tolerance and
+    --scale-tolerance (losslessly without them). A CSV output keeps one set
+    of key times per node; a glTF output of a glTF input keeps everything
+    else in the file. Prints keys before/after and the errors reached per
+    channel on stderr (-q hides it).
+
+    \b
+    Example:
+      quatanim reduce rig60.glb --tolerance 0.1deg -o rig_small.glb
+    """
+    chosen = _check_options(ctx, output, fmt, method, quantize, tolerance, report)
+    import json
+    from dataclasses import replace
+
+    from .. import io
+    from ..io.atomic import open_output
+    from ..reduce import reduce_asset
+
+    asset = io.load(input)
+    gltf = chosen in ("gltf", "glb")
+    reduced, summary = reduce_asset(
+        asset, tolerance, method, animations=animations, distance=distance, position_tolerance=position_tolerance,
+        scale_tolerance=scale_tolerance, quantize=quantize, float32=gltf, shared_keys=not gltf,
+    )
+    if not gltf:  # a CSV / JSON output holds the reduced clips only
+        reduced = replace(reduced, clips=[clip for clip in reduced.clips if clip.meta.get("reduced")])
+    io.save(reduced, output, fmt, overwrite=overwrite, inputs=[input], quantize=quantize)
+    if report:
+        data = summary.to_dict()
+        data["input"], data["output"] = input, output
+        with open_output(report, "w", inputs=[input], overwrite=overwrite) as stream:
+            stream.write(json.dumps(data, indent=2, allow_nan=False) + "\n")
+    if not state.quiet:
+        click.echo(summary.summary(), err=True)
