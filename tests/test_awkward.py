@@ -197,6 +197,32 @@ def test_keys_far_from_unit_but_finite_are_renormalised(run_cli, tmp_path, scale
     assert same_rotation(values[:, 1:], about_z(ANGLES))
 
 
+@pytest.mark.parametrize("method", ["slerp", "squad", "step"])
+def test_extreme_finite_translations(run_cli, tmp_path, method):
+    """Translations of ±1e308 are finite float64: interpolating them must not overflow to NaN.
+
+    (a + u (b - a) overflows for a = 1e308, b = -1e308; a (1 - u) + b u does not.)
+    """
+    data = b"time,w,x,y,z,tx,ty,tz\n0,1,0,0,0,1e308,0,0\n1,1,0,0,0,-1e308,0,0\n"
+    result, out = resample(run_cli, tmp_path, data, "--method", method, fps="4")
+    assert "internal warning" not in result.stderr, result.stderr
+    assert result.status == 0, result.stderr
+    _, values = read_csv_output(out)
+    assert np.all(np.isfinite(values))
+    if method == "slerp":
+        np.testing.assert_allclose(values[:, 5], 1e308 * (1 - 2 * np.arange(5) / 4), rtol=1e-12, atol=1e295)
+
+
+def test_translation_too_large_for_glb(run_cli, tmp_path):
+    """float64 values beyond float32 cannot go into a glTF accessor: a clear error, no numpy warning."""
+    data = b"time,w,x,y,z,tx,ty,tz\n0,1,0,0,0,1e300,0,0\n1,1,0,0,0,0,0,0\n"
+    result, out = resample(run_cli, tmp_path, data, fps="4", output="out.glb")
+    assert result.status == 1
+    assert "internal warning" not in result.stderr, result.stderr
+    assert len(result.stderr_lines) == 1 and result.stderr_lines[0].startswith("Error: keys.csv")
+    assert not out.exists()
+
+
 def test_keys_within_print_precision_of_unit_are_silent(run_cli, tmp_path):
     quats = np.round(about_z(ANGLES), 6)
     result, _ = resample(run_cli, tmp_path, write_keys(TIMES, quats), fps="2")
