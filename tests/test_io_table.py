@@ -69,15 +69,22 @@ def test_bvh_rows_are_located_by_file_line_and_warnings_name_them(tmp_path):
     assert str(record[0].message).startswith(f"{path}: gimbal lock for order 'ZXY': 1 row (line 15) is within")
 
 
-def test_gltf_warning_names_the_track_and_key():
-    keys = from_euler(np.array([[10.0, 20.0, 30.0], [10.0, 90.0, 30.0]]), "ZXY", degrees=True)
-    asset = Asset([Clip("spin", [Track("top", "rotation", [0.0, 1.0], keys, where="animations[0].channels[3]")])],
-                  "spin.gltf", "gltf")
-    table = rotation_table(asset)
+def gimbal_warning(middle_angles) -> str:
+    """The gimbal-lock warning of quat-to-euler (order ZXY) for glTF keys with these middle angles."""
+    angles = np.column_stack([np.full(len(middle_angles), 10.0), middle_angles, np.full(len(middle_angles), 30.0)])
+    track = Track("top", "rotation", np.arange(float(len(angles))), from_euler(angles, "ZXY", degrees=True),
+                  where="animations[0].channels[3]")
+    table = rotation_table(Asset([Clip("spin", [track])], "spin.gltf", "gltf"))
     with pytest.warns(GimbalLockWarning) as record:
         csv_io.apply(table, to_euler, table.values, order="ZXY", degrees=True, per_node=True)
-    assert str(record[0].message).startswith(
+    return str(record[0].message)
+
+
+def test_gltf_warning_names_the_track_and_key():
+    assert gimbal_warning([20.0, 90.0]).startswith(
         "spin.gltf: gimbal lock for order 'ZXY': 1 row (animations[0].channels[3] key 1) is within")
+    places = ", ".join(f"animations[0].channels[3] key {k}" for k in range(5))
+    assert f"7 rows ({places}, ... (7 in all)) are within" in gimbal_warning([90.0] * 7)
 
 
 @pytest.mark.parametrize("sample", ["walk.bvh", "multi_animation.glb", "quantized.gltf", "rig.glb"])
@@ -115,14 +122,3 @@ def test_table_readers_refuse_keyframe_files(reader):
     with pytest.raises(InputError, match=rf"^{path}: a BVH file \(by its suffix\) holds keyframes, not a table; "
                                          r"expected a CSV table of .* in a \.csv file or '-'"):
         reader(path)
-
-
-def test_many_locked_keys_are_counted():
-    keys = from_euler(np.tile([[10.0, 90.0, 30.0]], (7, 1)), "ZXY", degrees=True)
-    asset = Asset([Clip("spin", [Track("top", "rotation", np.arange(7.0), keys, where="animations[0].channels[0]")])],
-                  "spin.glb", "glb")
-    table = rotation_table(asset)
-    with pytest.warns(GimbalLockWarning) as record:
-        csv_io.apply(table, to_euler, table.values, order="ZXY", degrees=True, per_node=True)
-    places = ", ".join(f"animations[0].channels[0] key {k}" for k in range(5))
-    assert f"7 rows ({places}, ... (7 in all)) are within" in str(record[0].message)
