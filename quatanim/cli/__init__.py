@@ -2,10 +2,27 @@
 
 Commands are imported only when invoked (``quatanim --help`` imports none of
 them, nor numpy), and each command module imports the library inside its
-function. Library errors (:class:`~quatanim.errors.QuatanimError`) become
-``Error: …`` on stderr with exit status 1; usage errors exit with 2; warnings
-print as ``Warning: …`` (``-q`` hides them, ``--strict`` makes them errors).
-SIGINT and SIGTERM leave no partial output and exit with 130 and 143.
+function.
+
+:func:`main` is the error contract:
+
+- exit status 0 on success, 1 for bad data or a failed write, 2 for usage
+  errors, 130 / 143 when interrupted by SIGINT / SIGTERM (outputs being written
+  are discarded: :func:`quatanim.io.atomic.open_output` removes its temporary
+  file on the way out);
+- one stderr line per error, ``Error: <where>: <what was wrong>; <what was
+  expected>`` — library errors (:class:`~quatanim.errors.QuatanimError`), OS
+  errors naming their file, usage errors (with a pointer to ``--help``);
+  anything else is a bug and is reported as ``Error: internal error (…)``;
+- no traceback unless ``--debug`` or ``QUATANIM_DEBUG=1`` (not ``0``/``no``);
+- warnings as ``Warning: …`` (``-q`` hides them, ``--strict`` makes
+  quatanim's own warnings errors); a warning that is not quatanim's (numpy's
+  "overflow encountered", say) is shown as an internal warning to report;
+- standard output closed by its reader (``| head``) ends the run quietly with
+  status 1; standard output on a full device is an error naming ``<stdout>``.
+
+Each call starts from fresh settings (``-q``, ``--strict`` and the warning
+filters do not leak into the next call), so tests can run it in-process.
 """
 
 from __future__ import annotations
