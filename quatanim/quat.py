@@ -146,6 +146,13 @@ def _sinc(s: np.ndarray) -> np.ndarray:
     return np.where(small, 1.0 - s2 / 6.0 + s2 * s2 / 120.0, np.sin(safe) / safe)
 
 
+def _scaled_length(v: np.ndarray) -> np.ndarray:
+    """Euclidean length over the last axis, scaled first so tiny (subnormal) squares keep full precision."""
+    largest = np.max(np.abs(v), axis=-1)
+    safe = np.where(largest > 0, largest, 1.0)
+    return largest * np.sqrt(np.sum((v / safe[..., None]) ** 2, axis=-1))
+
+
 def exp(q) -> np.ndarray:
     """Quaternion exponential.
 
@@ -170,7 +177,7 @@ def log(q) -> np.ndarray:
     """
     q = as_quats(q, "q")
     v = q[..., 1:]
-    s = np.sqrt(np.sum(v * v, axis=-1))
+    s = _scaled_length(v)
     w = q[..., 0]
     length = np.sqrt(w * w + s * s)
     angle = np.arctan2(s, w)
