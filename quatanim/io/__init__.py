@@ -48,6 +48,20 @@ def output_format(path: str, fmt: str | None = None) -> str:
     return OUTPUT_SUFFIXES[suffix]
 
 
+def open_input(path: str, kind: str, mode: str = "rb", **kwargs):
+    """Open an input file read-only; an OS error becomes an :class:`InputError` naming ``path``.
+
+    ``kind`` says what was expected (``"CSV"``, ``"glTF/GLB"``, ``"BVH"``) in the message:
+    ``walk.csv: cannot read: no such file or directory; expected an existing, readable CSV file``.
+    """
+    try:
+        return open(path, mode, **kwargs)
+    except OSError as error:
+        reason = os.strerror(error.errno) if error.errno else str(error)
+        reason = reason[:1].lower() + reason[1:]
+        raise InputError(f"cannot read: {reason}; expected an existing, readable {kind} file", path) from None
+
+
 def _module(name: str):
     return importlib.import_module(f".{name}", __name__)
 

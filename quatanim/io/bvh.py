@@ -64,7 +64,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import FormatError, InputError
+from ..errors import FormatError
 from ..track import Asset, Clip, Track
 
 #: Channel name (lowercase) -> (kind, axis).
@@ -137,11 +137,10 @@ def read(path: str, **options) -> Asset:
         The file is not BVH, or a keyword, count or number is wrong; the
         message says ``file:line``, what was found and what was expected.
     """
-    try:
-        with open(path, "r", encoding="utf-8", errors="replace", newline=None) as stream:
-            text = stream.read()
-    except OSError as error:
-        raise InputError(f"cannot read: {os.strerror(error.errno) if error.errno else error}", path) from None
+    from . import open_input
+
+    with open_input(path, "BVH", "r", encoding="utf-8", errors="replace", newline=None) as stream:
+        text = stream.read()
     return parse(text, path)
 
 

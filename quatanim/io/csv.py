@@ -65,6 +65,7 @@ import re
 import sys
 import warnings
 from dataclasses import dataclass, field
+from . import open_input
 from typing import Callable, Iterator, Sequence
 
 import numpy as np
@@ -129,16 +130,10 @@ def _open_text(path: str) -> Iterator[io.TextIOBase]:
     surrogates (``errors="surrogateescape"``) so that they are reported with
     their line by the cell checks instead of failing somewhere in a buffer.
     """
-    name = display_name(path)
     if path == "-":
         raw = sys.stdin.buffer
     else:
-        try:
-            raw = open(path, "rb")
-        except OSError as error:
-            reason = os.strerror(error.errno) if error.errno else str(error)
-            reason = reason[:1].lower() + reason[1:]
-            raise InputError(f"cannot read: {reason}; expected an existing, readable CSV file", name) from None
+        raw = open_input(path, "CSV")
     stream = io.TextIOWrapper(raw, encoding="utf-8-sig", errors="surrogateescape", newline="")
     try:
         yield stream

@@ -253,11 +253,10 @@ def read(path: str, **options) -> Asset:
     InputError
         An element is invalid; the message names it (``animations[0].samplers[2].input``).
     """
-    try:
-        with open(path, "rb") as stream:
-            data = stream.read()
-    except OSError as error:
-        raise InputError(f"cannot read the file: {os.strerror(error.errno) if error.errno else error}", path) from None
+    from . import open_input
+
+    with open_input(path, "glTF/GLB") as stream:
+        data = stream.read()
     return parse(data, path)
 
 
