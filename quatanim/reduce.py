@@ -423,7 +423,10 @@ class _Storage:
     float32: bool = False
     quantize: str | None = None
 
-    def values(self, values: np.ndarray, rotation: bool) -> np.ndarray:
+    def values(self, values: np.ndarray, rotation: bool, cubic: bool = False) -> np.ndarray:
+        """``(n, k)`` values as decoded from the output (glTF normalises LINEAR/STEP rotations first)."""
+        if rotation and not cubic:
+            values = values / np.linalg.norm(values, axis=1)[:, None]
         if rotation and self.quantize:
             return quantized_rotations(values, self.quantize)
         if self.float32:
@@ -492,6 +495,7 @@ class _Reference(_Flat):
         self.width = tracks[0].values.shape[1]
         self.key_codes = np.repeat(np.asarray(codes, dtype=np.int64), self.count)
         values = np.concatenate([t.values for t in tracks]).astype(np.float64)
+        self.given = values  # as stored in the input (keys kept as keys are written exactly so)
         if rotation:
             # LINEAR / STEP / squad keys are played along shortest paths: make that explicit. CUBICSPLINE
             # keys are a curve in R^4 exactly as stored (a viewer does not flip them).
@@ -604,7 +608,10 @@ class _Grid:
         self.stop = np.cumsum(counts)
         self.start = self.stop - counts
         # At an interior original key the curve may have a corner: tangents are one-sided there.
-        self.corner = (times == reference.times[self.j]) & (self.j > reference.start[self.track])
+        at_key = times == reference.times[self.j]
+        self.corner = at_key & (self.j > reference.start[self.track])
+        at_next = times == reference.times[reference.next[self.j]]
+        self.key = np.where(at_key, self.j, np.where(at_next, reference.next[self.j], -1))
 
     def locate(self, track: np.ndarray, glob: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Index of the first point at or after each global time, and whether it is that time exactly."""
@@ -616,7 +623,7 @@ class _Grid:
 class _Keys:
     """The kept keys of all tracks of one refinement, flat, sorted by (track, time)."""
 
-    FIELDS = ("track", "time", "glob", "pos", "on_grid", "raw", "stored", "tin", "tout", "sin", "sout",
+    FIELDS = ("track", "time", "glob", "pos", "on_grid", "raw", "out", "stored", "tin", "tout", "sin", "sout",
               "done", "max", "mean")
 
     def __init__(self, **arrays):
@@ -690,11 +697,18 @@ class _Refiner:
             tin = self.storage.clamp(tin, self.rotation)
             tout = self.storage.clamp(tout, self.rotation)
         raw, tin, tout = raw.T, tin.T, tout.T
+        out = raw
+        if self.mode != "cubic":  # a key at an original key is that key, exactly as the input stores it
+            key = np.where(on, grid.key[src], -1)
+            same = key >= 0
+            if same.any():
+                out = raw.copy()
+                out[same] = self.ref.given[key[same]]
         n = time.size
         pos, at = self.grid.locate(track, glob)
         return _Keys(
-            track=track, time=time, glob=glob, pos=pos, on_grid=at, raw=raw,
-            stored=self.storage.values(raw, self.rotation), tin=tin, tout=tout,
+            track=track, time=time, glob=glob, pos=pos, on_grid=at, raw=raw, out=out,
+            stored=self.storage.values(out, self.rotation, self.mode == "cubic"), tin=tin, tout=tout,
             sin=self.storage.tangents(tin, self.rotation), sout=self.storage.tangents(tout, self.rotation),
             done=np.zeros(n, dtype=bool), max=np.zeros(n), mean=np.zeros(n),
         )
@@ -745,7 +759,7 @@ class _Refiner:
         required = list(required) if required is not None else [None] * ntracks
         free = np.array([r is None for r in required], dtype=bool)
         # Constant channels: every check value within tolerance of the first one (as stored).
-        held = self.storage.values(fine.ref[:, fine.start].T, self.rotation).T
+        held = self.storage.values(fine.ref[:, fine.start].T, self.rotation, self.mode == "cubic").T
         if self.rotation:
             held = _unit(held)
         e = self._error(fine.ref, held[:, fine.track])
@@ -962,9 +976,7 @@ class _Refiner:
             weighted = np.add.reduceat(keys.mean * seg_h, start[present])
             span = np.add.reduceat(seg_h, start[present])
             mean_error[present] = np.where(span > 0, weighted / np.where(span > 0, span, 1.0), 0.0)
-        raw = keys.raw
-        if self.rotation and self.mode != "cubic":
-            raw = _flat_unflip(raw, keys.track)
+        raw = keys.out
         cubic = self.mode == "cubic"
         fine = self.fine
         times, values, tins, touts = [], [], [], []
@@ -972,6 +984,8 @@ class _Refiner:
             if constant[i]:
                 s0, s1 = fine.start[i], fine.stop[i] - 1
                 value = fine.ref[:, s0]
+                if not cubic and fine.key[s0] >= 0:
+                    value = self.ref.given[fine.key[s0]]
                 ends = np.unique(fine.time[[s0, s1]])
                 times.append(ends)
                 values.append(np.tile(value, (ends.size, 1)))
