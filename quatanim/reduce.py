@@ -17,42 +17,56 @@ will be played, and the original curve, evaluated with its own interpolation:
 ``STEP`` channels stay ``STEP`` (a jump cannot be played by an interpolating
 curve); their held values are reduced under the same bound.
 
-Example: a walk resampled at 60 fps, 2,400 keys per joint ->
-``reduce_clip(clip, np.radians(0.1))`` -> typically 30-150 keys per joint, and
-no frame of it, nor any instant between frames, further than 0.1° from the
-original.
+Example: ``samples/walk_cycle.csv`` played with squad and baked at 60 fps is
+67 frames; ``reduce_clip(clip, np.radians(0.1))`` keeps 51 of them (37 with
+``method="squad"``), and no instant of the reduced curve, at a frame or
+between frames, is further than 0.1° from the baked one. A smooth squad curve
+through 7 keys baked at 60 fps for 6 s (361 frames) keeps 83 keys with
+``slerp`` and 17 with ``cubic`` at 0.1°.
 
 Algorithm
 ---------
 Top-down refinement (Douglas-Peucker-like insertion), vectorised across all
-segments of all tracks at once:
+segments of all tracks at once. The *candidates* are the original key times
+(the frames, for :func:`bake_cubic`).
 
 1. Every track starts with its first and last key.
-2. Each iteration evaluates every segment still *pending* on its check grid:
-   the :data:`DEFAULTS` ``["samples"]`` sub-samples of each original key
-   interval inside the segment (this includes the original keys) plus
+2. Each iteration evaluates every segment still *pending*, splits the ones
+   over the tolerance at their worst point and marks the others final. The
+   error at a point is the geodesic angle between the reference ``r`` and the
+   output ``o`` as played (from the stored values: float32 for glTF, or the
+   decoded integers with ``quantize``), ``4 asin(|r - s o| / 2)`` with
+   ``s = sign(r·o)``, accurate near zero.
+3. A split goes at the worst candidate over the bound; when no candidate is
+   over it but another point is, at that point. A new key takes the
+   reference value there (and, for ``cubic``, the reference's one-sided
+   derivatives as in/out tangents, per second, as glTF stores them: at an
+   original ``LINEAR`` key the curve has a corner, and glTF's separate in- and
+   out-tangents keep it). ``squad`` segments depend on their neighbours' keys
+   (Shoemake's inner control points), so a split there re-opens the two
+   neighbouring segments.
+4. Two stages: first the checks are the candidates inside each segment only
+   (cheap), then, starting from that result, every kept segment is checked
+   on the dense grid: its two keys, the :data:`DEFAULTS` ``["samples"]``
+   sub-samples of each candidate interval inside it, and
    ``["segment_samples"]`` evenly spaced points of the segment itself, so even
-   a segment between two adjacent candidates is checked inside. The error at
-   each point is the geodesic angle ``2 atan2(|vec(r* o)|, |w(r* o)|)``
-   between the reference ``r`` and the output ``o`` as played (with the stored
-   values: float32 for glTF, or the decoded integers with ``quantize``).
-3. A segment within tolerance is final. A violating one is split at its worst
-   point, where an *original key* (a candidate) is preferred to a sub-sample:
-   the worst original key when one of them violates the bound, else the worst
-   check point. The new key takes the reference value there (and, for
-   ``cubic``, the reference's one-sided derivatives as in/out tangents, per
-   second, as glTF stores them: at an original ``LINEAR`` key the curve has a
-   corner, and glTF's separate in- and out-tangents keep it).
-4. Repeat until no segment is pending. ``squad`` segments depend on their
-   neighbours' keys (Shoemake's inner control points), so a split also
-   re-opens the two neighbouring segments.
+   a segment between two adjacent candidates is checked inside. Every local
+   maximum of the error within :data:`REFINE_BAND` of the tolerance is then
+   evaluated again at the vertex of the parabola through it and its
+   neighbours, so that a peak between check points is found (an independent
+   check at 4000 points per second finds errors within 0.1% of the reported
+   ones).
+5. When the dense stage wants a key between candidates, that point becomes a
+   candidate and the track is refined again from scratch (at most
+   :data:`DISCOVERY_ROUNDS` times). Every key then comes from a candidate, and
+   a curve reduced again replays exactly the same decisions (its candidates
+   are the keys chosen, with the same errors): reducing is idempotent.
 
-Because an original key that was inserted has the same error in a second run
-as in the first, and is the worst original key of its segment in both, a
-reduced curve reduced again keeps exactly its keys: the operation is
-idempotent (tests check it). A channel whose every check point is within
-tolerance of its first value collapses to one key (two when it spans its
-clip's time range alone, so the clip keeps its duration).
+A channel whose every check point is within tolerance of its first value
+collapses to one key (two when it spans its clip's time range alone, so the
+clip keeps its duration). Where the output would store as many numbers as the
+input or more, the input channel is kept as it is (``never_larger``). Keys at
+original keys are the input's keys exactly (slerp, squad and STEP outputs).
 
 Errors: rotations as angles (radians); translation and scale as the Euclidean
 distance between the reference and output vectors, in the file's units.
