@@ -144,11 +144,23 @@ class Row:
                     peak_bytes=self.peak_bytes, note=self.note, profile=self.profile)
 
 
+#: Calls traced per quatanim row by ``--profile`` (line times are summed over them).
+PROFILE_CALLS = 3
+
+
 def profile_call(function, top: int = 10) -> list:
-    """Line timings of quatanim's code over one call of ``function()`` (see ``bench_profile``)."""
+    """Line timings of quatanim's code over :data:`PROFILE_CALLS` calls of ``function()``."""
     import quatanim
 
-    return bench_profile.line_times(function, Path(quatanim.__file__).parent, top)
+    def calls():
+        for _ in range(PROFILE_CALLS):
+            function()
+
+    rows = bench_profile.line_times(calls, Path(quatanim.__file__).parent, top)
+    for row in rows:
+        row["seconds"] /= PROFILE_CALLS
+        row["hits"] //= PROFILE_CALLS
+    return rows
 
 
 def quatanim_available():
@@ -570,8 +582,9 @@ def main(argv=None) -> int:
     profiled = [row for row in rows if row.profile]
     if profiled:
         print("", file=out)
-        print("Profiles (one traced call of each quatanim row: the slowest lines of quatanim's code, time"
-              " including the NumPy calls on the line; tracing inflates the total a little):", file=out)
+        print(f"Profiles ({PROFILE_CALLS} traced calls of each quatanim row, per call: the slowest lines of"
+              " quatanim's code, time including the NumPy calls on the line; tracing inflates the total a"
+              " little):", file=out)
         for row in profiled:
             print(f"  {row.workload} {row.method} (median {fmt_seconds(row.median)}):", file=out)
             for entry in row.profile:
