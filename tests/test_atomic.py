@@ -382,3 +382,39 @@ def test_parent_is_a_file(tmp_path, monkeypatch):
     with pytest.raises(OutputError) as caught:
         write_bytes("afile/out.csv", b"x")
     assert str(caught.value) == "afile/out.csv: cannot write: 'afile' is not a directory; expected an existing directory"
+
+
+def test_numpy_save_failure_keeps_its_errno(existing):
+    """np.save into the stream fails with the real reason (not tofile's errno-less message)."""
+    import numpy as np
+
+    def limit():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
+
+    code = (
+        "import numpy as np\n"
+        "from quatanim.io.atomic import open_output\n"
+        "from quatanim.errors import OutputError\n"
+        "try:\n"
+        f"    with open_output({str(existing)!r}, 'wb') as s:\n"
+        "        np.save(s, np.zeros((1000, 4)))\n"
+        "except OutputError as e:\n    print(e)\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                            preexec_fn=limit, restore_signals=False)
+    assert result.stdout.strip() == (
+        f"{existing}: cannot write: file too large; expected room for the output within the file size limit"
+    ), result.stderr
+    assert existing.read_bytes() == OLD
+    assert leftovers(existing.parent) == []
+    assert np is not None
+
+
+def test_binary_stream_round_trips_numpy(tmp_path):
+    import numpy as np
+
+    array = np.arange(12.0).reshape(3, 4)
+    with open_output(str(tmp_path / "a.npy"), "wb") as stream:
+        np.save(stream, array)
+    np.testing.assert_array_equal(np.load(tmp_path / "a.npy"), array)

@@ -545,3 +545,29 @@ def test_warning_kinds(run_cli, tmp_path, kind):
     assert strict.status == 1
     assert only_line(strict) == "Error: " + shown.stderr_lines[0][len("Warning: "):]
     assert not (tmp_path / "o.csv").exists()
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".glb", ".npy"])
+def test_real_write_failing_half_way(tmp_path, suffix):
+    """The file system refuses more bytes mid-write (RLIMIT_FSIZE -> EFBIG, as a full disk would)."""
+    import resource
+    import signal as signals
+
+    real("resample")
+    copy_sample(tmp_path, "rig.csv")
+    output = tmp_path / f"out{suffix}"
+    output.write_bytes(b"previous output\n")
+
+    def limit():
+        signals.signal(signals.SIGXFSZ, signals.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (2048, 2048))
+
+    result = subprocess.run([sys.executable, "-m", "quatanim", "resample", "rig.csv", "--fps", "120", "-o",
+                             output.name], capture_output=True, text=True, cwd=tmp_path, timeout=60,
+                            preexec_fn=limit, restore_signals=False)
+    assert result.returncode == 1
+    assert result.stderr.splitlines() == [
+        f"Error: {output.name}: cannot write: file too large; expected room for the output within the file size limit"
+    ]
+    assert output.read_bytes() == b"previous output\n"
+    assert sorted(os.listdir(tmp_path)) == sorted(["rig.csv", output.name])

@@ -121,6 +121,25 @@ def _signals_deferred() -> Iterator[None]:
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
+class _BinaryStream:
+    """What binary writers get: the file, but not an ``io.BufferedWriter`` instance.
+
+    numpy writes arrays to a real file object with ``ndarray.tofile``, whose errors carry no
+    errno ("3856 requested and 240 written"), so a full disk could not be told from anything
+    else. Through this wrapper numpy calls :meth:`write`, and a failure is the ``OSError``
+    with its errno (ENOSPC, EFBIG, EIO) that :func:`open_output` turns into a clear message.
+    """
+
+    def __init__(self, stream: IO):
+        self._stream = stream
+
+    def write(self, data):
+        return self._stream.write(data)
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
 class _PauseAfterFirstWrite:
     """The ``QUATANIM_TEST_PAUSE`` hook: a stream that stops after its first write."""
 
@@ -209,7 +228,7 @@ def open_output(
 def _write_stdout(binary: bool) -> Iterator[IO]:
     stream = sys.stdout.buffer if binary else sys.stdout
     try:
-        yield stream
+        yield _BinaryStream(stream) if binary else stream
         stream.flush()
     except BrokenPipeError:
         raise
@@ -225,7 +244,7 @@ def _write_directly(path: str, mode: str, binary: bool) -> Iterator[IO]:
     except OSError as error:
         raise _cannot_write(path, error) from None
     try:
-        yield stream
+        yield _BinaryStream(stream) if binary else stream
         stream.close()  # flushes: a full device reports ENOSPC here
     except OutputError:
         raise
@@ -253,8 +272,9 @@ def _write_replacing(path: str, binary: bool, target_stat: os.stat_result | None
         raw = os.fdopen(handle, "wb")
         stream = raw if binary else io.TextIOWrapper(raw, encoding="utf-8", newline="\n")
         with stream:
+            given = _BinaryStream(stream) if binary else stream
             marker = os.environ.get(TEST_PAUSE_VARIABLE)
-            yield _PauseAfterFirstWrite(stream, temporary, marker) if marker else stream
+            yield _PauseAfterFirstWrite(given, temporary, marker) if marker else given
             stream.flush()
             os.fsync(raw.fileno())
         if target_stat is not None:
