@@ -156,6 +156,8 @@ FD_STEP = 1e-4
 #: the tolerance is refined at the vertex of the parabola through it and its neighbours,
 #: so that a peak between two check points is not missed.
 REFINE_BAND = 0.1
+#: Check points evaluated at a time (bounds memory, keeps the working set in cache).
+CHUNK_POINTS = 1 << 18
 #: Rounds of adding candidate times where the dense check wants keys between candidates.
 DISCOVERY_ROUNDS = 4
 
@@ -807,7 +809,44 @@ class _Refiner:
         return self._collect(keys, constant, const_max, const_mean)
 
     def _iterate(self, grid: _Grid, samples: int, keys: _Keys, a: np.ndarray, fine: bool) -> None:
-        """Check the segments ``a -> a + 1`` and split the ones over their tolerance.
+        """Check the segments ``a -> a + 1`` (in chunks of about :data:`CHUNK_POINTS` points), split the bad ones."""
+        b = a + 1
+        lo = keys.pos[a] + keys.on_grid[a]
+        size = np.maximum(keys.pos[b] - lo, 0) + (samples + 2 if fine else 0)
+        ends = np.cumsum(size)
+        cuts = np.searchsorted(ends, np.arange(CHUNK_POINTS, int(ends[-1]), CHUNK_POINTS), side="left") + 1
+        bounds = np.unique(np.concatenate(([0], cuts, [a.size])))
+        parts = [self._check(grid, samples, keys, a[i:j], fine) for i, j in zip(bounds[:-1], bounds[1:]) if j > i]
+        worst, mean, violate, pick_t, pick_source, pick_knot = (np.concatenate(x) for x in zip(*parts))
+        track = keys.track[a]
+        if fine and self.discover and violate.any():
+            # A split at a point that is not a candidate: make it one and refine the track again
+            # from scratch (see _run), so that every key of the result is a candidate's.
+            odd = violate & ~pick_knot
+            if odd.any():
+                self.discovered.extend(zip(track[odd].tolist(), pick_t[odd].tolist()))
+                restart = np.zeros(self.knots.count.size, dtype=bool)
+                restart[track[odd]] = True
+                keys.done |= restart[keys.track]
+                violate &= ~restart[track]
+        passed = ~violate
+        keys.done[a[passed]] = True
+        keys.max[a[passed]] = worst[passed]
+        keys.mean[a[passed]] = mean[passed]
+        if not violate.any():
+            return
+        new = self._new_keys(grid, track[violate], pick_t[violate], pick_source[violate])
+        if self.mode == "squad":  # the neighbours' inner control points change: check them again
+            last = keys.last_of_track()
+            before_a = a[violate] - 1
+            before_a = before_a[(before_a >= 0) & ~last[np.maximum(before_a, 0)]]
+            keys.done[before_a] = False
+            after = b[violate]
+            keys.done[after[~last[after]]] = False
+        keys.insert(b[violate], new)
+
+    def _check(self, grid: _Grid, samples: int, keys: _Keys, a: np.ndarray, fine: bool):
+        """Errors of the segments ``a -> a + 1``: per segment the worst and mean error, whether to split, where.
 
         Coarse stage (``fine=False``): the grid points strictly inside. Fine stage:
         the segment's two keys (their stored values are checked too), the grid
@@ -942,37 +981,12 @@ class _Refiner:
 
         splittable = h > MIN_SPLIT * np.maximum(1.0, np.abs(tb))
         violate = (worst > tol) & splittable & (pick < t.size)
-        if violate.any():
-            chosen = pick[violate]
-            violate[violate] = source[chosen] != -2
-        if fine and self.discover and violate.any():
-            # A split at a point that is not a candidate: make it one and refine the track again
-            # from scratch (see _run), so that every key of the result is a candidate's.
-            chosen = pick[violate]
-            odd = violate.copy()
-            odd[violate] = ~knot[chosen]
-            if odd.any():
-                self.discovered.extend(zip(track[odd].tolist(), t[pick[odd]].tolist()))
-                restart = np.zeros(self.knots.count.size, dtype=bool)
-                restart[track[odd]] = True
-                keys.done |= restart[keys.track]
-                violate &= ~restart[track]
-        passed = ~violate
-        keys.done[a[passed]] = True
-        keys.max[a[passed]] = worst[passed]
-        keys.mean[a[passed]] = mean[passed]
-        if not violate.any():
-            return
-        chosen = pick[violate]
-        new = self._new_keys(grid, track[violate], t[chosen], source[chosen])
-        if self.mode == "squad":  # the neighbours' inner control points change: check them again
-            last = keys.last_of_track()
-            before_a = a[violate] - 1
-            before_a = before_a[(before_a >= 0) & ~last[np.maximum(before_a, 0)]]
-            keys.done[before_a] = False
-            after = b[violate]
-            keys.done[after[~last[after]]] = False
-        keys.insert(b[violate], new)
+        chosen = np.minimum(pick, max(t.size - 1, 0))
+        if t.size == 0:
+            empty = np.zeros(nseg)
+            return worst, mean, np.zeros(nseg, dtype=bool), empty, np.full(nseg, -1), np.zeros(nseg, dtype=bool)
+        violate &= source[chosen] != -2
+        return worst, mean, violate, t[chosen], source[chosen], knot[chosen]
 
     def _collect(self, keys: _Keys, constant, const_max, const_mean) -> _Result:
         ntracks = self.knots.count.size
