@@ -363,11 +363,6 @@ class _Layout:
             out[..., self.first] = values[..., self.first]
         return out
 
-    def mask(self, index: np.ndarray) -> np.ndarray:
-        mask = np.zeros(self.size, dtype=bool)
-        mask[index] = True
-        return mask
-
     def segment_times(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per key: ``h = t_{j+1} - t_j`` and ``1/h``, both 0 for last keys."""
         span = self.shifted(times, 1)
@@ -454,13 +449,13 @@ class Batch:
             self.kernel(block, frames[frame0:frame1], view[:, track0:track1, frame0:frame1])
 
     def _sample_gathered(self, frames, segments, out):
-        """Few samples per segment: blocks of all tracks (up to :data:`BLOCK_SAMPLES`) over a
-        frame range, so that the block's output is one compact region, gathering each sample's
-        column of the table by its segment index (track-major: the table is read in runs)."""
+        """Few samples per segment: gather each sample's column of the table by its segment
+        index, in tiles of tracks x frames whose table columns (per track) and output rows
+        (per frame) are both runs of some length."""
         m, tracks = out.shape[:2]
         segments = segments.reshape(tracks, m)
-        block_tracks = min(tracks, BLOCK_SAMPLES)
-        block_frames = max(1, BLOCK_SAMPLES // block_tracks)
+        block_frames = min(m, max(1, BLOCK_SAMPLES // 8))
+        block_tracks = min(tracks, max(8, BLOCK_SAMPLES // block_frames))
         for track0 in range(0, tracks, block_tracks):
             track1 = min(track0 + block_tracks, tracks)
             for frame0 in range(0, m, block_frames):
@@ -526,7 +521,7 @@ def _parameter(frames: np.ndarray, start: np.ndarray, rate: np.ndarray) -> np.nd
 
 #: Keys per construction group: a batch's table is built group by group of
 #: whole tracks, so that the per-key intermediates stay in cache.
-BLOCK_KEYS = 8192
+BLOCK_KEYS = 16384
 
 
 def _build_table(rows: int, offsets: np.ndarray, build, times: np.ndarray, *columns, **options) -> np.ndarray:
@@ -555,11 +550,14 @@ def _unit_unflipped(quats: np.ndarray, layout: _Layout, out: np.ndarray) -> np.n
     if layout.size > 1:
         np.einsum("ij,ij->j", quats[:, 1:], quats[:, :-1], out=cosines[:-1])
         cosines[layout.last] = 1.0                         # no pair across tracks
-        # key j + 1 flips relative to key j where their dot product is negative
-        count = np.zeros(layout.size, dtype=np.int64)
-        np.cumsum(cosines[:-1] < 0, out=count[1:])
-        count -= np.repeat(count[layout.first], layout.lengths)
-        factor[(count & 1) == 1] *= -1.0
+        # Key j + 1 flips relative to key j where their dot product is negative: the sign
+        # of key j is the parity of the flips before it in its track.
+        parity = np.zeros(layout.size, dtype=bool)
+        np.logical_xor.accumulate(cosines[:-1] < 0, out=parity[1:])
+        parity ^= np.repeat(parity[layout.first], layout.lengths)
+        sign = parity * -2.0
+        sign += 1.0
+        factor *= sign
         cosines[:-1] *= factor[:-1]
         cosines[:-1] *= factor[1:]
         cosines[layout.last] = 1.0
@@ -643,35 +641,38 @@ def _squad_kernel(rows, frames, out):
     _outer_slerp(x, delta, w, out)
 
 
-def _squad_controls(times: np.ndarray, quats: np.ndarray, after: np.ndarray, layout: _Layout, loop: bool,
+def _squad_controls(times: np.ndarray, quats: np.ndarray, log_after: np.ndarray, layout: _Layout, loop: bool,
                     out: np.ndarray) -> None:
     """Inner control points ``s_i`` of unflipped unit keys ``quats`` ``(4, N)`` into ``out``; see :class:`Squad`.
 
-    ``after`` ``(3, N)`` holds ``L_i = log(a_i⁻¹ a_{i+1})`` (zero at last keys); it is overwritten.
+    ``log_after`` ``(3, N)`` holds ``L_i = log(a_i⁻¹ a_{i+1})``, zero at last keys; it is overwritten.
     """
-    h_after, _ = layout.segment_times(times)                 # h_i, zero at last keys
-    before = layout.shifted(after, -1)                       # L_{i-1}
-    h_before = layout.shifted(h_after, -1)                   # h_{i-1}
-    interior = ~(layout.mask(layout.first) | layout.mask(layout.last))
+    # h_i and L_i after each key are zero at last keys, so their values before each key
+    # (shifted by one) are zero at first keys: the open ends get T = 0 without masks.
+    h_after, _ = layout.segment_times(times)
+    h_before = np.zeros_like(h_after)
+    h_before[1:] = h_after[:-1]
+    log_before = np.zeros_like(log_after)
+    log_before[:, 1:] = log_after[:, :-1]
     if loop:
         # Tracks of at least 3 keys wrap: the key before a_0 is a_{n-2}, the key after
         # a_{n-1} is a_1 (the last key repeats the first rotation).
         wrap = layout.lengths >= 3
         first, last = layout.first[wrap], layout.last[wrap]
-        before[:, first] = after[:, last - 1]
         h_before[first] = h_after[last - 1]
-        after[:, last] = after[:, first]
+        log_before[:, first] = log_after[:, last - 1]
         h_after[last] = h_after[first]
-        interior[first] = True
-        interior[last] = True
-    # T_i = (h_i L_{i-1} - h_{i-1} L_i) / (2 (h_{i-1} + h_i)); zero at open ends.
-    weight = np.divide(0.5, h_before + h_after, out=np.zeros_like(h_after), where=interior)
+        log_after[:, last] = log_after[:, first]
+    # T_i = (h_i L_{i-1} - h_{i-1} L_i) / (2 (h_{i-1} + h_i))
+    weight = np.add(h_before, h_after)
+    np.maximum(weight, TINY, out=weight)                     # single keys: 0 / TINY = 0
+    np.divide(0.5, weight, out=weight)
     h_after *= weight
     h_before *= weight
-    before *= h_after
-    after *= h_before
-    before -= after
-    _times_exp(quats, before, out=out)
+    log_before *= h_after
+    log_after *= h_before
+    log_before -= log_after
+    _times_exp(quats, log_before, out=out)
 
 
 def _squad_columns(table, layout, times, quats, loop):
