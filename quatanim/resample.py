@@ -161,30 +161,43 @@ def _flatten_times(key_times, name: str = "key_times") -> tuple[np.ndarray, np.n
 
 
 def _flatten_values(key_values, offsets: np.ndarray, width: int | None, name: str) -> np.ndarray:
-    """Concatenate per-track values ``(n_i, k)`` matching ``offsets``; return ``(N, k)``."""
+    """Concatenate per-track values ``(n_i, k)`` matching ``offsets``; return component-major ``(k, N)``."""
     tracks = offsets.size - 1
     if len(key_values) != tracks:
         raise InputError(f"expected `{name}` to hold {tracks} arrays (one per track), got {len(key_values)}")
     if tracks == 0:
-        return np.zeros((0, width or 1))
+        return np.zeros((width or 1, 0))
     try:
-        values = np.concatenate(key_values).astype(np.float64, copy=False)
-    except (TypeError, ValueError):
-        values = None
-    lengths = np.fromiter((len(v) for v in key_values), dtype=np.int64, count=tracks)
-    bad = values is None or values.ndim != 2 or (width is not None and values.shape[1] != width)
-    if bad or np.any(lengths != np.diff(offsets)):
+        lengths = np.fromiter(map(len, key_values), dtype=np.int64, count=tracks)
+    except TypeError:
+        lengths = None
+    values = None
+    if lengths is not None and np.array_equal(lengths, np.diff(offsets)):
+        try:
+            if offsets[-1] >= 64 * tracks:
+                # long tracks: transposed views concatenate straight into (k, N)
+                values = np.concatenate([v.T for v in key_values], axis=1)
+            else:
+                values = np.ascontiguousarray(np.concatenate(key_values).T)
+            values = values.astype(np.float64, copy=False)
+        except (AttributeError, TypeError, ValueError):
+            values = None
+    if values is None or values.ndim != 2 or values.shape[1] != offsets[-1] or (
+            width is not None and values.shape[0] != width):
         for track, v in enumerate(key_values):
             shape = np.shape(v)
             n = int(offsets[track + 1] - offsets[track])
             if len(shape) != 2 or shape[0] != n or (width is not None and shape[1] != width):
                 expected = f"({n}, {width})" if width else f"({n}, k)"
                 raise InputError(f"expected `{name}[{track}]` to have shape {expected}, got {shape}")
-        raise InputError(f"expected `{name}` to hold numeric arrays of one width")
+        try:
+            values = np.ascontiguousarray(np.concatenate(key_values).astype(np.float64).T)
+        except (TypeError, ValueError) as error:
+            raise InputError(f"expected `{name}` to hold numeric arrays of one width, got {error}") from None
     if not np.all(np.isfinite(values)):
-        row, column = (int(i) for i in np.argwhere(~np.isfinite(values))[0])
-        track, key = _flat_location(offsets, row)
-        raise InputError(f"expected `{name}[{track}]` to be finite, got {values[row, column]} at index ({key}, {column})")
+        column, row = (int(i) for i in np.argwhere(~np.isfinite(values.T))[0])
+        track, key = _flat_location(offsets, column)
+        raise InputError(f"expected `{name}[{track}]` to be finite, got {values[row, column]} at index ({key}, {row})")
     return values
 
 
@@ -262,7 +275,7 @@ def sample_tracks(key_times, key_quats, frame_times, method: str = "slerp", loop
     if method not in TRACK_METHODS:
         raise InputError(f"unknown method {method!r}; expected one of {', '.join(TRACK_METHODS)}")
     times, offsets = _flatten_times(key_times)
-    quats = np.ascontiguousarray(_flatten_values(key_quats, offsets, 4, "key_quats").T)
+    quats = _flatten_values(key_quats, offsets, 4, "key_quats")
     norms = _check_norms(quats, offsets, "key_quats")
     frames = _as_frames(frame_times)
     if method == "slerp":
