@@ -605,7 +605,7 @@ class _Grid:
     holds the reference values ``(k, S)``.
     """
 
-    def __init__(self, reference: _Reference, knots: _Flat, samples: int):
+    def __init__(self, reference: _Reference, knots: _Flat, samples: int, primary: np.ndarray | None = None):
         k = knots
         per = np.where(k.last, 1, samples)
         owner = np.repeat(np.arange(k.times.size), per)
@@ -615,6 +615,8 @@ class _Grid:
         self.track = k.track[owner]
         self.time = times
         self.knot = m == 0
+        # Knots tried first when splitting: all but a bake's frames (which come second).
+        self.primary = self.knot & (True if primary is None else primary[owner])
         self.j = reference.locate(self.track, times)
         self.ref = reference.evaluate(self.j, times)
         if reference.rotation:
@@ -666,7 +668,7 @@ class _Refiner:
 
     def __init__(self, reference: _Reference, mode: str, tolerance: np.ndarray, storage: _Storage,
                  samples: int, segment_samples: int, knots: list[np.ndarray] | None = None,
-                 snap: bool = False, discover: bool = False):
+                 snap: bool = False, discover: bool = False, secondary: list[np.ndarray | None] | None = None):
         self.ref = reference
         self.snap = snap
         self.discover = discover
@@ -677,11 +679,16 @@ class _Refiner:
         self.storage = storage
         knots = knots if knots is not None else [reference.times[a:b] for a, b in zip(reference.start, reference.stop)]
         self.knots = _Flat(knots)
-        self.coarse = _Grid(reference, self.knots, 1)
+        primary = None
+        if secondary is not None:
+            primary = np.concatenate([~np.isin(k, np.setdiff1d(sec, reference.times[a:b])) if sec is not None
+                                      else np.ones(k.size, dtype=bool)
+                                      for k, sec, a, b in zip(knots, secondary, reference.start, reference.stop)])
+        self.coarse = _Grid(reference, self.knots, 1, primary)
         if mode == "step":  # piecewise constant against piecewise constant: the knots are exact checks
             self.fine, self.segment_samples = self.coarse, 0
         else:
-            self.fine = _Grid(reference, self.knots, max(int(samples), 1))
+            self.fine = _Grid(reference, self.knots, max(int(samples), 1), primary)
             self.segment_samples = max(int(segment_samples), 0)
 
     # -- keys --------------------------------------------------------------------------------
@@ -874,6 +881,7 @@ class _Refiner:
         seg = np.repeat(np.arange(nseg), size)
         source = np.full(total, -1, dtype=np.int64)
         knot = np.zeros(total, dtype=bool)
+        primary = np.zeros(total, dtype=bool)
         reference = np.empty((self.ref.width, total))
         # Positions in time order within each segment.
         rank = np.arange(inner.size) - np.repeat(np.cumsum(counts) - counts, counts)
@@ -892,6 +900,7 @@ class _Refiner:
         t[at] = grid.time[inner]
         source[at] = inner
         knot[at] = grid.knot[inner]
+        primary[at] = grid.primary[inner]
         reference[:, at] = grid.ref[:, inner]
         if fine:
             first, last = offset, offset + size - 1
@@ -946,15 +955,18 @@ class _Refiner:
                 extra_t, extra_seg = vertex, vs
                 np.maximum.at(worst, vs, extra_error)
 
-        # Split point: the worst violating knot (original key), else the worst violating point.
+        # Split point: the worst violating knot (original key or discovered; a bake's frames second),
+        # else the worst violating point.
         if extra_t is not None:
             t = np.concatenate([t, extra_t])
             seg = np.concatenate([seg, extra_seg])
             error = np.concatenate([error, extra_error])
             source = np.concatenate([source, np.full(extra_t.size, -1)])
             knot = np.concatenate([knot, np.zeros(extra_t.size, dtype=bool)])
+            primary = np.concatenate([primary, np.zeros(extra_t.size, dtype=bool)])
         over = error > tol[seg]
-        priority = np.where(over, np.where(knot, 2.0, 1.0), 0.0)
+        # original keys first (a bake's frames next), then any other point
+        priority = np.where(over, np.where(primary, 3.0, np.where(knot, 2.0, 1.0)), 0.0)
         score = priority * (1.0 + (error.max() if error.size else 0.0)) + error
         score[source == -2] = -1.0
         best = np.full(nseg, -1.0)
@@ -1348,6 +1360,7 @@ class _Job:
     code: int
     lever: float | None = None
     knots: np.ndarray | None = None
+    secondary: np.ndarray | None = None
 
 
 def _code(track: Track, reference: str, method: str) -> int:
@@ -1385,7 +1398,7 @@ def _run(jobs: list[_Job], storage: _Storage, samples: int, segment_samples: int
             reference = _Reference(tracks, [jobs[i].code for i in pending], rotation, loop)
             refiner = _Refiner(reference, mode, np.array([jobs[i].tolerance for i in pending]), storage,
                                samples, segment_samples, [knots[i] for i in pending], snap=snap,
-                               discover=round_ < DISCOVERY_ROUNDS)
+                               discover=round_ < DISCOVERY_ROUNDS, secondary=[jobs[i].secondary for i in pending])
             wanted = None if required is None else [required.get(i) for i in pending]
             result = refiner.run(wanted)
             found: dict[int, list[float]] = {}
@@ -1447,7 +1460,7 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
             mode = "step" if track.interpolation == "STEP" else method
             slots.append(("job", len(jobs)))
             jobs.append(_Job(c, track, tol, mode, _code(track, reference, method), lever,
-                             None if knots is None else knots(clip, track)))
+                             *((None, None) if knots is None else knots(clip, track))))
         placement.append(slots)
 
     results = _run(jobs, storage, samples, segment_samples, loop)
@@ -1696,12 +1709,13 @@ def bake_cubic(clip: Clip, tolerance: float, fps: float | None = None, method: s
     The curve played from the keys (``method="squad"``: Shoemake's squad and the
     C1 cubic for vectors, as ``quatanim resample --method squad`` plays them;
     ``"slerp"``: slerp and straight lines; ``"auto"``: each track's own
-    interpolation) is the reference. With ``fps`` the candidate key times are
-    the frames ``start + k/fps`` (:func:`quatanim.resample.frame_times`, the
-    clip's key range by default), so the result needs far fewer keys than the
-    ``LINEAR`` bake at that rate while a viewer's normalised Hermite stays
-    within ``tolerance`` of the reference everywhere; without ``fps`` the
-    candidates are the keys themselves. ``STEP`` tracks stay ``STEP``.
+    interpolation) is the reference. The candidate key times are the keys
+    themselves (the reference's breakpoints: a C1 cubic through vector keys is
+    reproduced exactly there) and, with ``fps``, the frames ``start + k/fps``
+    (:func:`quatanim.resample.frame_times`, the clip's key range by default),
+    so the result needs far fewer keys than the ``LINEAR`` bake at that rate
+    while a viewer's normalised Hermite stays within ``tolerance`` of the
+    reference everywhere. ``STEP`` tracks stay ``STEP``.
 
     Returns
     -------
@@ -1728,8 +1742,10 @@ def bake_cubic(clip: Clip, tolerance: float, fps: float | None = None, method: s
         def knots(clip_, track):
             lo, hi = max(track.times[0], frames[0]), min(track.times[-1], frames[-1])
             if hi <= lo:
-                return np.array([lo])
-            return np.concatenate(([lo], frames[(frames > lo) & (frames < hi)], [hi]))
+                return np.array([lo]), None
+            between = frames[(frames > lo) & (frames < hi)]
+            inside = np.union1d(between, track.times[(track.times > lo) & (track.times < hi)])
+            return np.concatenate(([lo], inside, [hi])), between
 
     reference = {"squad": "squad", "slerp": "slerp", "auto": "auto"}[method]
     clips, report = _reduce([clip], tolerance, "cubic", None, position_tolerance, scale_tolerance, quantize,

@@ -542,9 +542,10 @@ def test_bake_cubic_from_squad_keys_at_a_frame_rate():
     baked, report = R.bake_cubic(Clip("c", [keys, position]), math.radians(0.1), fps=60, position_tolerance=1e-3)
     rotation, translation = baked.tracks
     assert rotation.interpolation == translation.interpolation == "CUBICSPLINE"
-    frames = np.round(rotation.times * 60)
-    assert np.allclose(rotation.times * 60, frames, atol=1e-6)  # keys are frames of the 60 fps grid
+    on_frames = np.abs(rotation.times * 60 - np.round(rotation.times * 60)) < 1e-6
+    assert np.all(on_frames | np.isin(rotation.times, times))  # keys are frames or keys of the input
     assert rotation.times.size < report.settings["frames"] / 4
+    assert np.array_equal(translation.times, times)  # the C1 cubic is exact on its own keys
     assert true_error(keys, rotation, squad_original=True) <= math.radians(0.1) + SLACK
     assert true_error(position, translation, squad_original=True) <= 1e-3 + SLACK
     assert baked.meta["resampled"] and baked.meta["fps"] == 60
