@@ -72,7 +72,8 @@ Errors: rotations as angles (radians); translation and scale as the Euclidean
 distance between the reference and output vectors, in the file's units.
 Without ``position_tolerance`` / ``scale_tolerance`` those channels are reduced
 losslessly: only keys that interpolation reproduces to
-:data:`LOSSLESS_TOLERANCE` (relative to the channel's magnitude) are removed.
+:data:`LOSSLESS_TOLERANCE` (relative to the channel's magnitude;
+:data:`FLOAT32_LOSSLESS` with float32 storage) are removed.
 
 Distance and hierarchies
 ------------------------
@@ -147,6 +148,8 @@ QUANTIZED_UNIT_TOLERANCE = 0.005
 
 #: Without ``position_tolerance`` / ``scale_tolerance``: error allowed relative to ``1 + max |value|``.
 LOSSLESS_TOLERANCE = 1e-9
+#: The same for float32 storage (glTF), whose rounding alone is up to about 1e-7 relative.
+FLOAT32_LOSSLESS = 1e-6
 #: Segments shorter than ``MIN_SPLIT * max(1, |t|)`` seconds are not split further
 #: (keeps key times apart in float32; a bound not met then is reported).
 MIN_SPLIT = 1e-5
@@ -992,7 +995,10 @@ class _Refiner:
                 pick = np.where(use, first_winner, pick)
 
         splittable = h > MIN_SPLIT * np.maximum(1.0, np.abs(tb))
-        violate = (worst > tol) & splittable & (pick < t.size)
+        # Only a point inside can be fixed by a split (a stored key's own error cannot).
+        inside = np.zeros(nseg)
+        np.maximum.at(inside, seg, np.where(source == -2, 0.0, error))
+        violate = (inside > tol) & splittable & (pick < t.size)
         chosen = np.minimum(pick, max(t.size - 1, 0))
         if t.size == 0:
             empty = np.zeros(nseg)
@@ -1455,7 +1461,8 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
                         "distance, or int16")
             else:
                 given = position_tolerance if track.path == "translation" else scale_tolerance
-                tol = float(given) if given is not None else LOSSLESS_TOLERANCE * (1.0 + float(np.max(np.abs(track.values))))
+                lossless = FLOAT32_LOSSLESS if float32 else LOSSLESS_TOLERANCE
+                tol = float(given) if given is not None else lossless * (1.0 + float(np.max(np.abs(track.values))))
                 lever = None
             mode = "step" if track.interpolation == "STEP" else method
             slots.append(("job", len(jobs)))

@@ -313,3 +313,37 @@ def test_output_is_the_input_needs_overwrite(tmp_path, run_cli):
     assert source.read_bytes() == before
     ok(run_cli(["reduce", source, "--tolerance", "1deg", "-o", source, "--overwrite", "-q"]))
     assert len(source.read_bytes()) < len(before)
+
+
+# --------------------------------------------------------------------------------------------------
+# quatanim resample ... --to cubic (the bake of quatanim.reduce.bake_cubic)
+# --------------------------------------------------------------------------------------------------
+
+
+def test_resample_to_cubic_bakes_squad_within_the_tolerance(tmp_path, run_cli):
+    source = SAMPLES / "walk_cycle.csv"
+    out = tmp_path / "walk.glb"
+    result = ok(run_cli(["resample", source, "--fps", "60", "--method", "squad", "--to", "cubic",
+                         "--tolerance", "0.05deg", "-o", out]))
+    assert "CUBICSPLINE keys; max rotation error" in result.stderr
+    assert_valid(str(out))
+    keys = load(source).clips[0].tracks[0]
+    (sampler,) = ref.samplers(str(out), 0)
+    assert sampler.interpolation == "CUBICSPLINE"
+    frames = 1 + int(round((keys.times[-1] - keys.times[0]) * 60))
+    assert len(sampler.times) < frames / 3
+    t = np.linspace(keys.times[0], keys.times[-1], 5001)
+    played = ref.xyzw_to_wxyz(ref.evaluate_many(sampler, t))
+    assert angle(Squad(keys.times, keys.values)(t), played).max() <= math.radians(0.05) + F32
+
+
+@pytest.mark.parametrize("extra,text", [
+    (["--to", "cubic", "-o", "x.glb"], "--to cubic needs --tolerance"),
+    (["--to", "cubic", "--tolerance", "0.1deg", "-o", "x.csv"], "--to cubic writes glTF CUBICSPLINE"),
+    (["--tolerance", "0.1deg", "-o", "x.glb"], "--tolerance is for --to cubic"),
+    (["--to", "cubic", "--tolerance", "0.1deg", "--method", "step", "-o", "x.glb"], "--method step holds keys"),
+    (["--to", "cubic", "--tolerance", "0", "-o", "x.glb"], "expected an angle > 0"),
+])
+def test_resample_to_cubic_usage_errors(tmp_path, run_cli, extra, text):
+    usage_error(run_cli(["resample", SAMPLES / "walk_cycle.csv", "--fps", "30"] + extra, cwd=tmp_path), text)
+    assert not list(tmp_path.iterdir())

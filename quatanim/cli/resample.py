@@ -9,9 +9,12 @@ were (a glTF output still holds them).
 
 from __future__ import annotations
 
+import math
+
 import click
 
 from .options import (
+    POSITIVE_ANGLE,
     end_option,
     fps_option,
     global_options,
@@ -20,6 +23,7 @@ from .options import (
     output_option,
     overwrite_option,
     start_option,
+    state,
 )
 
 EPILOG = """\b
@@ -28,6 +32,7 @@ Examples:
   quatanim resample samples/rig.csv --fps 60 --matrices -o rig60.npy
   quatanim resample samples/rig.glb --fps 60 --animation Walk -o rig60.glb
   cat keys.csv | quatanim resample - --fps 24 --format json -o frames.json
+  quatanim resample samples/walk_cycle.csv --fps 60 --method squad --to cubic --tolerance 0.1deg -o walk.glb
 """
 
 #: Output formats --format accepts (glTF output is chosen by the .gltf / .glb suffix).
@@ -62,6 +67,22 @@ class _LibraryDefault(click.Option):
 
     def get_default(self, ctx, call=True):
         return _library_defaults().get(self.name, "auto")
+
+
+def _check_to(ctx, chosen, to, tolerance, method):
+    """Usage errors of ``--to cubic`` / ``--tolerance`` (exit 2)."""
+    if to == "linear":
+        if tolerance is not None:
+            raise click.UsageError("--tolerance is for --to cubic (LINEAR frames are exact)", ctx=ctx)
+        return
+    if chosen not in ("gltf", "glb"):
+        raise click.UsageError(f"--to cubic writes glTF CUBICSPLINE samplers; a {chosen} output holds frames "
+                               "(write .gltf/.glb)", ctx=ctx)
+    if tolerance is None:
+        raise click.UsageError("--to cubic needs --tolerance (the largest rotation error, e.g. 0.1deg)", ctx=ctx)
+    if method == "step":
+        raise click.UsageError("--to cubic bakes a smooth curve; --method step holds keys (use auto, slerp or "
+                               "squad)", ctx=ctx)
 
 
 def _check_options(ctx, output, fmt, matrices, start, end):
@@ -101,10 +122,15 @@ def _check_options(ctx, output, fmt, matrices, start, end):
               help="Output format when the suffix does not say (needed for '-' other than CSV).")
 @click.option("--animation", "animations", multiple=True, metavar="NAME|INDEX",
               help="Resample only this animation (repeatable) [default: all].")
+@click.option("--to", "to", type=click.Choice(["linear", "cubic"]), default="linear", show_default=True,
+              help="linear: every frame (LINEAR/STEP samplers); cubic: glTF CUBICSPLINE keys on the frames "
+                   "and keys, as few as keep the curve within --tolerance (quatanim.reduce.bake_cubic).")
+@click.option("--tolerance", type=POSITIVE_ANGLE, default=None, metavar="ANGLE",
+              help="With --to cubic: the largest rotation error (0.1deg, 0.002rad, degrees).")
 @overwrite_option
 @global_options
 @click.pass_context
-def resample(ctx, input, output, fps, method, start, end, loop, matrices, fmt, animations, overwrite):
+def resample(ctx, input, output, fps, method, start, end, loop, matrices, fmt, animations, to, tolerance, overwrite):
     """Resample keyframes at a frame rate with slerp, squad or step.
 
     Frame times are start + k/fps (start and end default to the first and
@@ -118,7 +144,8 @@ def resample(ctx, input, output, fps, method, start, end, loop, matrices, fmt, a
     Example:
       quatanim resample samples/walk_cycle.csv --fps 30 --method squad --loop -o walk30.csv
     """
-    fmt = _check_options(ctx, output, fmt, matrices, start, end)
+    chosen = _check_options(ctx, output, fmt, matrices, start, end)
+    _check_to(ctx, chosen, to, tolerance, method)
     from dataclasses import replace
 
     from .. import io
@@ -128,7 +155,19 @@ def resample(ctx, input, output, fps, method, start, end, loop, matrices, fmt, a
     asset = io.load(input)
     clips = list(asset.clips)
     for index in select_clips(asset, animations):
-        frames = resample_clip(clips[index], fps, method=method, start=start, end=end, loop=loop)
+        if to == "cubic":
+            from ..reduce import bake_cubic
+
+            frames, report = bake_cubic(clips[index], tolerance, fps, "slerp" if method == "slerp" else
+                                        "squad" if method == "squad" else "auto", start=start, end=end, loop=loop,
+                                        float32=True)
+            if not state.quiet:
+                channels = sum(c.reduced for c in report.channels)
+                click.echo(f"{clips[index].name}: {channels} channel(s) x {report.settings['frames']} frames baked "
+                           f"into {report.keys_after} CUBICSPLINE keys; max rotation error "
+                           f"{math.degrees(report.max_error()):.4g}°", err=True)
+        else:
+            frames = resample_clip(clips[index], fps, method=method, start=start, end=end, loop=loop)
         meta = {**frames.meta, "resampled": True, "index": index, "fps": fps, "method": method, "loop": loop}
         clips[index] = replace(frames, meta=meta)
-    io.save(replace(asset, clips=clips), output, fmt, matrices=matrices, overwrite=overwrite, inputs=[input])
+    io.save(replace(asset, clips=clips), output, chosen, matrices=matrices, overwrite=overwrite, inputs=[input])
