@@ -526,7 +526,7 @@ BLOCK_KEYS = 16384
 
 def _build_table(rows: int, offsets: np.ndarray, build, times: np.ndarray, *columns, **options) -> np.ndarray:
     """The ``(rows, N)`` table, filled by ``build(table_part, layout, times, *columns, **options)``
-    for groups of whole tracks of about :data:`BLOCK_KEYS` keys (``columns`` are ``(k, N)``)."""
+    for groups of whole tracks of about :data:`BLOCK_KEYS` keys (``columns`` are ``(..., N)``)."""
     size = int(offsets[-1])
     table = np.empty((rows, size))
     groups = np.unique(np.searchsorted(offsets, np.arange(0, size, BLOCK_KEYS), side="right") - 1)
@@ -534,18 +534,17 @@ def _build_table(rows: int, offsets: np.ndarray, build, times: np.ndarray, *colu
     for track0, track1 in zip(groups[:-1], groups[1:]):
         key0, key1 = offsets[track0], offsets[track1]
         layout = _Layout(offsets[track0:track1 + 1] - key0)
-        build(table[:, key0:key1], layout, times[key0:key1], *(c[:, key0:key1] for c in columns), **options)
+        build(table[:, key0:key1], layout, times[key0:key1], *(c[..., key0:key1] for c in columns), **options)
     return table
 
 
-def _unit_unflipped(quats: np.ndarray, layout: _Layout, out: np.ndarray) -> np.ndarray:
-    """Normalise ``(4, N)`` quaternions into ``out`` and flip signs within each track so that
-    consecutive keys have ``a_j·a_{j+1} >= 0`` (a track's first key keeps its sign).
+def _unit_unflipped(quats: np.ndarray, layout: _Layout, out: np.ndarray, norms: np.ndarray) -> np.ndarray:
+    """Normalise ``(4, N)`` quaternions (of the given ``norms``) into ``out`` and flip signs within
+    each track so that consecutive keys have ``a_j·a_{j+1} >= 0`` (a track's first key keeps its sign).
 
     Returns those cosines ``a_j·a_{j+1}`` ``(N,)`` (1 at last keys).
     """
-    factor = np.sqrt(np.einsum("ij,ij->j", quats, quats))
-    np.divide(1.0, factor, out=factor)
+    factor = np.divide(1.0, norms)
     cosines = np.ones(layout.size)
     if layout.size > 1:
         np.einsum("ij,ij->j", quats[:, 1:], quats[:, :-1], out=cosines[:-1])
@@ -563,6 +562,11 @@ def _unit_unflipped(quats: np.ndarray, layout: _Layout, out: np.ndarray) -> np.n
         cosines[layout.last] = 1.0
     np.multiply(quats, factor, out=out)
     return cosines
+
+
+def _norms(quats: np.ndarray, norms: np.ndarray | None) -> np.ndarray:
+    """``|q|`` of ``(4, N)`` quaternions unless given."""
+    return np.sqrt(np.einsum("ij,ij->j", quats, quats)) if norms is None else norms
 
 
 def _arc_to_next(points: np.ndarray, layout: _Layout, directions: np.ndarray,
@@ -600,8 +604,8 @@ def _slerp_kernel(rows, frames, out):
     np.add(a, e, out=out)
 
 
-def _slerp_columns(table, layout, times, quats):
-    cosines = _unit_unflipped(quats, layout, out=table[2:6])
+def _slerp_columns(table, layout, times, quats, norms):
+    cosines = _unit_unflipped(quats, layout, table[2:6], norms)
     theta = _arc_to_next(table[2:6], layout, table[6:10], cosines)
     _, inverse = layout.segment_times(times)
     table[0] = times
@@ -609,13 +613,14 @@ def _slerp_columns(table, layout, times, quats):
     np.multiply(theta, inverse, out=table[1])
 
 
-def slerp_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray) -> Batch:
+def slerp_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, norms: np.ndarray | None = None) -> Batch:
     """A :class:`Batch` of slerp tracks: keys unflipped within each track, every segment the short way.
 
     ``times`` ``(N,)``; ``quats`` ``(4, N)``, one column per key (normalised
-    here); ``offsets`` ``(T + 1,)``. Validated by the caller.
+    here; pass their ``norms`` ``(N,)`` if already known); ``offsets`` ``(T + 1,)``.
+    Validated by the caller.
     """
-    table = _build_table(10, offsets, _slerp_columns, times, quats)
+    table = _build_table(10, offsets, _slerp_columns, times, quats, _norms(quats, norms))
     return Batch(times, _Layout(offsets), table, 4, _slerp_kernel)
 
 
@@ -675,9 +680,9 @@ def _squad_controls(times: np.ndarray, quats: np.ndarray, log_after: np.ndarray,
     _times_exp(quats, log_before, out=out)
 
 
-def _squad_columns(table, layout, times, quats, loop):
+def _squad_columns(table, layout, times, quats, norms, loop):
     a, s = table[4:8], table[8:12]
-    cosines = _unit_unflipped(quats, layout, out=a)
+    cosines = _unit_unflipped(quats, layout, a, norms)
     theta = _arc_to_next(a, layout, table[12:16], cosines)
     # L_j = log(a_j⁻¹ a_{j+1}) = θ_j n_j, with n_j the body axis of the arc (zero at last keys).
     log_after = _body_axis(a, table[12:16])
@@ -689,12 +694,13 @@ def _squad_columns(table, layout, times, quats, loop):
     _, table[1] = layout.segment_times(times)
 
 
-def squad_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, loop: bool = False) -> Batch:
+def squad_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, loop: bool = False,
+                norms: np.ndarray | None = None) -> Batch:
     """A :class:`Batch` of squad tracks; ``quats`` ``(4, N)`` (see :func:`slerp_batch`).
 
     The control points ``(4, N)`` are kept as ``batch.controls``.
     """
-    table = _build_table(20, offsets, _squad_columns, times, quats, loop=loop)
+    table = _build_table(20, offsets, _squad_columns, times, quats, _norms(quats, norms), loop=loop)
     batch = Batch(times, _Layout(offsets), table, 4, _squad_kernel)
     batch.controls = table[8:12]
     return batch

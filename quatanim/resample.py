@@ -279,9 +279,9 @@ def sample_tracks(key_times, key_quats, frame_times, method: str = "slerp", loop
     norms = _check_norms(quats, offsets, "key_quats")
     frames = _as_frames(frame_times)
     if method == "slerp":
-        batch = curves.slerp_batch(times, quats, offsets)
+        batch = curves.slerp_batch(times, quats, offsets, norms=norms)
     elif method == "squad":
-        batch = curves.squad_batch(times, quats, offsets, loop=bool(loop))
+        batch = curves.squad_batch(times, quats, offsets, loop=bool(loop), norms=norms)
     else:
         batch = curves.step_batch(times, quats / norms, offsets)
     return batch.sample(frames)
@@ -313,11 +313,11 @@ def _sample_group(engine: str, tracks: list[Track], frames: np.ndarray, loop: bo
     values = np.ascontiguousarray(np.concatenate([track.values for track in tracks]).T)
     if engine in ("slerp", "squad"):
         where = tracks[0].where if len({track.where for track in tracks}) == 1 else None
-        _check_norms(values, offsets, "rotation values", where)
+        norms = _check_norms(values, offsets, "rotation values", where)
     if engine == "slerp":
-        batch = curves.slerp_batch(times, values, offsets)
+        batch = curves.slerp_batch(times, values, offsets, norms=norms)
     elif engine == "squad":
-        batch = curves.squad_batch(times, values, offsets, loop=loop)
+        batch = curves.squad_batch(times, values, offsets, loop=loop, norms=norms)
     elif engine == "step":
         batch = curves.step_batch(times, values, offsets)
     elif engine == "linear":
