@@ -23,19 +23,24 @@ Quaternions are ``(w, x, y, z)``. Rotation keys are validated with
 
 How it is fast
 --------------
-Everything a segment needs (its start time, angular rate, arc basis, squad
-control points, polynomial coefficients) is computed once per key when the
-curve is built and kept in a table with one column per *entry*: per track,
-a constant "before the first key" entry, one entry per segment and a constant
-"at or after the last key" entry. Sampling sorted times needs one
-``np.searchsorted`` of the key times into the frame times; the entry of every
-sample then comes from ``np.repeat`` of the table by per-entry frame counts
-(no per-frame search), evaluated block by block in a component-major
-``(rows, samples)`` layout that stays in cache. Sines and cosines come from one
-``tan`` of the half angle (``s = 2τ/(1+τ²)``, ``c = (1-τ²)/(1+τ²)``), which is
-SIMD-accelerated in NumPy where ``sin``/``cos`` often are not. The same
+Everything a segment needs (its start time, angular rate, arc direction,
+squad control points, polynomial coefficients) is computed once per key when
+the curve is built, in a table with one column per key (the segment starting
+there; a track's last key holds a constant segment, and kernels clamp the
+segment parameter at 0 so the first segment also serves earlier times). The
+table is built in groups of whole tracks (:data:`BLOCK_KEYS` keys) so that the
+intermediates stay in cache. Sampling sorted times needs one search of the key
+times into the frame times (arithmetic on a uniform grid, checked exactly);
+each sample's segment then comes from per-segment frame counts: with many
+samples per segment the table's columns are ``np.repeat``-ed, with few they
+are gathered by index. Samples are evaluated block by block
+(:data:`BLOCK_SAMPLES`) in a component-major ``(rows, samples)`` layout and
+written into the C-contiguous ``(m, tracks, k)`` output. Sines and cosines come
+from one ``tan`` of the half angle (``s = 2τ/(1+τ²)``, ``c = (1-τ²)/(1+τ²)``),
+which is SIMD-accelerated in NumPy where ``sin``/``cos`` often are not. The same
 machinery (:class:`Batch`) samples many tracks with different key times in one
-pass; :func:`quatanim.resample.sample_tracks` is built on it.
+pass; :func:`quatanim.resample.sample_tracks` is built on it. There is no
+Python loop per key, frame or track, only per block.
 
 Examples
 --------
@@ -243,7 +248,7 @@ def slerp(t, a, b) -> np.ndarray:
     Parameters
     ----------
     t : array_like, shape (...)
-        Interpolation parameter; 0 gives ``a``, 1 gives ``b``.
+        Interpolation parameter in ``[0, 1]``; 0 gives ``a``, 1 gives ``b``.
     a, b : array_like, shape (..., 4)
         Unit quaternions (broadcast against ``t``).
 
@@ -389,7 +394,7 @@ class Batch:
     width : int
         Components per output value.
     kernel : callable
-    ``kernel(rows, frame_times, out)`` writes the values of a block of
+        ``kernel(rows, frame_times, out)`` writes the values of a block of
         samples to ``out``, shape ``(width, tracks, frames)`` (a strided view of
         the C-contiguous output ``(m, T, width)``): ``rows`` is the table with
         one column per sample, shape ``(rows, tracks, frames)`` (the kernel may
@@ -465,8 +470,9 @@ class Batch:
 
 
 #: Below this many samples per segment (on average) :class:`Batch` gathers
-#: table columns by index in frame-major blocks; above, it repeats them in
-#: track-major blocks (``np.repeat`` pays per run, a gather per sample).
+#: table columns by each sample's segment index, in tiles of tracks x frames;
+#: above, it repeats each segment's column (``np.repeat`` pays per run, a
+#: gather per sample).
 REPEAT_MIN_SAMPLES = 8
 
 
@@ -900,9 +906,17 @@ class Slerp(_Curve):
     ``θ_j`` the angle between the 4-vectors and ``e_j`` the unit direction of
     ``a_{j+1} - (a_j·a_{j+1}) a_j``: constant angular speed ``2θ_j/h_j`` in the
     segment, exactly ``a_j`` at ``t_j``. ``θ_j`` and ``e_j`` are computed once
-    per key. Near-identical keys stay accurate (no division by the angle; see
-    :data:`TINY`). Keys exactly 180° apart (``a·b = 0``) have no preferred
-    direction; the arc is then the one the signs give.
+    per key.
+
+    Small angles: no series or normalised-lerp fallback is needed, because
+    nothing divides by the angle. ``e_j = r/|r|`` (``r`` the part of
+    ``a_{j+1}`` orthogonal to ``a_j``, ``|r| = sin θ_j``) has an error of about
+    one ulp divided by ``|r|``, and it enters multiplied by
+    ``sin(uθ_j) <= |r|``, so samples stay within a few ulps for keys down to
+    identical; only ``|r| = 0`` exactly (below :data:`TINY`) has no direction,
+    and the segment is then constant, its exact limit. Keys exactly 180°
+    apart (``a·b = 0``) have no preferred direction; the arc is then the one
+    the signs give.
 
     Examples
     --------
