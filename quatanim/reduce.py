@@ -159,6 +159,12 @@ FD_STEP = 1e-4
 #: the tolerance is refined at the vertex of the parabola through it and its neighbours,
 #: so that a peak between two check points is not missed.
 REFINE_BAND = 0.1
+#: Between two candidates, a segment is split at most until it is this many times shorter than the
+#: original key interval it lies in (a bound that storage precision cannot meet is then reported).
+SUBDIVISION_LIMIT = 64
+#: Smallest rotation tolerance (radians) with float32 storage: float32 values can be off by
+#: ``2 asin(2^-23)`` ≈ 2.4e-7 rad on their own.
+FLOAT32_FLOOR = 1e-6
 #: Check points evaluated at a time (bounds memory, keeps the working set in cache).
 CHUNK_POINTS = 1 << 18
 #: Rounds of adding candidate times where the dense check wants keys between candidates.
@@ -995,6 +1001,12 @@ class _Refiner:
                 pick = np.where(use, first_winner, pick)
 
         splittable = h > MIN_SPLIT * np.maximum(1.0, np.abs(tb))
+        if t.size:  # between candidates, subdivide an original key interval at most SUBDIVISION_LIMIT times
+            j = self.ref.locate(track, 0.5 * (ta + tb))
+            interval = np.where(self.ref.inverse_h[j] > 0, 1.0 / np.where(self.ref.inverse_h[j] > 0,
+                                                                          self.ref.inverse_h[j], 1.0), np.inf)
+            chosen_knot = knot[np.minimum(pick, t.size - 1)]
+            splittable &= chosen_knot | (h * SUBDIVISION_LIMIT >= interval)
         # Only a point inside can be fixed by a split (a stored key's own error cannot).
         inside = np.zeros(nseg)
         np.maximum.at(inside, seg, np.where(source == -2, 0.0, error))
@@ -1324,7 +1336,7 @@ def _chain_error(chains, errors: dict[str, float], counts) -> float:
 
 
 def _check_settings(tolerance, method, distance, position_tolerance, scale_tolerance, quantize, reference,
-                    samples, segment_samples) -> float:
+                    samples, segment_samples, float32=False) -> float:
     try:
         tolerance = float(tolerance)
     except (TypeError, ValueError):
@@ -1343,6 +1355,10 @@ def _check_settings(tolerance, method, distance, position_tolerance, scale_toler
             raise InputError(f"expected `{name}` to be a finite number > 0, got {value!r}")
     if int(samples) < 1 or int(segment_samples) < 0:
         raise InputError(f"expected `samples` >= 1 and `segment_samples` >= 0, got {samples} and {segment_samples}")
+    if float32 and tolerance <= FLOAT32_FLOOR:
+        raise InputError(
+            f"a rotation stored as float32 can be off by about 2.4e-7 rad on its own; expected a tolerance above "
+            f"{FLOAT32_FLOOR:g} rad ({math.degrees(FLOAT32_FLOOR):.2g}°), got {tolerance:.3g} rad")
     if tolerance <= quantization_error(quantize):
         raise InputError(
             f"a rotation stored as {quantize} can be off by up to {math.degrees(quantization_error(quantize)):.3g}°, "
@@ -1432,7 +1448,7 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
 
     began = _time.perf_counter()
     tolerance = _check_settings(tolerance, method, distance, position_tolerance, scale_tolerance, quantize,
-                                reference, samples, segment_samples)
+                                reference, samples, segment_samples, float32)
     storage = _Storage(float32=bool(float32), quantize=quantize)
     jobs: list[_Job] = []
     passthrough: list[tuple[int, int]] = []

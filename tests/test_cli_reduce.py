@@ -288,10 +288,12 @@ def test_usage_errors_on_csv(tmp_path, run_cli, extra, text):
 @pytest.mark.parametrize("extra,text", [
     (["--method", "squad"], "--method squad keeps keys to be played with squad"),
     (["--quantize", "int8"], "int8 can be off by up to 0.902°"),
+    (["--tolerance", "1e-9deg"], "glTF stores rotations as float32"),
 ])
 def test_usage_errors_on_gltf(tmp_path, run_cli, extra, text):
     out = tmp_path / "out.glb"
-    usage_error(run_cli(["reduce", SAMPLES / "rig.glb", "--tolerance", "0.1deg", "-o", out] + extra), text)
+    tolerance = [] if "--tolerance" in extra else ["--tolerance", "0.1deg"]
+    usage_error(run_cli(["reduce", SAMPLES / "rig.glb", "-o", out] + tolerance + extra), text)
     assert not out.exists()
 
 

@@ -622,3 +622,12 @@ def test_bad_settings(kwargs, message):
     settings = {"tolerance": TOL, **kwargs}
     with pytest.raises(InputError, match=message.replace("(", r"\(").replace(")", r"\)")):
         R.reduce_track(track, **settings)
+
+
+def test_tolerances_below_the_storage_precision_are_refused_or_bounded():
+    track = smooth_track(np.random.default_rng(1))
+    with pytest.raises(InputError, match="float32 can be off by about 2.4e-7 rad"):
+        R.reduce_track(track, 1e-8, "cubic", float32=True)
+    # exact storage: a tiny tolerance keeps the keys it needs and stops (never past SUBDIVISION_LIMIT)
+    reduced = R.reduce_track(track, 1e-10, "cubic", never_larger=False)
+    assert reduced.times.size <= track.times.size * (R.SUBDIVISION_LIMIT + 1)

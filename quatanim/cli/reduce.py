@@ -81,6 +81,11 @@ def _check_options(ctx, output, fmt, method, quantize, tolerance, report):
     if quantize and not gltf:
         raise click.UsageError(f"--quantize stores glTF rotation outputs as normalized integers; a {chosen} "
                                "output has no such storage (write .gltf/.glb)", ctx=ctx)
+    if gltf and tolerance <= _library().FLOAT32_FLOOR:
+        raise click.BadParameter(
+            f"glTF stores rotations as float32, which can be off by about 2.4e-7 rad on its own; expected a "
+            f"tolerance above {_library().FLOAT32_FLOOR:g} rad ({math.degrees(_library().FLOAT32_FLOOR):.2g}°)",
+            ctx=ctx, param_hint="'--tolerance'")
     floor = _library().quantization_error(quantize)
     if quantize and tolerance <= floor:
         raise click.BadParameter(
