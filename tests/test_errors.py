@@ -356,6 +356,8 @@ WRITING_COMMANDS = [
     ("resample", "rig.glb", ["resample", "{in}", "--fps", "30", "-o", "{out}"]),
     ("convert", "walk_cycle.csv", ["convert", "quat-to-euler", "{in}", "--order", "ZYX", "-o", "{out}"]),
     ("convert", "walk_cycle.csv", ["convert", "quat-to-matrix", "{in}", "-o", "{out}"]),
+    ("reduce", "rig.csv", ["reduce", "{in}", "--tolerance", "1deg", "-o", "{out}"]),
+    ("reduce", "rig.glb", ["reduce", "{in}", "--tolerance", "1deg", "-o", "{out}"]),
 ]
 
 

@@ -78,9 +78,13 @@ def case_root():
     shutil.rmtree(root, ignore_errors=True)
 
 
-def run_case(run_cli, root: str, suite: str, files: dict[str, bytes], argv: list[str], output: str | None,
+def run_case(run_cli, root: str, suite: str, files: dict[str, bytes], argv: list[str], output,
              existing: bool, stdin: bytes = b"") -> None:
-    """Write ``files`` into a fresh directory, run ``argv`` there and check every promise."""
+    """Write ``files`` into a fresh directory, run ``argv`` there and check every promise.
+
+    ``output`` is the output file name, a tuple of them (``reduce --report``), or None.
+    """
+    outputs = () if output is None else (output,) if isinstance(output, str) else tuple(output)
     directory = tempfile.mkdtemp(dir=root)
     try:
         for name, data in files.items():
@@ -88,9 +92,10 @@ def run_case(run_cli, root: str, suite: str, files: dict[str, bytes], argv: list
                 stream.write(data)
             os.chmod(os.path.join(directory, name), 0o444)
         sentinel = b"existing output, must survive a failed run\n"
-        if output is not None and existing:
-            with open(os.path.join(directory, output), "wb") as stream:
-                stream.write(sentinel)
+        if existing:
+            for name in outputs:
+                with open(os.path.join(directory, name), "wb") as stream:
+                    stream.write(sentinel)
         previous = signal.signal(signal.SIGALRM, _on_alarm)
         signal.setitimer(signal.ITIMER_REAL, CASE_SECONDS)
         try:
@@ -109,7 +114,8 @@ def run_case(run_cli, root: str, suite: str, files: dict[str, bytes], argv: list
         assert "internal warning" not in result.stderr, describe
         lines = result.stderr_lines
         command = next(arg for arg in argv if not arg.startswith("-"))
-        if command != "check":  # check prints its findings' summary on stderr
+        # check prints its findings' summary on stderr, reduce its table of keys kept
+        if command != "check" and not (command == "reduce" and result.status == 0):
             errors = [line for line in lines if line.startswith("Error: ")]
             others = [line for line in lines if not line.startswith(("Error: ", "Warning: "))]
             assert not others, f"stray stderr lines {others}: {describe}"
@@ -120,8 +126,8 @@ def run_case(run_cli, root: str, suite: str, files: dict[str, bytes], argv: list
         present = set(os.listdir(directory)) - set(files)
         temporaries = [name for name in present if name.endswith(".tmp")]
         assert not temporaries, f"temporary files left: {temporaries}: {describe}"
-        if output is not None:
-            path = os.path.join(directory, output)
+        for name in outputs:
+            path = os.path.join(directory, name)
             if result.status != 0:
                 if existing:
                     with open(path, "rb") as stream:
@@ -129,8 +135,8 @@ def run_case(run_cli, root: str, suite: str, files: dict[str, bytes], argv: list
                 else:
                     assert not os.path.exists(path), f"a failed run left an output: {describe}"
             elif command != "check":
-                assert os.path.exists(path), f"success without output: {describe}"
-        unexpected = present - ({output} if output else set())
+                assert os.path.exists(path), f"success without output {name}: {describe}"
+        unexpected = present - set(outputs)
         assert not unexpected, f"unexpected files {sorted(unexpected)}: {describe}"
     finally:
         shutil.rmtree(directory, ignore_errors=True)
@@ -290,7 +296,8 @@ def damage(draw, data: bytes) -> bytes:
 @st.composite
 def csv_commands(draw):
     """``(argv, output, from_stdin)`` for a CSV input named ``in.csv``."""
-    kind = draw(st.sampled_from(["resample"] * 6 + ["inspect", "inspect-json", "q2e", "q2m", "stdin", "check"]))
+    kind = draw(st.sampled_from(["resample"] * 6 + ["inspect", "inspect-json", "q2e", "q2m", "stdin", "check",
+                                                    "reduce"]))
     flags = draw(GLOBAL_FLAGS)
     fps = draw(st.sampled_from(["30", "24", "0.5", "1000", "7.3"]))
     method = draw(st.sampled_from(["auto", "slerp", "squad", "step"]))
@@ -302,6 +309,9 @@ def csv_commands(draw):
         return [*flags, "resample", "in.csv", "--fps", fps, "--method", method, *extra, "-o", output], output, False
     if kind == "stdin":
         return [*flags, "resample", "-", "--fps", fps, "--method", method], None, True
+    if kind == "reduce":
+        argv, outputs = reduce_command(draw, "in.csv", ["csv", "csv", "json", "glb"])
+        return [*flags, *argv], outputs, False
     if kind == "inspect":
         return [*flags, "inspect", "in.csv"], None, False
     if kind == "inspect-json":
@@ -318,7 +328,7 @@ def test_fuzz_csv(run_cli, case_root, slow):
     @given(data=csv_documents(), command=csv_commands(), existing=st.booleans())
     def one(data, command, existing):
         argv, output, from_stdin = command
-        run_case(run_cli, case_root, "csv", {"in.csv": data}, argv, output, existing and output is not None,
+        run_case(run_cli, case_root, "csv", {"in.csv": data}, argv, output, existing,
                  stdin=data if from_stdin else b"")
 
     one()
@@ -461,9 +471,27 @@ def gltf_files(draw) -> tuple[dict[str, bytes], str]:
     return files, main_name
 
 
+def reduce_command(draw, source: str, suffixes: list[str]):
+    """``quatanim reduce`` with a random tolerance, method and output (and maybe --report)."""
+    output = "out." + draw(st.sampled_from(suffixes))
+    method = draw(st.sampled_from(["slerp", "slerp", "squad", "cubic"]))
+    if (method == "cubic") != output.endswith(("glb", "gltf")) and method != "slerp":
+        method = "slerp"  # cubic needs a glTF output, squad a CSV one (usage errors otherwise)
+    tolerance = draw(st.sampled_from(["0.1deg", "1deg", "0.002rad", "5", "1e-9deg", "179deg"]))
+    argv = ["reduce", source, "--tolerance", tolerance, "--method", method, "-o", output]
+    argv += draw(st.sampled_from([[], [], ["--position-tolerance", "0.01"], ["--distance", "0.5"]]))
+    if output.endswith(("glb", "gltf")):
+        argv += draw(st.sampled_from([[], [], ["--quantize", "int16"], ["--quantize", "int8"]]))
+    outputs = [output]
+    if draw(st.integers(0, 4)) == 3:
+        argv += ["--report", "report.json"]
+        outputs.append("report.json")
+    return argv, tuple(outputs)
+
+
 @st.composite
 def gltf_commands(draw, source: str):
-    kind = draw(st.sampled_from(["resample"] * 6 + ["inspect", "csv", "check", "convert"]))
+    kind = draw(st.sampled_from(["resample"] * 6 + ["inspect", "csv", "check", "convert", "reduce"]))
     flags = draw(GLOBAL_FLAGS)
     fps = draw(st.sampled_from(["30", "24", "60", "0.5", "1000"]))
     method = draw(st.sampled_from(["auto", "auto", "slerp", "squad", "step"]))
@@ -476,6 +504,9 @@ def gltf_commands(draw, source: str):
         return [*flags, "resample", source, "--fps", fps, "--method", method, *extra, "-o", output], output
     if kind == "inspect":
         return [*flags, "inspect", source, *draw(st.sampled_from([[], ["--json"]]))], None
+    if kind == "reduce":
+        argv, outputs = reduce_command(draw, source, ["glb", "glb", "gltf", "csv"])
+        return [*flags, *argv], outputs
     if kind == "convert":
         sub = draw(st.sampled_from([["quat-to-euler", "--order", "ZYX"], ["quat-to-matrix"]]))
         return [*flags, "convert", sub[0], source, *sub[1:], "-o", "out.csv"], "out.csv"
@@ -488,7 +519,7 @@ def test_fuzz_gltf(run_cli, case_root, slow):
     def one(data, existing):
         files, source = data.draw(gltf_files())
         argv, output = data.draw(gltf_commands(source))
-        run_case(run_cli, case_root, "gltf", files, argv, output, existing and output is not None)
+        run_case(run_cli, case_root, "gltf", files, argv, output, existing)
 
     one()
     FINISHED.add("gltf")
