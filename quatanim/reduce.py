@@ -165,6 +165,8 @@ SUBDIVISION_LIMIT = 64
 #: Smallest rotation tolerance (radians) with float32 storage: float32 values can be off by
 #: ``2 asin(2^-23)`` ≈ 2.4e-7 rad on their own.
 FLOAT32_FLOOR = 1e-6
+#: Resolution of the ``progress(done, total)`` callback.
+PROGRESS_STEPS = 1000
 #: Check points evaluated at a time (bounds memory, keeps the working set in cache).
 CHUNK_POINTS = 1 << 18
 #: Rounds of adding candidate times where the dense check wants keys between candidates.
@@ -679,6 +681,7 @@ class _Refiner:
                  samples: int, segment_samples: int, knots: list[np.ndarray] | None = None,
                  snap: bool = False, discover: bool = False, secondary: list[np.ndarray | None] | None = None):
         self.ref = reference
+        self.on_settled: Callable[[float], None] | None = None  # seconds of curve checked, for progress
         self.snap = snap
         self.discover = discover
         self.discovered: list[tuple[int, float]] = []
@@ -849,6 +852,8 @@ class _Refiner:
         keys.done[a[passed]] = True
         keys.max[a[passed]] = worst[passed]
         keys.mean[a[passed]] = mean[passed]
+        if self.on_settled is not None:
+            self.on_settled(float(np.sum(keys.time[b[passed]] - keys.time[a[passed]])))
         if not violate.any():
             return
         new = self._new_keys(grid, track[violate], pick_t[violate], pick_source[violate])
@@ -1399,7 +1404,7 @@ def _code(track: Track, reference: str, method: str) -> int:
 
 
 def _run(jobs: list[_Job], storage: _Storage, samples: int, segment_samples: int, loop: bool,
-         required: dict[int, np.ndarray] | None = None) -> dict[int, tuple]:
+         required: dict[int, np.ndarray] | None = None, progress: "_Progress | None" = None) -> dict[int, tuple]:
     """Reduce every job, batched by (rotation or vector, output mode); returns per job index its results.
 
     A track whose dense check wants a key where no candidate is gets that point
@@ -1422,6 +1427,8 @@ def _run(jobs: list[_Job], storage: _Storage, samples: int, segment_samples: int
                                samples, segment_samples, [knots[i] for i in pending], snap=snap,
                                discover=round_ < DISCOVERY_ROUNDS, secondary=[jobs[i].secondary for i in pending])
             wanted = None if required is None else [required.get(i) for i in pending]
+            if progress is not None:
+                refiner.on_settled = progress.add
             result = refiner.run(wanted)
             found: dict[int, list[float]] = {}
             for k, time in refiner.discovered:
@@ -1442,7 +1449,7 @@ def _run(jobs: list[_Job], storage: _Storage, samples: int, segment_samples: int
 
 def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, scale_tolerance, quantize,
             float32, reference, skeleton, shared_keys, samples, segment_samples, loop=False, knots=None,
-            clip_names=None, keep_smaller=True):
+            clip_names=None, keep_smaller=True, progress=None):
     """Shared body of :func:`reduce_clip`, :func:`reduce_asset` and :func:`bake_cubic`."""
     import time as _time
 
@@ -1486,7 +1493,12 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
                              *((None, None) if knots is None else knots(clip, track))))
         placement.append(slots)
 
-    results = _run(jobs, storage, samples, segment_samples, loop)
+    meter = None
+    if progress is not None:  # two stages check each second of every track once
+        meter = _Progress(progress, 2.0 * sum(float(j.track.times[-1] - j.track.times[0]) for j in jobs))
+    results = _run(jobs, storage, samples, segment_samples, loop, progress=meter)
+    if meter is not None:
+        meter.finish()
     originals = set()
     if keep_smaller and quantize is None:
         # Never make a channel bigger: where the output would store as much as the input or more (a
@@ -1558,6 +1570,26 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
         warnings.warn(f"{len(unmet)} channel(s) could not be brought within the tolerance: {listing}"
                       + (" ..." if len(unmet) > 5 else ""), ToleranceWarning, stacklevel=3)
     return out_clips, report
+
+
+class _Progress:
+    """Seconds of curve checked so far, reported as ``progress(done, total)`` in :data:`PROGRESS_STEPS` steps."""
+
+    def __init__(self, callback: Callable[[int, int], None], seconds: float):
+        self.callback = callback
+        self.seconds = max(seconds, 1e-300)
+        self.done = 0.0
+        self.reported = -1
+
+    def add(self, seconds: float) -> None:
+        self.done += seconds
+        step = min(int(PROGRESS_STEPS * self.done / self.seconds), PROGRESS_STEPS - 1)
+        if step > self.reported:
+            self.reported = step
+            self.callback(step, PROGRESS_STEPS)
+
+    def finish(self) -> None:
+        self.callback(PROGRESS_STEPS, PROGRESS_STEPS)
 
 
 def _stored_size(keys: int, interpolation: str, width: int) -> int:
@@ -1690,7 +1722,8 @@ def reduce_asset(asset: Asset, tolerance: float, method: str = DEFAULTS["method"
                  scale_tolerance: float | None = None, quantize: str | None = None, float32: bool = False,
                  reference: str = DEFAULTS["reference"], shared_keys: bool = False,
                  samples: int = DEFAULTS["samples"], segment_samples: int = DEFAULTS["segment_samples"],
-                 never_larger: bool = True) -> tuple[Asset, ReduceReport]:
+                 never_larger: bool = True,
+                 progress: Callable[[int, int], None] | None = None) -> tuple[Asset, ReduceReport]:
     """Reduce the clips of ``asset`` chosen by ``animations`` (names or indices; all when empty).
 
     All tracks of all chosen clips are reduced in one pass. The hierarchy for
@@ -1698,6 +1731,8 @@ def reduce_asset(asset: Asset, tolerance: float, method: str = DEFAULTS["method"
     ``method="squad"`` and ``reference="auto"``, the original keys are also
     played with squad (a CSV does not say how it is played; quatanim plays
     both with the method asked for). Clips not chosen are kept as they are.
+    ``progress(done, total)``, if given, is called as the work advances (a
+    progress bar); the other parameters are those of :func:`reduce_clip`.
 
     Returns
     -------
@@ -1716,7 +1751,7 @@ def reduce_asset(asset: Asset, tolerance: float, method: str = DEFAULTS["method"
     clips = list(asset.clips)
     reduced, report = _reduce([clips[i] for i in chosen], tolerance, method, distance, position_tolerance,
                               scale_tolerance, quantize, float32, reference, skeleton, shared_keys, samples,
-                              segment_samples, keep_smaller=never_larger)
+                              segment_samples, keep_smaller=never_larger, progress=progress)
     for i, clip in zip(chosen, reduced):
         clips[i] = replace(clip, meta={**clip.meta, "index": clip.meta.get("index", i)})
     return replace(asset, clips=clips), report

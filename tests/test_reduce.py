@@ -631,3 +631,14 @@ def test_tolerances_below_the_storage_precision_are_refused_or_bounded():
     # exact storage: a tiny tolerance keeps the keys it needs and stops (never past SUBDIVISION_LIMIT)
     reduced = R.reduce_track(track, 1e-10, "cubic", never_larger=False)
     assert reduced.times.size <= track.times.size * (R.SUBDIVISION_LIMIT + 1)
+
+
+def test_progress_is_reported_up_to_the_total():
+    rng = np.random.default_rng(18)
+    calls = []
+    clip = Clip("c", [walk_track(rng, 200, 0.1, "a"), smooth_track(rng, target="b")])
+    asset = Asset([clip], "x.csv", "csv", None)
+    R.reduce_asset(asset, TOL, progress=lambda done, total: calls.append((done, total)))
+    assert calls and calls[-1] == (R.PROGRESS_STEPS, R.PROGRESS_STEPS)
+    done = [d for d, _ in calls]
+    assert done == sorted(done) and len(calls) > 2

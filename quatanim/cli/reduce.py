@@ -54,6 +54,25 @@ class _LibraryDefault(click.Option):
         return _library().DEFAULTS[self.name]
 
 
+class _Bar:
+    """``progress(done, total)`` for the library, drawn with :class:`quatanim.cli.progress.progress`."""
+
+    def __init__(self, factory):
+        self.factory = factory
+        self.bar = None
+        self.done = 0
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.bar is None:
+            self.bar = self.factory(total, "Reducing")
+        self.bar.update(done - self.done)
+        self.done = done
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
 def _positive(ctx, param, value):
     if value is not None and (not math.isfinite(value) or value <= 0):
         raise click.BadParameter(f"expected a finite number > 0, got {value}")
@@ -149,12 +168,19 @@ def reduce(ctx, input, output, tolerance, method, distance, position_tolerance, 
     from ..io.atomic import open_output
     from ..reduce import reduce_asset
 
+    from .progress import progress
+
     asset = io.load(input)
     gltf = chosen in ("gltf", "glb")
-    reduced, summary = reduce_asset(
-        asset, tolerance, method, animations=animations, distance=distance, position_tolerance=position_tolerance,
-        scale_tolerance=scale_tolerance, quantize=quantize, float32=gltf, shared_keys=not gltf,
-    )
+    bar = _Bar(progress)
+    try:
+        reduced, summary = reduce_asset(
+            asset, tolerance, method, animations=animations, distance=distance,
+            position_tolerance=position_tolerance, scale_tolerance=scale_tolerance, quantize=quantize,
+            float32=gltf, shared_keys=not gltf, progress=bar,
+        )
+    finally:
+        bar.close()
     if not gltf:  # a CSV / JSON output holds the reduced clips only
         reduced = replace(reduced, clips=[clip for clip in reduced.clips if clip.meta.get("reduced")])
     io.save(reduced, output, fmt, overwrite=overwrite, inputs=[input], quantize=quantize)
