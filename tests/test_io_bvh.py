@@ -335,8 +335,10 @@ def test_error_truncated_hierarchy(tmp_path):
 
 
 def test_missing_file_is_an_input_error(tmp_path):
-    with pytest.raises(InputError, match="cannot read: No such file or directory"):
-        bvh.read(str(tmp_path / "missing.bvh"))
+    path = tmp_path / "missing.bvh"
+    with pytest.raises(InputError) as caught:
+        bvh.read(str(path))
+    assert str(caught.value) == f"{path}: cannot read: no such file or directory; expected an existing, readable BVH file"
 
 
 # --------------------------------------------------------------------------- a real-sized file
