@@ -165,6 +165,9 @@ SUBDIVISION_LIMIT = 64
 #: Smallest rotation tolerance (radians) with float32 storage: float32 values can be off by
 #: ``2 asin(2^-23)`` ≈ 2.4e-7 rad on their own.
 FLOAT32_FLOOR = 1e-6
+#: Largest key time magnitude (seconds) the reduction accepts: all tracks are laid end to end on one
+#: float64 time axis, which must still resolve about a microsecond.
+MAX_TIME = 1e9
 #: Resolution of the ``progress(done, total)`` callback.
 PROGRESS_STEPS = 1000
 #: Check points evaluated at a time (bounds memory, keeps the working set in cache).
@@ -1472,6 +1475,11 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
                 slots.append(("keep", len(passthrough)))
                 passthrough.append((c, k))
                 continue
+            if np.max(np.abs(track.times)) > MAX_TIME:
+                raise InputError(
+                    f"key times reach {float(track.times[np.argmax(np.abs(track.times))])!r} s; expected times within "
+                    f"±{MAX_TIME:g} s (the reduction compares times to a precision of about 1e-6 s)",
+                    track.where or track.target)
             if track.path == "rotation":
                 tol, lever = tolerance, None
                 if chains is not None:

@@ -642,3 +642,9 @@ def test_progress_is_reported_up_to_the_total():
     assert calls and calls[-1] == (R.PROGRESS_STEPS, R.PROGRESS_STEPS)
     done = [d for d, _ in calls]
     assert done == sorted(done) and len(calls) > 2
+
+
+def test_absurd_key_times_are_an_input_error():
+    track = Track("j", "rotation", [-1e308, 0.0, 1.0], [[1, 0, 0, 0], [0, 1, 0, 0], [1, 0, 0, 0]], where="in.csv")
+    with pytest.raises(InputError, match=r"in\.csv: key times reach -1e\+308 s; expected times within ±1e\+09 s"):
+        R.reduce_track(track, TOL)
