@@ -1504,6 +1504,11 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
     meter = None
     if progress is not None:  # two stages check each second of every track once
         meter = _Progress(progress, 2.0 * sum(float(j.track.times[-1] - j.track.times[0]) for j in jobs))
+    held = sorted({f"{j.track.target}/{j.track.path}" for j in jobs if j.mode == "step"})
+    if shared_keys and held:
+        warnings.warn(f"STEP channels ({', '.join(held[:5])}{' ...' if len(held) > 5 else ''}) are reduced as held "
+                      "values: their keys stay within the bound when played with step (e.g. 'quatanim resample "
+                      "--method step'), not with slerp", ToleranceWarning, stacklevel=3)
     results = _run(jobs, storage, samples, segment_samples, loop, progress=meter)
     if meter is not None:
         meter.finish()
@@ -1575,8 +1580,13 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
     unmet = [c for c in channels if not c.within_tolerance]
     if unmet:
         listing = ", ".join(f"{c.target}/{c.path} ({c.max_error:.3g} > {c.tolerance:.3g})" for c in unmet[:5])
+        paths = {c.path for c in unmet}
+        hint = "a larger tolerance" if paths == {"rotation"} else (
+            "a larger tolerance (translation and scale: --position-tolerance / --scale-tolerance; "
+            "without them they are reduced losslessly, which interpolation cannot reach here)")
         warnings.warn(f"{len(unmet)} channel(s) could not be brought within the tolerance: {listing}"
-                      + (" ..." if len(unmet) > 5 else ""), ToleranceWarning, stacklevel=3)
+                      + (" ..." if len(unmet) > 5 else "") + f"; the report gives the errors reached. Expected {hint}",
+                      ToleranceWarning, stacklevel=3)
     return out_clips, report
 
 
