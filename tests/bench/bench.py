@@ -518,7 +518,7 @@ def main(argv=None) -> int:
     if not args.skip_cli:
         log("start-up ...")
         try:
-            startup_result = startup(max(args.runs, 5) * 2 if args.size == "full" else 2)
+            startup_result = startup(max(args.runs, 5) * 4 if args.size == "full" else 2)
         except Exception as error:
             startup_result = dict(note=f"failed: {error}")
         log("GLB end to end ...")

@@ -163,7 +163,8 @@ def describe_reduce(report: dict | None) -> list:
             f"{report['input_bytes'] / 2**20:.2f} MiB)")
     if report.get("note"):
         return [f"{head}: {report['note']}"]
-    lines = [head + ":"]
+    lines = [head + " — W2's keys are a random walk of up to 120° steps at ~25 keys/s, so every original "
+             "key is a corner the reduced curve must keep: a worst case for reduction:"]
     for row in report["rows"]:
         lines.append(f"  --tolerance {row['tolerance']:7s} {row['keys']:>9,} keys "
                      f"({row['keys'] / report['input_keys'] * 100:5.1f}%), {row['bytes'] / 2**20:6.2f} MiB, "
