@@ -208,3 +208,79 @@ def test_output_over_the_input_needs_overwrite(tmp_path, run_cli):
     assert digest(path) == before
     assert run_cli(["resample", str(path), "--fps", "30", "-o", str(path), "--overwrite"]).status == 0
     assert_valid(str(path))
+
+
+def _two_node_rig(tmp_path) -> str:
+    """Node 'bone' (rest translation and scale) animates rotation only; node 'arm' (rest rotation
+    90° about z, rest scale) animates translation only."""
+    document, blob = minimal(times=(0.0, 0.5, 1.0))
+    moves = np.array([[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 2.0, 0.0]], dtype="<f4").tobytes()
+    document["bufferViews"].append({"buffer": 0, "byteOffset": len(blob), "byteLength": len(moves)})
+    document["accessors"].append({"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC3"})
+    blob += moves
+    document["buffers"][0]["byteLength"] = len(blob)
+    half = float(np.sqrt(0.5))
+    document["nodes"] = [{"name": "bone", "translation": [1.0, 2.0, 3.0], "scale": [2.0, 0.5, 1.0], "children": [1]},
+                         {"name": "arm", "rotation": [0.0, 0.0, half, half], "scale": [3.0, 3.0, 3.0]}]
+    animation = document["animations"][0]
+    animation["samplers"].append({"input": 0, "output": 2, "interpolation": "LINEAR"})
+    animation["channels"].append({"sampler": 1, "target": {"node": 1, "path": "translation"}})
+    return save_glb(tmp_path, document, blob, name="rest.glb")
+
+
+def _trs(translation, quats_wxyz, scale) -> np.ndarray:
+    """T·R·S built with scipy's matrices (an oracle independent of quatanim.convert)."""
+    from scipy.spatial.transform import Rotation
+
+    rotation = Rotation.from_quat(np.roll(quats_wxyz, -1, axis=-1)).as_matrix()
+    out = np.zeros(rotation.shape[:-2] + (4, 4))
+    out[..., :3, :3] = rotation * np.asarray(scale)[..., None, :]
+    out[..., :3, 3] = translation
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def test_matrices_from_gltf_use_each_nodes_rest_pose(tmp_path, run_cli):
+    source = _two_node_rig(tmp_path)
+    keys = tmp_path / "keys.csv"
+    mats = tmp_path / "mats.csv"
+    assert run_cli(["resample", source, "--fps", "4", "-o", keys]).status == 0
+    assert run_cli(["resample", source, "--fps", "4", "--matrices", "-o", mats]).status == 0
+    table = np.genfromtxt(keys, delimiter=",", names=True, dtype=None, encoding="utf-8")
+    header = mats.read_text().splitlines()[0].split(",")
+    rows = [line.split(",") for line in mats.read_text().splitlines()[1:]]
+    assert header[:2] == ["node", "time"] and len(rows) == 2 * 5
+    nodes = [row[0] for row in rows]
+    matrices = np.array([[float(v) for v in row[2:]] for row in rows]).reshape(-1, 4, 4)
+    bone = np.array(nodes) == "bone"
+    quats = np.stack([table[c] for c in "wxyz"], axis=1)[table["node"] == "bone"]
+    moves = np.stack([table[c] for c in ("tx", "ty", "tz")], axis=1)[table["node"] == "arm"]
+    np.testing.assert_allclose(matrices[bone], _trs([1.0, 2.0, 3.0], quats, [2.0, 0.5, 1.0]), rtol=0, atol=1e-12)
+    half = np.sqrt(0.5)
+    np.testing.assert_allclose(matrices[~bone], _trs(moves, np.tile([half, 0, 0, half], (5, 1)), [3.0, 3.0, 3.0]),
+                               rtol=0, atol=1e-12)
+    # The .npy and .json frame writers use the same rest pose.
+    npy = tmp_path / "mats.npy"
+    assert run_cli(["resample", source, "--fps", "4", "--matrices", "-o", npy]).status == 0
+    np.testing.assert_allclose(np.load(npy).reshape(-1, 4, 4), matrices, rtol=0, atol=1e-12)
+    document = tmp_path / "mats.json"
+    assert run_cli(["resample", source, "--fps", "4", "--matrices", "-o", document]).status == 0
+    tracks = {t["node"]: np.array(t["values"]) for t in json.load(open(document))["clips"][0]["tracks"]}
+    np.testing.assert_allclose(tracks["bone"], matrices[bone], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(tracks["arm"], matrices[~bone], rtol=0, atol=1e-12)
+
+
+def test_matrices_from_bvh_keep_the_joint_offsets(tmp_path, run_cli):
+    text = ("HIERARCHY\nROOT hip\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+            "  JOINT knee\n  {\n    OFFSET 0.5 -4 0.25\n    CHANNELS 3 Zrotation Xrotation Yrotation\n"
+            "    End Site\n    {\n      OFFSET 0 -4 0\n    }\n  }\n}\n"
+            "MOTION\nFrames: 2\nFrame Time: 0.5\n1 2 3 0 0 0 90 0 0\n1 2 3 0 0 0 0 90 0\n")
+    source = tmp_path / "leg.bvh"
+    source.write_text(text)
+    out = tmp_path / "leg.csv"
+    assert run_cli(["resample", source, "--fps", "2", "--matrices", "-o", out]).status == 0
+    rows = [line.split(",") for line in out.read_text().splitlines()[1:]]
+    knee = np.array([[float(v) for v in row[2:]] for row in rows if row[0] == "knee"]).reshape(-1, 4, 4)
+    np.testing.assert_allclose(knee[:, :3, 3], [[0.5, -4, 0.25]] * 2, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(knee[0, :3, :3], [[1, 0, 0], [0, 1, 0], [0, 0, 1]] @ np.array(
+        [[1, 0, 0], [0, 1, 0], [0, 0, 1]]) @ [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-12)  # 90° about z

@@ -958,3 +958,29 @@ def test_validator_is_required_in_ci(monkeypatch, tmp_path):
     monkeypatch.setenv("CI", "")
     with pytest.raises(pytest.skip.Exception, match="not installed"):
         gltf_validator.require_validator()
+
+
+def test_tracks_carry_their_nodes_rest_pose(tmp_path):
+    document, blob = minimal()
+    half = float(np.sqrt(0.5))
+    document["nodes"][0].update(translation=[1, 2, 3], rotation=[0, half, 0, half], scale=[2, 2, 2])
+    rest = read_quiet(save_glb(tmp_path, document, blob)).clips[0].tracks[0].meta["rest"]
+    np.testing.assert_allclose(rest["translation"], [1, 2, 3], atol=0)
+    np.testing.assert_allclose(rest["rotation"], [half, 0, half, 0], atol=1e-15)  # (w, x, y, z)
+    np.testing.assert_allclose(rest["scale"], [2, 2, 2], atol=0)
+
+    document["nodes"][0] = {"name": "bone"}  # glTF defaults
+    rest = read_quiet(save_glb(tmp_path, document, blob)).clips[0].tracks[0].meta["rest"]
+    assert [list(rest[k]) for k in ("translation", "rotation", "scale")] == [[0, 0, 0], [1, 0, 0, 0], [1, 1, 1]]
+
+    # A (forbidden on animated nodes, but seen) column-major matrix: T(4, 5, 6) · Rz(90°) · S(2).
+    document["nodes"][0] = {"name": "bone", "matrix": [0, 2, 0, 0, -2, 0, 0, 0, 0, 0, 2, 0, 4, 5, 6, 1]}
+    rest = read_quiet(save_glb(tmp_path, document, blob)).clips[0].tracks[0].meta["rest"]
+    np.testing.assert_allclose(rest["translation"], [4, 5, 6], atol=1e-15)
+    np.testing.assert_allclose(np.abs(rest["rotation"]), [half, 0, 0, half], atol=1e-15)
+    np.testing.assert_allclose(rest["scale"], [2, 2, 2], atol=1e-15)
+
+    document["nodes"][0] = {"name": "bone", "translation": [1, "two", 3]}
+    with pytest.raises(InputError) as caught:
+        read_quiet(save_glb(tmp_path, document, blob))
+    assert str(caught.value).endswith('nodes[0].translation: is [1, "two", 3]; expected an array of 3 numbers')

@@ -12,7 +12,8 @@ module also provides that layout to the CSV writer (:func:`clip_rows`).
     (column vectors, ``v' = M v``, ``M[..., row, column]``). Nodes are in
     order of first appearance (the CSV ``node`` column's order, glTF
     channel order); a node without a rotation (or translation, scale) channel
-    counts as identity there. All nodes must share one time grid (resampled
+    keeps its rest value there: the ``rest`` pose its tracks' ``meta`` carry
+    (glTF node TRS, BVH joint offset), identity when they carry none. All nodes must share one time grid (resampled
     clips always do) and exactly one clip must be written: for a glTF file
     with several animations choose one with ``--animation`` or write ``.json``.
 
@@ -98,6 +99,9 @@ class Rows:
         node has no such channel.
     grid : ndarray, shape (frames,), or None
         The shared time grid when every node has the same times.
+    rest : dict of str to ndarray, shape (nodes, k)
+        Per node, the value of each channel it lacks: ``track.meta["rest"]``
+        (a glTF node's own TRS, a BVH joint's offset), else identity.
     """
 
     times: np.ndarray
@@ -105,6 +109,7 @@ class Rows:
     targets: list[str]
     channels: dict[str, np.ndarray]
     grid: np.ndarray | None
+    rest: dict[str, np.ndarray] | None = None
 
     @property
     def count(self) -> int:
@@ -121,22 +126,23 @@ class Rows:
         return np.full((self.count, width), np.nan)
 
     def filled(self, path: str) -> np.ndarray:
-        """``(rows, k)`` values of ``path`` with missing ones replaced by identity."""
+        """``(rows, k)`` values of ``path`` with missing ones replaced by the node's rest value."""
         _, default = CHANNELS[path]
         values = self.channel(path)
-        return np.where(np.isnan(values), default, values)
+        fill = self.rest[path][self.codes] if self.rest is not None and path in self.rest else default
+        return np.where(np.isnan(values), fill, values)
 
     def node_column(self) -> list[str]:
         return np.array(self.targets, dtype=object)[self.codes].tolist()
 
     def matrices(self) -> np.ndarray:
-        """``(rows, 4, 4)`` transforms ``T·R·S`` (missing channels count as identity)."""
+        """``(rows, 4, 4)`` transforms ``T·R·S`` (missing channels keep the node's rest value)."""
         from ..convert import to_transform
 
         return to_transform(self.filled("translation"), self.filled("rotation"), self.filled("scale"))
 
     def frames(self, path: str) -> np.ndarray:
-        """``(frames, nodes, k)`` values of ``path`` on the shared grid, identity where missing."""
+        """``(frames, nodes, k)`` values of ``path`` on the shared grid, rest values where missing."""
         width, _ = CHANNELS[path]
         return self._by_frame(self.filled(path))
 
@@ -165,11 +171,14 @@ def clip_rows(clip: Clip, asset: Asset | None = None) -> Rows:
     targets = clip.targets()
     per_target: dict[str, dict[str, np.ndarray]] = {target: {} for target in targets}
     times_of: dict[str, np.ndarray] = {}
+    rest_of: dict[str, dict] = {}
     skipped = []
     for track in clip.tracks:
         if track.path not in CHANNELS:
             skipped.append(f"{track.target}/{track.path}")
             continue
+        if isinstance(track.meta.get("rest"), dict):
+            rest_of.setdefault(track.target, track.meta["rest"])
         channels = per_target[track.target]
         if track.path in channels:
             raise InputError(
@@ -206,7 +215,10 @@ def clip_rows(clip: Clip, asset: Asset | None = None) -> Rows:
         channels[path] = np.concatenate(parts)[order]
     first = times_of[targets[0]]
     shared = all(np.array_equal(times_of[target], first) for target in targets)
-    return Rows(times[order], codes[order], targets, channels, first if shared else None)
+    rest = {path: np.stack([np.asarray(rest_of.get(target, {}).get(path, default), dtype=np.float64)
+                            for target in targets])
+            for path, (_, default) in CHANNELS.items()}
+    return Rows(times[order], codes[order], targets, channels, first if shared else None, rest)
 
 
 def _single_clip(asset: Asset) -> Clip:

@@ -47,7 +47,10 @@ One :class:`~quatanim.track.Clip` named after the file stem, with per joint a
 ``rotation`` track (and a ``translation`` track where the joint has position
 channels), key times ``k · frame_time``, interpolation ``LINEAR``. Each track's
 ``meta`` holds ``joint`` (index), ``channels_line``, ``rows`` (the file line of
-each key, for messages), and for three rotation channels ``euler`` (the angles
+each key, for messages), ``rest`` (the joint's ``OFFSET`` as ``translation``,
+identity ``rotation`` and unit ``scale``: what a joint without position
+channels keeps, e.g. in ``--matrices`` output), and for three rotation
+channels ``euler`` (the angles
 as read, degrees, shape ``(F, 3)``) and ``euler_order``. ``Asset.source`` is a
 :class:`Skeleton`.
 
@@ -445,7 +448,9 @@ def _tracks(skeleton: Skeleton, data: np.ndarray, rows: np.ndarray, frame_time: 
 
     tracks = []
     for joint, name in enumerate(skeleton.names):
-        base = {"joint": joint, "channels_line": channel_lines[joint], "rows": rows}
+        rest = {"translation": skeleton.offsets[joint].astype(np.float64), "rotation": np.array([1.0, 0.0, 0.0, 0.0]),
+                "scale": np.ones(3)}
+        base = {"joint": joint, "channels_line": channel_lines[joint], "rows": rows, "rest": rest}
         if joint in position_columns:
             values = np.repeat(skeleton.offsets[joint][None, :], frames, axis=0)
             for axis, column in position_columns[joint]:

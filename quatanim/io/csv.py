@@ -1089,7 +1089,9 @@ def write(asset: Asset, path: str, fmt: str = "csv", matrices: bool = False, ove
     them — or, with ``matrices=True``, ``m00 … m33`` (``T·R·S`` per row).
     Rows are in time order; rows at the same time are in node order (first
     appearance). A node without one of the channels written has empty cells
-    there (``--matrices`` counts a missing channel as identity).
+    there (``--matrices`` uses the node's rest value for a missing channel:
+    a glTF node's own translation / rotation / scale, a BVH joint's offset,
+    identity for CSV input).
     """
     from .arrays import clip_rows, written_clips
 

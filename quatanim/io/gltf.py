@@ -10,7 +10,9 @@ Reading
 ``animation<i>``, ``meta = {"index": i}``) and one :class:`~quatanim.track.Track`
 per channel (``target`` = the node's name, or ``node<i>`` when the node has no
 unique name; ``where = "animations[a].channels[c]"``; ``meta`` holds the
-``node``, ``channel`` and ``sampler`` indices). ``CUBICSPLINE`` outputs, stored
+``node``, ``channel`` and ``sampler`` indices, and ``rest``: the node's own
+``translation``, ``rotation`` ``(w, x, y, z)`` and ``scale``, which channels
+the node lacks keep, e.g. in ``--matrices`` output). ``CUBICSPLINE`` outputs, stored
 as ``(in-tangent, value, out-tangent)`` triplets, are split into
 ``in_tangents``, ``values`` and ``out_tangents``.
 
@@ -115,6 +117,8 @@ SIGNED_TYPES = (5120, 5122)
 FLOAT = 5126
 #: Accessor type -> number of components.
 TYPE_WIDTHS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
+#: glTF's node TRS defaults, ``rotation`` as (w, x, y, z): what a node without them has.
+REST_DEFAULTS = {"translation": np.zeros(3), "rotation": np.array([1.0, 0.0, 0.0, 0.0]), "scale": np.ones(3)}
 #: Channel target path -> accessor type of its sampler output.
 PATH_TYPES = {"translation": "VEC3", "rotation": "VEC4", "scale": "VEC3", "weights": "SCALAR"}
 
@@ -603,8 +607,52 @@ class _Loader:
             seen[labels[i]] = i
         return labels
 
+    def rest_pose(self, node: int) -> dict[str, np.ndarray]:
+        """``nodes[node]``'s own TRS, the values a channel the node lacks keeps.
+
+        ``{"translation": (3,), "rotation": (4,) (w, x, y, z), "scale": (3,)}``;
+        glTF's defaults (zero, identity, one) where the node has none. A
+        ``matrix`` (which the specification forbids on animated nodes) is
+        decomposed when it is a translation · rotation · scale, else ignored.
+        """
+        at = f"nodes[{node}]"
+        obj = self.obj(self.array("nodes")[node], at)
+        rest = {path: default.copy() for path, default in REST_DEFAULTS.items()}
+        if "matrix" in obj and not any(key in obj for key in REST_DEFAULTS):
+            matrix = self.numbers(obj["matrix"], f"{at}.matrix", 16)
+            from ..convert import from_transform
+
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    # glTF stores the 4x4 column-major.
+                    translation, rotation, scale = from_transform(matrix.reshape(4, 4).T)
+            except InputError:
+                return rest
+            return {"translation": translation, "rotation": rotation, "scale": scale}
+        for path, width in (("translation", 3), ("rotation", 4), ("scale", 3)):
+            if path in obj:
+                rest[path] = self.numbers(obj[path], f"{at}.{path}", width)
+        rotation = rest["rotation"][XYZW_TO_WXYZ] if "rotation" in obj else rest["rotation"]
+        size = float(np.sqrt(np.sum(rotation * rotation)))
+        if size < ZERO_NORM:
+            self.fail(f"{at}.rotation", "is the zero quaternion; expected a unit quaternion (x, y, z, w)")
+        rest["rotation"] = rotation / size
+        return rest
+
+    def numbers(self, value, where: str, count: int) -> np.ndarray:
+        if (not isinstance(value, list) or len(value) != count
+                or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):
+            shown = json.dumps(value) if isinstance(value, list) and len(value) <= 16 else _kind(value)
+            self.fail(where, f"is {shown[:120]}; expected an array of {count} numbers")
+        array = np.array(value, dtype=np.float64)
+        if not np.all(np.isfinite(array)):
+            self.fail(where, f"holds {', '.join(repr(v) for v in value)}; expected finite numbers")
+        return array
+
     def animations(self):
         names = self.node_names()
+        rests: dict[int, dict[str, np.ndarray]] = {}
         clips, clip_tracks, untouched, ignored = [], {}, {}, []
         for a, animation in enumerate(self.array("animations")):
             at = f"animations[{a}]"
@@ -637,10 +685,12 @@ class _Loader:
                 if key not in decoded:
                     decoded[key] = self.sampler(a, sampler, samplers[sampler], path)
                 interpolation, times, values, in_tangents, out_tangents = decoded[key]
+                if node not in rests:
+                    rests[node] = self.rest_pose(node)
                 tracks.append(Track(
                     target=names[node], path=path, times=times, values=values, interpolation=interpolation,
                     in_tangents=in_tangents, out_tangents=out_tangents, where=cat,
-                    meta={"node": node, "channel": c, "sampler": sampler},
+                    meta={"node": node, "channel": c, "sampler": sampler, "rest": rests[node]},
                 ))
             name = animation.get("name")
             meta = {"index": a}
