@@ -121,28 +121,27 @@ def _first(mask: np.ndarray) -> tuple[int, ...]:
     return tuple(int(i) for i in np.argwhere(mask)[0])
 
 
-def _as_vectors(values, name: str, width: int) -> np.ndarray:
-    """Validate ``values`` as a finite float64 array of shape ``(..., width)``."""
+def _as_array(values, name: str, tail: tuple[int, ...]) -> np.ndarray:
+    """Validate ``values`` as a finite float64 array of shape ``(...,) + tail``."""
     try:
         array = np.asarray(values, dtype=np.float64)
     except (TypeError, ValueError) as error:
         raise InputError(f"expected `{name}` to be numeric, got {error}") from None
-    if array.ndim == 0 or array.shape[-1] != width:
-        raise InputError(f"expected `{name}` to have shape (..., {width}), got {array.shape}")
+    if array.ndim < len(tail) or array.shape[array.ndim - len(tail):] != tail:
+        shape = ", ".join(["..."] + [str(n) for n in tail])
+        raise InputError(f"expected `{name}` to have shape ({shape}), got {array.shape}")
     _check_finite(array, name)
     return array
+
+
+def _as_vectors(values, name: str, width: int) -> np.ndarray:
+    """Validate ``values`` as a finite float64 array of shape ``(..., width)``."""
+    return _as_array(values, name, (width,))
 
 
 def _as_matrices(values, name: str, size: int) -> np.ndarray:
     """Validate ``values`` as a finite float64 array of shape ``(..., size, size)``."""
-    try:
-        array = np.asarray(values, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise InputError(f"expected `{name}` to be numeric, got {error}") from None
-    if array.ndim < 2 or array.shape[-2:] != (size, size):
-        raise InputError(f"expected `{name}` to have shape (..., {size}, {size}), got {array.shape}")
-    _check_finite(array, name)
-    return array
+    return _as_array(values, name, (size, size))
 
 
 def _check_finite(array: np.ndarray, name: str) -> None:
