@@ -57,7 +57,7 @@ import warnings
 
 import numpy as np
 
-from .errors import InputError, RenormalizedWarning
+from .errors import InputError, LongArcWarning, RenormalizedWarning
 from .quat import as_quats
 from .track import check_finite, check_times
 
@@ -85,6 +85,12 @@ BLOCK_SAMPLES = 8192
 #: Below this value a divisor is replaced by it, which changes nothing
 #: representable.
 TINY = 1e-300
+
+#: Consecutive keys (after unflipping) with ``a·b`` below this are 180° apart
+#: to within about 2e-6 rad (1e-4 degrees): the two directions of travel are
+#: (nearly) equally short, so the one the stored signs give is a choice, and
+#: the curves report it with a :class:`~quatanim.errors.LongArcWarning`.
+LONG_ARC = 1e-6
 
 
 # ---------------------------------------------------------------------------
@@ -160,6 +166,26 @@ def _as_query(times) -> tuple[np.ndarray, bool]:
         index = int(np.argmax(~np.isfinite(query)))
         raise InputError(f"expected the times to sample at to be finite, got {query[index]} at index {index}")
     return query, scalar
+
+
+def long_arc_message(times: np.ndarray, offsets: np.ndarray, long_arcs: np.ndarray, label=None) -> str:
+    """The text of a :class:`~quatanim.errors.LongArcWarning` for a batch's ``long_arcs``.
+
+    ``label(track)`` names a track for the message (e.g. ``"'hip' rotation: "``).
+    """
+    first = int(long_arcs[0])
+    track = int(np.searchsorted(offsets, first, side="right")) - 1
+    key = first - int(offsets[track])
+    more = f" ({long_arcs.size} pairs in all)" if long_arcs.size > 1 else ""
+    return (f"{label(track) if label else ''}keys {key} and {key + 1} (at {times[first]:g} s and "
+            f"{times[first + 1]:g} s) are 180° apart{more}; the direction of travel follows their stored signs")
+
+
+def _warn_long_arcs(batch, where: str | None, label=None, stacklevel: int = 3) -> None:
+    if batch.long_arcs.size:
+        prefix = f"{where}: " if where else ""
+        warnings.warn(prefix + long_arc_message(batch.times, batch.layout.offsets, batch.long_arcs, label),
+                      LongArcWarning, stacklevel=stacklevel + 1)
 
 
 # ---------------------------------------------------------------------------
@@ -530,18 +556,25 @@ def _parameter(frames: np.ndarray, start: np.ndarray, rate: np.ndarray) -> np.nd
 BLOCK_KEYS = 16384
 
 
-def _build_table(rows: int, offsets: np.ndarray, build, times: np.ndarray, *columns, **options) -> np.ndarray:
+def _build_table(rows: int, offsets: np.ndarray, build, times: np.ndarray, *columns, **options):
     """The ``(rows, N)`` table, filled by ``build(table_part, layout, times, *columns, **options)``
-    for groups of whole tracks of about :data:`BLOCK_KEYS` keys (``columns`` are ``(..., N)``)."""
+    for groups of whole tracks of about :data:`BLOCK_KEYS` keys (``columns`` are ``(..., N)``).
+
+    ``build`` returns the (group-local) indices of keys starting a long arc (see
+    :data:`LONG_ARC`); the table and all those indices are returned.
+    """
     size = int(offsets[-1])
     table = np.empty((rows, size))
     groups = np.unique(np.searchsorted(offsets, np.arange(0, size, BLOCK_KEYS), side="right") - 1)
     groups = np.append(groups, offsets.size - 1)
+    long_arcs = [np.zeros(0, dtype=np.intp)]
     for track0, track1 in zip(groups[:-1], groups[1:]):
         key0, key1 = offsets[track0], offsets[track1]
         layout = _Layout(offsets[track0:track1 + 1] - key0)
-        build(table[:, key0:key1], layout, times[key0:key1], *(c[..., key0:key1] for c in columns), **options)
-    return table
+        found = build(table[:, key0:key1], layout, times[key0:key1], *(c[..., key0:key1] for c in columns),
+                      **options)
+        long_arcs.append(found + key0)
+    return table, np.concatenate(long_arcs)
 
 
 def _unit_unflipped(quats: np.ndarray, layout: _Layout, out: np.ndarray, norms: np.ndarray) -> np.ndarray:
@@ -617,6 +650,7 @@ def _slerp_columns(table, layout, times, quats, norms):
     table[0] = times
     theta *= 0.5
     np.multiply(theta, inverse, out=table[1])
+    return np.flatnonzero(cosines < LONG_ARC)
 
 
 def slerp_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, norms: np.ndarray | None = None) -> Batch:
@@ -624,10 +658,13 @@ def slerp_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, norms
 
     ``times`` ``(N,)``; ``quats`` ``(4, N)``, one column per key (normalised
     here; pass their ``norms`` ``(N,)`` if already known); ``offsets`` ``(T + 1,)``.
-    Validated by the caller.
+    Validated by the caller. Keys starting a long arc (see :data:`LONG_ARC`)
+    are listed in ``batch.long_arcs`` (flat key indices), for the caller to warn.
     """
-    table = _build_table(10, offsets, _slerp_columns, times, quats, _norms(quats, norms))
-    return Batch(times, _Layout(offsets), table, 4, _slerp_kernel)
+    table, long_arcs = _build_table(10, offsets, _slerp_columns, times, quats, _norms(quats, norms))
+    batch = Batch(times, _Layout(offsets), table, 4, _slerp_kernel)
+    batch.long_arcs = long_arcs
+    return batch
 
 
 # --- squad ------------------------------------------------------------------
@@ -698,17 +735,20 @@ def _squad_columns(table, layout, times, quats, norms, loop):
     np.multiply(_arc_to_next(s, layout, table[16:20]), 0.5, out=table[3])
     table[0] = times
     _, table[1] = layout.segment_times(times)
+    return np.flatnonzero(cosines < LONG_ARC)
 
 
 def squad_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, loop: bool = False,
                 norms: np.ndarray | None = None) -> Batch:
     """A :class:`Batch` of squad tracks; ``quats`` ``(4, N)`` (see :func:`slerp_batch`).
 
-    The control points ``(4, N)`` are kept as ``batch.controls``.
+    The control points ``(4, N)`` are kept as ``batch.controls``, and the keys
+    starting a long arc (see :data:`LONG_ARC`) as ``batch.long_arcs``.
     """
-    table = _build_table(20, offsets, _squad_columns, times, quats, _norms(quats, norms), loop=loop)
+    table, long_arcs = _build_table(20, offsets, _squad_columns, times, quats, _norms(quats, norms), loop=loop)
     batch = Batch(times, _Layout(offsets), table, 4, _squad_kernel)
     batch.controls = table[8:12]
+    batch.long_arcs = long_arcs
     return batch
 
 
@@ -725,31 +765,49 @@ def step_batch(times: np.ndarray, values: np.ndarray, offsets: np.ndarray) -> Ba
 
 
 # --- linear -----------------------------------------------------------------
-# rows: 0 t_j, 1:1+k v_j, 1+k: slope
+# rows: 0 t_j, 1 1/h, 2:2+k v_j, 2+k: v_{j+1}
 
 
 def _linear_kernel(rows, frames, out):
     width = out.shape[0]
-    slope = rows[1 + width:]
-    slope *= _parameter(frames, rows[0], 1.0)
-    np.add(slope, rows[1:1 + width], out=out)
+    u = _parameter(frames, rows[0], rows[1])
+    after = rows[2 + width:]
+    after *= u
+    np.subtract(1.0, u, out=u)
+    before = rows[2:2 + width]
+    before *= u
+    np.add(before, after, out=out)
 
 
 def linear_batch(times: np.ndarray, values: np.ndarray, offsets: np.ndarray) -> Batch:
-    """A :class:`Batch` of straight lines between keys; ``values`` ``(k, N)``."""
+    """A :class:`Batch` of straight lines between keys; ``values`` ``(k, N)``.
+
+    Evaluated as ``(1 - u) v_j + u v_{j+1}``, which cannot overflow for finite
+    keys (``v_j + u (v_{j+1} - v_j)`` does, for keys of opposite sign near the
+    float64 limit).
+    """
     layout = _Layout(offsets)
     width = values.shape[0]
-    _, inverse = layout.segment_times(times)
-    table = np.empty((1 + 2 * width, layout.size))
+    table = np.empty((2 + 2 * width, layout.size))
     table[0] = times
-    table[1:1 + width] = values
-    np.subtract(layout.shifted(values, 1), values, out=table[1 + width:])
-    table[1 + width:] *= inverse
+    _, table[1] = layout.segment_times(times)
+    table[2:2 + width] = values
+    table[2 + width:] = layout.shifted(values, 1)
     return Batch(times, layout, table, width, _linear_kernel)
 
 
 # --- cubic Hermite ----------------------------------------------------------
 # rows: 0 t_j, 1 1/h, then c0, c1, c2, c3 (k rows each): p(u) = c0 + u (c1 + u (c2 + u c3))
+
+#: Cubic keys (or tangent steps ``h m``) beyond ``2**SAFE_EXPONENT`` (about
+#: 1e301) are scaled down by an exact power of two for the cubic arithmetic,
+#: whose sums of a few of them could overflow float64; samples are scaled back.
+SAFE_EXPONENT = 1000
+
+
+def _exponent(array: np.ndarray) -> int:
+    """Binary exponent of the largest ``|entry|`` (as ``np.frexp``; 0 when empty or zero)."""
+    return int(np.frexp(np.max(np.abs(array)))[1]) if array.size else 0
 
 
 def _horner(rows, frames, out=None):
@@ -764,8 +822,11 @@ def _horner(rows, frames, out=None):
     return np.add(value, c[0], out=out)
 
 
-def _hermite_kernel(rows, frames, out):
-    _horner(rows, frames, out)
+def _hermite_kernel(rows, frames, out, unscale=1.0):
+    if unscale == 1.0:
+        _horner(rows, frames, out)
+    else:
+        np.multiply(_horner(rows, frames), unscale, out=out)
 
 
 def _normalized_hermite_kernel(rows, frames, out):
@@ -776,7 +837,7 @@ def _normalized_hermite_kernel(rows, frames, out):
 
 
 def hermite_batch(times: np.ndarray, values: np.ndarray, out_tangents: np.ndarray, in_tangents: np.ndarray,
-                  offsets: np.ndarray, normalize: bool = False) -> Batch:
+                  offsets: np.ndarray, normalize: bool = False, unscale: float = 1.0) -> Batch:
     """A :class:`Batch` of cubic Hermite segments (glTF ``CUBICSPLINE`` form); arrays ``(k, N)``.
 
     On ``[t_j, t_{j+1}]`` with ``h = t_{j+1} - t_j`` and ``u = (t - t_j)/h``:
@@ -784,11 +845,17 @@ def hermite_batch(times: np.ndarray, values: np.ndarray, out_tangents: np.ndarra
     with ``b`` = ``out_tangents`` and ``a`` = ``in_tangents`` (per second),
     as polynomial coefficients ``c0 = v_j``, ``c1 = h b_j``,
     ``c2 = 3(v_{j+1} - v_j) - h (2 b_j + a_{j+1})``, ``c3 = 2(v_j - v_{j+1}) + h (b_j + a_{j+1})``.
-    ``normalize=True`` divides each value by its norm (rotations).
+    ``normalize=True`` divides each value by its norm (rotations); otherwise
+    samples are multiplied by ``unscale`` (see :data:`SAFE_EXPONENT`).
     """
     layout = _Layout(offsets)
     width = values.shape[0]
     span, inverse = layout.segment_times(times)           # both 0 at last keys
+    exponent = max(_exponent(values), max(_exponent(out_tangents), _exponent(in_tangents)) + _exponent(span))
+    if exponent > SAFE_EXPONENT:
+        scale = 2.0 ** (SAFE_EXPONENT - exponent)
+        values, out_tangents, in_tangents = values * scale, out_tangents * scale, in_tangents * scale
+        unscale /= scale
     hb = out_tangents * span
     ha = layout.shifted(in_tangents, 1) * span
     chord = layout.shifted(values, 1) - values
@@ -800,7 +867,13 @@ def hermite_batch(times: np.ndarray, values: np.ndarray, out_tangents: np.ndarra
     c[1] = hb
     c[2] = 3.0 * chord - 2.0 * hb - ha
     c[3] = hb + ha - 2.0 * chord
-    kernel = _normalized_hermite_kernel if normalize else _hermite_kernel
+    if normalize:
+        kernel = _normalized_hermite_kernel
+    elif unscale == 1.0:
+        kernel = _hermite_kernel
+    else:
+        def kernel(rows, frames, out):
+            _hermite_kernel(rows, frames, out, unscale)
     return Batch(times, layout, table, width, kernel)
 
 
@@ -824,8 +897,12 @@ def _cubic_tangents(times: np.ndarray, values: np.ndarray, layout: _Layout, loop
 
 def cubic_batch(times: np.ndarray, values: np.ndarray, offsets: np.ndarray, loop: bool = False) -> Batch:
     """A :class:`Batch` of :class:`Cubic` tracks; ``values`` ``(k, N)``."""
+    exponent = _exponent(values)
+    scale = 2.0 ** (SAFE_EXPONENT - exponent) if exponent > SAFE_EXPONENT else 1.0
+    if scale != 1.0:
+        values = values * scale                          # the tangents' differences must not overflow
     tangents = _cubic_tangents(times, values, _Layout(offsets), loop)
-    return hermite_batch(times, values, tangents, tangents, offsets)
+    return hermite_batch(times, values, tangents, tangents, offsets, unscale=1.0 / scale)
 
 
 # ---------------------------------------------------------------------------
@@ -863,6 +940,9 @@ class _Curve:
 
     def _finish(self, batch: Batch) -> None:
         self._batch = batch
+
+    def _track_label(self, track: int) -> str:
+        return f"track {track}: " if self._offsets.size > 2 else ""
 
     @property
     def values(self) -> np.ndarray:
@@ -914,9 +994,11 @@ class Slerp(_Curve):
     one ulp divided by ``|r|``, and it enters multiplied by
     ``sin(uθ_j) <= |r|``, so samples stay within a few ulps for keys down to
     identical; only ``|r| = 0`` exactly (below :data:`TINY`) has no direction,
-    and the segment is then constant, its exact limit. Keys exactly 180°
-    apart (``a·b = 0``) have no preferred direction; the arc is then the one
-    the signs give.
+    and the segment is then constant, its exact limit.
+
+    Keys 180° apart (``a·b = 0`` after unflipping, to within :data:`LONG_ARC`)
+    have no shorter way: the arc is the one their stored signs give
+    (deterministic), and a :class:`~quatanim.errors.LongArcWarning` says so.
 
     Examples
     --------
@@ -932,6 +1014,7 @@ class Slerp(_Curve):
     def __init__(self, times, quats, where=None):
         super().__init__(times, quats, where)
         self._finish(slerp_batch(self._flat_times, self._flat_values, self._offsets))
+        _warn_long_arcs(self._batch, where, self._track_label)
 
     def _key_values(self):
         return self._batch.table[2:6, :]
@@ -1004,6 +1087,7 @@ class Squad(_Curve):
         super().__init__(times, quats, where)
         self.loop = bool(loop)
         self._finish(squad_batch(self._flat_times, self._flat_values, self._offsets, loop=self.loop))
+        _warn_long_arcs(self._batch, where, self._track_label)
 
     def _key_values(self):
         return self._batch.table[4:8, :]

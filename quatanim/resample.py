@@ -26,7 +26,7 @@ import warnings
 import numpy as np
 
 from . import curves
-from .errors import ClampWarning, InputError, RenormalizedWarning
+from .errors import ClampWarning, InputError, LongArcWarning, RenormalizedWarning
 from .quat import ZERO_NORM
 from .track import Clip, Track
 
@@ -284,6 +284,9 @@ def sample_tracks(key_times, key_quats, frame_times, method: str = "slerp", loop
         batch = curves.squad_batch(times, quats, offsets, loop=bool(loop), norms=norms)
     else:
         batch = curves.step_batch(times, quats / norms, offsets)
+    if method != "step" and batch.long_arcs.size:
+        warnings.warn(curves.long_arc_message(times, offsets, batch.long_arcs, lambda i: f"key_quats[{i}]: "),
+                      LongArcWarning, stacklevel=2)
     return batch.sample(frames)
 
 
@@ -307,6 +310,10 @@ def _engine(track: Track, method: str) -> str:
     return "squad" if rotation else "cubic"
 
 
+def _label(track: Track) -> str:
+    return f"{track.target!r} {track.path}: " if track.target else f"{track.path}: "
+
+
 def _sample_group(engine: str, tracks: list[Track], frames: np.ndarray, loop: bool) -> np.ndarray:
     """Sample tracks of one engine and one width together: ``(m, len(tracks), k)``."""
     times, offsets = _flatten_times([track.times for track in tracks], "times")
@@ -314,10 +321,15 @@ def _sample_group(engine: str, tracks: list[Track], frames: np.ndarray, loop: bo
     if engine in ("slerp", "squad"):
         where = tracks[0].where if len({track.where for track in tracks}) == 1 else None
         norms = _check_norms(values, offsets, "rotation values", where)
-    if engine == "slerp":
-        batch = curves.slerp_batch(times, values, offsets, norms=norms)
-    elif engine == "squad":
-        batch = curves.squad_batch(times, values, offsets, loop=loop, norms=norms)
+        if engine == "slerp":
+            batch = curves.slerp_batch(times, values, offsets, norms=norms)
+        else:
+            batch = curves.squad_batch(times, values, offsets, loop=loop, norms=norms)
+        if batch.long_arcs.size:
+            track = tracks[int(np.searchsorted(offsets, batch.long_arcs[0], side="right")) - 1]
+            prefix = f"{track.where}: " if track.where else ""
+            message = curves.long_arc_message(times, offsets, batch.long_arcs, lambda i: _label(tracks[i]))
+            warnings.warn(prefix + message, LongArcWarning, stacklevel=3)
     elif engine == "step":
         batch = curves.step_batch(times, values, offsets)
     elif engine == "linear":

@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from quatanim import curves
 from quatanim.curves import Cubic, CubicSpline, Linear, Slerp, Squad, Step
-from quatanim.errors import InputError, RenormalizedWarning
+from quatanim.errors import InputError, LongArcWarning, RenormalizedWarning
 
 Rotation = pytest.importorskip("scipy.spatial.transform").Rotation
 ScipySlerp = pytest.importorskip("scipy.spatial.transform").Slerp
@@ -223,9 +223,28 @@ def test_slerp_single_key_and_scalar_time():
     curve = Slerp([2.0], [key])
     np.testing.assert_array_equal(curve([-1.0, 2.0, 9.0]), np.tile(key, (3, 1)))
     assert curve(3.0).shape == (4,)
-    two = Slerp([0.0, 1.0], [[1, 0, 0, 0], [0, 0, 1, 0]])
+    two = Slerp([0.0, 1.0], [[1, 0, 0, 0], [np.sqrt(0.5), 0, np.sqrt(0.5), 0]])
     assert two(0.5).shape == (4,)
-    np.testing.assert_allclose(two(0.5), [np.sqrt(0.5), 0, np.sqrt(0.5), 0], atol=1e-15)
+    np.testing.assert_allclose(two(0.5), [np.cos(np.pi / 8), 0, np.sin(np.pi / 8), 0], atol=1e-15)
+
+
+@pytest.mark.parametrize("cls", [Slerp, Squad])
+def test_keys_180_degrees_apart_warn_and_follow_their_signs(cls):
+    for sign in (1.0, -1.0):
+        with pytest.warns(LongArcWarning, match=r"^walk\.csv: keys 1 and 2 \(at 1 s and 2 s\) are 180° apart; "
+                                                r"the direction of travel follows their stored signs"):
+            curve = cls([0.0, 1.0, 2.0], [[1, 0, 0, 0], [1, 0, 0, 0], [0, 0, sign, 0]], where="walk.csv")
+        # 180° about y, half-way: about +y or -y as the stored sign says (exactly 90° for slerp)
+        middle = curve(1.5)
+        assert np.sign(middle[2]) == sign and abs(middle[1]) < 1e-12 and abs(middle[3]) < 1e-12
+        if cls is Slerp:
+            np.testing.assert_allclose(middle, [np.sqrt(0.5), 0, sign * np.sqrt(0.5), 0], atol=1e-12)
+    keys = np.array([[[1, 0, 0, 0], [1, 0, 0, 0]], [[0, 1, 0, 0], [0.6, 0.8, 0, 0]], [[0, 1, 0, 0], [0, 0, 0, 1]]])
+    with pytest.warns(LongArcWarning, match=r"^track 0: keys 0 and 1 .* \(2 pairs in all\)"):
+        cls([0.0, 1.0, 2.0], keys)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        cls([0.0, 1.0], [[1, 0, 0, 0], [1e-3, 0, 1, 0]])          # 179.9°: a clear short way
 
 
 def test_slerp_is_rotation_equivariant():
@@ -567,10 +586,27 @@ def test_bad_values_and_query_times_raise():
 
 
 def test_non_unit_quaternions_are_renormalised_with_a_warning():
-    keys = np.array([[2.0, 0, 0, 0], [0, 0, 0, 1.0]])
+    keys = np.array([[2.0, 0, 0, 0], [0.6, 0, 0, 0.8]])
     with pytest.warns(RenormalizedWarning, match=r"1 of the `quats` are not unit quaternions \(first at index \(0, 0\), norm 2\)"):
         curve = Slerp([0.0, 1.0], keys)
     np.testing.assert_allclose(curve(0.0), [1, 0, 0, 0])
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        Slerp([0.0, 1.0], [[1 + 1e-7, 0, 0, 0], [0, 0, 0, 1.0]])   # within tolerance: silent
+        Slerp([0.0, 1.0], [[1 + 1e-7, 0, 0, 0], [0.6, 0, 0, 0.8]])   # within tolerance: silent
+
+
+def test_vector_curves_do_not_overflow_near_the_float64_limit():
+    times = [0.0, 1.0, 1.5, 3.0]
+    values = np.array([[1e308], [-1e308], [1.7e308], [-1.7e308]])
+    frames = np.linspace(-1.0, 4.0, 101)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                   # no overflow RuntimeWarning either
+        line = Linear(times, values)(frames)
+        np.testing.assert_allclose(Linear(times[:2], values[:2])([0.25, 0.5]), [[5e307], [0.0]], rtol=1e-12, atol=1e293)
+        for curve in (Cubic(times[:2], values[:2]), Cubic(times[:2], values[:2], loop=True),
+                      CubicSpline(times[:2], values[:2], np.zeros((2, 1)), np.full((2, 1), 1e308))):
+            assert np.all(np.isfinite(curve(frames)))
+        cubic = Cubic(times[:2], values[:2])
+    assert np.all(np.isfinite(line))
+    # two keys with chord tangents: the cubic is the straight line, scaled back exactly
+    np.testing.assert_allclose(cubic([0.0, 0.25, 1.0]), [[1e308], [5e307], [-1e308]], rtol=1e-12, atol=1e293)

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 from quatanim import curves
 from quatanim.curves import Cubic, Linear, Slerp, Squad, Step
-from quatanim.errors import ClampWarning, InputError, RenormalizedWarning
+from quatanim.errors import ClampWarning, InputError, LongArcWarning, RenormalizedWarning
 from quatanim.resample import DEFAULTS, METHODS, frame_times, resample_clip, sample_tracks
 from quatanim.track import Clip, Track
 
@@ -194,7 +194,8 @@ def test_sample_tracks_property(seed, tracks, frames):
 
 def test_sample_tracks_empty_inputs():
     assert sample_tracks([], [], np.linspace(0, 1, 5)).shape == (5, 0, 4)
-    assert sample_tracks([np.array([0.0, 1.0])], [np.eye(4)[:2]], np.array([])).shape == (0, 1, 4)
+    keys = np.array([[1.0, 0, 0, 0], [0.6, 0.8, 0, 0]])
+    assert sample_tracks([np.array([0.0, 1.0])], [keys], np.array([])).shape == (0, 1, 4)
 
 
 @pytest.mark.parametrize("times, quats, message", [
@@ -223,7 +224,7 @@ def test_sample_tracks_bad_input(times, quats, message):
 
 
 def test_sample_tracks_bad_method_frames_and_renormalised_keys():
-    good_times, good_quats = [np.array([0.0, 1.0])], [np.eye(4)[:2]]
+    good_times, good_quats = [np.array([0.0, 1.0])], [np.array([[1.0, 0, 0, 0], [0.6, 0.8, 0, 0]])]
     with pytest.raises(InputError, match=r"unknown method 'cubic'; expected one of slerp, squad, step"):
         sample_tracks(good_times, good_quats, [0.0], method="cubic")
     with pytest.raises(InputError, match=r"expected `frame_times` to be finite, got nan at index 1"):
@@ -231,8 +232,22 @@ def test_sample_tracks_bad_method_frames_and_renormalised_keys():
     with pytest.raises(InputError, match=r"expected `frame_times` to have shape \(m,\)"):
         sample_tracks(good_times, good_quats, [[0.0]])
     with pytest.warns(RenormalizedWarning, match=r"1 of the `key_quats` are not unit quaternions \(first in track 0 at key 1"):
-        out = sample_tracks(good_times, [np.array([[1.0, 0, 0, 0], [0, 3.0, 0, 0]])], [1.0])
-    np.testing.assert_allclose(out[0, 0], [0, 1, 0, 0])
+        out = sample_tracks(good_times, [np.array([[1.0, 0, 0, 0], [1.8, 2.4, 0, 0]])], [1.0])
+    np.testing.assert_allclose(out[0, 0], [0.6, 0.8, 0, 0])
+
+
+def test_keys_180_degrees_apart_warn_with_their_track():
+    times = [np.array([0.0, 1.0]), np.array([0.0, 1.0, 2.0])]
+    quats = [np.array([[1.0, 0, 0, 0], [0.6, 0.8, 0, 0]]), np.array([[1.0, 0, 0, 0], [0, 0, 0, 1.0], [0, 0, 0, 1.0]])]
+    for method in ("slerp", "squad"):
+        with pytest.warns(LongArcWarning, match=r"^key_quats\[1\]: keys 0 and 1 \(at 0 s and 1 s\) are 180° apart"):
+            sample_tracks(times, quats, [0.5], method=method)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sample_tracks(times, quats, [0.5], method="step")           # step has no direction to choose
+    clip = Clip("c", [Track("hip", "rotation", times[1], quats[1], where="walk.csv")])
+    with pytest.warns(LongArcWarning, match=r"^walk\.csv: 'hip' rotation: keys 0 and 1 \(at 0 s and 1 s\) are 180°"):
+        resample_clip(clip, fps=2)
 
 
 # ---------------------------------------------------------------------------
