@@ -284,3 +284,98 @@ def test_matrices_from_bvh_keep_the_joint_offsets(tmp_path, run_cli):
     np.testing.assert_allclose(knee[:, :3, 3], [[0.5, -4, 0.25]] * 2, rtol=0, atol=1e-12)
     np.testing.assert_allclose(knee[0, :3, :3], [[1, 0, 0], [0, 1, 0], [0, 0, 1]] @ np.array(
         [[1, 0, 0], [0, 1, 0], [0, 0, 1]]) @ [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-12)  # 90° about z
+
+
+def _clamped(times, frames):
+    return np.clip(frames, times[0], times[-1])
+
+
+def test_method_slerp_and_step_rebuild_curves_from_the_key_values(tmp_path, run_cli):
+    """--method slerp ignores glTF interpolation and tangents: scipy's Slerp of the key values for
+    rotations, per-component linear interpolation for vectors; --method step holds each key."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    source = sample("interpolations.gltf")
+    inputs = ref.samplers(source, 0)
+    start = min(s.times[0] for s in inputs)
+    end = max(s.times[-1] for s in inputs)
+    frames = expected_frames(start, end, 30.0)
+    for method in ("slerp", "step"):
+        out = str(tmp_path / f"{method}.glb")
+        result = run_cli(["resample", source, "--fps", "30", "--method", method, "-o", out])
+        assert result.status == 0, result.stderr
+        assert_valid(out)
+        outputs = ref.samplers(out, 0)
+        assert len(outputs) == len(inputs)
+        for before, after in zip(inputs, outputs):
+            keys = before.outputs[:, 1] if before.interpolation == "CUBICSPLINE" else before.outputs
+            assert after.interpolation == ("STEP" if method == "step" else "LINEAR")
+            np.testing.assert_allclose(after.times, frames, rtol=0, atol=F32 * end)
+            at = _clamped(before.times, frames)
+            if method == "step":
+                expected = keys[np.searchsorted(before.times, at, side="right") - 1]
+            elif before.path == "rotation":
+                expected = Slerp(before.times, Rotation.from_quat(keys))(at).as_quat()
+            else:
+                expected = np.stack([np.interp(at, before.times, keys[:, k]) for k in range(keys.shape[1])], axis=1)
+            if before.path == "rotation":
+                assert ref.same_rotation(after.outputs, expected, atol=2 * F32), (method, before.node)
+            else:
+                np.testing.assert_allclose(after.outputs, expected, rtol=0, atol=2 * F32 * max(1, np.abs(expected).max()))
+
+
+def _angular_speed(quats_xyzw, dt):
+    from scipy.spatial.transform import Rotation
+
+    rotations = Rotation.from_quat(quats_xyzw)
+    return (rotations[1:] * rotations[:-1].inv()).magnitude() / dt
+
+
+def test_method_squad_passes_through_the_keys_without_velocity_jumps(tmp_path, run_cli):
+    times = (0.0, 0.5, 1.0, 1.5, 2.0)
+    axes = np.array([[1, 0, 0], [0.6, 0.8, 0], [0, 1, 0], [0, 0.6, 0.8], [0, 0, 1]], float)
+    angles = np.array([0.2, 0.9, 1.6, 0.4, 2.0])
+    keys = np.concatenate([axes * np.sin(angles / 2)[:, None], np.cos(angles / 2)[:, None]], axis=1)  # xyzw
+    document, blob = minimal(times=times, outputs=keys)
+    source = save_glb(tmp_path, document, blob, name="keys.glb")
+    fps = 200.0
+    speeds = {}
+    for method in ("slerp", "squad"):
+        out = str(tmp_path / f"{method}.glb")
+        assert run_cli(["resample", source, "--fps", str(fps), "--method", method, "-o", out]).status == 0
+        assert_valid(out)
+        (after,) = ref.samplers(out, 0)
+        on_keys = np.round(np.array(times) * fps).astype(int)
+        assert ref.same_rotation(after.outputs[on_keys], keys, atol=2 * F32)  # both interpolate the keys
+        speeds[method] = _angular_speed(after.outputs, 1 / fps)
+    interior = np.round(np.array(times[1:-1]) * fps).astype(int)
+    jump = {m: np.abs(s[interior] - s[interior - 1]) for m, s in speeds.items()}
+    # slerp's angular speed jumps at interior keys; squad's is continuous there (C1).
+    assert np.all(jump["slerp"] > 0.3)
+    assert np.all(jump["squad"] < 0.05)  # one frame's worth of smooth change at 200 fps
+    assert np.max(np.abs(speeds["squad"] - speeds["slerp"])) > 0.1  # not the same curve
+
+
+def test_weights_channels_read_and_resample_as_the_specification_says(tmp_path, run_cli):
+    """Morph target weights (2 targets), LINEAR and CUBICSPLINE, against the reference evaluator."""
+    for interpolation in ("LINEAR", "CUBICSPLINE"):
+        times = (0.0, 0.5, 1.25)
+        values = np.array([[0.0, 1.0], [0.75, 0.25], [0.5, 0.0]])
+        if interpolation == "CUBICSPLINE":
+            tangents = np.array([[0.5, -1.0], [0.2, 0.1], [-0.4, 0.3]])
+            values = np.stack([-tangents, values, tangents], axis=1)  # in-tangent, value, out-tangent
+        document, blob = minimal(times=times, outputs=values.reshape(-1, 1), interpolation=interpolation,
+                                 path="weights")
+        source = save_glb(tmp_path, document, blob, name=f"weights_{interpolation}.glb")
+        (track,) = gltf.read(source).clips[0].tracks
+        stored = values[:, 1] if interpolation == "CUBICSPLINE" else values
+        np.testing.assert_allclose(track.values, stored, rtol=0, atol=F32)
+        assert track.values.shape == (3, 2)
+        out = str(tmp_path / f"weights_{interpolation}_out.glb")
+        result = run_cli(["resample", source, "--fps", "8", "-o", out])
+        assert result.status == 0, result.stderr
+        (before,) = ref.samplers(source, 0)
+        (after,) = ref.samplers(out, 0)
+        frames = expected_frames(0.0, 1.25, 8.0)
+        np.testing.assert_allclose(after.times, frames, rtol=0, atol=F32)
+        np.testing.assert_allclose(after.outputs, ref.evaluate_many(before, frames), rtol=0, atol=2 * F32)
