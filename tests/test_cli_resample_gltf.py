@@ -356,6 +356,25 @@ def test_method_squad_passes_through_the_keys_without_velocity_jumps(tmp_path, r
     assert np.max(np.abs(speeds["squad"] - speeds["slerp"])) > 0.1  # not the same curve
 
 
+def _add_morph_mesh(document: dict, blob: bytes) -> bytes:
+    """Give node 0 a one-triangle mesh with two morph targets (so that weights channels are valid)."""
+    triangle = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype="<f4")
+    parts = [triangle, np.tile(np.array([0, 0, 1], dtype="<f4"), (3, 1)), np.tile(np.array([0, 0, -1], dtype="<f4"), (3, 1))]
+    for part in parts:
+        document["bufferViews"].append({"buffer": 0, "byteOffset": len(blob), "byteLength": part.nbytes})
+        document["accessors"].append({"bufferView": len(document["bufferViews"]) - 1, "componentType": 5126,
+                                      "count": 3, "type": "VEC3", "min": part.min(0).tolist(),
+                                      "max": part.max(0).tolist()})
+        blob += part.tobytes()
+    document["buffers"][0]["byteLength"] = len(blob)
+    first = len(document["accessors"]) - 3
+    document["meshes"] = [{"primitives": [{"attributes": {"POSITION": first},
+                                           "targets": [{"POSITION": first + 1}, {"POSITION": first + 2}]}],
+                           "weights": [0.0, 0.0]}]
+    document["nodes"][0]["mesh"] = 0
+    return blob
+
+
 def test_weights_channels_read_and_resample_as_the_specification_says(tmp_path, run_cli):
     """Morph target weights (2 targets), LINEAR and CUBICSPLINE, against the reference evaluator."""
     for interpolation in ("LINEAR", "CUBICSPLINE"):
@@ -366,7 +385,9 @@ def test_weights_channels_read_and_resample_as_the_specification_says(tmp_path, 
             values = np.stack([-tangents, values, tangents], axis=1)  # in-tangent, value, out-tangent
         document, blob = minimal(times=times, outputs=values.reshape(-1, 1), interpolation=interpolation,
                                  path="weights")
+        blob = _add_morph_mesh(document, blob)
         source = save_glb(tmp_path, document, blob, name=f"weights_{interpolation}.glb")
+        assert_valid(source)
         (track,) = gltf.read(source).clips[0].tracks
         stored = values[:, 1] if interpolation == "CUBICSPLINE" else values
         np.testing.assert_allclose(track.values, stored, rtol=0, atol=F32)
@@ -374,6 +395,7 @@ def test_weights_channels_read_and_resample_as_the_specification_says(tmp_path, 
         out = str(tmp_path / f"weights_{interpolation}_out.glb")
         result = run_cli(["resample", source, "--fps", "8", "-o", out])
         assert result.status == 0, result.stderr
+        assert_valid(out)
         (before,) = ref.samplers(source, 0)
         (after,) = ref.samplers(out, 0)
         frames = expected_frames(0.0, 1.25, 8.0)
