@@ -257,6 +257,15 @@ BAD_INPUTS = [
      "3: column 'w' is not a number ('abc'); expected a decimal number"),
     ("quat-to-matrix", Q_HEADER + "0,1,0,0,0\n1,1,0,inf,0\n",
      "3: column 'y' is not finite ('inf'); expected a finite decimal number"),
+    ("quat-to-euler", Q_HEADER + "0,1,0,NaN,0\n",
+     "2: column 'y' is not finite ('NaN'); expected a finite decimal number"),
+    ("euler-to-quat", "a,b,c\n1,2,3\n4,-inf,6\n", "3: column 'b' is not finite ('-inf'); expected a finite decimal number"),
+    ("matrix-to-quat", "m00,m01,m02,m10,m11,m12,m20,m21,m22\n1,0,0,0,1,0,0,0,nan\n",
+     "2: column 'm22' is not finite ('nan'); expected a finite decimal number"),
+    ("matrix-to-quat", "m00,m01,m02,m10,m11,m12,m20,m21,m22,m11\n1,0,0,0,1,0,0,0,1,1\n",
+     "1: duplicate column 'm11' (columns 5 and 10); expected each column once"),
+    ("matrix-to-quat", "m00,m01,m02,m10,m11,m12,m20,m21,m22\n",
+     "1: the header (m00, m01, m02, m10, m11, m12, m20, m21, m22) has no rows below it; expected at least one row of values"),
     ("quat-to-matrix", Q_HEADER + "0,0,0,0,0\n",
      "2: zero quaternion (w, x, y, z) = (0.0, 0.0, 0.0, 0.0); expected a non-zero quaternion (a rotation)"),
     ("quat-to-euler", "time,x,y,z\n0,1,2,3\n",
@@ -485,3 +494,17 @@ def test_convert_output_help_does_not_mention_format(run_cli):
         text = result.stdout.decode()
         assert "--format" not in text
         assert "Output CSV file; '-' writes to stdout." in " ".join(text.split())
+
+
+def test_top_level_help_has_an_example_per_command():
+    """`quatanim --help` (and `python -m quatanim --help`) shows an example line for every command."""
+    from quatanim.cli import COMMANDS
+
+    done = subprocess.run([sys.executable, "-m", "quatanim", "--help"], capture_output=True, text=True)
+    assert done.returncode == 0 and done.stderr == ""
+    examples = [line.split()[1] for line in done.stdout.splitlines() if line.strip().startswith("quatanim ")]
+    assert set(COMMANDS) <= set(examples), set(COMMANDS) - set(examples)
+    version = subprocess.run([sys.executable, "-m", "quatanim", "--version"], capture_output=True, text=True)
+    from quatanim import __version__
+
+    assert (version.returncode, version.stdout.strip()) == (0, f"quatanim, version {__version__}")
