@@ -496,3 +496,21 @@ def test_bvh_to_gltf_holds_the_skeleton(tmp_path):
             assert same_rotation(written[key].values, track.values, atol=1e-6)
         else:
             np.testing.assert_allclose(written[key].values, track.values, atol=1e-4)
+
+
+def test_inspect_reads_bvh(tmp_path, run_cli):
+    """`quatanim inspect --json` on BVH: one rotation channel, steps and speed from the file's angles."""
+    import json
+
+    # Zrotation 0, 30, 100 degrees at 0.5 s per frame: largest step 70°, speed 140°/s.
+    path = write(tmp_path, one_joint(["Zrotation", "Xrotation", "Yrotation"], [[0, 0, 0], [30, 0, 0], [100, 0, 0]],
+                                     frame_time=0.5))
+    result = run_cli(["inspect", path, "--json"])
+    assert result.status == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["format"] == "bvh"
+    (channel,) = summary["animations"][0]["channels"]
+    assert (channel["node"], channel["path"], channel["keys"]) == ("Hips", "rotation", 3)
+    assert channel["max_step_deg"] == pytest.approx(70.0, abs=1e-9)
+    assert channel["max_speed_deg_per_s"] == pytest.approx(140.0, abs=1e-9)
+    assert (channel["start"], channel["end"]) == (0.0, 1.0)
