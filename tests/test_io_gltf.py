@@ -984,3 +984,18 @@ def test_tracks_carry_their_nodes_rest_pose(tmp_path):
     with pytest.raises(InputError) as caught:
         read_quiet(save_glb(tmp_path, document, blob))
     assert str(caught.value).endswith('nodes[0].translation: is [1, "two", 3]; expected an array of 3 numbers')
+
+
+def test_bundled_samples_are_what_the_generator_writes(tmp_path, monkeypatch):
+    """samples/make_samples.py is the reproducible source of the glTF samples: same bytes, every file."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_samples", os.path.join(SAMPLES, "make_samples.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    monkeypatch.setattr(module, "HERE", str(tmp_path))
+    written = [name for make in module.SAMPLES for name in make()]
+    assert set(SAMPLE_FILES) <= set(written)
+    for name in written:
+        assert (tmp_path / name).read_bytes() == open(sample(name), "rb").read(), name
+    assert_valid(*(sample(name) for name in SAMPLE_FILES))  # the inputs themselves are clean glTF
