@@ -401,3 +401,29 @@ def test_weights_channels_read_and_resample_as_the_specification_says(tmp_path, 
         frames = expected_frames(0.0, 1.25, 8.0)
         np.testing.assert_allclose(after.times, frames, rtol=0, atol=F32)
         np.testing.assert_allclose(after.outputs, ref.evaluate_many(before, frames), rtol=0, atol=2 * F32)
+
+
+def test_start_and_end_set_every_animations_frame_grid(tmp_path, run_cli):
+    """--start/--end replace each animation's own key range; outside the keys the samplers clamp."""
+    source = sample("multi_animation.glb")
+    out = str(tmp_path / "ranged.glb")
+    result = run_cli(["resample", source, "--fps", "10", "--start", "0.1", "--end", "1.35", "-o", out])
+    assert result.status == 0, result.stderr
+    assert_valid(out)
+    frames = expected_frames(0.1, 1.35, 10.0)
+    assert frames[-1] == 1.35 and frames.size == 14
+    document = split_glb(out)[0]
+    for index in range(len(document["animations"])):
+        for before, after in zip(ref.samplers(source, index), ref.samplers(out, index), strict=True):
+            np.testing.assert_allclose(after.times, frames, rtol=0, atol=F32)
+            expected = ref.evaluate_many(before, frames)
+            if before.path == "rotation":
+                expected /= np.linalg.norm(expected, axis=1, keepdims=True)
+                assert ref.same_rotation(after.outputs, expected, atol=2 * F32), (index, before.node)
+            else:
+                np.testing.assert_allclose(after.outputs, expected, rtol=0, atol=2 * F32)
+        inputs = {s["input"] for s in document["animations"][index]["samplers"]}
+        assert len(inputs) == 1  # one grid per animation, stored once
+        (grid,) = inputs
+        assert document["accessors"][grid]["min"] == [pytest.approx(0.1)]
+        assert document["accessors"][grid]["max"] == [pytest.approx(1.35)]
