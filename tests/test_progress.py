@@ -104,3 +104,39 @@ def test_check_command_with_stderr_a_pipe_prints_no_bar(tmp_path):
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     assert result.stderr == f"{path}: no problems found\n"  # the summary line only, no bar
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "openpty"), reason="needs a pseudo-terminal")
+@pytest.mark.parametrize("quiet", [False, True])
+def test_check_command_on_a_real_terminal_draws_on_stderr_only(tmp_path, quiet):
+    """stderr a pseudo-terminal, stdout a pipe: the bar goes to the terminal (unless -q), never to stdout."""
+    import os
+
+    path = tmp_path / "chain.bvh"  # five joints: the bar shows while tracks remain
+    joints = "".join(f"JOINT J{j}\n{{\nOFFSET 0 1 0\nCHANNELS 1 Zrotation\n" for j in range(4))
+    path.write_text("HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 1 Zrotation\n" + joints + "}\n" * 5
+                    + "MOTION\nFrames: 3\nFrame Time: 0.1\n" + "0 0 0 0 0\n10 10 10 10 10\n20 20 20 20 20\n")
+    argv = ["check", str(path), "--json"] + (["-q"] if quiet else [])
+    code = ("import quatanim.cli.progress as p; p.PROGRESS_DELAY = 0.0; "
+            "p.progress.__init__.__kwdefaults__['delay'] = 0.0; "
+            "from quatanim.cli import main; main(%r)" % argv)
+    controller, terminal_end = os.openpty()
+    try:
+        result = subprocess.run([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=terminal_end, timeout=60)
+        os.close(terminal_end)
+        chunks = []
+        while True:
+            try:
+                chunk = os.read(controller, 65536)
+            except OSError:  # EIO: the terminal's other end is closed and drained
+                break
+            if not chunk:
+                break
+            chunks.append(chunk)
+    finally:
+        os.close(controller)
+    shown = b"".join(chunks).decode("utf-8", "replace")
+    assert result.returncode == 0
+    assert b"Checking" not in result.stdout and b"%" not in result.stdout
+    assert __import__("json").loads(result.stdout)  # stdout is the JSON report only
+    assert ("Checking" in shown) is (not quiet), shown
