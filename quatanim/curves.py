@@ -109,9 +109,22 @@ def _as_times(times, name: str = "times", where: str | None = None) -> np.ndarra
     return times
 
 
+def quat_norms(quats: np.ndarray, axis: int = -1) -> np.ndarray:
+    """``|q|`` along the component ``axis``, also for finite quaternions whose ``|q|²`` overflows."""
+    with np.errstate(over="ignore"):
+        norms = np.sqrt(np.sum(np.square(quats), axis=axis)) if axis != -1 else \
+            np.sqrt(np.einsum("...i,...i->...", quats, quats))
+    huge = ~np.isfinite(norms)
+    if np.any(huge):
+        biggest = np.max(np.abs(quats), axis=axis, keepdims=True)
+        scaled = np.sqrt(np.sum(np.square(quats / biggest), axis=axis)) * np.squeeze(biggest, axis=axis)
+        norms = np.where(huge, scaled, norms)
+    return norms
+
+
 def _normalized(quats: np.ndarray, name: str, where: str | None, stacklevel: int = 2) -> np.ndarray:
     """``quats / |quats|``, warning when a norm is off by more than :data:`UNIT_TOLERANCE`."""
-    norms = np.sqrt(np.einsum("...i,...i->...", quats, quats))
+    norms = quat_norms(quats)
     off = np.abs(norms - 1.0) > UNIT_TOLERANCE
     if np.any(off):
         index = tuple(int(i) for i in np.argwhere(off)[0])
@@ -583,10 +596,10 @@ def _unit_unflipped(quats: np.ndarray, layout: _Layout, out: np.ndarray, norms: 
 
     Returns those cosines ``a_j·a_{j+1}`` ``(N,)`` (1 at last keys).
     """
-    factor = np.divide(1.0, norms)
+    np.multiply(quats, np.divide(1.0, norms), out=out)
     cosines = np.ones(layout.size)
     if layout.size > 1:
-        np.einsum("ij,ij->j", quats[:, 1:], quats[:, :-1], out=cosines[:-1])
+        np.einsum("ij,ij->j", out[:, 1:], out[:, :-1], out=cosines[:-1])
         cosines[layout.last] = 1.0                         # no pair across tracks
         # Key j + 1 flips relative to key j where their dot product is negative: the sign
         # of key j is the parity of the flips before it in its track.
@@ -595,17 +608,14 @@ def _unit_unflipped(quats: np.ndarray, layout: _Layout, out: np.ndarray, norms: 
         parity ^= np.repeat(parity[layout.first], layout.lengths)
         sign = parity * -2.0
         sign += 1.0
-        factor *= sign
-        cosines[:-1] *= factor[:-1]
-        cosines[:-1] *= factor[1:]
-        cosines[layout.last] = 1.0
-    np.multiply(quats, factor, out=out)
+        out *= sign
+        np.abs(cosines, out=cosines)
     return cosines
 
 
 def _norms(quats: np.ndarray, norms: np.ndarray | None) -> np.ndarray:
     """``|q|`` of ``(4, N)`` quaternions unless given."""
-    return np.sqrt(np.einsum("ij,ij->j", quats, quats)) if norms is None else norms
+    return quat_norms(quats, axis=0) if norms is None else norms
 
 
 def _arc_to_next(points: np.ndarray, layout: _Layout, directions: np.ndarray,

@@ -13,7 +13,7 @@ Examples
 >>> import numpy as np
 >>> frame_times(0.0, 0.1, 30)        # 0.1 s is off the 1/30 s grid: appended
 array([0.        , 0.03333333, 0.06666667, 0.1       ])
->>> keys = [np.array([[1.0, 0, 0, 0], [0, 0, 0, 1.0]])]
+>>> keys = [np.array([[1.0, 0, 0, 0], [0.6, 0, 0, 0.8]])]
 >>> sample_tracks([np.array([0.0, 1.0])], keys, np.array([0.0, 0.5, 1.0])).shape
 (3, 1, 4)
 """
@@ -204,7 +204,7 @@ def _flatten_values(key_values, offsets: np.ndarray, width: int | None, name: st
 def _check_norms(quats: np.ndarray, offsets: np.ndarray, name: str, where: str | None = None) -> np.ndarray:
     """Norms ``(N,)`` of component-major ``(4, N)`` quaternions; zero ones raise, non-unit ones warn
     (the batched curves normalise)."""
-    norms = np.sqrt(np.einsum("ij,ij->j", quats, quats))
+    norms = curves.quat_norms(quats, axis=0)
     prefix = f"{where}: " if where else ""
     if np.any(norms < ZERO_NORM):
         track, key = _flat_location(offsets, int(np.argmax(norms < ZERO_NORM)))

@@ -375,3 +375,15 @@ def test_resample_clip_zero_rotation_names_its_source():
 def test_resample_clip_without_tracks():
     out = resample_clip(Clip("empty", [], {"a": 1}), fps=30)
     assert out.tracks == [] and out.meta == {"a": 1, "resampled": True, "fps": 30.0}
+
+
+def test_sample_tracks_keys_whose_squared_norm_overflows():
+    unit = np.array([[1.0, 0, 0, 0], [0.6, 0.8, 0, 0], [0.0, 0, 0.6, 0.8]])
+    times = [np.array([0.0, 1.0, 2.0])]
+    frames = np.linspace(0, 2, 9)
+    for method in ("slerp", "squad", "step"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)               # no overflow inside
+            with pytest.warns(RenormalizedWarning, match=r"3 of the `key_quats` are not unit"):
+                out = sample_tracks(times, [unit * 1e300], frames, method=method)
+        np.testing.assert_allclose(out, sample_tracks(times, [unit], frames, method=method), atol=1e-15)
