@@ -378,7 +378,7 @@ def test_resample_clip_without_tracks():
 
 
 def test_sample_tracks_keys_whose_squared_norm_overflows():
-    unit = np.array([[1.0, 0, 0, 0], [0.6, 0.8, 0, 0], [0.0, 0, 0.6, 0.8]])
+    unit = np.array([[1.0, 0, 0, 0], [0.6, 0.8, 0, 0], [0.6, 0, 0.8, 0]])
     times = [np.array([0.0, 1.0, 2.0])]
     frames = np.linspace(0, 2, 9)
     for method in ("slerp", "squad", "step"):
