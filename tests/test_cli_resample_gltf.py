@@ -35,6 +35,18 @@ def expected_frames(start: float, end: float, fps: float) -> np.ndarray:
     return np.append(frames, end) if end - frames[-1] > 1e-9 else frames
 
 
+def assert_plays_like(before: ref.Sampler, after: ref.Sampler, frames: np.ndarray, label=None) -> None:
+    """``after`` holds ``before`` evaluated by the reference at ``frames``, to float32 precision."""
+    np.testing.assert_allclose(after.times, frames, rtol=0, atol=F32 * max(1.0, frames[-1]))
+    # At the float64 frame times the resampler used (a STEP key at float32(0.6) lies just after 0.6).
+    expected = ref.evaluate_many(before, frames)
+    if before.path == "rotation":
+        expected /= np.linalg.norm(expected, axis=1, keepdims=True)
+        assert ref.same_rotation(after.outputs, expected, atol=2 * F32), label
+    else:
+        np.testing.assert_allclose(after.outputs, expected, rtol=0, atol=2 * F32 * max(1, np.abs(expected).max()))
+
+
 def check_against_reference(source: str, output: str, fps: float, animations=None) -> None:
     """Every resampled channel of ``output`` equals the input's sampler at the frame times."""
     document = gltf.read(source)
@@ -49,14 +61,7 @@ def check_against_reference(source: str, output: str, fps: float, animations=Non
         assert len(outputs) == len(inputs)
         for before, after in zip(inputs, outputs):
             assert after.interpolation == "LINEAR" and after.node == before.node and after.path == before.path
-            np.testing.assert_allclose(after.times, frames, rtol=0, atol=F32 * max(1.0, end))
-            # At the float64 frame times the resampler used (a STEP key at float32(0.6) lies just after 0.6).
-            expected = ref.evaluate_many(before, frames)
-            if before.path == "rotation":
-                expected /= np.linalg.norm(expected, axis=1, keepdims=True)
-                assert ref.same_rotation(after.outputs, expected, atol=2 * F32), (index, before.node)
-            else:
-                np.testing.assert_allclose(after.outputs, expected, rtol=0, atol=2 * F32 * max(1, np.abs(expected).max()))
+            assert_plays_like(before, after, frames, (index, before.node))
         # One frame grid per animation, stored once.
         samplers = (split_glb(output)[0] if output.endswith(".glb") else json.load(open(output)))["animations"][index]["samplers"]
         assert len({s["input"] for s in samplers}) == 1
@@ -398,9 +403,7 @@ def test_weights_channels_read_and_resample_as_the_specification_says(tmp_path, 
         assert_valid(out)
         (before,) = ref.samplers(source, 0)
         (after,) = ref.samplers(out, 0)
-        frames = expected_frames(0.0, 1.25, 8.0)
-        np.testing.assert_allclose(after.times, frames, rtol=0, atol=F32)
-        np.testing.assert_allclose(after.outputs, ref.evaluate_many(before, frames), rtol=0, atol=2 * F32)
+        assert_plays_like(before, after, expected_frames(0.0, 1.25, 8.0))
 
 
 def test_start_and_end_set_every_animations_frame_grid(tmp_path, run_cli):
@@ -415,13 +418,8 @@ def test_start_and_end_set_every_animations_frame_grid(tmp_path, run_cli):
     document = split_glb(out)[0]
     for index in range(len(document["animations"])):
         for before, after in zip(ref.samplers(source, index), ref.samplers(out, index), strict=True):
-            np.testing.assert_allclose(after.times, frames, rtol=0, atol=F32)
-            expected = ref.evaluate_many(before, frames)
-            if before.path == "rotation":
-                expected /= np.linalg.norm(expected, axis=1, keepdims=True)
-                assert ref.same_rotation(after.outputs, expected, atol=2 * F32), (index, before.node)
-            else:
-                np.testing.assert_allclose(after.outputs, expected, rtol=0, atol=2 * F32)
+            assert after.interpolation == "LINEAR"
+            assert_plays_like(before, after, frames, (index, before.node))
         inputs = {s["input"] for s in document["animations"][index]["samplers"]}
         assert len(inputs) == 1  # one grid per animation, stored once
         (grid,) = inputs
