@@ -558,7 +558,10 @@ class _Reference(_Flat):
 
     def evaluate(self, j: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Values ``(k, P)`` at times ``t`` (P,) on intervals ``j`` (P,); the formula extends slightly outside."""
-        u = (t - self.times[j]) * self.inverse_h[j]
+        return self.evaluate_at(j, (t - self.times[j]) * self.inverse_h[j], t)
+
+    def evaluate_at(self, j: np.ndarray, u: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """:meth:`evaluate` with the interval parameters ``u`` already known."""
         if _STEP in self.pieces:  # at (or after) the next key, its value: compare times, not a rounded u
             step = self.key_codes[j] == _STEP
             u = np.where(step, np.where((t >= self.times[self.next[j]]) & ~self.last[j], 1.0, 0.0), u)
@@ -631,10 +634,14 @@ class _Grid:
         self.knot = m == 0
         # Knots tried first when splitting: all but a bake's frames (which come second).
         self.primary = self.knot & (True if primary is None else primary[owner])
-        self.j = reference.locate(self.track, times)
-        self.ref = reference.evaluate(self.j, times)
-        if reference.rotation:
-            self.ref = _unit(self.ref)
+        if k.times.size == reference.times.size and np.array_equal(k.times, reference.times):
+            # The knots are the keys (reduce): interval and parameter are known, no search.
+            last = k.last[owner]
+            self.j = np.where(last, np.maximum(owner - 1, reference.start[self.track]), owner)
+            self.ref = reference.evaluate_at(self.j, np.where(last, 1.0, m / samples), times)
+        else:
+            self.j = reference.locate(self.track, times)
+            self.ref = reference.evaluate(self.j, times)  # unit for rotations: every piece kind gives unit values
         self.glob = times + reference.shift[self.track]
         counts = np.bincount(self.track, minlength=k.count.size)
         self.stop = np.cumsum(counts)
@@ -930,7 +937,7 @@ class _Refiner:
             at_u = offset[seg_u] + 1 + (k - 1) + grid_before
             t[at_u] = t_u
             ref_u = self.ref.evaluate(self.ref.locate(track[seg_u], t_u), t_u)
-            reference[:, at_u] = _unit(ref_u) if self.rotation else ref_u
+            reference[:, at_u] = ref_u
         pieces = self._pieces(keys, a)
         error = self._error(reference, pieces(seg, (t - ta[seg]) / h[seg])) if total else np.zeros(0)
 
@@ -966,8 +973,6 @@ class _Refiner:
                 vertex = np.where(safe, np.clip(vertex, t0, t2), 0.5 * (t0 + t2))
                 vs = seg[i]
                 ref_v = self.ref.evaluate(self.ref.locate(track[vs], vertex), vertex)
-                if self.rotation:
-                    ref_v = _unit(ref_v)
                 extra_error = self._error(ref_v, pieces(vs, (vertex - ta[vs]) / h[vs]))
                 extra_t, extra_seg = vertex, vs
                 np.maximum.at(worst, vs, extra_error)
@@ -1010,11 +1015,16 @@ class _Refiner:
 
         splittable = h > MIN_SPLIT * np.maximum(1.0, np.abs(tb))
         if t.size:  # between candidates, subdivide an original key interval at most SUBDIVISION_LIMIT times
-            j = self.ref.locate(track, 0.5 * (ta + tb))
-            interval = np.where(self.ref.inverse_h[j] > 0, 1.0 / np.where(self.ref.inverse_h[j] > 0,
-                                                                          self.ref.inverse_h[j], 1.0), np.inf)
-            chosen_knot = knot[np.minimum(pick, t.size - 1)]
-            splittable &= chosen_knot | (h * SUBDIVISION_LIMIT >= interval)
+            chosen = np.minimum(pick, t.size - 1)
+            interval = np.full(nseg, np.inf)
+            for where in (ta, tb, t[chosen]):  # the shortest original interval the segment touches
+                j = self.ref.locate(track, where)
+                inverse = self.ref.inverse_h[j]
+                interval = np.minimum(interval, np.where(inverse > 0, 1.0 / np.where(inverse > 0, inverse, 1.0), np.inf))
+                j = self.ref.locate(track, np.maximum(where - 1e-9 * np.maximum(1.0, np.abs(where)), ta))
+                inverse = self.ref.inverse_h[j]
+                interval = np.minimum(interval, np.where(inverse > 0, 1.0 / np.where(inverse > 0, inverse, 1.0), np.inf))
+            splittable &= knot[chosen] | (h * SUBDIVISION_LIMIT >= interval)
         # Only a point inside can be fixed by a split (a stored key's own error cannot).
         inside = np.zeros(nseg)
         np.maximum.at(inside, seg, np.where(source == -2, 0.0, error))
@@ -1515,13 +1525,15 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
     originals = set()
     if keep_smaller and quantize is None:
         # Never make a channel bigger: where the output would store as much as the input or more (a
-        # sparse CUBICSPLINE played as slerp, a LINEAR channel without redundant keys as CUBICSPLINE),
-        # keep the input channel as it is (exact).
+        # sparse CUBICSPLINE played as slerp, a LINEAR channel without redundant keys as CUBICSPLINE), or
+        # misses the bound, keep the input channel as it is (exact).
         for i, job in enumerate(jobs):
             track = job.track
             same = job.code == _CODES.get(track.interpolation) and (not shared_keys or track.interpolation == "LINEAR")
-            if same and _stored_size(results[i][0].size, _OUTPUT_INTERPOLATION[job.mode], track.values.shape[1]) >= \
-                    _stored_size(track.times.size, track.interpolation, track.values.shape[1]):
+            unmet = results[i][4] > job.tolerance * (1.0 + 1e-9)  # a bound not reached: the input is exact
+            if same and (unmet or _stored_size(results[i][0].size, _OUTPUT_INTERPOLATION[job.mode],
+                                               track.values.shape[1]) >=
+                         _stored_size(track.times.size, track.interpolation, track.values.shape[1])):
                 results[i] = (track.times, track.values, track.in_tangents, track.out_tangents, 0.0, 0.0, False)
                 originals.add(i)
     if shared_keys:
@@ -1682,8 +1694,8 @@ def reduce_track(track: Track, tolerance: float, method: str = DEFAULTS["method"
         Keep the input track as it is where the output would store as many
         numbers or more (a sparse ``CUBICSPLINE`` played as slerp needs keys
         between its keys; a ``LINEAR`` track without redundant keys costs three
-        times as much as ``CUBICSPLINE``). Not with ``quantize`` (the input's
-        stored form is not checked then).
+        times as much as ``CUBICSPLINE``), or would miss the bound. Not with
+        ``quantize`` (the input's stored form is not checked then).
 
     Returns
     -------

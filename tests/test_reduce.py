@@ -648,3 +648,18 @@ def test_absurd_key_times_are_an_input_error():
     track = Track("j", "rotation", [-1e308, 0.0, 1.0], [[1, 0, 0, 0], [0, 1, 0, 0], [1, 0, 0, 0]], where="in.csv")
     with pytest.raises(InputError, match=r"in\.csv: key times reach -1e\+308 s; expected times within ±1e\+09 s"):
         R.reduce_track(track, TOL)
+
+
+@pytest.mark.parametrize("method", ["slerp", "cubic", "squad"])
+def test_a_fast_key_pair_a_few_microseconds_apart(method):
+    """A 1° jump over 3.5 µs inside a slow walk (300,000°/s): the bound still holds around it."""
+    rng = np.random.default_rng(1003)
+    track = walk_track(rng, 60, 0.02)
+    times = np.sort(np.append(track.times, track.times[35] + 3.5e-6))
+    jump = Rotation.from_rotvec([np.radians(1.0), 0, 0])
+    quats = np.insert(track.values, 36, (_rot(track.values[35:36]) * jump).as_quat()[:, [3, 0, 1, 2]], axis=0)
+    track = Track("j", "rotation", times, quats)
+    reduced = R.reduce_track(track, math.radians(2.0), method, never_larger=False,
+                             reference="squad" if method == "squad" else "auto")
+    squad = method == "squad"
+    assert true_error(track, reduced, squad, squad) <= math.radians(2.0) + SLACK
