@@ -165,6 +165,8 @@ SUBDIVISION_LIMIT = 64
 #: Smallest rotation tolerance (radians) with float32 storage: float32 values can be off by
 #: ``2 asin(2^-23)`` ≈ 2.4e-7 rad on their own.
 FLOAT32_FLOOR = 1e-6
+#: Largest float32 value.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
 #: Largest key time magnitude (seconds) the reduction accepts: all tracks are laid end to end on one
 #: float64 time axis, which must still resolve about a microsecond.
 MAX_TIME = 1e9
@@ -1433,10 +1435,14 @@ def _run(jobs: list[_Job], storage: _Storage, samples: int, segment_samples: int
         snap = any(jobs[i].knots is not None for i in members)
         knots = {i: jobs[i].knots if jobs[i].knots is not None else jobs[i].track.times for i in members}
         pending = list(members)
+        # Vectors are handled divided by a power of two near their magnitude: exact, and values near the
+        # float64 limits (a translation of 1e308) neither overflow in differences nor lose their small keys.
+        scale = {i: 1.0 if rotation else _power_of_two(jobs[i].track) for i in members}
+        scaled = {i: jobs[i].track if scale[i] == 1.0 else _scaled(jobs[i].track, scale[i]) for i in members}
         for round_ in range(DISCOVERY_ROUNDS + 1):
-            tracks = [jobs[i].track for i in pending]
+            tracks = [scaled[i] for i in pending]
             reference = _Reference(tracks, [jobs[i].code for i in pending], rotation, loop)
-            refiner = _Refiner(reference, mode, np.array([jobs[i].tolerance for i in pending]), storage,
+            refiner = _Refiner(reference, mode, np.array([jobs[i].tolerance / scale[i] for i in pending]), storage,
                                samples, segment_samples, [knots[i] for i in pending], snap=snap,
                                discover=round_ < DISCOVERY_ROUNDS, secondary=[jobs[i].secondary for i in pending])
             wanted = None if required is None else [required.get(i) for i in pending]
@@ -1450,14 +1456,45 @@ def _run(jobs: list[_Job], storage: _Storage, samples: int, segment_samples: int
                 if i in found:
                     knots[i] = np.union1d(knots[i], found[i])
                     continue
-                out[i] = (result.times[k], result.values[k], result.in_tangents[k], result.out_tangents[k],
-                          float(result.max_error[k]), float(result.mean_error[k]), bool(result.constant[k]))
+                c = scale[i]
+                tin, tout = result.in_tangents[k], result.out_tangents[k]
+                values = result.values[k] * c
+                if c != 1.0 and mode != "cubic":  # keys at original keys: the given values, exactly
+                    at = np.isin(result.times[k], jobs[i].track.times)
+                    index = np.searchsorted(jobs[i].track.times, result.times[k][at])
+                    values[at] = jobs[i].track.values[index]
+                if tin is not None and c != 1.0:
+                    with np.errstate(over="ignore"):
+                        tin, tout = tin * c, tout * c
+                    if not (np.all(np.isfinite(tin)) and np.all(np.isfinite(tout))):
+                        raise InputError("CUBICSPLINE tangents of this channel overflow float64 (its values change by "
+                                         "more than 1.8e308 per second); expected smaller values or another method",
+                                         jobs[i].track.where or jobs[i].track.target)
+                out[i] = (result.times[k], values, tin, tout,
+                          float(result.max_error[k]) * c, float(result.mean_error[k]) * c, bool(result.constant[k]))
             pending = [i for i in pending if i in found]
             if not pending:
                 break
             logger.debug("refining %d track(s) again with %d new candidate times", len(pending),
                          sum(len(v) for v in found.values()))
     return out
+
+
+def _power_of_two(track: Track) -> float:
+    """``2^k`` near the largest magnitude of a vector track's values and tangents (1 for small ones)."""
+    largest = float(np.max(np.abs(track.values)))
+    for tangents in (track.in_tangents, track.out_tangents):
+        if tangents is not None and tangents.size:
+            largest = max(largest, float(np.max(np.abs(tangents))))
+    if not 0.0 < largest < np.inf:
+        return 1.0
+    exponent = int(np.frexp(largest)[1])
+    return 1.0 if -64 <= exponent <= 64 else float(np.ldexp(1.0, exponent - 1))  # largest / scale in [1, 2)
+
+
+def _scaled(track: Track, scale: float) -> Track:
+    f = lambda a: None if a is None else a / scale
+    return track.replace(values=f(track.values), in_tangents=f(track.in_tangents), out_tangents=f(track.out_tangents))
 
 
 def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, scale_tolerance, quantize,
@@ -1485,6 +1522,9 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
                 slots.append(("keep", len(passthrough)))
                 passthrough.append((c, k))
                 continue
+            if float32 and np.max(np.abs(track.values)) > FLOAT32_MAX:
+                raise InputError(f"values overflow float32; expected magnitudes below {FLOAT32_MAX:.3g} for glTF "
+                                 f"(got {float(np.max(np.abs(track.values))):.3g})", track.where or track.target)
             if np.max(np.abs(track.times)) > MAX_TIME:
                 raise InputError(
                     f"key times reach {float(track.times[np.argmax(np.abs(track.times))])!r} s; expected times within "

@@ -663,3 +663,24 @@ def test_a_fast_key_pair_a_few_microseconds_apart(method):
                              reference="squad" if method == "squad" else "auto")
     squad = method == "squad"
     assert true_error(track, reduced, squad, squad) <= math.radians(2.0) + SLACK
+
+
+@pytest.mark.parametrize("method", ["slerp", "cubic", "squad"])
+def test_vectors_near_the_float64_limits(method):
+    frames = np.linspace(0, 1, 11)
+    big = np.stack([1e308 * (1 - 2 * frames), np.zeros_like(frames), 1e-300 * frames], axis=1)
+    clip = Clip("c", [Track("n", "translation", frames, big)])
+    if method == "cubic":  # its tangents (-2e308 per second) do not fit in float64
+        with pytest.raises(InputError, match="tangents of this channel overflow float64"):
+            R.reduce_clip(clip, TOL, method, position_tolerance=1e300)
+        clip = Clip("c", [Track("n", "translation", frames, big / 4)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no numpy overflow warnings, no unmet bound
+        reduced, report = R.reduce_clip(clip, TOL, method, position_tolerance=1e300)
+    track = reduced.tracks[0]
+    assert track.times.size == 2 and np.all(np.isfinite(track.values))
+    assert np.array_equal(track.values, clip.tracks[0].values[[0, -1]]) or method == "cubic"
+    assert math.isfinite(report.max_error("translation"))
+    json.dumps(report.to_dict(), allow_nan=False)
+    with pytest.raises(InputError, match="values overflow float32"):
+        R.reduce_clip(clip, TOL, method, position_tolerance=1e300, float32=True)
