@@ -999,3 +999,18 @@ def test_bundled_samples_are_what_the_generator_writes(tmp_path, monkeypatch):
     for name in written:
         assert (tmp_path / name).read_bytes() == open(sample(name), "rb").read(), name
     assert_valid(*(sample(name) for name in SAMPLE_FILES))  # the inputs themselves are clean glTF
+
+
+@pytest.mark.parametrize("times, translation, expected", [
+    ([0.0, 1e39], [[0, 0, 0], [1, 0, 0]], "key times overflow float32; expected times below 3.4e38"),
+    ([0.0, 1.0], [[0, 0, 0], [-1e39, 0, 0]], "values overflow float32; expected magnitudes below 3.4e38"),
+])
+def test_values_beyond_float32_are_a_clean_error(tmp_path, times, translation, expected):
+    clip = Clip("take", [Track("box", "translation", times, translation, where="take.csv")])
+    out = tmp_path / "out.glb"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no numpy "overflow encountered in cast"
+        with pytest.raises(InputError) as caught:
+            gltf.write(Asset([clip], "take.csv", "csv"), str(out))
+    assert str(caught.value) == f"take.csv: {expected}"
+    assert not out.exists()

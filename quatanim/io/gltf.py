@@ -115,6 +115,8 @@ COMPONENT_DTYPES = {5120: "<i1", 5121: "<u1", 5122: "<i2", 5123: "<u2", 5125: "<
 NORMALIZED_DIVISORS = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}
 SIGNED_TYPES = (5120, 5122)
 FLOAT = 5126
+#: Largest finite float32: accessors cannot store larger magnitudes.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
 #: Accessor type -> number of components.
 TYPE_WIDTHS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 #: glTF's node TRS defaults, ``rotation`` as (w, x, y, z): what a node without them has.
@@ -1022,10 +1024,7 @@ class _AnimationData:
 
     @staticmethod
     def float32(values: np.ndarray, track: Track) -> np.ndarray:
-        single = values.astype(np.float32)
-        if not np.all(np.isfinite(single)):
-            raise InputError("values overflow float32; expected magnitudes below 3.4e38", track.where or track.target)
-        return single
+        return _to_float32(values, "values overflow float32; expected magnitudes below 3.4e38", track)
 
     def finish(self, blob: _Blob) -> None:
         """Place the pending animation data in ``blob``, one buffer view per animation."""
@@ -1038,6 +1037,13 @@ class _AnimationData:
         self.pending = []
 
 
+def _to_float32(values: np.ndarray, message: str, track: Track) -> np.ndarray:
+    """``values`` as float32, refusing (before casting: numpy would warn) magnitudes float32 cannot hold."""
+    if np.any(np.abs(values) > FLOAT32_MAX):
+        raise InputError(message, track.where or track.target)
+    return values.astype(np.float32)
+
+
 def _float32_keys(track: Track) -> tuple[np.ndarray, Track]:
     """The track's key times in float32 (glTF's only time type) and the track without collapsed keys.
 
@@ -1047,9 +1053,7 @@ def _float32_keys(track: Track) -> tuple[np.ndarray, Track]:
     kept (the value from that instant on).
     """
     where = track.where or track.target
-    times = track.times.astype(np.float32)
-    if not np.all(np.isfinite(times)):
-        raise InputError("key times overflow float32; expected times below 3.4e38", where)
+    times = _to_float32(track.times, "key times overflow float32; expected times below 3.4e38", track)
     if times[0] < 0:
         raise InputError(f"key time {float(track.times[0])!r} is negative; expected times >= 0 for glTF output "
                          "(glTF animations start at t = 0: shift the keys, or resample with --start 0 or later)", where)
