@@ -64,7 +64,7 @@ def wrapped_difference(a, b):
 
 @pytest.mark.parametrize("order", ALL_ORDERS)
 def test_euler_to_quat_matches_scipy(run_cli, tmp_path, order):
-    rng = np.random.default_rng(abs(hash(order)) % 2**32)
+    rng = np.random.default_rng(ALL_ORDERS.index(order))  # str hash() is salted per process
     angles = rng.uniform(-180, 180, size=(20, 3))
     angles[:, 1] = rng.uniform(-85, 85, size=20) if len(set(order.lower())) == 3 else rng.uniform(5, 175, size=20)
     source = put(tmp_path / "angles.csv", ["a", "b", "c"], angles)
@@ -89,7 +89,7 @@ def test_euler_to_quat_radians(run_cli, tmp_path, order):
 
 @pytest.mark.parametrize("order", ALL_ORDERS)
 def test_quat_to_euler_no_continuous_matches_scipy(run_cli, tmp_path, order):
-    rng = np.random.default_rng(abs(hash(order + "!")) % 2**32)
+    rng = np.random.default_rng(100 + ALL_ORDERS.index(order))
     quats = random_quats(rng, 25)
     source = put(tmp_path / "quats.csv", ["w", "x", "y", "z"], quats)
     out = tmp_path / "angles.csv"
