@@ -24,8 +24,11 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 @pytest.fixture
 def resample():
-    """quatanim.resample (sampling goes through it); skipped while that module is not written yet."""
-    return pytest.importorskip("quatanim.resample")
+    """quatanim.resample (sampling goes through it). Imported, not importorskip'ed: a broken
+    resample module must fail these tests, not skip them."""
+    import quatanim.resample
+
+    return quatanim.resample
 
 
 def about_z(degrees):
