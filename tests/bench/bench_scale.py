@@ -39,27 +39,38 @@ def _fit(values: dict, cases: dict) -> dict:
 
 
 def measure(size: str, runs: int, warmup: int, time_runs, peak_memory) -> dict:
+    """Time and peak memory of every case; timed in interleaved rounds (round r runs every case and
+    method once), so a change of load during the run hits all cases alike."""
     cases = {}
     for seed, (label, (tracks, keys, duration, fps)) in enumerate(CASES[size].items()):
         cases[label] = wl.make_workload(label, LABELS[label], tracks, keys, duration, fps, 500 + seed)
     data = dict(cases={label: dict(tracks=w.tracks, keys=w.keys, frames=int(w.frames.size), samples=w.samples)
-                       for label, w in cases.items()}, methods={})
-    for method in ("slerp", "squad"):
-        times, peaks = {}, {}
+                       for label, w in cases.items()}, methods={}, runs=runs)
+    methods = ("slerp", "squad")
+    samples = {(method, label): [] for method in methods for label in cases}
+    peaks = {method: {} for method in methods}
+    for method in methods:
         for label, workload in cases.items():
-            run_times, result = time_runs(lambda: wl.quatanim_sample(workload, method), runs, warmup)
-            del result
-            times[label] = statistics.median(run_times)
-            peaks[label] = peak_memory(lambda: wl.quatanim_sample(workload, method))
-        data["methods"][method] = dict(times_s=times, peak_bytes=peaks, time=_fit(times, cases),
-                                       memory=_fit(peaks, cases))
+            time_runs(lambda: wl.quatanim_sample(workload, method), 0, warmup)
+            peaks[method][label] = peak_memory(lambda: wl.quatanim_sample(workload, method))
+    for _ in range(runs):
+        for method in methods:
+            for label, workload in cases.items():
+                run_times, result = time_runs(lambda: wl.quatanim_sample(workload, method), 1, 0)
+                del result
+                samples[(method, label)] += run_times
+    for method in methods:
+        times = {label: statistics.median(samples[(method, label)]) for label in cases}
+        data["methods"][method] = dict(times_s=times, peak_bytes=peaks[method], time=_fit(times, cases),
+                                       memory=_fit(peaks[method], cases))
     data["text"] = render(data)
     return data
 
 
 def render(data: dict) -> str:
     cases = data["cases"]
-    lines = ["How cost grows (quatanim.sample_tracks, this machine; paste into the README):", ""]
+    lines = [f"How cost grows (quatanim.sample_tracks, this machine, median of {data['runs']} interleaved runs; "
+             "paste into the README):", ""]
     slerp, squad = data["methods"]["slerp"], data["methods"]["squad"]
     base, rig = cases["base"], cases["rig10"]
 
