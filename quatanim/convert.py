@@ -116,6 +116,13 @@ def _error_at(message: str, index: tuple[int, ...]) -> InputError:
     return error
 
 
+def _refuse(mask: np.ndarray, message) -> None:
+    """Raise :func:`_error_at` the first True element of ``mask``; ``message(index)`` builds the text."""
+    if np.any(mask):
+        index = _first(mask)
+        raise _error_at(message(index), index)
+
+
 def _first(mask: np.ndarray) -> tuple[int, ...]:
     """Index (tuple of ints) of the first True element of ``mask``."""
     return tuple(int(i) for i in np.argwhere(mask)[0])
@@ -500,14 +507,9 @@ def _nearest_rotation(matrices: np.ndarray) -> np.ndarray:
 def _rotation_quats(m: np.ndarray, orthonormalize: bool, what: str) -> np.ndarray:
     """Quaternions of (nearly) orthonormal matrices of positive determinant; warns / corrects."""
     deviation = _deviation(m)
-    far = deviation > ORTHONORMAL_LIMIT
-    if np.any(far):
-        index = _first(far)
-        raise _error_at(
-            f"{what}{{at}} is not orthonormal (max|MᵀM - I| = {deviation[index]:.3g}, e.g. scaled or sheared); "
-            f"expected a rotation (max|MᵀM - I| <= {ORTHONORMAL_LIMIT:g})",
-            index,
-        )
+    _refuse(deviation > ORTHONORMAL_LIMIT, lambda index: (
+        f"{what}{{at}} is not orthonormal (max|MᵀM - I| = {deviation[index]:.3g}, e.g. scaled or sheared); "
+        f"expected a rotation (max|MᵀM - I| <= {ORTHONORMAL_LIMIT:g})"))
     noisy = deviation > ORTHONORMAL_TOLERANCE
     if np.any(noisy):
         count = int(np.count_nonzero(noisy))
@@ -578,12 +580,8 @@ def from_matrix(matrices, orthonormalize: bool = True) -> np.ndarray:
     """
     m = _as_matrices(matrices, "matrices", 3)
     det = np.linalg.det(m)
-    bad = det <= 0
-    if np.any(bad):
-        index = _first(bad)
-        raise _error_at(
-            f"matrix{{at}} is a reflection or singular (det={det[index]:.6g}); expected a rotation (det = +1)", index
-        )
+    _refuse(det <= 0, lambda index: (
+        f"matrix{{at}} is a reflection or singular (det={det[index]:.6g}); expected a rotation (det = +1)"))
     return _rotation_quats(m, orthonormalize, "matrix")
 
 
@@ -633,35 +631,22 @@ def from_transform(matrices):
     m = _as_matrices(matrices, "matrices", 4)
     last_row = m[..., 3, :]
     off = np.max(np.abs(last_row - np.array([0.0, 0.0, 0.0, 1.0])), axis=-1) > AFFINE_ROW_TOLERANCE
-    if np.any(off):
-        index = _first(off)
-        row = ", ".join(f"{value:.6g}" for value in last_row[index])
-        raise _error_at(
-            f"4x4 matrix{{at}} has last row ({row}); expected (0, 0, 0, 1): an affine transform in the "
-            "column-vector convention, translation in the last column (is the matrix transposed?)",
-            index,
-        )
+    _refuse(off, lambda index: (
+        f"4x4 matrix{{at}} has last row ({', '.join(f'{value:.6g}' for value in last_row[index])}); expected "
+        "(0, 0, 0, 1): an affine transform in the column-vector convention, translation in the last column "
+        "(is the matrix transposed?)"))
     block = m[..., :3, :3]
     det = np.linalg.det(block)
-    bad = det <= 0
-    if np.any(bad):
-        index = _first(bad)
-        kind = "negative determinant: a negative scale (reflection)" if det[index] < 0 else "zero determinant: a zero scale"
-        raise _error_at(
-            f"4x4 matrix{{at}} has a {kind} (det={det[index]:.6g}); expected translation · rotation · positive scale",
-            index,
-        )
+    kinds = ("zero determinant: a zero scale", "negative determinant: a negative scale (reflection)")
+    _refuse(det <= 0, lambda index: (
+        f"4x4 matrix{{at}} has a {kinds[int(det[index] < 0)]} (det={det[index]:.6g}); "
+        "expected translation · rotation · positive scale"))
     scale = np.sqrt(np.sum(block * block, axis=-2))
     rotation = block / scale[..., None, :]
     deviation = _deviation(rotation)
-    sheared = deviation > SHEAR_TOLERANCE
-    if np.any(sheared):
-        index = _first(sheared)
-        raise _error_at(
-            f"4x4 matrix{{at}} has shear (its 3x3 columns are not orthogonal: max|cos| = {deviation[index]:.3g}); "
-            f"expected translation · rotation · scale (columns orthogonal within {SHEAR_TOLERANCE:g})",
-            index,
-        )
+    _refuse(deviation > SHEAR_TOLERANCE, lambda index: (
+        f"4x4 matrix{{at}} has shear (its 3x3 columns are not orthogonal: max|cos| = {deviation[index]:.3g}); "
+        f"expected translation · rotation · scale (columns orthogonal within {SHEAR_TOLERANCE:g})"))
     quats = _rotation_quats(rotation, True, "rotation part of 4x4 matrix")
     return m[..., :3, 3].copy(), quats, scale
 
@@ -736,10 +721,7 @@ def from_axis_angle(axis, angle, degrees: bool = False) -> np.ndarray:
         raise InputError(f"expected `angle` to be numeric, got {error}") from None
     _check_finite(angle, "angle")
     lengths = np.sqrt(np.sum(axis * axis, axis=-1))
-    zero = lengths < ZERO_NORM
-    if np.any(zero):
-        index = _first(zero)
-        raise _error_at(f"axis{{at}} is zero; expected a non-zero rotation axis", index)
+    _refuse(lengths < ZERO_NORM, lambda index: "axis{at} is zero; expected a non-zero rotation axis")
     if degrees:
         angle = np.deg2rad(angle)
     half = 0.5 * angle
