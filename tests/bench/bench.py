@@ -129,7 +129,7 @@ class Row:
     times: list = field(default_factory=list)
     peak_bytes: int | None = None
     note: str = ""
-    profile: list | None = None
+    profile: dict | None = None
 
     @property
     def median(self) -> float | None:
@@ -156,11 +156,13 @@ def profile_call(function, top: int = 10) -> list:
         for _ in range(PROFILE_CALLS):
             function()
 
-    rows = bench_profile.line_times(calls, Path(quatanim.__file__).parent, top)
-    for row in rows:
+    profile = bench_profile.line_times(calls, Path(quatanim.__file__).parent, top)
+    profile["total"] /= PROFILE_CALLS
+    for row in profile["lines"] + profile["functions"]:
         row["seconds"] /= PROFILE_CALLS
-        row["hits"] //= PROFILE_CALLS
-    return rows
+        if "hits" in row:
+            row["hits"] //= PROFILE_CALLS
+    return profile
 
 
 def quatanim_available():
@@ -586,8 +588,12 @@ def main(argv=None) -> int:
               " quatanim's code, time including the NumPy calls on the line; tracing inflates the total a"
               " little):", file=out)
         for row in profiled:
-            print(f"  {row.workload} {row.method} (median {fmt_seconds(row.median)}):", file=out)
-            for entry in row.profile:
+            print(f"  {row.workload} {row.method} (median {fmt_seconds(row.median)}, traced "
+                  f"{fmt_seconds(row.profile['total'])}); by function:", file=out)
+            print("    " + ", ".join(f"{entry['where']} {entry['share'] * 100:.0f}%"
+                                     for entry in row.profile["functions"][:6]), file=out)
+            print("    slowest lines:", file=out)
+            for entry in row.profile["lines"]:
                 print(f"    {entry['share'] * 100:5.1f}% {entry['seconds'] * 1e3:8.2f} ms {entry['hits']:5d}x "
                       f"{entry['where']:26s} {entry['source']}", file=out)
     if scale_result:

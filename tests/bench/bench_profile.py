@@ -16,16 +16,24 @@ import time
 from pathlib import Path
 
 
-def line_times(function, root: Path, top: int = 12) -> list:
-    """Run ``function()`` under the line tracer; return the ``top`` lines by exclusive time."""
+def line_times(function, root: Path, top: int = 12) -> dict:
+    """Run ``function()`` under the line tracer.
+
+    Returns ``dict(total=seconds, lines=[...], functions=[...])``: the ``top`` lines and the
+    ``top`` functions of quatanim's code by exclusive time (NumPy calls included).
+    """
     root = str(root.resolve())
     totals: dict = {}
     hits: dict = {}
     stack: list = []          # [code, current line, time the line started]
 
+    by_function: dict = {}
+
     def flush(entry, now):
         key = (entry[0].co_filename, entry[1])
         totals[key] = totals.get(key, 0.0) + now - entry[2]
+        name = (entry[0].co_filename, entry[0].co_name)
+        by_function[name] = by_function.get(name, 0.0) + now - entry[2]
 
     def local(frame, event, arg):
         now = time.perf_counter()
@@ -65,4 +73,7 @@ def line_times(function, root: Path, top: int = 12) -> list:
         rows.append(dict(where=f"{Path(filename).relative_to(Path(root).parent)}:{line}", source=source[:90],
                          seconds=seconds, hits=hits.get((filename, line), 0), share=seconds / total))
     rows.sort(key=lambda row: row["seconds"], reverse=True)
-    return rows[:top]
+    functions = [dict(where=f"{Path(filename).name}:{name}", seconds=seconds, share=seconds / total)
+                 for (filename, name), seconds in by_function.items()]
+    functions.sort(key=lambda row: row["seconds"], reverse=True)
+    return dict(total=total, lines=rows[:top], functions=functions[:top])
