@@ -99,6 +99,8 @@ def test_quat_to_euler_no_continuous_matches_scipy(run_cli, tmp_path, order):
     expected = Rotation.from_quat(quats, scalar_first=True).as_euler(order, degrees=True)
     assert np.allclose(wrapped_difference(angles, expected), 0.0, atol=1e-9)
     assert np.all(angles[:, [0, 2]] > -180.0) and np.all(angles[:, [0, 2]] <= 180.0)
+    low, high = (-90.0, 90.0) if len(set(order.lower())) == 3 else (0.0, 180.0)  # Tait-Bryan / proper Euler
+    assert np.all(angles[:, 1] >= low) and np.all(angles[:, 1] <= high)
 
 
 def test_quat_to_euler_continuous_is_smooth_per_node(run_cli, tmp_path):
