@@ -28,6 +28,8 @@ _EXPORTS = {
     # tracks and resampling
     "Track": "track", "Clip": "track", "Asset": "track",
     "frame_times": "resample", "sample_tracks": "resample", "resample_clip": "resample",
+    # keyframe reduction
+    "reduce_track": "reduce", "reduce_clip": "reduce", "reduce_asset": "reduce", "bake_cubic": "reduce",
     # errors
     "QuatanimError": "errors", "InputError": "errors", "FormatError": "errors",
     "OutputError": "errors", "QuatanimWarning": "errors",
