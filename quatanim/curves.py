@@ -53,6 +53,8 @@ array([0.707107, 0.      , 0.      , 0.707107])
 
 from __future__ import annotations
 
+import os
+import threading
 import warnings
 
 import numpy as np
@@ -92,6 +94,65 @@ TINY = 1e-300
 #: the curves report it with a :class:`~quatanim.errors.LongArcWarning`.
 LONG_ARC = 1e-6
 
+#: Work (samples, or keys of a table build) below which a batch stays in the
+#: calling thread: two threads pay off only once a chunk takes well over the
+#: ~50 µs it costs to hand it to the pool.
+THREAD_MIN_WORK = 100_000
+
+
+# ---------------------------------------------------------------------------
+# Threads
+#
+# NumPy's ufuncs and ``np.take``/``np.repeat`` release the GIL, so independent
+# tiles of a batch (which write disjoint slices of a preallocated output) run
+# in parallel threads. Every tile is computed exactly as in one thread, so the
+# results are bit-identical. ``QUATANIM_THREADS`` (read at each call) sets the
+# number of threads; the default is ``min(2, os.cpu_count())``;
+# ``QUATANIM_THREADS=1`` keeps everything in the calling thread.
+
+_pool = None
+_pool_lock = threading.Lock()
+
+
+def thread_count() -> int:
+    """Threads the batched curves use: ``QUATANIM_THREADS`` if set (>= 1), else ``min(2, os.cpu_count())``."""
+    value = os.environ.get("QUATANIM_THREADS", "").strip()
+    if value:
+        try:
+            return max(1, int(value))
+        except ValueError:
+            return 1
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+def _run_chunks(tasks: list, work: int) -> list:
+    """Call every ``task()`` (in order of the list) and return their results.
+
+    With more than one thread and ``work >= THREAD_MIN_WORK`` the list is cut
+    into contiguous chunks, one per thread; the calling thread runs the first
+    chunk while a lazily created, reused pool runs the others.
+    """
+    threads = min(thread_count(), len(tasks))
+    if threads <= 1 or work < THREAD_MIN_WORK:
+        return [task() for task in tasks]
+    global _pool
+    with _pool_lock:
+        if _pool is None or _pool._max_workers < threads - 1:
+            from concurrent.futures import ThreadPoolExecutor
+            _pool = ThreadPoolExecutor(max_workers=threads - 1, thread_name_prefix="quatanim")
+        pool = _pool
+    bounds = [len(tasks) * i // threads for i in range(threads + 1)]
+    chunks = [tasks[lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:])]
+
+    def run(chunk):
+        return [task() for task in chunk]
+
+    futures = [pool.submit(run, chunk) for chunk in chunks[1:]]
+    results = run(chunks[0])
+    for future in futures:
+        results += future.result()
+    return results
+
 
 # ---------------------------------------------------------------------------
 # Validation
@@ -112,8 +173,12 @@ def _as_times(times, name: str = "times", where: str | None = None) -> np.ndarra
 def quat_norms(quats: np.ndarray, axis: int = -1) -> np.ndarray:
     """``|q|`` along the component ``axis``, also for finite quaternions whose ``|q|²`` overflows."""
     with np.errstate(over="ignore"):
-        norms = np.sqrt(np.sum(np.square(quats), axis=axis)) if axis != -1 else \
-            np.sqrt(np.einsum("...i,...i->...", quats, quats))
+        if axis == 0:
+            norms = np.sqrt(np.einsum("i...,i...->...", quats, quats))
+        elif axis == -1:
+            norms = np.sqrt(np.einsum("...i,...i->...", quats, quats))
+        else:
+            norms = np.sqrt(np.sum(np.square(quats), axis=axis))
     huge = ~np.isfinite(norms)
     if np.any(huge):
         biggest = np.max(np.abs(quats), axis=axis, keepdims=True)
@@ -483,7 +548,8 @@ class Batch:
         m, tracks = out.shape[:2]
         view = out.transpose(2, 1, 0)                     # (width, tracks, m)
         rows = self.table.shape[0]
-        for track0, track1, frame0, frame1 in _blocks(tracks, m):
+
+        def tile(track0, track1, frame0, frame1):
             lo, hi = track0 * m + frame0, (track1 - 1) * m + frame1
             e0 = int(np.searchsorted(starts, lo, side="right")) - 1
             e1 = int(np.searchsorted(starts, hi, side="left"))
@@ -491,6 +557,8 @@ class Batch:
             block = np.repeat(self.table[:, e0:e1], counts, axis=1)
             block = block.reshape(rows, track1 - track0, frame1 - frame0)
             self.kernel(block, frames[frame0:frame1], view[:, track0:track1, frame0:frame1])
+
+        _run_chunks([lambda b=b: tile(*b) for b in _blocks(tracks, m)], m * tracks)
 
     def _sample_gathered(self, frames, segments, out):
         """Few samples per segment: gather each sample's column of the table by its segment
@@ -500,12 +568,14 @@ class Batch:
         segments = segments.reshape(tracks, m)
         block_frames = min(m, max(1, BLOCK_SAMPLES // 8))
         block_tracks = min(tracks, max(8, BLOCK_SAMPLES // block_frames))
-        for track0 in range(0, tracks, block_tracks):
-            track1 = min(track0 + block_tracks, tracks)
-            for frame0 in range(0, m, block_frames):
-                frame1 = min(frame0 + block_frames, m)
-                block = np.take(self.table, segments[track0:track1, frame0:frame1], axis=1)
-                self.kernel(block, frames[frame0:frame1], out[frame0:frame1, track0:track1].transpose(2, 1, 0))
+
+        def tile(track0, track1, frame0, frame1):
+            block = np.take(self.table, segments[track0:track1, frame0:frame1], axis=1)
+            self.kernel(block, frames[frame0:frame1], out[frame0:frame1, track0:track1].transpose(2, 1, 0))
+
+        tiles = [(track0, min(track0 + block_tracks, tracks), frame0, min(frame0 + block_frames, m))
+                 for track0 in range(0, tracks, block_tracks) for frame0 in range(0, m, block_frames)]
+        _run_chunks([lambda b=b: tile(*b) for b in tiles], m * tracks)
 
 
 #: Below this many samples per segment (on average) :class:`Batch` gathers
@@ -580,14 +650,16 @@ def _build_table(rows: int, offsets: np.ndarray, build, times: np.ndarray, *colu
     table = np.empty((rows, size))
     groups = np.unique(np.searchsorted(offsets, np.arange(0, size, BLOCK_KEYS), side="right") - 1)
     groups = np.append(groups, offsets.size - 1)
-    long_arcs = [np.zeros(0, dtype=np.intp)]
-    for track0, track1 in zip(groups[:-1], groups[1:]):
+
+    def group(track0, track1):
         key0, key1 = offsets[track0], offsets[track1]
         layout = _Layout(offsets[track0:track1 + 1] - key0)
         found = build(table[:, key0:key1], layout, times[key0:key1], *(c[..., key0:key1] for c in columns),
                       **options)
-        long_arcs.append(found + key0)
-    return table, np.concatenate(long_arcs)
+        return found + key0
+
+    long_arcs = _run_chunks([lambda g=g: group(*g) for g in zip(groups[:-1], groups[1:])], size)
+    return table, np.concatenate([np.zeros(0, dtype=np.intp)] + long_arcs)
 
 
 def _unit_unflipped(quats: np.ndarray, layout: _Layout, out: np.ndarray, norms: np.ndarray) -> np.ndarray:

@@ -175,12 +175,15 @@ def _flatten_values(key_values, offsets: np.ndarray, width: int | None, name: st
     if lengths is not None and np.array_equal(lengths, np.diff(offsets)):
         try:
             if offsets[-1] >= 64 * tracks:
-                # long tracks: transposed views concatenate straight into (k, N)
-                values = np.concatenate([v.T for v in key_values], axis=1)
+                # long tracks: transposed views concatenate straight into a C-ordered (k, N)
+                # (without ``out`` the result keeps the views' column-major order, and every
+                # later pass over a row would stride by k)
+                values = np.empty((np.shape(key_values[0])[-1], int(offsets[-1])))
+                np.concatenate([v.T for v in key_values], axis=1, out=values)
             else:
                 values = np.ascontiguousarray(np.concatenate(key_values).T)
             values = values.astype(np.float64, copy=False)
-        except (AttributeError, TypeError, ValueError):
+        except (AttributeError, IndexError, TypeError, ValueError):
             values = None
     if values is None or values.ndim != 2 or values.shape[1] != offsets[-1] or (
             width is not None and values.shape[0] != width):
