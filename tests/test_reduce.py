@@ -314,7 +314,7 @@ def test_reducing_twice_changes_nothing(method):
 
 
 def test_quantized_rotations_match_the_gltf_writer():
-    gltf = pytest.importorskip("quatanim.io.gltf")
+    from quatanim.io import gltf
     rng = np.random.default_rng(0)
     quats = Rotation.random(500, random_state=1).as_quat()[:, [3, 0, 1, 2]]
     quats[::3] *= -1

@@ -30,7 +30,7 @@ EPILOG = """\b
 Examples:
   quatanim resample samples/walk_cycle.csv --fps 30 --method squad --loop -o walk30.csv
   quatanim resample samples/rig.csv --fps 60 --matrices -o rig60.npy
-  quatanim resample samples/rig.glb --fps 60 --animation Walk -o rig60.glb
+  quatanim resample samples/rig.glb --fps 60 --animation walk -o rig60.glb
   cat keys.csv | quatanim resample - --fps 24 --format json -o frames.json
   quatanim resample samples/walk_cycle.csv --fps 60 --method squad --to cubic --tolerance 0.1deg -o walk.glb
 """
@@ -151,10 +151,11 @@ def resample(ctx, input, output, fps, method, start, end, loop, matrices, fmt, a
     from .. import io
     from ..resample import resample_clip
     from ..track import select_clips
+    from .progress import progress
 
     asset = io.load(input)
     clips = list(asset.clips)
-    for index in select_clips(asset, animations):
+    for index in progress(select_clips(asset, animations), "Resampling"):
         if to == "cubic":
             from ..reduce import bake_cubic
 
