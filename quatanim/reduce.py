@@ -115,6 +115,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .errors import InputError, QuatanimWarning
+from .quantize import QUANTIZE_SCALES, decoded_rotations
 from .quat import conjugate, exp, log, multiply, norm
 from .track import Asset, Clip, Track, select_clips
 
@@ -141,10 +142,6 @@ DEFAULTS: dict[str, Any] = {
     "quantize": None,
 }
 
-#: Divisor of the normalized integer encodings.
-QUANTIZE_SCALES = {"int16": 32767.0, "int8": 127.0}
-#: Quantised keys are kept this close to unit length (as :mod:`quatanim.io.gltf` does).
-QUANTIZED_UNIT_TOLERANCE = 0.005
 
 #: Without ``position_tolerance`` / ``scale_tolerance``: error allowed relative to ``1 + max |value|``.
 LOSSLESS_TOLERANCE = 1e-9
@@ -412,11 +409,8 @@ def quantization_error(quantize: str | None) -> float:
 def quantized_rotations(quats, quantize: str) -> np.ndarray:
     """The quaternions a viewer decodes from ``quats`` stored as normalized ``quantize`` integers.
 
-    Each key is rounded (floor or ceil per component) to the integer vector
-    nearest to it among those whose decoded length is within
-    :data:`QUANTIZED_UNIT_TOLERANCE` of 1 (plain rounding when none is), as
-    :func:`quatanim.io.gltf.quantize_rotations` stores it, and decoded as the
-    glTF specification says, ``max(c / 32767, -1)`` (int16) or ``max(c / 127, -1)``.
+    See :func:`quatanim.quantize.decoded_rotations`: the same rounding the
+    glTF writer stores, decoded as the glTF specification says. Not normalised.
 
     Parameters
     ----------
@@ -426,20 +420,8 @@ def quantized_rotations(quats, quantize: str) -> np.ndarray:
     Returns
     -------
     ndarray, shape (n, 4)
-        Not normalised (a viewer normalises).
     """
-    scale = QUANTIZE_SCALES[quantize]
-    quats = np.asarray(quats, dtype=np.float64).reshape(-1, 4)
-    scaled = np.clip(quats, -1.0, 1.0) * scale
-    corners = (np.arange(16)[:, None] >> np.arange(4)[None, :]) & 1
-    candidates = np.clip(np.floor(scaled)[:, None, :] + corners[None], -scale, scale)
-    decoded = candidates / scale
-    error = np.sum((decoded - quats[:, None, :]) ** 2, axis=-1)
-    off_unit = np.abs(np.sqrt(np.sum(decoded**2, axis=-1)) - 1.0) > QUANTIZED_UNIT_TOLERANCE
-    choice = np.argmin(np.where(off_unit, np.inf, error), axis=1)
-    chosen = candidates[np.arange(quats.shape[0]), choice]
-    chosen = np.where(np.all(off_unit, axis=1)[:, None], np.round(scaled), chosen)
-    return np.maximum(chosen / scale, -1.0)
+    return decoded_rotations(quats, quantize)
 
 
 def _quantized_tangents(tangents: np.ndarray, quantize: str) -> np.ndarray:

@@ -76,7 +76,7 @@ Decisions
   attributes*, so it is not declared (declaring it required would make loaders
   without it refuse the file for nothing). Each key is rounded to the
   representable quaternion nearest to it among those within
-  :data:`QUANTIZED_UNIT_TOLERANCE` of unit length (the validator rejects
+  :data:`quatanim.quantize.QUANTIZED_UNIT_TOLERANCE` of unit length (the validator rejects
   rotations further than 0.00769 from unit length, which plain rounding of
   int8 can exceed). :func:`quantized` returns the values a viewer decodes, for
   error bounds.
@@ -103,6 +103,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import FormatError, IgnoredDataWarning, InputError, RenormalizedWarning
+from .. import quantize as _quantize
+from ..quantize import QUANTIZED_UNIT_TOLERANCE  # noqa: F401  (re-exported: the module docstring and tests name it)
 from ..quat import ZERO_NORM
 from ..track import INTERPOLATIONS, Asset, Clip, Track
 from .atomic import open_output
@@ -139,8 +141,6 @@ MAX_JSON_DEPTH = 64
 
 #: ``quantize`` option -> (componentType, dtype, largest magnitude).
 QUANTIZE = {"int16": (5122, "<i2", 32767), "int8": (5120, "<i1", 127)}
-#: Quantised rotation keys are kept within this distance of unit length.
-QUANTIZED_UNIT_TOLERANCE = 0.005
 #: LINEAR/STEP rotation values further than this from unit length are normalised with a warning.
 UNIT_TOLERANCE = 1e-3
 
@@ -773,36 +773,8 @@ def _decode_data_uri(uri: str, fail) -> bytes:
 
 
 def quantize_rotations(quats, quantize: str) -> np.ndarray:
-    """Round unit quaternions to normalized integers, staying near unit length.
-
-    Parameters
-    ----------
-    quats : array_like, shape (n, 4)
-        Unit quaternions (any component order: each component is rounded alike).
-    quantize : {"int16", "int8"}
-
-    Returns
-    -------
-    ndarray, shape (n, 4), int16 or int8
-        For each key the integer vector ``c`` (decoded ``c / 32767`` or
-        ``c / 127``) nearest to ``q`` among the 16 roundings (floor or ceil per
-        component) whose decoded length is within
-        :data:`QUANTIZED_UNIT_TOLERANCE` of 1 (plain rounding when none is).
-    """
-    component, dtype, scale = QUANTIZE[quantize]
-    quats = np.asarray(quats, dtype=np.float64)
-    scaled = np.clip(quats, -1.0, 1.0) * scale
-    corners = (np.arange(16)[:, None] >> np.arange(4)[None, :]) & 1  # (16, 4) floor/ceil choices
-    candidates = np.floor(scaled)[:, None, :] + corners[None, :, :]  # (n, 16, 4)
-    candidates = np.clip(candidates, -scale, scale)
-    decoded = candidates / scale
-    error = np.sum((decoded - quats[:, None, :]) ** 2, axis=-1)
-    off_unit = np.abs(np.sqrt(np.sum(decoded ** 2, axis=-1)) - 1.0) > QUANTIZED_UNIT_TOLERANCE
-    nearest = np.round(scaled)
-    choice = np.argmin(np.where(off_unit, np.inf, error), axis=1)
-    chosen = candidates[np.arange(len(quats)), choice]
-    chosen = np.where(np.all(off_unit, axis=1)[:, None], nearest, chosen)
-    return chosen.astype(dtype)
+    """Round unit quaternions to normalized ``int16``/``int8`` (see :func:`quatanim.quantize.quantize_rotations`)."""
+    return _quantize.quantize_rotations(quats, quantize).astype(QUANTIZE[quantize][1])
 
 
 def dequantize(values, component_type: int) -> np.ndarray:
