@@ -183,6 +183,8 @@ PEERS = {
     "slerp": [
         ("quatanim", "sample_tracks(..., method='slerp'), all tracks in one call",
          lambda w: wl.quatanim_sample(w, "slerp")),
+        ("quatanim, 1 thread", "the same with QUATANIM_THREADS=1 (informational; the peers run in one thread)",
+         lambda w: wl.quatanim_sample(w, "slerp", threads=1)),
         ("scipy Slerp", "one Slerp per track", wl.scipy_slerp),
         ("numpy-quaternion slerp", "per track: unflip_rotors + searchsorted + quaternion.slerp", wl.nq_slerp),
         ("memory floor", "np.empty(output shape).fill(1.0)", wl.memory_floor),
@@ -190,6 +192,8 @@ PEERS = {
     "squad": [
         ("quatanim", "sample_tracks(..., method='squad'), all tracks in one call",
          lambda w: wl.quatanim_sample(w, "squad")),
+        ("quatanim, 1 thread", "the same with QUATANIM_THREADS=1 (informational)",
+         lambda w: wl.quatanim_sample(w, "squad", threads=1)),
         ("numpy-quaternion squad", "per track: quaternion.squad(R, t, frames, unflip_input_rotors=True)",
          wl.nq_squad),
         ("scipy RotationSpline", "one RotationSpline per track (a different, C2 curve; on W3 timed on "
@@ -209,7 +213,7 @@ def run_workload(workload, runs: int, warmup: int, have_quatanim: bool, results:
         for name, given, function in peers:
             row = Row(workload.name, method, name, given, workload.samples)
             rows.append(row)
-            if name == "quatanim" and not have_quatanim:
+            if name.startswith("quatanim") and not have_quatanim:
                 row.note = "n/a (quatanim.sample_tracks not implemented yet)"
                 continue
             log(f"  {workload.name} {method:5s} {name}: warm-up, peak memory ...")
@@ -468,6 +472,8 @@ def environment(removed: str, load_before) -> dict:
             info[key] = "not installed"
     info["thread_variables"] = {key: os.environ[key] for key in
                                 ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS") if key in os.environ}
+    info["quatanim_threads"] = os.environ.get("QUATANIM_THREADS",
+                                              "unset (quatanim's default: up to min(2, CPUs) threads on large batches)")
     kept = {key: os.environ[key] for key in OPENBLAS_VARIABLES if key in os.environ}
     info["openblas_variables_removed"] = removed or (
         "none (kept: " + ",".join(f"{k}={v}" for k, v in kept.items()) + ")" if kept else "none were set")
@@ -540,6 +546,8 @@ def main(argv=None) -> int:
           f"{env_info['cpus']} CPUs", file=out)
     print(f"  BLAS: {env_info['blas']}; thread variables: {env_info['thread_variables'] or 'none'}; "
           f"OPENBLAS_CORETYPE/OPENBLAS_L2_SIZE removed: {env_info['openblas_variables_removed']}", file=out)
+    print(f"  QUATANIM_THREADS: {env_info['quatanim_threads']}; scipy and numpy-quaternion run in one thread",
+          file=out)
     print(f"  load average (1, 5, 15 min): before {tuple(round(x, 2) for x in load_before)}, "
           f"after {tuple(round(x, 2) for x in load_after)}; median of {args.runs} runs after "
           f"{args.warmup} warm-up", file=out)

@@ -252,11 +252,27 @@ def nq_squad(workload: Workload):
             for times, quats in zip(workload.key_times, workload.key_quats)]
 
 
-def quatanim_sample(workload: Workload, method: str):
-    """``quatanim.sample_tracks(key_times, key_quats, frames, method=method)`` -> ``(m, tracks, 4)``."""
+def quatanim_sample(workload: Workload, method: str, threads: int | None = None):
+    """``quatanim.sample_tracks(key_times, key_quats, frames, method=method)`` -> ``(m, tracks, 4)``.
+
+    ``threads`` sets ``QUATANIM_THREADS`` for the call (quatanim reads it at each call;
+    ``None`` leaves quatanim's default, which uses up to 2 threads on large batches).
+    """
+    import os
+
     import quatanim
 
-    return quatanim.sample_tracks(workload.key_times, workload.key_quats, workload.frames, method=method)
+    if threads is None:
+        return quatanim.sample_tracks(workload.key_times, workload.key_quats, workload.frames, method=method)
+    saved = os.environ.get("QUATANIM_THREADS")
+    os.environ["QUATANIM_THREADS"] = str(threads)
+    try:
+        return quatanim.sample_tracks(workload.key_times, workload.key_quats, workload.frames, method=method)
+    finally:
+        if saved is None:
+            del os.environ["QUATANIM_THREADS"]
+        else:
+            os.environ["QUATANIM_THREADS"] = saved
 
 
 def to_wxyz(peer: str, results) -> np.ndarray:
