@@ -12,6 +12,7 @@ import math
 import warnings
 
 import numpy as np
+from quat_helpers import from_scipy as _from_scipy, rotation_error as _rotation_error, to_scipy as _to_scipy
 import pytest
 from scipy.linalg import polar
 from scipy.spatial.transform import Rotation
@@ -37,23 +38,6 @@ PROPER = [order for order in EULER_ORDERS if order[0].lower() == order[2].lower(
 
 
 # --------------------------------------------------------------------------- helpers
-
-
-def _to_scipy(q):
-    return np.roll(np.asarray(q, dtype=float), -1, axis=-1)
-
-
-def _from_scipy(q):
-    return np.roll(np.asarray(q, dtype=float), 1, axis=-1)
-
-
-def _rotation_error(p, q):
-    """max over elements of min(|p - q|, |p + q|): zero iff same rotations (unit inputs)."""
-    p = np.asarray(p, dtype=float)
-    q = np.asarray(q, dtype=float)
-    plus = np.max(np.abs(p - q), axis=-1)
-    minus = np.max(np.abs(p + q), axis=-1)
-    return float(np.max(np.minimum(plus, minus)))
 
 
 def _wrapped(angles):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from quat_helpers import from_scipy as _from_scipy, rotation_error as _rotation_error, to_scipy as _to_scipy
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -69,19 +70,6 @@ def vectors(draw):
     return np.array([draw(_component) for _ in range(3)])
 
 
-def _to_scipy(q):
-    return np.roll(np.asarray(q, dtype=float), -1, axis=-1)
-
-
-def _from_scipy(q):
-    return np.roll(np.asarray(q, dtype=float), 1, axis=-1)
-
-
-def _rotation_error(p, q):
-    """max of min(|p - q|, |p + q|): zero iff the same rotations (unit inputs)."""
-    p = np.asarray(p, dtype=float)
-    q = np.asarray(q, dtype=float)
-    return float(np.max(np.minimum(np.max(np.abs(p - q), axis=-1), np.max(np.abs(p + q), axis=-1))))
 
 
 def _exp_series(q, terms=60):
