@@ -23,14 +23,20 @@ frame-time array, computed once outside the timings):
   of the workloads; the squad *timings* use the workloads as they are.
 - memory floor: ``np.empty((m, tracks, 4)).fill(1.0)``, writing the output's size once.
 
-Timings are the median of ``--runs`` runs (default 5) after ``--warmup`` runs, and include
-building the curves. Peers keep their results in their own formats (no conversion is timed).
+quatanim also runs with ``QUATANIM_THREADS=1`` as an informational row (by default it may use
+two threads on large batches; the peers use one).
+
+Timings are the median of ``--runs`` runs (default 5) after ``--warmup`` runs, timed in
+interleaved rounds (every implementation once per round), and include building the curves. Peers keep their results in their own formats (no conversion is timed).
 Peak memory is tracemalloc's peak over one separate call. Subprocess timings (start-up, GLB
 end to end) run without ``OPENBLAS_CORETYPE`` / ``OPENBLAS_L2_SIZE``; when either is set this
 script re-executes itself without them (``--keep-openblas-env`` to keep them).
 
 Usage: ``python tests/bench/bench.py [--json PATH] [--runs N] [--quick] [--workloads W1,W2]
-[--size full|tiny] [--skip-scale] [--skip-cli] [--strict]``. Exit status 0 unless an agreement
+[--size full|tiny] [--skip-scale] [--skip-cli] [--profile] [--strict]``; ``--profile`` prints
+the slowest lines of quatanim's code per row (``bench_profile.py``), the scale section
+(``bench_scale.py``) prints the README's "how cost grows" paragraph, and the GLB case
+(``bench_gltf.py``) also reports the reduction row of issue 7. Exit status 0 unless an agreement
 check fails (or, with ``--strict``, a target fails).
 """
 
