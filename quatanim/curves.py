@@ -569,8 +569,19 @@ class Batch:
         block_frames = min(m, max(1, BLOCK_SAMPLES // 8))
         block_tracks = min(tracks, max(8, BLOCK_SAMPLES // block_frames))
 
+        rows = self.table.shape[0]
+        scratch = threading.local()
+
         def tile(track0, track1, frame0, frame1):
-            block = np.take(self.table, segments[track0:track1, frame0:frame1], axis=1)
+            # One gather buffer per thread, reused by its tiles (a fresh ~1 MB block per tile
+            # costs page faults); mode "clip" lets take write straight into it (the indices
+            # are valid).
+            index = segments[track0:track1, frame0:frame1]
+            buffer = getattr(scratch, "buffer", None)
+            if buffer is None:
+                buffer = scratch.buffer = np.empty(rows * block_tracks * block_frames)
+            block = buffer[:rows * index.size].reshape((rows,) + index.shape)
+            np.take(self.table, index, axis=1, out=block, mode="clip")
             self.kernel(block, frames[frame0:frame1], out[frame0:frame1, track0:track1].transpose(2, 1, 0))
 
         tiles = [(track0, min(track0 + block_tracks, tracks), frame0, min(frame0 + block_frames, m))
