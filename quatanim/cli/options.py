@@ -6,22 +6,24 @@ Defaults come from the library where the library has one, and are shown in
 
 from __future__ import annotations
 
-import logging
 import math
 import warnings
-from dataclasses import dataclass
 
 import click
 
 
-@dataclass
 class _State:
-    """Process-wide CLI settings set by the global options."""
+    """Process-wide CLI settings set by the global options.
 
-    quiet: bool = False
-    strict: bool = False
-    debug: bool = False
-    verbose: int = 0
+    A plain class rather than a dataclass: ``quatanim --help`` should not pay
+    for importing :mod:`dataclasses` (start-up is a benchmark target).
+    """
+
+    def __init__(self) -> None:
+        self.reset()
+
+    def __repr__(self) -> str:
+        return f"_State(quiet={self.quiet}, strict={self.strict}, debug={self.debug}, verbose={self.verbose})"
 
     def reset(self) -> None:
         """Back to the defaults (``main`` calls this at the start and end of each run)."""
@@ -55,6 +57,8 @@ def _set_debug(ctx, param, value):
 
 def _set_verbose(ctx, param, value):
     if value:
+        import logging
+
         state.verbose = max(state.verbose, value)
         logging.basicConfig(level=logging.DEBUG if value > 1 else logging.INFO, format="%(levelname)s: %(message)s")
     return value
