@@ -42,6 +42,14 @@ machinery (:class:`Batch`) samples many tracks with different key times in one
 pass; :func:`quatanim.resample.sample_tracks` is built on it. There is no
 Python loop per key, frame or track, only per block.
 
+Threads: blocks are independent and write disjoint slices of the output (and
+table groups disjoint columns of the table), and NumPy releases the GIL in its
+ufuncs and gathers, so batches of at least :data:`THREAD_MIN_WORK` samples (or
+keys) are split between ``min(2, os.cpu_count())`` threads, with results
+bit-identical to one thread. Set the environment variable
+``QUATANIM_THREADS=1`` to keep all work in the calling thread (or ``N`` for
+``N`` threads); see :func:`thread_count`.
+
 Examples
 --------
 >>> import numpy as np
@@ -65,7 +73,7 @@ from .track import check_finite, check_times
 
 __all__ = [
     "Slerp", "Squad", "Step", "Linear", "Cubic", "CubicSpline",
-    "slerp", "squad", "Batch", "UNIT_TOLERANCE",
+    "slerp", "squad", "Batch", "UNIT_TOLERANCE", "thread_count",
 ]
 
 #: Input quaternions whose norm differs from 1 by more than this are reported

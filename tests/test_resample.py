@@ -387,3 +387,45 @@ def test_sample_tracks_keys_whose_squared_norm_overflows():
             with pytest.warns(RenormalizedWarning, match=r"3 of the `key_quats` are not unit"):
                 out = sample_tracks(times, [unit * 1e300], frames, method=method)
         np.testing.assert_allclose(out, sample_tracks(times, [unit], frames, method=method), atol=1e-15)
+
+
+@pytest.mark.parametrize("method", ["slerp", "squad", "step"])
+@pytest.mark.parametrize("shape", [(40, 100, 300), (3, 50, 5000)])   # gathered and repeated tiles
+def test_sample_tracks_threads_give_bit_identical_results(monkeypatch, method, shape):
+    tracks, keys, frames = shape
+    rng = np.random.default_rng(61)
+    key_times, key_quats = zip(*(random_track(rng, keys, start=rng.uniform(0, 1), spread=(0.01, 0.03))
+                                 for _ in range(tracks)))
+    grid = np.linspace(-0.5, 0.02 * keys + 1.0, frames)
+    # small blocks, groups and threshold: many chunks on a small problem
+    monkeypatch.setattr(curves, "THREAD_MIN_WORK", 1000)
+    monkeypatch.setattr(curves, "BLOCK_SAMPLES", 512)
+    monkeypatch.setattr(curves, "BLOCK_KEYS", 256)
+    used = []
+    real = curves._run_chunks
+
+    def spy(tasks, work):
+        used.append((len(tasks), work, curves.thread_count()))
+        return real(tasks, work)
+
+    monkeypatch.setattr(curves, "_run_chunks", spy)
+    monkeypatch.setenv("QUATANIM_THREADS", "1")
+    single = sample_tracks(list(key_times), list(key_quats), grid, method=method)
+    monkeypatch.setenv("QUATANIM_THREADS", "2")
+    threaded = sample_tracks(list(key_times), list(key_quats), grid, method=method)
+    assert np.array_equal(single, threaded)
+    assert any(count > 1 and threads == 2 for count, _, threads in used)
+    # and against the per-track curve
+    reference = {"slerp": Slerp, "squad": Squad, "step": Step}[method]
+    for track in (0, tracks - 1):
+        np.testing.assert_allclose(threaded[:, track], reference(key_times[track], key_quats[track])(grid),
+                                   rtol=0, atol=1e-12)
+
+
+def test_thread_count_reads_the_environment(monkeypatch):
+    import os
+    monkeypatch.delenv("QUATANIM_THREADS", raising=False)
+    assert curves.thread_count() == max(1, min(2, os.cpu_count() or 1))
+    for value, expected in (("1", 1), ("3", 3), ("0", 1), ("many", 1), (" 2 ", 2)):
+        monkeypatch.setenv("QUATANIM_THREADS", value)
+        assert curves.thread_count() == expected
