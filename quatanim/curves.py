@@ -61,6 +61,7 @@ array([0.707107, 0.      , 0.      , 0.707107])
 
 from __future__ import annotations
 
+import itertools
 import os
 import threading
 import warnings
@@ -119,6 +120,7 @@ THREAD_MIN_WORK = 100_000
 # ``QUATANIM_THREADS=1`` keeps everything in the calling thread.
 
 _pool = None
+_pool_size = 0
 _pool_lock = threading.Lock()
 
 
@@ -134,31 +136,50 @@ def thread_count() -> int:
 
 
 def _run_chunks(tasks: list, work: int) -> list:
-    """Call every ``task()`` (in order of the list) and return their results.
+    """Call every ``task()`` and return their results, in the order of the list.
 
-    With more than one thread and ``work >= THREAD_MIN_WORK`` the list is cut
-    into contiguous chunks, one per thread; the calling thread runs the first
-    chunk while a lazily created, reused pool runs the others.
+    With more than one thread and ``work >= THREAD_MIN_WORK`` the calling
+    thread and the helpers of a lazily created, reused pool take tasks from
+    one shared counter until none are left (so a helper that gets no CPU time
+    costs nothing: the calling thread simply runs more tasks).
     """
     threads = min(thread_count(), len(tasks))
     if threads <= 1 or work < THREAD_MIN_WORK:
         return [task() for task in tasks]
-    global _pool
+    global _pool, _pool_size
     with _pool_lock:
-        if _pool is None or _pool._max_workers < threads - 1:
+        if _pool is None or _pool_size < threads - 1:
             from concurrent.futures import ThreadPoolExecutor
-            _pool = ThreadPoolExecutor(max_workers=threads - 1, thread_name_prefix="quatanim")
+            _pool, _pool_size = ThreadPoolExecutor(max_workers=threads - 1, thread_name_prefix="quatanim"), threads - 1
         pool = _pool
-    bounds = [len(tasks) * i // threads for i in range(threads + 1)]
-    chunks = [tasks[lo:hi] for lo, hi in zip(bounds[:-1], bounds[1:])]
+    results = [None] * len(tasks)
+    counter = itertools.count()             # next() on it is atomic under the GIL
+    failed = []
 
-    def run(chunk):
-        return [task() for task in chunk]
+    def run():
+        for index in counter:
+            if index >= len(tasks) or failed:
+                return
+            try:
+                results[index] = tasks[index]()
+            except BaseException:
+                failed.append(True)
+                raise
 
-    futures = [pool.submit(run, chunk) for chunk in chunks[1:]]
-    results = run(chunks[0])
+    errors = np.geterr()                    # the caller's floating-point error handling, for the helpers
+
+    def helper():
+        with np.errstate(**errors):
+            run()
+
+    from concurrent.futures import wait
+    futures = [pool.submit(helper) for _ in range(threads - 1)]
+    try:
+        run()
+    finally:
+        wait(futures)                       # no task outlives the call, even when one failed
     for future in futures:
-        results += future.result()
+        future.result()                     # a helper's exception
     return results
 
 

@@ -429,3 +429,20 @@ def test_thread_count_reads_the_environment(monkeypatch):
     for value, expected in (("1", 1), ("3", 3), ("0", 1), ("many", 1), (" 2 ", 2)):
         monkeypatch.setenv("QUATANIM_THREADS", value)
         assert curves.thread_count() == expected
+
+
+def test_threaded_chunks_run_every_task_once_and_propagate_errors(monkeypatch):
+    monkeypatch.setenv("QUATANIM_THREADS", "2")
+    monkeypatch.setattr(curves, "THREAD_MIN_WORK", 1)
+    calls = []
+    assert curves._run_chunks([lambda i=i: calls.append(i) or i * i for i in range(50)], 10) == \
+        [i * i for i in range(50)]
+    assert sorted(calls) == list(range(50))
+
+    def boom():
+        raise ValueError("tile failed")
+
+    with pytest.raises(ValueError, match="tile failed"):
+        curves._run_chunks([boom] + [lambda: 1] * 20, 10)
+    with pytest.raises(ValueError, match="tile failed"):
+        curves._run_chunks([lambda: 1] * 20 + [boom], 10)
