@@ -160,8 +160,11 @@ def _flatten_times(key_times, name: str = "key_times") -> tuple[np.ndarray, np.n
     return times, offsets
 
 
-def _flatten_values(key_values, offsets: np.ndarray, width: int | None, name: str) -> np.ndarray:
-    """Concatenate per-track values ``(n_i, k)`` matching ``offsets``; return component-major ``(k, N)``."""
+def _flatten_values(key_values, offsets: np.ndarray, width: int | None, name: str,
+                    check: bool = True) -> np.ndarray:
+    """Concatenate per-track values ``(n_i, k)`` matching ``offsets``; return component-major ``(k, N)``.
+
+    ``check=False`` leaves the finite check (:func:`_check_finite_values`) to the caller."""
     tracks = offsets.size - 1
     if len(key_values) != tracks:
         raise InputError(f"expected `{name}` to hold {tracks} arrays (one per track), got {len(key_values)}")
@@ -197,17 +200,38 @@ def _flatten_values(key_values, offsets: np.ndarray, width: int | None, name: st
             values = np.ascontiguousarray(np.concatenate(key_values).astype(np.float64).T)
         except (TypeError, ValueError) as error:
             raise InputError(f"expected `{name}` to hold numeric arrays of one width, got {error}") from None
+    if check:
+        _check_finite_values(values, offsets, name)
+    return values
+
+
+def _check_finite_values(values: np.ndarray, offsets: np.ndarray, name: str) -> None:
+    """Raise for the first non-finite entry of component-major ``values`` ``(k, N)``."""
     if not np.all(np.isfinite(values)):
         column, row = (int(i) for i in np.argwhere(~np.isfinite(values.T))[0])
         track, key = _flat_location(offsets, column)
         raise InputError(f"expected `{name}[{track}]` to be finite, got {values[row, column]} at index ({key}, {row})")
-    return values
 
 
-def _check_norms(quats: np.ndarray, offsets: np.ndarray, name: str, where: str | None = None) -> np.ndarray:
+def _check_norms(quats: np.ndarray, offsets: np.ndarray, name: str, where: str | None = None,
+                 finite: bool = True) -> np.ndarray:
     """Norms ``(N,)`` of component-major ``(4, N)`` quaternions; zero ones raise, non-unit ones warn
-    (the batched curves normalise)."""
-    norms = curves.quat_norms(quats, axis=0)
+    (the batched curves normalise).
+
+    ``finite=False``: the quaternions are not yet known to be finite. ``Σ q²`` is finite exactly
+    when all four components are and their squares do not overflow, so one pass over the
+    ``(N,)`` sums replaces a pass over the ``(4, N)`` components; only when it fails are the
+    components checked (raising for NaN or infinity)."""
+    if not finite:
+        with np.errstate(over="ignore"):
+            squares = np.einsum("ij,ij->j", quats, quats)
+        if np.all(np.isfinite(squares)):
+            norms = np.sqrt(squares, out=squares)
+        else:
+            _check_finite_values(quats, offsets, name)
+            norms = curves.quat_norms(quats, axis=0)
+    else:
+        norms = curves.quat_norms(quats, axis=0)
     prefix = f"{where}: " if where else ""
     if np.any(norms < ZERO_NORM):
         track, key = _flat_location(offsets, int(np.argmax(norms < ZERO_NORM)))
@@ -280,8 +304,8 @@ def sample_tracks(key_times, key_quats, frame_times, method: str = "slerp", loop
     if method not in TRACK_METHODS:
         raise InputError(f"unknown method {method!r}; expected one of {', '.join(TRACK_METHODS)}")
     times, offsets = _flatten_times(key_times)
-    quats = _flatten_values(key_quats, offsets, 4, "key_quats")
-    norms = _check_norms(quats, offsets, "key_quats")
+    quats = _flatten_values(key_quats, offsets, 4, "key_quats", check=False)
+    norms = _check_norms(quats, offsets, "key_quats", finite=False)      # checks finiteness too
     frames = _as_frames(frame_times)
     if method == "slerp":
         batch = curves.slerp_batch(times, quats, offsets, norms=norms)
