@@ -675,8 +675,12 @@ def _parameter(frames: np.ndarray, start: np.ndarray, rate: np.ndarray) -> np.nd
 
 
 #: Keys per construction group: a batch's table is built group by group of
-#: whole tracks, so that the per-key intermediates stay in cache.
-BLOCK_KEYS = 16384
+#: whole tracks, so that the per-key intermediates stay in cache, and the
+#: groups are shared between the threads. (With 2 threads, 32768 builds the
+#: 100,000-key rig of the benchmark in 4 even groups: squad ~10% faster than
+#: with 16384, whose 7 groups leave one thread idle at the end; one thread is
+#: indifferent between the two.)
+BLOCK_KEYS = 32768
 
 
 def _build_table(rows: int, offsets: np.ndarray, build, times: np.ndarray, *columns, **options):
