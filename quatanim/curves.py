@@ -121,11 +121,13 @@ THREAD_MIN_WORK = 100_000
 
 _pool = None
 _pool_size = 0
+_pool_pid = None
 _pool_lock = threading.Lock()
 
 
 def thread_count() -> int:
-    """Threads the batched curves use: ``QUATANIM_THREADS`` if set (>= 1), else ``min(2, os.cpu_count())``."""
+    """Threads the batched curves use: ``QUATANIM_THREADS`` if set (at least 1; a value that is
+    not an integer means 1), else ``min(2, os.cpu_count())``."""
     value = os.environ.get("QUATANIM_THREADS", "").strip()
     if value:
         try:
@@ -146,11 +148,14 @@ def _run_chunks(tasks: list, work: int) -> list:
     threads = min(thread_count(), len(tasks))
     if threads <= 1 or work < THREAD_MIN_WORK:
         return [task() for task in tasks]
-    global _pool, _pool_size
+    from concurrent.futures import ThreadPoolExecutor, wait      # here: keeps `import quatanim` light
+
+    global _pool, _pool_size, _pool_pid
     with _pool_lock:
-        if _pool is None or _pool_size < threads - 1:
-            from concurrent.futures import ThreadPoolExecutor
-            _pool, _pool_size = ThreadPoolExecutor(max_workers=threads - 1, thread_name_prefix="quatanim"), threads - 1
+        # a forked child inherits the pool object but not its threads: it makes its own
+        if _pool is None or _pool_size < threads - 1 or _pool_pid != os.getpid():
+            _pool = ThreadPoolExecutor(max_workers=threads - 1, thread_name_prefix="quatanim")
+            _pool_size, _pool_pid = threads - 1, os.getpid()
         pool = _pool
     results = [None] * len(tasks)
     counter = itertools.count()             # next() on it is atomic under the GIL
@@ -172,14 +177,16 @@ def _run_chunks(tasks: list, work: int) -> list:
         with np.errstate(**errors):
             run()
 
-    from concurrent.futures import wait
     futures = [pool.submit(helper) for _ in range(threads - 1)]
     try:
         run()
     finally:
+        for future in futures:
+            future.cancel()                 # a helper that has not started yet is not waited for
         wait(futures)                       # no task outlives the call, even when one failed
     for future in futures:
-        future.result()                     # a helper's exception
+        if not future.cancelled():
+            future.result()                 # a helper's exception
     return results
 
 

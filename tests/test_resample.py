@@ -446,3 +446,30 @@ def test_threaded_chunks_run_every_task_once_and_propagate_errors(monkeypatch):
         curves._run_chunks([boom] + [lambda: 1] * 20, 10)
     with pytest.raises(ValueError, match="tile failed"):
         curves._run_chunks([lambda: 1] * 20 + [boom], 10)
+
+
+def test_threaded_sampling_in_a_forked_child(monkeypatch):
+    import multiprocessing
+    import os
+    if "fork" not in multiprocessing.get_all_start_methods():
+        pytest.skip("no fork on this platform")
+    monkeypatch.setenv("QUATANIM_THREADS", "2")
+    monkeypatch.setattr(curves, "THREAD_MIN_WORK", 1)
+    assert curves._run_chunks([lambda i=i: i for i in range(10)], 10) == list(range(10))   # pool exists
+    import time
+    pid = os.fork()
+    if pid == 0:                                          # the child: must not hang on the parent's pool
+        ok = False
+        try:
+            ok = curves._run_chunks([lambda i=i: i for i in range(10)], 10) == list(range(10))
+        finally:
+            os._exit(0 if ok else 1)
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            assert os.waitstatus_to_exitcode(status) == 0
+            return
+        time.sleep(0.05)
+    os.kill(pid, 9)
+    pytest.fail("threaded sampling hung in a forked child")
