@@ -44,9 +44,10 @@ Python loop per key, frame or track, only per block.
 
 Threads: blocks are independent and write disjoint slices of the output (and
 table groups disjoint columns of the table), and NumPy releases the GIL in its
-ufuncs and gathers, so batches of at least :data:`THREAD_MIN_WORK` samples (or
-keys) are split between ``min(2, os.cpu_count())`` threads, with results
-bit-identical to one thread. Set the environment variable
+ufuncs and in ``np.take``, so gathered blocks and table groups of batches of at
+least :data:`THREAD_MIN_WORK` samples (or keys) are shared between
+``min(2, os.cpu_count())`` threads, with results bit-identical to one thread.
+Repeated blocks stay in the calling thread (``np.repeat`` holds the GIL). Set the environment variable
 ``QUATANIM_THREADS=1`` to keep all work in the calling thread (or ``N`` for
 ``N`` threads); see :func:`thread_count`.
 
@@ -112,8 +113,8 @@ THREAD_MIN_WORK = 100_000
 # ---------------------------------------------------------------------------
 # Threads
 #
-# NumPy's ufuncs and ``np.take``/``np.repeat`` release the GIL, so independent
-# tiles of a batch (which write disjoint slices of a preallocated output) run
+# NumPy's ufuncs and ``np.take`` release the GIL (``np.repeat`` does not), so independent
+# gathered tiles and table groups of a batch (which write disjoint slices of a preallocated output) run
 # in parallel threads. Every tile is computed exactly as in one thread, so the
 # results are bit-identical. ``QUATANIM_THREADS`` (read at each call) sets the
 # number of threads; the default is ``min(2, os.cpu_count())``;
@@ -594,7 +595,10 @@ class Batch:
             block = block.reshape(rows, track1 - track0, frame1 - frame0)
             self.kernel(block, frames[frame0:frame1], view[:, track0:track1, frame0:frame1])
 
-        _run_chunks([lambda b=b: tile(*b) for b in _blocks(tracks, m)], m * tracks)
+        # One thread: np.repeat holds the GIL, so two threads only take turns here (measured
+        # 0.8-0.93x of one thread on the W1 and W3 benchmarks); np.take (below) releases it.
+        for block_range in _blocks(tracks, m):
+            tile(*block_range)
 
     def _sample_gathered(self, frames, segments, out):
         """Few samples per segment: gather each sample's column of the table by its segment

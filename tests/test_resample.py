@@ -390,9 +390,9 @@ def test_sample_tracks_keys_whose_squared_norm_overflows():
 
 
 @pytest.mark.parametrize("method", ["slerp", "squad", "step"])
-@pytest.mark.parametrize("shape", [(40, 100, 300), (3, 50, 5000)])   # gathered and repeated tiles
+@pytest.mark.parametrize("shape", [(40, 100, 300, True), (3, 50, 5000, False)])   # gathered and repeated tiles
 def test_sample_tracks_threads_give_bit_identical_results(monkeypatch, method, shape):
-    tracks, keys, frames = shape
+    tracks, keys, frames, threaded_tiles = shape
     rng = np.random.default_rng(61)
     key_times, key_quats = zip(*(random_track(rng, keys, start=rng.uniform(0, 1), spread=(0.01, 0.03))
                                  for _ in range(tracks)))
@@ -400,7 +400,7 @@ def test_sample_tracks_threads_give_bit_identical_results(monkeypatch, method, s
     # small blocks, groups and threshold: many chunks on a small problem
     monkeypatch.setattr(curves, "THREAD_MIN_WORK", 1000)
     monkeypatch.setattr(curves, "BLOCK_SAMPLES", 512)
-    monkeypatch.setattr(curves, "BLOCK_KEYS", 256)
+    monkeypatch.setattr(curves, "BLOCK_KEYS", 64)
     used = []
     real = curves._run_chunks
 
@@ -414,7 +414,8 @@ def test_sample_tracks_threads_give_bit_identical_results(monkeypatch, method, s
     monkeypatch.setenv("QUATANIM_THREADS", "2")
     threaded = sample_tracks(list(key_times), list(key_quats), grid, method=method)
     assert np.array_equal(single, threaded)
-    assert any(count > 1 and threads == 2 for count, _, threads in used)
+    # gathered tiles (and table groups) are shared between threads; repeated tiles are not
+    assert any(count > 1 and threads == 2 for count, _, threads in used) == (threaded_tiles or method != "step")
     # and against the per-track curve
     reference = {"slerp": Slerp, "squad": Squad, "step": Step}[method]
     for track in (0, tracks - 1):
