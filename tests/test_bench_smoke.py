@@ -25,13 +25,10 @@ SLERP_AGREEMENT = 1e-12
 SQUAD_AGREEMENT = 1e-10
 
 
-def _sample_tracks_or_skip():
+def _sample_tracks():
     import quatanim
 
-    try:
-        return quatanim.sample_tracks
-    except (ImportError, AttributeError):
-        pytest.skip("quatanim.sample_tracks is not implemented yet")
+    return quatanim.sample_tracks
 
 
 @pytest.fixture(scope="module", params=["W1", "W2", "W3"])
@@ -86,7 +83,7 @@ def test_rotation_angle_matches_scipy_and_ignores_sign():
 
 
 def test_peers_slerp_agree(workload):
-    pytest.importorskip("quaternion")
+    import quaternion  # noqa: F401  (a dev dependency: a missing install must fail, not skip)
     scipy_result = wl.to_wxyz("scipy", wl.scipy_slerp(workload))
     nq_result = wl.to_wxyz("nq", wl.nq_slerp(workload))
     assert scipy_result.shape == (workload.frames.size, workload.tracks, 4)
@@ -95,7 +92,7 @@ def test_peers_slerp_agree(workload):
 
 def test_numpy_quaternion_squad_is_shoemake_squad_on_even_keys(workload):
     """The premise of the squad agreement check: numpy-quaternion = Shoemake squad, short-way slerps, s_0 = a_0."""
-    pytest.importorskip("quaternion")
+    import quaternion  # noqa: F401  (a dev dependency: a missing install must fail, not skip)
     even = workload.evenly_spaced()
     theirs = wl.to_wxyz("nq", wl.nq_squad(even))
     assert wl.max_angle(wl.shoemake_squad(even), theirs) < SQUAD_AGREEMENT
@@ -122,15 +119,15 @@ def test_memory_floor_has_the_output_shape(workload):
 
 
 def test_quatanim_slerp_agrees_with_scipy(workload):
-    _sample_tracks_or_skip()
+    _sample_tracks()
     ours = wl.quatanim_sample(workload, "slerp")
     assert ours.shape == (workload.frames.size, workload.tracks, 4)
     assert wl.max_angle(ours, wl.to_wxyz("scipy", wl.scipy_slerp(workload))) < SLERP_AGREEMENT
 
 
 def test_quatanim_squad_agreement_path_runs(workload):
-    _sample_tracks_or_skip()
-    pytest.importorskip("quaternion")
+    _sample_tracks()
+    import quaternion  # noqa: F401  (a dev dependency: a missing install must fail, not skip)
     even = workload.evenly_spaced()
     ours = wl.quatanim_sample(even, "squad")
     report = wl.squad_segment_report(even, ours, wl.to_wxyz("nq", wl.nq_squad(even)))
@@ -138,7 +135,7 @@ def test_quatanim_squad_agreement_path_runs(workload):
 
 
 def test_bench_script_runs_end_to_end_at_tiny_sizes(tmp_path):
-    pytest.importorskip("quaternion")
+    import quaternion  # noqa: F401  (a dev dependency: a missing install must fail, not skip)
     import bench
 
     out = tmp_path / "bench.json"

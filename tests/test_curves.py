@@ -19,8 +19,8 @@ from quatanim import curves
 from quatanim.curves import Cubic, CubicSpline, Linear, Slerp, Squad, Step
 from quatanim.errors import InputError, LongArcWarning, RenormalizedWarning
 
-Rotation = pytest.importorskip("scipy.spatial.transform").Rotation
-ScipySlerp = pytest.importorskip("scipy.spatial.transform").Slerp
+from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Slerp as ScipySlerp
 
 
 # ---------------------------------------------------------------------------
@@ -309,7 +309,7 @@ def test_squad_matches_plain_reference_for_evenly_spaced_keys():
 
 
 def test_squad_matches_numpy_quaternion_for_evenly_spaced_keys():
-    quaternion = pytest.importorskip("quaternion")
+    import quaternion
     rng = np.random.default_rng(9)
     times = np.linspace(0.0, 3.0, 16)
     keys = ref_unflip(random_walk(rng, 16, 1.5))

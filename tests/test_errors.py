@@ -313,8 +313,7 @@ def missing_commands():
 
 @pytest.mark.parametrize("name", [n for n in COMMANDS if n != "fake"])
 def test_command_has_global_options(name):
-    if name not in existing_commands():
-        pytest.skip(f"quatanim/cli/{COMMANDS[name][0]}.py not written yet")
+    assert name in existing_commands(), f"quatanim/cli/{COMMANDS[name][0]}.py is missing"
     command = cli.get_command(click.Context(cli), name)
     commands = command.commands.values() if isinstance(command, click.Group) else [command]
     for sub in commands:
@@ -327,8 +326,7 @@ def test_command_has_global_options(name):
 
 @pytest.mark.parametrize("name", [n for n in COMMANDS if n != "fake"])
 def test_command_help_exit_0(name):
-    if name not in existing_commands():
-        pytest.skip(f"quatanim/cli/{COMMANDS[name][0]}.py not written yet")
+    assert name in existing_commands(), f"quatanim/cli/{COMMANDS[name][0]}.py is missing"
     result = subprocess.run([sys.executable, "-m", "quatanim", name, "--help"], capture_output=True, text=True,
                             timeout=60)
     assert result.returncode == 0, result.stderr
@@ -341,8 +339,7 @@ SAMPLES = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 
 
 def real(name):
-    if name not in existing_commands():
-        pytest.skip(f"quatanim/cli/{COMMANDS[name][0]}.py not written yet")
+    assert name in existing_commands(), f"quatanim/cli/{COMMANDS[name][0]}.py is missing"
 
 
 def copy_sample(tmp_path, name):

@@ -20,8 +20,8 @@ from quatanim.errors import ClampWarning, InputError, LongArcWarning, Renormaliz
 from quatanim.resample import DEFAULTS, METHODS, frame_times, resample_clip, sample_tracks
 from quatanim.track import Clip, Track
 
-Rotation = pytest.importorskip("scipy.spatial.transform").Rotation
-ScipySlerp = pytest.importorskip("scipy.spatial.transform").Slerp
+from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Slerp as ScipySlerp
 
 
 def random_unit(rng, n):
