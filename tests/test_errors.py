@@ -307,10 +307,6 @@ def existing_commands():
     return names
 
 
-def missing_commands():
-    return [name for name in COMMANDS if name != "fake" and name not in existing_commands()]
-
-
 @pytest.mark.parametrize("name", [n for n in COMMANDS if n != "fake"])
 def test_command_has_global_options(name):
     assert name in existing_commands(), f"quatanim/cli/{COMMANDS[name][0]}.py is missing"
