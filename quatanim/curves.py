@@ -35,7 +35,10 @@ each sample's segment then comes from per-segment frame counts: with many
 samples per segment the table's columns are ``np.repeat``-ed, with few they
 are gathered by index. Samples are evaluated block by block
 (:data:`BLOCK_SAMPLES`) in a component-major ``(rows, samples)`` layout and
-written into the C-contiguous ``(m, tracks, k)`` output. Sines and cosines come
+written into component planes ``(k, tracks, m)``; the ``(m, tracks, k)`` result
+is a view of those planes (``out[..., 0]`` is contiguous, ``out`` is not
+C-contiguous: writing interleaved components cost about a tenth of the time
+on a 100-track rig). Sines and cosines come
 from one ``tan`` of the half angle (``s = 2τ/(1+τ²)``, ``c = (1-τ²)/(1+τ²)``),
 which is SIMD-accelerated in NumPy where ``sin``/``cos`` often are not. The same
 machinery (:class:`Batch`) samples many tracks with different key times in one
@@ -536,8 +539,8 @@ class Batch:
         Components per output value.
     kernel : callable
         ``kernel(rows, frame_times, out)`` writes the values of a block of
-        samples to ``out``, shape ``(width, tracks, frames)`` (a strided view of
-        the C-contiguous output ``(m, T, width)``): ``rows`` is the table with
+        samples to ``out``, shape ``(width, tracks, frames)`` (a block of the
+        component planes behind the ``(m, T, width)`` result): ``rows`` is the table with
         one column per sample, shape ``(rows, tracks, frames)`` (the kernel may
         overwrite it), ``frame_times`` has shape ``(frames,)``.
     """
@@ -551,7 +554,8 @@ class Batch:
         self.tracks = layout.tracks
 
     def sample(self, frames: np.ndarray) -> np.ndarray:
-        """Values at ``frames`` (finite, shape ``(m,)``, any order): C-contiguous ``(m, tracks, width)``."""
+        """Values at ``frames`` (finite, shape ``(m,)``, any order): ``(m, tracks, width)``, a view of
+        component planes ``(width, tracks, m)``."""
         frames = np.asarray(frames, dtype=np.float64)
         if frames.size > 1 and np.any(frames[1:] < frames[:-1]):
             order = np.argsort(frames, kind="stable")
@@ -562,7 +566,10 @@ class Batch:
 
     def _sample_sorted(self, frames: np.ndarray) -> np.ndarray:
         m, tracks, layout = frames.size, self.tracks, self.layout
-        out = np.empty((m, tracks, self.width))
+        # Component planes (width, tracks, m): every kernel pass writes runs of frames; the
+        # result is the (m, tracks, width) view of them (no interleaving copy).
+        planes = np.empty((self.width, tracks, m))
+        out = planes.transpose(2, 1, 0)
         if m == 0 or tracks == 0:
             return out
         # First sample of every segment in the track-major flat order ``track * m + frame``;

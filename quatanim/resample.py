@@ -289,7 +289,8 @@ def sample_tracks(key_times, key_quats, frame_times, method: str = "slerp", loop
     computed once per key for all tracks; the frames' segments come from one
     ``np.searchsorted`` of all key times into the frame times and
     ``np.repeat`` (see :mod:`quatanim.curves`). No Python loop runs per
-    track, key or frame; the result is C-contiguous. Large batches are
+    track, key or frame. The result is a view of component planes
+    ``(4, tracks, m)`` (``np.ascontiguousarray`` gives a C-ordered copy). Large batches are
     split between two threads (bit-identical results); the environment
     variable ``QUATANIM_THREADS=1`` turns that off.
 

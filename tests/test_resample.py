@@ -125,7 +125,7 @@ def test_sample_tracks_agrees_with_per_track_curves(method, curve, frames_per_ke
     frames = np.linspace(lo, hi, 15 if frames_per_key == "few" else 3000)
     out = sample_tracks(key_times, key_quats, frames, method=method)
     assert out.shape == (frames.size, len(key_times), 4)
-    assert out.flags.c_contiguous
+    assert out.base is not None and out.transpose(2, 1, 0).flags.c_contiguous  # a view of component planes
     for i, (times, keys) in enumerate(zip(key_times, key_quats)):
         expected = curve(times, keys)(frames)
         if method == "step":
