@@ -753,11 +753,13 @@ def _norms(quats: np.ndarray, norms: np.ndarray | None) -> np.ndarray:
 
 
 def _arc_to_next(points: np.ndarray, layout: _Layout, directions: np.ndarray,
-                 cosines: np.ndarray | None = None) -> np.ndarray:
+                 cosines: np.ndarray | None = None, sines: bool = False):
     """:func:`_arc` from each of ``points`` ``(4, N)`` to the next in its track.
 
     Writes the directions into ``directions`` (zero at last keys) and returns the
-    angles ``(N,)``; ``cosines`` are the ``p_j·p_{j+1}`` if already known.
+    angles ``θ`` ``(N,)`` (zero at last keys); ``cosines`` are the ``p_j·p_{j+1}``
+    if already known. With ``sines=True`` returns ``(θ, sin θ)``, the sines
+    being ``|r|`` (at least :data:`TINY`; arbitrary at last keys).
     """
     if cosines is None:
         cosines = np.ones(layout.size)
@@ -771,7 +773,7 @@ def _arc_to_next(points: np.ndarray, layout: _Layout, directions: np.ndarray,
     theta[layout.last] = 0.0
     np.maximum(sine, TINY, out=sine)
     directions /= sine
-    return theta
+    return (theta, sine) if sines else theta
 
 
 # --- slerp ------------------------------------------------------------------
@@ -833,49 +835,89 @@ def _squad_kernel(rows, frames, out):
     _outer_slerp(x, delta, w, out)
 
 
-def _squad_controls(times: np.ndarray, quats: np.ndarray, log_after: np.ndarray, layout: _Layout, loop: bool,
+def _times_vector(a: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``a (0, v)`` ``(4, ...)`` for a quaternion ``a`` ``(4, ...)`` and a 3-vector ``v`` ``(3, ...)``:
+    ``(-a_v·v, a_w v + a_v × v)``."""
+    aw, ax, ay, az = a
+    vx, vy, vz = v
+    return np.stack((
+        -(ax * vx + ay * vy + az * vz),
+        aw * vx + ay * vz - az * vy,
+        aw * vy + az * vx - ax * vz,
+        aw * vz + ax * vy - ay * vx,
+    ))
+
+
+def _squad_controls(times: np.ndarray, quats: np.ndarray, directions: np.ndarray, theta: np.ndarray,
+                    cosines: np.ndarray, sines: np.ndarray, layout: _Layout, loop: bool,
                     out: np.ndarray) -> None:
     """Inner control points ``s_i`` of unflipped unit keys ``quats`` ``(4, N)`` into ``out``; see :class:`Squad`.
 
-    ``log_after`` ``(3, N)`` holds ``L_i = log(a_i⁻¹ a_{i+1})``, zero at last keys; it is overwritten.
+    ``directions`` ``(4, N)``, ``theta``, ``cosines`` and ``sines`` ``(N,)`` describe the arc from
+    each key to the next (:func:`_arc_to_next`: ``a_{i+1} = a_i cos θ_i + e_i sin θ_i``, ``e_i``
+    and ``θ_i`` zero at last keys).
+
+    Computed in 4D, without body-frame vectors or quaternion products: for a unit
+    ``a`` and a 3-vector ``T``, ``a exp(T) = a cos|V| + V sin|V|/|V|`` with the
+    tangent ``V = a (0, T)`` (``|V| = |T|``, ``V ⊥ a``), and ``T_i`` is linear in the
+    ``L_j``, so ``V_i = a_i (0, T_i)`` is the same combination of
+
+    * ``a_i (0, L_i) = θ_i e_i`` (the arc leaving ``a_i``; ``L_i = θ_i a_i* e_i``), and
+    * ``a_i (0, L_{i-1}) = θ_{i-1} f_{i-1}`` with ``f_{i-1} = e_{i-1} cos θ_{i-1} - a_{i-1} sin θ_{i-1}``,
+      the unit tangent of the arc from ``a_{i-1}`` where it arrives at ``a_i``
+      (``a_{i-1} exp(φ n)`` has derivative ``a_{i-1} exp(φ n) (0, n)``),
+
+    ``V_i = (h_i θ_{i-1} f_{i-1} - h_{i-1} θ_i e_i) / (2 (h_{i-1} + h_i))``. Across a loop's
+    wrap (where the neighbour is a key of the other end) the body vector is moved
+    to the key explicitly: ``a_i (0, L)`` with ``L = θ a* e`` of that arc.
     """
-    # h_i and L_i after each key are zero at last keys, so their values before each key
-    # (shifted by one) are zero at first keys: the open ends get T = 0 without masks.
+    # h_i after each key is zero at last keys and θ_{i-1} (of the previous column) is zero at
+    # first keys, so the open ends get V = 0 (s = a) without masks.
     h_after, _ = layout.segment_times(times)
     h_before = np.zeros_like(h_after)
     h_before[1:] = h_after[:-1]
-    log_before = np.zeros_like(log_after)
-    log_before[:, 1:] = log_after[:, :-1]
     if loop:
         # Tracks of at least 3 keys wrap: the key before a_0 is a_{n-2}, the key after
         # a_{n-1} is a_1 (the last key repeats the first rotation).
         wrap = layout.lengths >= 3
         first, last = layout.first[wrap], layout.last[wrap]
         h_before[first] = h_after[last - 1]
-        log_before[:, first] = log_after[:, last - 1]
         h_after[last] = h_after[first]
-        log_after[:, last] = log_after[:, first]
-    # T_i = (h_i L_{i-1} - h_{i-1} L_i) / (2 (h_{i-1} + h_i))
     weight = np.add(h_before, h_after)
     np.maximum(weight, TINY, out=weight)                     # single keys: 0 / TINY = 0
     np.divide(0.5, weight, out=weight)
-    h_after *= weight
-    h_before *= weight
-    log_before *= h_after
-    log_after *= h_before
-    log_before -= log_after
-    _times_exp(quats, log_before, out=out)
+    h_after *= weight                                        # h_i / (2 (h_{i-1} + h_i))
+    h_before *= weight                                       # h_{i-1} / (2 (h_{i-1} + h_i))
+    # V = h_after θ_{i-1} (e_{i-1} cos θ_{i-1} - a_{i-1} sin θ_{i-1}) - h_before θ_i e_i
+    leaving = np.multiply(h_before, theta)
+    np.negative(leaving, out=leaving)
+    tangent = np.multiply(directions, leaving)
+    arriving = np.multiply(h_after[1:], theta[:-1])
+    part = np.multiply(directions[:, :-1], np.multiply(arriving, cosines[:-1]))
+    tangent[:, 1:] += part
+    np.multiply(quats[:, :-1], np.multiply(arriving, sines[:-1]), out=part)
+    tangent[:, 1:] -= part
+    if loop and first.size:
+        before = _times_vector(quats[:, first], _body_axis(quats[:, last - 1], directions[:, last - 1]))
+        tangent[:, first] += before * (h_after[first] * theta[last - 1])
+        after = _times_vector(quats[:, last], _body_axis(quats[:, first], directions[:, first]))
+        tangent[:, last] -= after * (h_before[last] * theta[first])
+    # s = a cos|V| + V sin|V| / |V|  (sin and cos from one tan(|V|/2); V = 0 gives a)
+    length = np.sqrt(np.einsum("ij,ij->j", tangent, tangent))
+    c, s = _cos_sin_double(0.5 * length)
+    np.maximum(length, TINY, out=length)
+    s /= length
+    tangent *= s
+    np.multiply(quats, c, out=out)
+    out += tangent
 
 
 def _squad_columns(table, layout, times, quats, norms, loop):
-    a, s = table[4:8], table[8:12]
+    a, s, e = table[4:8], table[8:12], table[12:16]
     cosines = _unit_unflipped(quats, layout, a, norms)
-    theta = _arc_to_next(a, layout, table[12:16], cosines)
-    # L_j = log(a_j⁻¹ a_{j+1}) = θ_j n_j, with n_j the body axis of the arc (zero at last keys).
-    log_after = _body_axis(a, table[12:16])
-    log_after *= theta
+    theta, sines = _arc_to_next(a, layout, e, cosines, sines=True)
     np.multiply(theta, 0.5, out=table[2])
-    _squad_controls(times, a, log_after, layout, loop, out=s)
+    _squad_controls(times, a, e, theta, cosines, sines, layout, loop, out=s)
     np.multiply(_arc_to_next(s, layout, table[16:20]), 0.5, out=table[3])
     table[0] = times
     _, table[1] = layout.segment_times(times)
