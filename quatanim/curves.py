@@ -329,10 +329,11 @@ def _arc(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return e, theta
 
 
-def _cos_sin_double(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _cos_sin_double(phi: np.ndarray, overwrite: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """``(cos 2φ, sin 2φ)`` from one ``tan``: with ``τ = tan φ``, ``v = 2/(1+τ²)``,
-    ``cos 2φ = v - 1`` and ``sin 2φ = τ v``. Exact at ``φ = 0`` (gives 1, 0)."""
-    tau = np.tan(phi)
+    ``cos 2φ = v - 1`` and ``sin 2φ = τ v``. Exact at ``φ = 0`` (gives 1, 0).
+    ``overwrite=True`` returns the sines in ``phi``'s memory."""
+    tau = np.tan(phi, out=phi if overwrite else None)
     v = np.multiply(tau, tau)
     v += 1.0
     np.divide(2.0, v, out=v)
@@ -354,32 +355,6 @@ def _body_axis(a: np.ndarray, e: np.ndarray) -> np.ndarray:
         aw * ey - ew * ay - (az * ex - ax * ez),
         aw * ez - ew * az - (ax * ey - ay * ex),
     ))
-
-
-def _times_exp(a: np.ndarray, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """``a exp((0, v))`` for a unit ``a`` ``(4, ...)`` and a 3-vector ``v`` ``(3, ...)``.
-
-    ``exp((0, v)) = (cos |v|, sin |v| v/|v|) = (c, u)`` and ``a (c, u) =
-    (a_w c - a_v·u, a_w u + c a_v + a_v × u)``; ``sin`` and ``cos`` from one
-    ``tan(|v|/2)``; ``v = 0`` gives ``a``.
-    """
-    length = np.sqrt(np.einsum("i...,i...->...", v, v))
-    c, s = _cos_sin_double(0.5 * length)
-    np.maximum(length, TINY, out=length)
-    s /= length
-    ux, uy, uz = v * s
-    aw, ax, ay, az = a
-    if out is None:
-        out = np.empty(a.shape)
-    np.multiply(aw, c, out=out[0])
-    out[0] -= ax * ux + ay * uy + az * uz
-    np.multiply(ax, c, out=out[1])
-    out[1] += aw * ux + ay * uz - az * uy
-    np.multiply(ay, c, out=out[2])
-    out[2] += aw * uy + az * ux - ax * uz
-    np.multiply(az, c, out=out[3])
-    out[3] += aw * uz + ax * uy - ay * ux
-    return out
 
 
 # ---------------------------------------------------------------------------
@@ -438,7 +413,7 @@ def squad(t, a, p, q, b) -> np.ndarray:
     slerp between ``x = slerp(t, a, b)`` and ``y = slerp(t, p, q)`` uses the
     chord ``δ = y - x`` (``ρ = |δ| = 2 sin(θ/2)``, ``σ = |x + y| = sqrt(4 - ρ²)``):
     ``slerp(w, x, y) = x (cos wθ + sin wθ · ρ/σ) + δ · 2 sin wθ / (ρσ)``, with
-    ``θ/2 = atan2(ρ, σ)``, accurate for ``x ≈ y``.
+    ``θ/2 = atan(ρ/σ)`` and ``ρ/σ = sqrt(ρ²/(4 - ρ²))``, accurate for ``x ≈ y``.
     """
     t = np.asarray(t, dtype=np.float64)
     a, p, q, b = (np.moveaxis(np.asarray(v, dtype=np.float64), -1, 0) for v in (a, p, q, b))
@@ -455,23 +430,23 @@ def squad(t, a, p, q, b) -> np.ndarray:
 def _outer_slerp(x: np.ndarray, delta: np.ndarray, w: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """``slerp(w, x, x + δ)`` for unit ``x`` and ``x + δ``, component axis first (see :func:`squad`).
 
-    Overwrites ``x`` and ``delta``."""
+    With the ratio ``q = ρ/σ = tan(θ/2)`` (from ``q² = ρ²/(4 - ρ²)``, one ``sqrt``):
+    ``θ/2 = atan(q)``, ``ρ/σ = q`` and ``2/(ρσ) = 2q/ρ²``, so
+    ``slerp = x (cos wθ + q sin wθ) + δ · 2 q sin wθ / ρ²``. ``δ = 0`` gives ``x``
+    exactly (``q = 0``, and ``0 / TINY = 0``). Overwrites ``x`` and ``delta``."""
     rho2 = np.einsum("i...,i...->...", delta, delta)
-    sigma = np.subtract(4.0, rho2)
-    np.maximum(sigma, 0.0, out=sigma)
-    np.sqrt(sigma, out=sigma)
-    rho = np.sqrt(rho2, out=rho2)
-    phi = np.arctan2(rho, sigma)
-    phi *= w
-    c, s = _cos_sin_double(phi)
-    rho_sigma = np.multiply(rho, sigma, out=phi)
-    np.maximum(rho_sigma, TINY, out=rho_sigma)
-    rho *= s
-    sigma = np.maximum(sigma, TINY, out=sigma)
-    rho /= sigma
-    c += rho                      # cos wθ + sin wθ ρ/σ
-    s *= 2.0
-    s /= rho_sigma                # 2 sin wθ / (ρσ)
+    ratio = np.subtract(4.0, rho2)                # σ² = 4 - ρ²
+    np.maximum(ratio, TINY, out=ratio)
+    np.divide(rho2, ratio, out=ratio)
+    np.sqrt(ratio, out=ratio)                     # q = ρ/σ = tan(θ/2)
+    phi = np.arctan(ratio)
+    phi *= w                                      # wθ/2
+    c, s = _cos_sin_double(phi, overwrite=True)
+    s *= ratio                                    # q sin wθ
+    c += s                                        # cos wθ + q sin wθ
+    np.maximum(rho2, TINY, out=rho2)
+    s /= rho2
+    s *= 2.0                                      # 2 q sin wθ / ρ²
     x *= c
     delta *= s
     return np.add(x, delta, out=out)
@@ -820,8 +795,8 @@ def slerp_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, norms
 def _squad_kernel(rows, frames, out):
     u = _parameter(frames, rows[0], rows[1])
     shape = rows.shape[1:]
-    phi = np.multiply(rows[2:4], u)                       # (2, ...) half angles of both arcs
-    c, s = _cos_sin_double(phi)
+    phi = np.multiply(rows[2:4], u, out=rows[2:4])        # (2, ...) half angles of both arcs
+    c, s = _cos_sin_double(phi, overwrite=True)
     points = rows[4:12].reshape((2, 4) + shape)           # (a, p)
     points *= c[:, None]
     arcs = rows[12:20].reshape((2, 4) + shape)            # (e1, e2)
@@ -848,11 +823,12 @@ def _times_vector(a: np.ndarray, v: np.ndarray) -> np.ndarray:
     ))
 
 
-def _squad_controls(times: np.ndarray, quats: np.ndarray, directions: np.ndarray, theta: np.ndarray,
+def _squad_controls(h_after: np.ndarray, quats: np.ndarray, directions: np.ndarray, theta: np.ndarray,
                     cosines: np.ndarray, sines: np.ndarray, layout: _Layout, loop: bool,
                     out: np.ndarray) -> None:
     """Inner control points ``s_i`` of unflipped unit keys ``quats`` ``(4, N)`` into ``out``; see :class:`Squad`.
 
+    ``h_after`` ``(N,)`` holds ``h_i = t_{i+1} - t_i``, zero at last keys; it is overwritten.
     ``directions`` ``(4, N)``, ``theta``, ``cosines`` and ``sines`` ``(N,)`` describe the arc from
     each key to the next (:func:`_arc_to_next`: ``a_{i+1} = a_i cos θ_i + e_i sin θ_i``, ``e_i``
     and ``θ_i`` zero at last keys).
@@ -873,7 +849,6 @@ def _squad_controls(times: np.ndarray, quats: np.ndarray, directions: np.ndarray
     """
     # h_i after each key is zero at last keys and θ_{i-1} (of the previous column) is zero at
     # first keys, so the open ends get V = 0 (s = a) without masks.
-    h_after, _ = layout.segment_times(times)
     h_before = np.zeros_like(h_after)
     h_before[1:] = h_after[:-1]
     if loop:
@@ -904,7 +879,7 @@ def _squad_controls(times: np.ndarray, quats: np.ndarray, directions: np.ndarray
         tangent[:, last] -= after * (h_before[last] * theta[first])
     # s = a cos|V| + V sin|V| / |V|  (sin and cos from one tan(|V|/2); V = 0 gives a)
     length = np.sqrt(np.einsum("ij,ij->j", tangent, tangent))
-    c, s = _cos_sin_double(0.5 * length)
+    c, s = _cos_sin_double(0.5 * length, overwrite=True)
     np.maximum(length, TINY, out=length)
     s /= length
     tangent *= s
@@ -917,10 +892,10 @@ def _squad_columns(table, layout, times, quats, norms, loop):
     cosines = _unit_unflipped(quats, layout, a, norms)
     theta, sines = _arc_to_next(a, layout, e, cosines, sines=True)
     np.multiply(theta, 0.5, out=table[2])
-    _squad_controls(times, a, e, theta, cosines, sines, layout, loop, out=s)
+    h, table[1] = layout.segment_times(times)
+    _squad_controls(h, a, e, theta, cosines, sines, layout, loop, out=s)
     np.multiply(_arc_to_next(s, layout, table[16:20]), 0.5, out=table[3])
     table[0] = times
-    _, table[1] = layout.segment_times(times)
     return np.flatnonzero(cosines < LONG_ARC)
 
 
