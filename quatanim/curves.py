@@ -588,8 +588,9 @@ class Batch:
         (per frame) are both runs of some length."""
         m, tracks = out.shape[:2]
         segments = segments.reshape(tracks, m)
-        block_frames = min(m, max(1, BLOCK_SAMPLES // 8))
-        block_tracks = min(tracks, max(8, BLOCK_SAMPLES // block_frames))
+        samples = GATHER_BLOCKS * BLOCK_SAMPLES
+        block_frames = min(m, max(1, samples // 8))
+        block_tracks = min(tracks, max(8, samples // block_frames))
 
         rows = self.table.shape[0]
         scratch = threading.local()
@@ -610,6 +611,15 @@ class Batch:
                  for track0 in range(0, tracks, block_tracks) for frame0 in range(0, m, block_frames)]
         _run_chunks([lambda b=b: tile(*b) for b in tiles], m * tracks)
 
+
+#: Samples per gathered tile (tracks x frames; see :meth:`Batch._sample_gathered`), in
+#: units of :data:`BLOCK_SAMPLES`: up to ``GATHER_BLOCKS * BLOCK_SAMPLES // 8`` frames of at
+#: least 8 tracks. Tiles of whole tracks of a few thousand frames (contiguous output runs,
+#: fewer and longer NumPy calls) measured squad W2 (100 tracks x 2,401 frames) 16.8 -> 11.2 ms
+#: and slerp 8.3 -> 5.8 ms to sample (median, 2 threads) with 4 (32768 samples) against 1,
+#: whose 1024-frame tiles split each track into 1024 + 1024 + 353 frames; 8 was slower
+#: again (out of cache). The gather buffer is ``20 x 32768`` float64 (5 MB) per thread.
+GATHER_BLOCKS = 4
 
 #: Below this many samples per segment (on average) :class:`Batch` gathers
 #: table columns by each sample's segment index, in tiles of tracks x frames;
