@@ -34,7 +34,7 @@ times into the frame times (arithmetic on a uniform grid, checked exactly);
 each sample's segment then comes from per-segment frame counts: with many
 samples per segment the table's columns are ``np.repeat``-ed, with few they
 are gathered by index. Samples are evaluated block by block
-(:data:`BLOCK_SAMPLES`) in a component-major ``(rows, samples)`` layout and
+(:data:`BLOCK_SAMPLES`; gathered tiles :data:`GATHER_BLOCKS` times as many) in a component-major ``(rows, samples)`` layout and
 written into component planes ``(k, tracks, m)``; the ``(m, tracks, k)`` result
 is a view of those planes (``out[..., 0]`` is contiguous, ``out`` is not
 C-contiguous: writing interleaved components cost about a tenth of the time
