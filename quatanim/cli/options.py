@@ -191,3 +191,44 @@ class AngleType(click.ParamType):
 ANGLE = AngleType()
 #: Like :data:`ANGLE`, but the angle must be > 0.
 POSITIVE_ANGLE = AngleType(positive=True)
+
+
+class LibraryChoice(click.Choice):
+    """``click.Choice`` over a library constant (``quatanim.resample.METHODS``), imported only when needed.
+
+    Keeps numpy out of the import of a command module: the choices are read
+    when click validates a value or renders ``--help``.
+    """
+
+    def __init__(self, module: str, name: str = "METHODS"):
+        self._source = (module, name)
+        super().__init__(())
+
+    @property
+    def choices(self):
+        import importlib
+
+        module, name = self._source
+        return tuple(getattr(importlib.import_module(module), name))
+
+    @choices.setter
+    def choices(self, value):  # click.Choice.__init__ assigns it; the library owns the list
+        pass
+
+
+class LibraryDefault(click.Option):
+    """An option whose default is ``<module>.DEFAULTS[<option name>]``, looked up when needed.
+
+    Use as ``click.option("--method", cls=LibraryDefault, library="quatanim.reduce", ...)``:
+    defaults live once, in the library.
+    """
+
+    def __init__(self, *args, library: str, **kwargs):
+        self._library = library
+        super().__init__(*args, **kwargs)
+
+    def get_default(self, ctx, call=True):
+        import importlib
+
+        return importlib.import_module(self._library).DEFAULTS[self.name]
+

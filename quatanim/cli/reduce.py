@@ -12,7 +12,7 @@ import math
 
 import click
 
-from .options import POSITIVE_ANGLE, global_options, input_argument, output_option, overwrite_option, state
+from .options import POSITIVE_ANGLE, LibraryChoice, LibraryDefault, global_options, input_argument, output_option, overwrite_option, state
 
 EPILOG = """\b
 Examples:
@@ -30,28 +30,6 @@ def _library():
     from .. import reduce as library
 
     return library
-
-
-class _MethodChoice(click.Choice):
-    """``click.Choice`` over :data:`quatanim.reduce.METHODS`, imported only when needed."""
-
-    def __init__(self):
-        super().__init__(())
-
-    @property
-    def choices(self):
-        return tuple(_library().METHODS)
-
-    @choices.setter
-    def choices(self, value):  # click.Choice.__init__ assigns it; the library owns the list
-        pass
-
-
-class _LibraryDefault(click.Option):
-    """An option whose default is ``quatanim.reduce.DEFAULTS[name]``, looked up when needed."""
-
-    def get_default(self, ctx, call=True):
-        return _library().DEFAULTS[self.name]
 
 
 class _Bar:
@@ -122,7 +100,8 @@ def _check_options(ctx, output, fmt, method, quantize, tolerance, report):
 @output_option
 @click.option("--tolerance", required=True, type=POSITIVE_ANGLE, metavar="ANGLE",
               help="Largest rotation error, as a geodesic angle: 0.1deg, 0.002rad (a plain number is degrees).")
-@click.option("--method", cls=_LibraryDefault, type=_MethodChoice(), show_default=True,
+@click.option("--method", cls=LibraryDefault, library="quatanim.reduce", type=LibraryChoice("quatanim.reduce"),
+              show_default=True,
               help="How the output is played: slerp (glTF LINEAR), squad (keys for 'resample --method "
                    "squad', CSV), cubic (glTF CUBICSPLINE with fitted tangents).")
 @click.option("--distance", type=float, callback=_positive, metavar="D",

@@ -15,6 +15,8 @@ import click
 
 from .options import (
     POSITIVE_ANGLE,
+    LibraryChoice,
+    LibraryDefault,
     end_option,
     fps_option,
     global_options,
@@ -37,36 +39,6 @@ Examples:
 
 #: Output formats --format accepts (glTF output is chosen by the .gltf / .glb suffix).
 FORMATS = ("csv", "npy", "json")
-
-
-def _library_defaults() -> dict:
-    from ..resample import DEFAULTS
-
-    return DEFAULTS
-
-
-class _MethodChoice(click.Choice):
-    """``click.Choice`` over :data:`quatanim.resample.METHODS`, imported only when needed."""
-
-    def __init__(self):
-        super().__init__(())
-
-    @property
-    def choices(self):
-        from ..resample import METHODS
-
-        return tuple(METHODS)
-
-    @choices.setter
-    def choices(self, value):  # click.Choice.__init__ assigns it; the library owns the list
-        pass
-
-
-class _LibraryDefault(click.Option):
-    """An option whose default is ``quatanim.resample.DEFAULTS[name]``, looked up when needed."""
-
-    def get_default(self, ctx, call=True):
-        return _library_defaults().get(self.name, "auto")
 
 
 def _check_to(ctx, chosen, to, tolerance, method):
@@ -110,7 +82,8 @@ def _check_options(ctx, output, fmt, matrices, start, end):
 @input_argument
 @output_option
 @fps_option
-@click.option("--method", cls=_LibraryDefault, type=_MethodChoice(), show_default=True,
+@click.option("--method", cls=LibraryDefault, library="quatanim.resample", type=LibraryChoice("quatanim.resample"),
+              show_default=True,
               help="auto: each track's own interpolation (slerp for CSV; glTF's STEP, LINEAR, CUBICSPLINE); "
                    "slerp; squad (smooth, C1 vectors); step (hold).")
 @start_option
