@@ -42,11 +42,17 @@ on a 100-track rig). Sines and cosines come
 from one ``tan`` of the half angle (``s = 2τ/(1+τ²)``, ``c = (1-τ²)/(1+τ²)``),
 which is SIMD-accelerated in NumPy where ``sin``/``cos`` often are not. The same
 machinery (:class:`Batch`) samples many tracks with different key times in one
-pass; :func:`quatanim.resample.sample_tracks` is built on it. There is no
-Python loop per key, frame or track, only per block.
+pass. :func:`quatanim.resample.sample_tracks` (and ``resample``) use :func:`sample_keys`,
+which never builds the whole table: it builds and samples groups of whole
+tracks (:data:`GROUP_SAMPLES` samples) one after the other, each group's table
+in a per-thread work buffer that later groups and calls reuse (see
+:func:`_scratch`: touching fresh memory costs a page fault per 4 KB page,
+about as much as the arithmetic on it), and samples it while it is in cache.
+There is no Python loop per key, frame or track, only per block or group.
 
 Threads: blocks are independent and write disjoint slices of the output (and
-table groups disjoint columns of the table), and NumPy releases the GIL in its
+table groups disjoint columns of the table, :func:`sample_keys`' groups disjoint
+tracks of the output), and NumPy releases the GIL in its
 ufuncs and in ``np.take``, so gathered blocks and table groups of batches of at
 least :data:`THREAD_MIN_WORK` samples (or keys) are shared between
 ``min(2, os.cpu_count())`` threads, with results bit-identical to one thread.
@@ -192,6 +198,29 @@ def _run_chunks(tasks: list, work: int) -> list:
         if not future.cancelled():
             future.result()                 # a helper's exception
     return results
+
+
+#: Largest buffer (float64 entries) :func:`_scratch` keeps per thread and name (8 MB).
+SCRATCH_KEEP = 1 << 20
+
+_scratch_buffers = threading.local()
+
+
+def _scratch(name: str, size: int) -> np.ndarray:
+    """A float64 work buffer of ``size`` entries, private to the calling thread and reused by later
+    calls with the same ``name`` (up to :data:`SCRATCH_KEEP` entries; larger ones are fresh).
+
+    Touching freshly allocated memory costs a page fault per 4 KB page (about 1 µs each on a
+    VM, more than the arithmetic on it), so the per-group tables and gather buffers of the
+    batched passes are reused. The contents are arbitrary: callers overwrite them.
+    """
+    if size > SCRATCH_KEEP:
+        return np.empty(size)
+    buffer = getattr(_scratch_buffers, name, None)
+    if buffer is None or buffer.size < size:
+        buffer = np.empty(max(size, min(1 << 15, SCRATCH_KEEP)))
+        setattr(_scratch_buffers, name, buffer)
+    return buffer[:size]
 
 
 # ---------------------------------------------------------------------------
@@ -540,13 +569,19 @@ class Batch:
         return self._sample_sorted(frames)
 
     def _sample_sorted(self, frames: np.ndarray) -> np.ndarray:
-        m, tracks, layout = frames.size, self.tracks, self.layout
         # Component planes (width, tracks, m): every kernel pass writes runs of frames; the
         # result is the (m, tracks, width) view of them (no interleaving copy).
-        planes = np.empty((self.width, tracks, m))
+        planes = np.empty((self.width, self.tracks, frames.size))
+        self._sample_into(frames, planes)
+        return planes.transpose(2, 1, 0)
+
+    def _sample_into(self, frames: np.ndarray, planes: np.ndarray, threads: bool = True) -> None:
+        """Write the samples at sorted ``frames`` into ``planes`` ``(width, tracks, m)``;
+        ``threads=False`` keeps the work in the calling thread."""
+        m, tracks, layout = frames.size, self.tracks, self.layout
         out = planes.transpose(2, 1, 0)
         if m == 0 or tracks == 0:
-            return out
+            return
         # First sample of every segment in the track-major flat order ``track * m + frame``;
         # a track's first segment starts at its first frame.
         starts = _first_at_or_after(frames, self.times)
@@ -558,8 +593,7 @@ class Batch:
         if m * tracks >= REPEAT_MIN_SAMPLES * starts.size:
             self._sample_repeated(frames, starts, ends, out)
         else:
-            self._sample_gathered(frames, np.repeat(np.arange(starts.size), ends - starts), out)
-        return out
+            self._sample_gathered(frames, np.repeat(np.arange(starts.size), ends - starts), out, threads)
 
     def _sample_repeated(self, frames, starts, ends, out):
         """Many samples per segment: blocks of whole tracks or of one track's frames, built by
@@ -582,7 +616,7 @@ class Batch:
         for block_range in _blocks(tracks, m):
             tile(*block_range)
 
-    def _sample_gathered(self, frames, segments, out):
+    def _sample_gathered(self, frames, segments, out, threads=True):
         """Few samples per segment: gather each sample's column of the table by its segment
         index, in tiles of tracks x frames whose table columns (per track) and output rows
         (per frame) are both runs of some length."""
@@ -593,23 +627,18 @@ class Batch:
         block_tracks = min(tracks, max(8, samples // block_frames))
 
         rows = self.table.shape[0]
-        scratch = threading.local()
 
         def tile(track0, track1, frame0, frame1):
-            # One gather buffer per thread, reused by its tiles (a fresh ~1 MB block per tile
-            # costs page faults); mode "clip" lets take write straight into it (the indices
-            # are valid).
+            # The thread's gather buffer (see _scratch); mode "clip" lets take write straight
+            # into it (the indices are valid).
             index = segments[track0:track1, frame0:frame1]
-            buffer = getattr(scratch, "buffer", None)
-            if buffer is None:
-                buffer = scratch.buffer = np.empty(rows * block_tracks * block_frames)
-            block = buffer[:rows * index.size].reshape((rows,) + index.shape)
+            block = _scratch("gather", rows * index.size).reshape((rows,) + index.shape)
             np.take(self.table, index, axis=1, out=block, mode="clip")
             self.kernel(block, frames[frame0:frame1], out[frame0:frame1, track0:track1].transpose(2, 1, 0))
 
         tiles = [(track0, min(track0 + block_tracks, tracks), frame0, min(frame0 + block_frames, m))
                  for track0 in range(0, tracks, block_tracks) for frame0 in range(0, m, block_frames)]
-        _run_chunks([lambda b=b: tile(*b) for b in tiles], m * tracks)
+        _run_chunks([lambda b=b: tile(*b) for b in tiles], m * tracks if threads else 0)
 
 
 #: Samples per gathered tile (tracks x frames; see :meth:`Batch._sample_gathered`), in
@@ -921,6 +950,76 @@ def squad_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, loop:
     batch.controls = table[8:12]
     batch.long_arcs = long_arcs
     return batch
+
+
+# --- built and sampled in one pass ------------------------------------------
+
+#: Samples (tracks x frames) per group of :func:`sample_keys`. Fewer, larger groups mean
+#: fewer NumPy calls (each costs microseconds, more when two threads contend for the GIL);
+#: on the W2 rig of the benchmark (100 tracks x 2,401 frames) groups of 65536 samples
+#: (4 groups of 27 tracks) sampled slerp in 9 ms where 16384 took 16 ms and 4096 39 ms
+#: (2 threads; one thread: 9.6, 11.0 and 15.9 ms).
+GROUP_SAMPLES = 65536
+
+#: With many samples per segment (see :data:`REPEAT_MIN_SAMPLES`) the groups of
+#: :func:`sample_keys` are this many times larger and run in the calling thread: the
+#: 10,000 tiny tracks of the benchmark's W3 took 23 ms in groups of 65536 samples and
+#: 14.5 ms in groups of 262144 (one thread; two threads were no faster).
+REPEATED_GROUPS = 4
+
+_ROTATION_KINDS = {"slerp": (10, _slerp_columns, _slerp_kernel), "squad": (20, _squad_columns, _squad_kernel)}
+
+
+def sample_keys(kind: str, times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, frames: np.ndarray,
+                norms: np.ndarray | None = None, loop: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """``slerp_batch(...).sample(frames)`` (``kind="slerp"``) or the ``squad_batch`` equivalent,
+    without the whole table: ``(samples (m, tracks, 4), long_arcs)``.
+
+    The tracks are taken in groups of whole tracks of about :data:`GROUP_SAMPLES` samples
+    (and at most :data:`BLOCK_KEYS` keys); each group's table is built in a reused
+    per-thread buffer and sampled straight away, while it is in cache, and the groups are
+    shared between the threads. Results are bit-identical to building the batch and
+    sampling it. With a single group (one long track) it is exactly that.
+    """
+    rows, build, kernel = _ROTATION_KINDS[kind]
+    options = {"loop": loop} if kind == "squad" else {}
+    norms = _norms(quats, norms)
+    query = np.asarray(frames, dtype=np.float64)
+    tracks, m = offsets.size - 1, query.size
+    # groups of whole tracks, cut where the running count of samples or keys passes a multiple
+    # Many samples per segment: np.repeat holds the GIL, so the groups stay in this thread, and
+    # larger groups pay fewer per-group calls.
+    repeated = m * tracks >= REPEAT_MIN_SAMPLES * int(offsets[-1])
+    group_samples = GROUP_SAMPLES * (REPEATED_GROUPS if repeated else 1)
+    cost = np.maximum(np.arange(1, tracks + 1) * (m / group_samples), offsets[1:] / BLOCK_KEYS)
+    cuts = np.flatnonzero(np.diff(np.floor(cost).astype(np.int64), prepend=0)) + 1 if tracks else []
+    bounds = np.unique(np.concatenate(([0], cuts, [tracks]))).astype(np.intp)
+    if bounds.size <= 2 or m == 0:
+        make = slerp_batch if kind == "slerp" else squad_batch
+        batch = make(times, quats, offsets, norms=norms, **options)
+        return batch.sample(query), batch.long_arcs
+    frames, order = query, None
+    if np.any(query[1:] < query[:-1]):
+        order = np.argsort(query, kind="stable")
+        frames = query[order]
+    planes = np.empty((4, tracks, m))
+
+    def group(track0, track1):
+        key0, key1 = offsets[track0], offsets[track1]
+        layout = _Layout(offsets[track0:track1 + 1] - key0)
+        table = _scratch("table", rows * (key1 - key0)).reshape(rows, key1 - key0)
+        found = build(table, layout, times[key0:key1], quats[:, key0:key1], norms[key0:key1], **options)
+        Batch(times[key0:key1], layout, table, 4, kernel)._sample_into(frames, planes[:, track0:track1],
+                                                                        threads=False)
+        return found + key0
+
+    found = _run_chunks([lambda g=g: group(*g) for g in zip(bounds[:-1], bounds[1:])], 0 if repeated else tracks * m)
+    samples = planes.transpose(2, 1, 0)
+    if order is not None:
+        unsorted = np.empty_like(planes)
+        unsorted[:, :, order] = planes
+        samples = unsorted.transpose(2, 1, 0)
+    return samples, np.concatenate([np.zeros(0, dtype=np.intp)] + found)
 
 
 # --- step -------------------------------------------------------------------

@@ -162,7 +162,9 @@ def _flatten_times(key_times, name: str = "key_times") -> tuple[np.ndarray, np.n
 
 def _flatten_values(key_values, offsets: np.ndarray, width: int | None, name: str,
                     check: bool = True) -> np.ndarray:
-    """Concatenate per-track values ``(n_i, k)`` matching ``offsets``; return component-major ``(k, N)``.
+    """Concatenate per-track values ``(n_i, k)`` matching ``offsets``; return component-major ``(k, N)``,
+    the transposed view of the concatenated ``(N, k)`` rows (the batched curves' builds read it
+    group by group, in cache, instead of a whole transposed copy).
 
     ``check=False`` leaves the finite check (:func:`_check_finite_values`) to the caller."""
     tracks = offsets.size - 1
@@ -177,15 +179,7 @@ def _flatten_values(key_values, offsets: np.ndarray, width: int | None, name: st
     values = None
     if lengths is not None and np.array_equal(lengths, np.diff(offsets)):
         try:
-            if offsets[-1] >= 64 * tracks:
-                # long tracks: transposed views concatenate straight into a C-ordered (k, N)
-                # (without ``out`` the result keeps the views' column-major order, and every
-                # later pass over a row would stride by k)
-                values = np.empty((np.shape(key_values[0])[-1], int(offsets[-1])))
-                np.concatenate([v.T for v in key_values], axis=1, out=values)
-            else:
-                values = np.ascontiguousarray(np.concatenate(key_values).T)
-            values = values.astype(np.float64, copy=False)
+            values = np.concatenate(key_values).astype(np.float64, copy=False).T
         except (AttributeError, IndexError, TypeError, ValueError):
             values = None
     if values is None or values.ndim != 2 or values.shape[1] != offsets[-1] or (
@@ -197,7 +191,7 @@ def _flatten_values(key_values, offsets: np.ndarray, width: int | None, name: st
                 expected = f"({n}, {width})" if width else f"({n}, k)"
                 raise InputError(f"expected `{name}[{track}]` to have shape {expected}, got {shape}")
         try:
-            values = np.ascontiguousarray(np.concatenate(key_values).astype(np.float64).T)
+            values = np.concatenate(key_values).astype(np.float64).T
         except (TypeError, ValueError) as error:
             raise InputError(f"expected `{name}` to hold numeric arrays of one width, got {error}") from None
     if check:
@@ -213,6 +207,13 @@ def _check_finite_values(values: np.ndarray, offsets: np.ndarray, name: str) -> 
         raise InputError(f"expected `{name}[{track}]` to be finite, got {values[row, column]} at index ({key}, {row})")
 
 
+def _squared_norms(quats: np.ndarray) -> np.ndarray:
+    """``Σ q²`` ``(N,)`` of component-major ``(4, N)`` quaternions, read in their memory order."""
+    if quats.T.flags.c_contiguous:
+        return np.einsum("ij,ij->i", quats.T, quats.T)
+    return np.einsum("ij,ij->j", quats, quats)
+
+
 def _check_norms(quats: np.ndarray, offsets: np.ndarray, name: str, where: str | None = None,
                  finite: bool = True) -> np.ndarray:
     """Norms ``(N,)`` of component-major ``(4, N)`` quaternions; zero ones raise, non-unit ones warn
@@ -224,8 +225,11 @@ def _check_norms(quats: np.ndarray, offsets: np.ndarray, name: str, where: str |
     components checked (raising for NaN or infinity)."""
     if not finite:
         with np.errstate(over="ignore"):
-            squares = np.einsum("ij,ij->j", quats, quats)
-        if np.all(np.isfinite(squares)):
+            squares = _squared_norms(quats)
+        low, high = (float(squares.min()), float(squares.max())) if squares.size else (1.0, 1.0)
+        if (1.0 - 0.5 * curves.UNIT_TOLERANCE) ** 2 <= low and high <= (1.0 + 0.5 * curves.UNIT_TOLERANCE) ** 2:
+            return np.sqrt(squares, out=squares)        # the usual case: all finite, unit, non-zero
+        if np.isfinite(high):                           # max propagates NaN: all finite
             norms = np.sqrt(squares, out=squares)
         else:
             _check_finite_values(quats, offsets, name)
@@ -308,16 +312,13 @@ def sample_tracks(key_times, key_quats, frame_times, method: str = "slerp", loop
     quats = _flatten_values(key_quats, offsets, 4, "key_quats", check=False)
     norms = _check_norms(quats, offsets, "key_quats", finite=False)      # checks finiteness too
     frames = _as_frames(frame_times)
-    if method == "slerp":
-        batch = curves.slerp_batch(times, quats, offsets, norms=norms)
-    elif method == "squad":
-        batch = curves.squad_batch(times, quats, offsets, loop=bool(loop), norms=norms)
-    else:
-        batch = curves.step_batch(times, quats / norms, offsets)
-    if method != "step" and batch.long_arcs.size:
-        warnings.warn(curves.long_arc_message(times, offsets, batch.long_arcs, lambda i: f"key_quats[{i}]: "),
+    if method == "step":
+        return curves.step_batch(times, quats / norms, offsets).sample(frames)
+    samples, long_arcs = curves.sample_keys(method, times, quats, offsets, frames, norms=norms, loop=bool(loop))
+    if long_arcs.size:
+        warnings.warn(curves.long_arc_message(times, offsets, long_arcs, lambda i: f"key_quats[{i}]: "),
                       LongArcWarning, stacklevel=2)
-    return batch.sample(frames)
+    return samples
 
 
 # ---------------------------------------------------------------------------
@@ -351,16 +352,14 @@ def _sample_group(engine: str, tracks: list[Track], frames: np.ndarray, loop: bo
     if engine in ("slerp", "squad"):
         where = tracks[0].where if len({track.where for track in tracks}) == 1 else None
         norms = _check_norms(values, offsets, "rotation values", where)
-        if engine == "slerp":
-            batch = curves.slerp_batch(times, values, offsets, norms=norms)
-        else:
-            batch = curves.squad_batch(times, values, offsets, loop=loop, norms=norms)
-        if batch.long_arcs.size:
-            track = tracks[int(np.searchsorted(offsets, batch.long_arcs[0], side="right")) - 1]
+        samples, long_arcs = curves.sample_keys(engine, times, values, offsets, frames, norms=norms, loop=loop)
+        if long_arcs.size:
+            track = tracks[int(np.searchsorted(offsets, long_arcs[0], side="right")) - 1]
             prefix = f"{track.where}: " if track.where else ""
-            message = curves.long_arc_message(times, offsets, batch.long_arcs, lambda i: _label(tracks[i]))
+            message = curves.long_arc_message(times, offsets, long_arcs, lambda i: _label(tracks[i]))
             warnings.warn(prefix + message, LongArcWarning, stacklevel=3)
-    elif engine == "step":
+        return samples
+    if engine == "step":
         batch = curves.step_batch(times, values, offsets)
     elif engine == "linear":
         batch = curves.linear_batch(times, values, offsets)

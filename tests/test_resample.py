@@ -7,6 +7,7 @@ written out, and exact ``start + k/fps`` arithmetic.
 
 from __future__ import annotations
 
+import functools
 import warnings
 
 import numpy as np
@@ -14,7 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from quatanim import curves
+from quatanim import curves, resample
 from quatanim.curves import Cubic, Linear, Slerp, Squad, Step
 from quatanim.errors import ClampWarning, InputError, LongArcWarning, RenormalizedWarning
 from quatanim.resample import DEFAULTS, METHODS, frame_times, resample_clip, sample_tracks
@@ -162,6 +163,42 @@ def test_sample_tracks_small_blocks_and_groups(method, monkeypatch):
                                    expected, atol=1e-15)
 
 
+@pytest.mark.parametrize("method, loop", [("slerp", False), ("squad", False), ("squad", True)])
+@pytest.mark.parametrize("group_samples", [1, 150, 4000])
+def test_grouped_build_and_sample_equals_one_batch(method, loop, group_samples, monkeypatch):
+    """sample_keys builds and samples groups of whole tracks; the result is bit for bit the one
+    table's, for sorted and unsorted frames, both sampling strategies and any group size."""
+    rng = np.random.default_rng(24)
+    key_times, key_quats = mixed_tracks(rng, tracks=30)
+    key_quats[9][2:4] = [[1.0, 0, 0, 0], [0, 0, 0, 1.0]]            # 180° apart: a long arc in a later group
+    times, offsets = resample._flatten_times(key_times)
+    quats = resample._flatten_values(key_quats, offsets, 4, "key_quats")
+    build = curves.slerp_batch if method == "slerp" else functools.partial(curves.squad_batch, loop=loop)
+    frames = np.sort(rng.uniform(-1.0, 8.0, 211))
+    monkeypatch.setattr(curves, "GROUP_SAMPLES", group_samples)
+    for repeat_min in (0, 10**9):
+        monkeypatch.setattr(curves, "REPEAT_MIN_SAMPLES", repeat_min)
+        batch = build(times, quats, offsets)
+        for query in (frames, frames[::-1], rng.permutation(frames)):
+            samples, long_arcs = curves.sample_keys(method, times, quats, offsets, query, loop=loop)
+            assert np.array_equal(samples, batch.sample(query))
+            assert np.array_equal(long_arcs, batch.long_arcs) and long_arcs.size == 1
+            assert resample._flat_location(offsets, int(long_arcs[0])) == (9, 2)
+
+
+def test_sample_tracks_results_are_not_scratch_memory():
+    """The batched passes reuse per-thread work buffers; what they return is never one."""
+    rng = np.random.default_rng(25)
+    key_times, key_quats = mixed_tracks(rng, tracks=200)
+    frames = np.linspace(-0.5, 3.0, 700)
+    first = sample_tracks(key_times, key_quats, frames, method="squad")
+    kept = first.copy()
+    second = sample_tracks(key_times[::-1], key_quats[::-1], frames[::-1], method="slerp")
+    assert np.array_equal(first, kept)
+    assert not np.shares_memory(first, second)
+    np.testing.assert_allclose(second[::-1, 0], Slerp(key_times[-1], key_quats[-1])(frames), atol=1e-14)
+
+
 def test_sample_tracks_unsorted_frames_and_keys_at_their_times():
     rng = np.random.default_rng(23)
     key_times, key_quats = mixed_tracks(rng)
@@ -236,7 +273,28 @@ def test_sample_tracks_bad_method_frames_and_renormalised_keys():
     np.testing.assert_allclose(out[0, 0], [0.6, 0.8, 0, 0])
 
 
-def test_keys_180_degrees_apart_warn_with_their_track():
+@pytest.mark.parametrize("off, warns", [(0.4e-5, False), (0.9e-5, False), (-0.9e-5, False),
+                                        (1.1e-5, True), (-1.1e-5, True)])
+def test_renormalised_warning_at_the_unit_tolerance(off, warns):
+    """Norms within UNIT_TOLERANCE (1e-5) of 1 are normalised quietly, ones beyond it with a
+    warning naming the first; the quick all-unit check and the exact one agree on both sides."""
+    times = [np.linspace(0.0, 1.0, 5)] * 3
+    quats = [random_unit(np.random.default_rng(i), 5) for i in range(3)]
+    quats[2] = quats[2].copy()
+    quats[2][3] *= 1.0 + off
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        out = sample_tracks(times, quats, [0.75])
+    messages = [str(w.message) for w in caught if issubclass(w.category, RenormalizedWarning)]
+    assert messages == (["1 of the `key_quats` are not unit quaternions (first in track 2 at key 3, "
+                         f"norm {1.0 + off:.9g}); they were normalised"] if warns else [])
+    np.testing.assert_allclose(out[0, 2], quats[2][3] / np.linalg.norm(quats[2][3]), atol=1e-15)
+
+
+@pytest.mark.parametrize("group_samples", [1, None])          # every track its own group, or one group
+def test_keys_180_degrees_apart_warn_with_their_track(group_samples, monkeypatch):
+    if group_samples:
+        monkeypatch.setattr(curves, "GROUP_SAMPLES", group_samples)
     times = [np.array([0.0, 1.0]), np.array([0.0, 1.0, 2.0])]
     quats = [np.array([[1.0, 0, 0, 0], [0.6, 0.8, 0, 0]]), np.array([[1.0, 0, 0, 0], [0, 0, 0, 1.0], [0, 0, 0, 1.0]])]
     for method in ("slerp", "squad"):
@@ -245,9 +303,12 @@ def test_keys_180_degrees_apart_warn_with_their_track():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         sample_tracks(times, quats, [0.5], method="step")           # step has no direction to choose
-    clip = Clip("c", [Track("hip", "rotation", times[1], quats[1], where="walk.csv")])
-    with pytest.warns(LongArcWarning, match=r"^walk\.csv: 'hip' rotation: keys 0 and 1 \(at 0 s and 1 s\) are 180°"):
-        resample_clip(clip, fps=2)
+    clip = Clip("c", [Track("spine", "rotation", times[0], quats[0], where="walk.csv"),
+                      Track("hip", "rotation", times[1], quats[1], where="walk.csv")])
+    for method in ("slerp", "squad"):
+        with pytest.warns(LongArcWarning,
+                          match=r"^walk\.csv: 'hip' rotation: keys 0 and 1 \(at 0 s and 1 s\) are 180°"):
+            resample_clip(clip, fps=2, method=method)
 
 
 # ---------------------------------------------------------------------------
@@ -391,8 +452,10 @@ def test_sample_tracks_keys_whose_squared_norm_overflows():
 
 @pytest.mark.parametrize("method", ["slerp", "squad", "step"])
 @pytest.mark.parametrize("shape", [(40, 100, 300, True), (3, 50, 5000, False)])   # gathered and repeated tiles
-def test_sample_tracks_threads_give_bit_identical_results(monkeypatch, method, shape):
+@pytest.mark.parametrize("group_samples", [3000, 10**9])     # groups of tracks shared, or one table's tiles
+def test_sample_tracks_threads_give_bit_identical_results(monkeypatch, method, shape, group_samples):
     tracks, keys, frames, threaded_tiles = shape
+    monkeypatch.setattr(curves, "GROUP_SAMPLES", group_samples)
     rng = np.random.default_rng(61)
     key_times, key_quats = zip(*(random_track(rng, keys, start=rng.uniform(0, 1), spread=(0.01, 0.03))
                                  for _ in range(tracks)))
@@ -414,13 +477,32 @@ def test_sample_tracks_threads_give_bit_identical_results(monkeypatch, method, s
     monkeypatch.setenv("QUATANIM_THREADS", "2")
     threaded = sample_tracks(list(key_times), list(key_quats), grid, method=method)
     assert np.array_equal(single, threaded)
-    # gathered tiles (and table groups) are shared between threads; repeated tiles are not
-    assert any(count > 1 and threads == 2 for count, _, threads in used) == (threaded_tiles or method != "step")
+    # gathered tiles and groups are shared between threads; repeated ones are not (np.repeat
+    # holds the GIL; the 150 keys of the second shape are too few for threaded table groups)
+    shared = any(count > 1 and threads == 2 and work >= curves.THREAD_MIN_WORK for count, work, threads in used)
+    assert shared == threaded_tiles
     # and against the per-track curve
     reference = {"slerp": Slerp, "squad": Squad, "step": Step}[method]
     for track in (0, tracks - 1):
         np.testing.assert_allclose(threaded[:, track], reference(key_times[track], key_quats[track])(grid),
                                    rtol=0, atol=1e-12)
+
+
+def test_scratch_buffers_are_per_thread_reused_and_capped(monkeypatch):
+    import threading
+    monkeypatch.setattr(curves, "SCRATCH_KEEP", 1000)
+    first = curves._scratch("test", 10)
+    again = curves._scratch("test", 900)
+    assert first.size == 10 and again.size == 900 and np.shares_memory(first, again)     # reused
+    assert not np.shares_memory(curves._scratch("other", 10), again)                    # one per name
+    big = curves._scratch("test", 1001)
+    assert big.size == 1001 and not np.shares_memory(big, again)                       # above the cap: fresh
+    assert np.shares_memory(curves._scratch("test", 5), again)                         # and not kept
+    seen = []
+    thread = threading.Thread(target=lambda: seen.append(curves._scratch("test", 10)))
+    thread.start()
+    thread.join()
+    assert not np.shares_memory(seen[0], again)                                        # one per thread
 
 
 def test_thread_count_reads_the_environment(monkeypatch):
