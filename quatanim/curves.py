@@ -977,24 +977,28 @@ def sample_keys(kind: str, times: np.ndarray, quats: np.ndarray, offsets: np.nda
 
     The tracks are taken in groups of whole tracks of about :data:`GROUP_SAMPLES` samples
     (and at most :data:`BLOCK_KEYS` keys); each group's table is built in a reused
-    per-thread buffer and sampled straight away, while it is in cache, and the groups are
-    shared between the threads. Results are bit-identical to building the batch and
-    sampling it. With a single group (one long track) it is exactly that.
+    per-thread buffer (:func:`_scratch`) and sampled straight away, while it is in cache.
+    With few samples per segment the groups are shared between the threads; with many
+    (:data:`REPEAT_MIN_SAMPLES`) they are :data:`REPEATED_GROUPS` times larger and stay in
+    the calling thread. Results are bit-identical to building the batch and sampling it;
+    a batch that makes one group (a small one, or one long track) is exactly that.
     """
     rows, build, kernel = _ROTATION_KINDS[kind]
     options = {"loop": loop} if kind == "squad" else {}
     norms = _norms(quats, norms)
     query = np.asarray(frames, dtype=np.float64)
     tracks, m = offsets.size - 1, query.size
-    # groups of whole tracks, cut where the running count of samples or keys passes a multiple
     # Many samples per segment: np.repeat holds the GIL, so the groups stay in this thread, and
     # larger groups pay fewer per-group calls.
     repeated = m * tracks >= REPEAT_MIN_SAMPLES * int(offsets[-1])
     group_samples = GROUP_SAMPLES * (REPEATED_GROUPS if repeated else 1)
-    cost = np.maximum(np.arange(1, tracks + 1) * (m / group_samples), offsets[1:] / BLOCK_KEYS)
-    cuts = np.flatnonzero(np.diff(np.floor(cost).astype(np.int64), prepend=0)) + 1 if tracks else []
-    bounds = np.unique(np.concatenate(([0], cuts, [tracks]))).astype(np.intp)
-    if bounds.size <= 2 or m == 0:
+    bounds = None
+    if m * tracks > group_samples or offsets[-1] > BLOCK_KEYS:
+        # groups of whole tracks, cut where the running count of samples or keys passes a multiple
+        cost = np.maximum(np.arange(1, tracks + 1) * (m / group_samples), offsets[1:] / BLOCK_KEYS)
+        cuts = np.flatnonzero(np.diff(np.floor(cost).astype(np.int64), prepend=0)) + 1
+        bounds = np.unique(np.concatenate(([0], cuts, [tracks]))).astype(np.intp)
+    if bounds is None or bounds.size <= 2 or m == 0:
         make = slerp_batch if kind == "slerp" else squad_batch
         batch = make(times, quats, offsets, norms=norms, **options)
         return batch.sample(query), batch.long_arcs
