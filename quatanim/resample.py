@@ -290,10 +290,11 @@ def sample_tracks(key_times, key_quats, frame_times, method: str = "slerp", loop
     -----
     All tracks' keys are concatenated with offsets and validated at once; the
     per-segment constants (arc angle and direction, squad control points) are
-    computed once per key for all tracks; the frames' segments come from one
-    ``np.searchsorted`` of all key times into the frame times and
-    ``np.repeat`` (see :mod:`quatanim.curves`). No Python loop runs per
-    track, key or frame. The result is a view of component planes
+    computed once per key, and the frames' segments come from one search of
+    the key times into the frame times and ``np.repeat``, in groups of whole
+    tracks that are built and sampled while in cache
+    (:func:`quatanim.curves.sample_keys`). No Python loop runs per track, key
+    or frame. The result is a view of component planes
     ``(4, tracks, m)`` (``np.ascontiguousarray`` gives a C-ordered copy). Large batches are
     split between two threads (bit-identical results); the environment
     variable ``QUATANIM_THREADS=1`` turns that off.
