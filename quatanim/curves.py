@@ -56,7 +56,8 @@ tracks of the output), and NumPy releases the GIL in its
 ufuncs and in ``np.take``, so gathered blocks and table groups of batches of at
 least :data:`THREAD_MIN_WORK` samples (or keys) are shared between
 ``min(2, os.cpu_count())`` threads, with results bit-identical to one thread.
-Repeated blocks stay in the calling thread (``np.repeat`` holds the GIL). Set the environment variable
+Repeated blocks stay in the calling thread (``np.repeat`` holds the GIL) unless
+their runs are long (:data:`REPEAT_THREAD_SAMPLES` samples per segment). Set the environment variable
 ``QUATANIM_THREADS=1`` to keep all work in the calling thread (or ``N`` for
 ``N`` threads); see :func:`thread_count`.
 
@@ -591,13 +592,15 @@ class Batch:
         ends[:-1] = starts[1:]
         ends[-1] = tracks * m
         if m * tracks >= REPEAT_MIN_SAMPLES * starts.size:
-            self._sample_repeated(frames, starts, ends, out)
+            self._sample_repeated(frames, starts, ends, out,
+                                  threads and m * tracks >= REPEAT_THREAD_SAMPLES * starts.size)
         else:
             self._sample_gathered(frames, np.repeat(np.arange(starts.size), ends - starts), out, threads)
 
-    def _sample_repeated(self, frames, starts, ends, out):
+    def _sample_repeated(self, frames, starts, ends, out, threads=False):
         """Many samples per segment: blocks of whole tracks or of one track's frames, built by
-        repeating each segment's column of the table once per sample."""
+        repeating each segment's column of the table once per sample; ``threads``: blocks
+        :data:`GATHER_BLOCKS` times larger, shared between the threads."""
         m, tracks = out.shape[:2]
         view = out.transpose(2, 1, 0)                     # (width, tracks, m)
         rows = self.table.shape[0]
@@ -611,8 +614,13 @@ class Batch:
             block = block.reshape(rows, track1 - track0, frame1 - frame0)
             self.kernel(block, frames[frame0:frame1], view[:, track0:track1, frame0:frame1])
 
-        # One thread: np.repeat holds the GIL, so two threads only take turns here (measured
-        # 0.8-0.93x of one thread on the W1 and W3 benchmarks); np.take (below) releases it.
+        # np.repeat holds the GIL (np.take, below, releases it), so with short runs two threads
+        # only take turns (measured 0.8-0.93x of one thread on W3's 15 samples per segment);
+        # with long runs (REPEAT_THREAD_SAMPLES) the kernel, which releases it, dominates.
+        if threads:
+            blocks = _blocks(tracks, m, GATHER_BLOCKS * BLOCK_SAMPLES)
+            _run_chunks([lambda b=b: tile(*b) for b in blocks], m * tracks)
+            return
         for block_range in _blocks(tracks, m):
             tile(*block_range)
 
@@ -656,6 +664,14 @@ GATHER_BLOCKS = 4
 #: gather per sample).
 REPEAT_MIN_SAMPLES = 8
 
+#: From this many samples per segment (on average) repeated blocks are
+#: :data:`GATHER_BLOCKS` times larger and shared between the threads: runs are long,
+#: so ``np.repeat`` (which holds the GIL) costs little next to the kernel (which
+#: releases it). W1 of the benchmark (one track, 100 samples per segment): squad
+#: 56-72 ms in one thread, 44-48 ms in two; slerp 21-27 ms, 20-24 ms. Below it
+#: (W3's 15, a rig's 24) two threads were no faster or slower.
+REPEAT_THREAD_SAMPLES = 32
+
 
 def _first_at_or_after(frames: np.ndarray, times: np.ndarray) -> np.ndarray:
     """``np.searchsorted(frames, times, side="left")`` for sorted ``frames``.
@@ -682,18 +698,19 @@ def _first_at_or_after(frames: np.ndarray, times: np.ndarray) -> np.ndarray:
     return index
 
 
-def _blocks(tracks: int, m: int):
-    """Blocks ``(track0, track1, frame0, frame1)`` of about :data:`BLOCK_SAMPLES` samples.
+def _blocks(tracks: int, m: int, size: int | None = None):
+    """Blocks ``(track0, track1, frame0, frame1)`` of about ``size`` (:data:`BLOCK_SAMPLES`) samples.
 
     Either whole tracks side by side (short tracks) or a frame range of one
     track, so that a block's segments are one contiguous run of the table.
     """
-    if m >= BLOCK_SAMPLES:
+    size = size or BLOCK_SAMPLES
+    if m >= size:
         for track in range(tracks):
-            for frame0 in range(0, m, BLOCK_SAMPLES):
-                yield track, track + 1, frame0, min(frame0 + BLOCK_SAMPLES, m)
+            for frame0 in range(0, m, size):
+                yield track, track + 1, frame0, min(frame0 + size, m)
     else:
-        step = max(1, BLOCK_SAMPLES // m)
+        step = max(1, size // m)
         for track0 in range(0, tracks, step):
             yield track0, min(track0 + step, tracks), 0, m
 

@@ -451,10 +451,11 @@ def test_sample_tracks_keys_whose_squared_norm_overflows():
 
 
 @pytest.mark.parametrize("method", ["slerp", "squad", "step"])
-@pytest.mark.parametrize("shape", [(40, 100, 300, True), (3, 50, 5000, False)])   # gathered and repeated tiles
+@pytest.mark.parametrize("shape", [(40, 100, 300, "gathered"), (3, 50, 750, "short runs"),
+                                   (3, 50, 5000, "long runs")])       # 0.75, 15 and 100 samples per segment
 @pytest.mark.parametrize("group_samples", [3000, 10**9])     # groups of tracks shared, or one table's tiles
 def test_sample_tracks_threads_give_bit_identical_results(monkeypatch, method, shape, group_samples):
-    tracks, keys, frames, threaded_tiles = shape
+    tracks, keys, frames, tiles = shape
     monkeypatch.setattr(curves, "GROUP_SAMPLES", group_samples)
     rng = np.random.default_rng(61)
     key_times, key_quats = zip(*(random_track(rng, keys, start=rng.uniform(0, 1), spread=(0.01, 0.03))
@@ -477,15 +478,40 @@ def test_sample_tracks_threads_give_bit_identical_results(monkeypatch, method, s
     monkeypatch.setenv("QUATANIM_THREADS", "2")
     threaded = sample_tracks(list(key_times), list(key_quats), grid, method=method)
     assert np.array_equal(single, threaded)
-    # gathered tiles and groups are shared between threads; repeated ones are not (np.repeat
-    # holds the GIL; the 150 keys of the second shape are too few for threaded table groups)
+    # gathered tiles and groups are shared between threads; repeated tiles only with long runs
+    # (np.repeat holds the GIL), and not inside sample_keys' groups, which stay in the calling
+    # thread then (BLOCK_KEYS = 64 makes three of slerp's and squad's 150 keys, too few for
+    # threaded table groups)
     shared = any(count > 1 and threads == 2 and work >= curves.THREAD_MIN_WORK for count, work, threads in used)
-    assert shared == threaded_tiles
+    assert shared == (tiles == "gathered" or (tiles == "long runs" and method == "step"))
     # and against the per-track curve
     reference = {"slerp": Slerp, "squad": Squad, "step": Step}[method]
     for track in (0, tracks - 1):
         np.testing.assert_allclose(threaded[:, track], reference(key_times[track], key_quats[track])(grid),
                                    rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("method", ["slerp", "squad"])
+def test_one_long_track_shares_its_repeated_tiles_between_threads(monkeypatch, method):
+    """One track with many samples per segment (W1's shape): the repeated tiles run in two
+    threads, with results bit-identical to one thread."""
+    rng = np.random.default_rng(62)
+    times, keys = random_track(rng, 60, spread=(0.5, 1.5))
+    grid = np.linspace(-1.0, times[-1] + 1.0, 40 * 60)               # 40 samples per segment
+    monkeypatch.setattr(curves, "THREAD_MIN_WORK", 1000)
+    monkeypatch.setattr(curves, "BLOCK_SAMPLES", 128)
+    used = []
+    real = curves._run_chunks
+    monkeypatch.setattr(curves, "_run_chunks", lambda tasks, work: used.append((len(tasks), work)) or real(tasks, work))
+    monkeypatch.setenv("QUATANIM_THREADS", "1")
+    single = sample_tracks([times], [keys], grid, method=method)
+    monkeypatch.setenv("QUATANIM_THREADS", "2")
+    used.clear()
+    threaded = sample_tracks([times], [keys], grid, method=method)
+    assert np.array_equal(single, threaded)
+    assert (grid.size // (4 * 128) + 1, grid.size) in used         # tiles of GATHER_BLOCKS x BLOCK_SAMPLES
+    curve = Slerp if method == "slerp" else Squad
+    np.testing.assert_allclose(threaded[:, 0], curve(times, keys)(grid), rtol=0, atol=1e-14)
 
 
 def test_scratch_buffers_are_per_thread_reused_and_capped(monkeypatch):
