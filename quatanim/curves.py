@@ -561,13 +561,7 @@ class Batch:
     def sample(self, frames: np.ndarray) -> np.ndarray:
         """Values at ``frames`` (finite, shape ``(m,)``, any order): ``(m, tracks, width)``, a view of
         component planes ``(width, tracks, m)``."""
-        frames = np.asarray(frames, dtype=np.float64)
-        if frames.size > 1 and np.any(frames[1:] < frames[:-1]):
-            order = np.argsort(frames, kind="stable")
-            out = np.empty((frames.size, self.tracks, self.width))
-            out[order] = self._sample_sorted(frames[order])
-            return out
-        return self._sample_sorted(frames)
+        return _in_given_order(np.asarray(frames, dtype=np.float64), self._sample_sorted)
 
     def _sample_sorted(self, frames: np.ndarray) -> np.ndarray:
         # Component planes (width, tracks, m): every kernel pass writes runs of frames; the
@@ -647,6 +641,18 @@ class Batch:
         tiles = [(track0, min(track0 + block_tracks, tracks), frame0, min(frame0 + block_frames, m))
                  for track0 in range(0, tracks, block_tracks) for frame0 in range(0, m, block_frames)]
         _run_chunks([lambda b=b: tile(*b) for b in tiles], m * tracks if threads else 0)
+
+
+def _in_given_order(frames: np.ndarray, sample_sorted) -> np.ndarray:
+    """``sample_sorted(frames)`` ``(m, ...)`` for frames in any order: unsorted frames are
+    sampled sorted and the samples put back in the given order (a C-ordered result then)."""
+    if frames.size > 1 and np.any(frames[1:] < frames[:-1]):
+        order = np.argsort(frames, kind="stable")
+        ordered = sample_sorted(frames[order])
+        out = np.empty(ordered.shape)
+        out[order] = ordered
+        return out
+    return sample_sorted(frames)
 
 
 #: Samples per gathered tile (tracks x frames; see :meth:`Batch._sample_gathered`), in
@@ -1019,28 +1025,26 @@ def sample_keys(kind: str, times: np.ndarray, quats: np.ndarray, offsets: np.nda
         make = slerp_batch if kind == "slerp" else squad_batch
         batch = make(times, quats, offsets, norms=norms, **options)
         return batch.sample(query), batch.long_arcs
-    frames, order = query, None
-    if np.any(query[1:] < query[:-1]):
-        order = np.argsort(query, kind="stable")
-        frames = query[order]
-    planes = np.empty((4, tracks, m))
 
-    def group(track0, track1):
-        key0, key1 = offsets[track0], offsets[track1]
-        layout = _Layout(offsets[track0:track1 + 1] - key0)
-        table = _scratch("table", rows * (key1 - key0)).reshape(rows, key1 - key0)
-        found = build(table, layout, times[key0:key1], quats[:, key0:key1], norms[key0:key1], **options)
-        Batch(times[key0:key1], layout, table, 4, kernel)._sample_into(frames, planes[:, track0:track1],
-                                                                        threads=False)
-        return found + key0
+    def sample_sorted(frames):
+        planes = np.empty((4, tracks, m))
 
-    found = _run_chunks([lambda g=g: group(*g) for g in zip(bounds[:-1], bounds[1:])], 0 if repeated else tracks * m)
-    samples = planes.transpose(2, 1, 0)
-    if order is not None:
-        unsorted = np.empty_like(planes)
-        unsorted[:, :, order] = planes
-        samples = unsorted.transpose(2, 1, 0)
-    return samples, np.concatenate([np.zeros(0, dtype=np.intp)] + found)
+        def group(track0, track1):
+            key0, key1 = offsets[track0], offsets[track1]
+            layout = _Layout(offsets[track0:track1 + 1] - key0)
+            table = _scratch("table", rows * (key1 - key0)).reshape(rows, key1 - key0)
+            found = build(table, layout, times[key0:key1], quats[:, key0:key1], norms[key0:key1], **options)
+            Batch(times[key0:key1], layout, table, 4, kernel)._sample_into(frames, planes[:, track0:track1],
+                                                                            threads=False)
+            return found + key0
+
+        tasks = [lambda g=g: group(*g) for g in zip(bounds[:-1], bounds[1:])]
+        long_arcs.extend(_run_chunks(tasks, 0 if repeated else tracks * m))      # in track order
+        return planes.transpose(2, 1, 0)
+
+    long_arcs = [np.zeros(0, dtype=np.intp)]
+    samples = _in_given_order(query, sample_sorted)
+    return samples, np.concatenate(long_arcs)
 
 
 # --- step -------------------------------------------------------------------

@@ -509,7 +509,7 @@ def test_one_long_track_shares_its_repeated_tiles_between_threads(monkeypatch, m
     used.clear()
     threaded = sample_tracks([times], [keys], grid, method=method)
     assert np.array_equal(single, threaded)
-    assert (grid.size // (4 * 128) + 1, grid.size) in used         # tiles of GATHER_BLOCKS x BLOCK_SAMPLES
+    assert (-(-grid.size // (4 * 128)), grid.size) in used          # tiles of GATHER_BLOCKS x BLOCK_SAMPLES
     curve = Slerp if method == "slerp" else Squad
     np.testing.assert_allclose(threaded[:, 0], curve(times, keys)(grid), rtol=0, atol=1e-14)
 
