@@ -3,8 +3,11 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+# npm tools, pinned in tests/validator/package.json: the Khronos glTF validator (tests), gltfpack and
+# glTF-Transform (test fixtures and make bench peers). NODE_BIN holds their commands.
 VALIDATOR_DIR := tests/validator
-VALIDATOR := $(VALIDATOR_DIR)/node_modules/gltf-validator/package.json
+VALIDATOR := $(VALIDATOR_DIR)/node_modules/.installed
+NODE_BIN := $(VALIDATOR_DIR)/node_modules/.bin
 
 .DEFAULT_GOAL := help
 .PHONY: help install demo test bench clean samples
@@ -15,22 +18,22 @@ help: ## List the targets
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev,plot]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,plot,dask]'
 	@touch $(STAMP)
 
 $(VALIDATOR): $(VALIDATOR_DIR)/package.json $(VALIDATOR_DIR)/package-lock.json
 	cd $(VALIDATOR_DIR) && npm ci --no-audit --no-fund --loglevel=error
 	@touch $(VALIDATOR)
 
-install: $(STAMP) ## Create .venv and install quatanim (editable) with the test extras
+install: $(STAMP) $(VALIDATOR) ## Create .venv and install quatanim (editable) with the test and dask extras, and the npm tools
 
 demo: $(STAMP) ## Install if needed, then resample the bundled walk cycle with squad at 30 fps
 	$(BIN)/quatanim resample samples/walk_cycle.csv --fps 30 --method squad --loop -o - | head -n 12
 
-test: $(STAMP) $(VALIDATOR) ## Install if needed (Python deps and the Khronos glTF validator), then run the whole suite
+test: $(STAMP) $(VALIDATOR) ## Install if needed (Python deps, the Khronos glTF validator, gltfpack, glTF-Transform), then run the whole suite
 	$(BIN)/python -m pytest -q
 
-bench: $(STAMP) ## Benchmarks against scipy and numpy-quaternion (prints ratios, writes bench-results.json)
+bench: $(STAMP) $(VALIDATOR) ## Benchmarks against scipy, numpy-quaternion, gltfpack and glTF-Transform (prints ratios, writes bench-results.json)
 	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
 	$(BIN)/python tests/bench/bench.py --json bench-results.json
 
