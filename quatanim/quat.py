@@ -182,8 +182,14 @@ def log(q) -> np.ndarray:
     length = np.sqrt(w * w + s * s)
     angle = np.arctan2(s, w)
     # t / s where s > 0; its limit 1/|q| for s == 0 and w > 0.
-    ratio = np.where(s > 0, angle / np.where(s > 0, s, 1.0), 1.0 / length)
-    vector = ratio[..., None] * v
+    safe = np.where(s > 0, s, 1.0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        ratio = np.where(s > 0, angle / safe, 1.0 / length)
+        vector = ratio[..., None] * v
+    # Near -1 with a subnormal vector part t / s overflows: scale the unit axis v / s instead.
+    overflowed = np.isinf(ratio)
+    if np.any(overflowed):
+        vector = np.where(overflowed[..., None], angle[..., None] * (v / safe[..., None]), vector)
     negative_real = (s == 0) & (w < 0)
     if np.any(negative_real):
         vector = np.where(negative_real[..., None], np.array([np.pi, 0.0, 0.0]), vector)

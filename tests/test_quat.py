@@ -209,6 +209,16 @@ def test_power_closed_form(a, axis, t):
     assert np.allclose(power(q, t), expected, rtol=0, atol=1e-13)
 
 
+@pytest.mark.parametrize("tiny", [5e-324, 1e-310, -2e-320])
+def test_log_near_minus_one_with_subnormal_axis(tiny):
+    # Found by hypothesis: t / |v| overflowed to inf for q = (-1, 0, 0, 5e-324).
+    # By hand: q = (cos π, sin π n) with n = sign(tiny) z, so log q = (0, 0, 0, π sign(tiny)).
+    q = np.array([-1.0, 0.0, 0.0, tiny])
+    with np.errstate(over="raise", invalid="raise", divide="raise"):
+        assert np.allclose(log(q), [0.0, 0.0, 0.0, math.copysign(np.pi, tiny)], rtol=0, atol=1e-15)
+        assert np.allclose(power(q, 2), multiply(q, q), rtol=0, atol=1e-13)
+
+
 @given(quaternions(min_norm=1e-1))
 def test_integer_powers(q):
     assert np.allclose(power(q, 2), multiply(q, q), rtol=0, atol=1e-13 * norm(q) ** 2)
