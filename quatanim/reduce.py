@@ -1098,7 +1098,7 @@ class ChannelReport:
         """``2 lever sin(max_error / 2)`` for rotations with a distance."""
         if self.lever is None or self.path != "rotation":
             return None
-        return 2.0 * self.lever * math.sin(self.max_error / 2.0)
+        return float(displacement(self.max_error, self.lever))
 
     def to_dict(self) -> dict:
         data = {
@@ -1322,6 +1322,23 @@ def _chains(clip: Clip, tolerance: float, distance: float, skeleton: Skeleton | 
         angles = [2.0 * math.asin(min(1.0, budget / (2.0 * counts[c] * r))) for c, r in links]
         result[name] = (min(angles), max(r for _, r in links), links)
     return result, counts, budget
+
+
+def chain_levers(clip: Clip, distance: float, skeleton: Skeleton | None) -> dict[str, float]:
+    """Per rotation target of ``clip``: its lever at ``distance``, as ``reduce(..., distance=D)`` uses it.
+
+    The lever is ``D`` plus the bone lengths from the joint to the farthest end of
+    its chains (``D`` alone without a hierarchy); see the module docstring,
+    "Distance and hierarchies". :func:`displacement` turns an angle into the
+    displacement of that chain end.
+    """
+    chains, _, _ = _chains(clip, 0.0, float(distance), skeleton)
+    return {name: lever for name, (_, lever, _) in chains.items()}
+
+
+def displacement(angle, lever):
+    """``2 lever sin(angle / 2)``: how far a rotation error ``angle`` (radians) moves a point ``lever`` away."""
+    return 2.0 * np.asarray(lever, dtype=np.float64) * np.sin(np.asarray(angle, dtype=np.float64) / 2.0)
 
 
 def _chain_error(chains, errors: dict[str, float], counts) -> float:

@@ -4,6 +4,7 @@
 - :func:`sample_tracks` samples many rotation tracks, each with its own key
   times, at common frame times: the performance-critical entry point, one
   batched pass over all tracks (no Python loop per track, key or frame).
+- :func:`play_tracks` evaluates tracks as they are played at any times.
 - :func:`resample_clip` resamples a :class:`~quatanim.track.Clip`: rotations
   and vectors (translation, scale, morph weights), each track with the curve
   its interpolation or the chosen method asks for.
@@ -32,7 +33,7 @@ from .track import Clip, Track
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["METHODS", "DEFAULTS", "GRID_TOLERANCE", "frame_times", "sample_tracks", "resample_clip"]
+__all__ = ["METHODS", "DEFAULTS", "GRID_TOLERANCE", "frame_times", "sample_tracks", "play_tracks", "resample_clip"]
 
 #: ``auto``: each track's own interpolation (glTF's STEP, LINEAR, CUBICSPLINE;
 #: CSV keys are LINEAR, i.e. slerp); ``slerp``: slerp rotations, straight lines
@@ -374,6 +375,44 @@ def _sample_group(engine: str, tracks: list[Track], frames: np.ndarray, loop: bo
     return batch.sample(frames)
 
 
+def play_tracks(tracks, times, method: str = DEFAULTS["method"], loop: bool = DEFAULTS["loop"]) -> list[np.ndarray]:
+    """Evaluate each track at ``times``, played as ``method`` says (default: as its file defines it).
+
+    The evaluation behind :func:`resample_clip`, at any times: for ``quatanim diff``
+    and ``quatanim plot``, which compare and draw curves as they are played.
+
+    Parameters
+    ----------
+    tracks : sequence of Track
+    times : array_like, shape (m,)
+        Finite times (sorted is fastest); outside a track's keys it holds its first/last key.
+    method : {"auto", "slerp", "squad", "step"}
+        As for :func:`resample_clip`; ``auto`` plays STEP, LINEAR (slerp for
+        rotations) and CUBICSPLINE (Hermite, normalised for rotations) as glTF does.
+    loop : bool
+        For ``squad``: tracks are cycles.
+
+    Returns
+    -------
+    list of ndarray, each shape (m, k)
+        One per track, in order: its values at ``times``. Tracks of the same
+        kind are sampled together through the batched curves.
+    """
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+    frames = _as_frames(times)
+    groups: dict[tuple[str, int], list[int]] = {}
+    for index, track in enumerate(tracks):
+        groups.setdefault((_engine(track, method), track.values.shape[1]), []).append(index)
+    sampled: list[np.ndarray | None] = [None] * len(tracks)
+    for (engine, width), members in groups.items():
+        logger.debug("sampling %d %s track(s) of width %d at %d times", len(members), engine, width, frames.size)
+        values = _sample_group(engine, [tracks[i] for i in members], frames, bool(loop))
+        for column, index in enumerate(members):
+            sampled[index] = values[:, column]
+    return sampled
+
+
 def resample_clip(clip: Clip, fps: float, method: str = DEFAULTS["method"], start: float | None = None,
                   end: float | None = None, loop: bool = DEFAULTS["loop"]) -> Clip:
     """Resample every track of ``clip`` on one frame grid.
@@ -424,15 +463,7 @@ def resample_clip(clip: Clip, fps: float, method: str = DEFAULTS["method"], star
     if clip.tracks and (lo < first or hi > last):
         warnings.warn(f"clip {clip.name!r}: the range [{lo:g}, {hi:g}] s reaches outside the keys "
                       f"[{first:g}, {last:g}] s; the first/last key is held there", ClampWarning, stacklevel=2)
-    groups: dict[tuple[str, int], list[int]] = {}
-    for index, track in enumerate(clip.tracks):
-        groups.setdefault((_engine(track, method), track.values.shape[1]), []).append(index)
-    sampled: list[np.ndarray | None] = [None] * len(clip.tracks)
-    for (engine, width), members in groups.items():
-        logger.debug("resampling %d %s track(s) of width %d at %d frames", len(members), engine, width, frames.size)
-        values = _sample_group(engine, [clip.tracks[i] for i in members], frames, bool(loop))
-        for column, index in enumerate(members):
-            sampled[index] = values[:, column]
+    sampled = play_tracks(clip.tracks, frames, method, loop)
     interpolation = "STEP" if method == "step" else "LINEAR"
     tracks = [Track(track.target, track.path, frames, values, interpolation, where=track.where, meta=track.meta)
               for track, values in zip(clip.tracks, sampled)]
