@@ -47,6 +47,7 @@ COMMANDS = {
     "reduce": ("reduce", "Remove keys while staying within a rotation error bound."),
     "check": ("check", "Lint keyframes for problems; exit 1 when any are found."),
     "plot": ("plot", "Draw a track's quaternion, Euler and angular-speed curves."),
+    "diff": ("diff", "Compare two files channel by channel as played; a gate with --tolerance."),
 }
 
 EPILOG = """\b
@@ -58,6 +59,7 @@ Examples:
   quatanim reduce rig60.glb --tolerance 0.1deg -o rig_small.glb
   quatanim check rig.glb --max-step 180deg
   quatanim plot samples/walk_cycle.csv --method slerp,squad -o curves.png
+  quatanim diff rig60.glb rig_small.glb --tolerance 0.1deg
 
 Conventions: quaternions are (w, x, y, z), Hamilton product, column vectors;
 Euler orders follow scipy (uppercase intrinsic, lowercase extrinsic).

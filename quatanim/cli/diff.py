@@ -1,0 +1,61 @@
+"""``quatanim diff A B``: how much two files differ, channel by channel, as played; a gate with --tolerance."""
+
+from __future__ import annotations
+
+import click
+
+from .options import POSITIVE_ANGLE, _finite_positive, global_options, state
+
+EPILOG = """\b
+Examples:
+  quatanim diff walk.bvh walk60.glb
+  quatanim diff rig60.glb rig_small.glb --tolerance 0.1deg --tolerance-distance 1e-4
+  quatanim diff mocap.bvh mocap.glb --distance 0.1 --tolerance-distance 0.002 --json
+"""
+
+_file = click.Path(dir_okay=False, allow_dash=True)
+
+
+@click.command("diff", epilog=EPILOG, context_settings={"help_option_names": ["-h", "--help"]})
+@click.argument("a", metavar="A", type=_file)
+@click.argument("b", metavar="B", type=_file)
+@click.option("--fps", type=float, callback=_finite_positive, default=None, metavar="F",
+              help="Compare at frame times start + k/F [default: every key time of either file and the "
+                   "midpoints between them].")
+@click.option("--tolerance", type=POSITIVE_ANGLE, default=None, metavar="ANGLE",
+              help="Gate: exit 1 when a rotation differs by more (0.1deg, 0.002rad; a plain number is degrees) "
+                   "or a channel is missing.")
+@click.option("--tolerance-distance", type=float, callback=_finite_positive, default=None, metavar="D",
+              help="Gate for translation, scale and weights (largest component difference), and for "
+                   "rotations measured with --distance (file units).")
+@click.option("--allow-missing", is_flag=True, help="Let the gate pass channels or animations found in one file only.")
+@click.option("--distance", type=float, callback=_finite_positive, default=None, metavar="D",
+              help="Measure rotations as the displacement of a point D beyond the end of each joint's chain, "
+                   "as reduce --distance does (file units).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of the table.")
+@global_options
+def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, as_json):
+    """Compare A and B (CSV, glTF/GLB, BVH) channel by channel, each played
+    with its own interpolation: per channel the largest and mean rotation
+    angle between them (degrees), or the largest difference of translation,
+    scale and weights, and when it is largest; channels and animations in one
+    file only; time ranges that differ.
+
+    With --tolerance (and --tolerance-distance) it is a gate: exit status 1
+    when a channel differs by more, or a channel is in one file only (unless
+    --allow-missing); 0 otherwise.
+    """
+    import json
+
+    from .. import io
+    from ..diff import diff_assets
+
+    report = diff_assets(io.load(a), io.load(b), fps=fps, distance=distance)
+    failures = report.failures(tolerance, tolerance_distance, allow_missing)
+    click.echo(json.dumps(report.to_dict(), indent=2, allow_nan=False) if as_json else report.format_table())
+    if not state.quiet:
+        click.echo(report.summary(), err=True)
+        for reason in failures:
+            click.echo(f"gate failed: {reason}", err=True)
+    if failures:
+        raise click.exceptions.Exit(1)

@@ -1,0 +1,403 @@
+"""How much two animation files differ, channel by channel, as they are played: ``quatanim diff``.
+
+Every step of a pipeline (re-export, resample, reduce, quantise, gltfpack)
+changes the curves a little; :func:`diff_assets` says how much, per channel:
+
+- **Matching.** Animations are paired by name, then the ones left by index (so
+  two files with one animation each always pair). Within a pair, channels are
+  matched by node name (glTF's ``node<i>`` when unnamed) and path. Channels and
+  animations found in one file only are listed (``only_in_a``, ``only_in_b``).
+- **Playing.** Both files are evaluated *as played*: each track with its own
+  interpolation (STEP, LINEAR = slerp for rotations, CUBICSPLINE) through the
+  curve engine (:func:`quatanim.resample.play_tracks`, method ``auto``),
+  holding the first/last key outside its own keys, as glTF does.
+- **Grid.** By default every key time of either file (over the pair's matched
+  channels) plus the midpoint between each two consecutive ones, so a
+  difference between keys is seen as well as one at them; with ``fps``, the
+  frames ``start + k/fps`` over both files' time range
+  (:func:`quatanim.resample.frame_times`).
+- **Measures.** Rotations: the geodesic angle between the two rotations
+  (degrees, ``q ≡ -q``; :func:`quatanim.quat.angle`). With ``distance=D``: the
+  displacement ``2 r sin(angle / 2)`` of the point at the end of the joint's
+  chain, ``r = D +`` the bone lengths down the chain, exactly as
+  ``reduce --distance`` measures it (:func:`quatanim.reduce.chain_levers`,
+  from the hierarchy of A, or of B when A has none). Translation, scale and
+  weights: the largest absolute difference of a component. Per channel the
+  largest value (``max``), the mean over the grid (``mean``) and the time of
+  the largest (``at``, the first such time).
+- **Time ranges.** A channel whose first or last key time differs between the
+  files by more than :data:`TIME_TOLERANCE` (relative to the time, at least
+  1 s) is listed in ``ranges_differ``; its values are still compared over both
+  ranges, the shorter one holding its end keys.
+
+:meth:`DiffReport.failures` turns the report into a gate (``--tolerance``).
+
+Examples
+--------
+>>> from quatanim.track import Asset, Clip, Track
+>>> a = Asset([Clip("walk", [Track("hip", "rotation", [0.0, 1.0], [[1.0, 0, 0, 0]] * 2)])], "a.csv", "csv")
+>>> quarter = [math.sqrt(0.5), 0, 0, math.sqrt(0.5)]       # 90° about z
+>>> b = Asset([Clip("walk", [Track("hip", "rotation", [0.0, 1.0], [[1.0, 0, 0, 0], quarter])])], "b.csv", "csv")
+>>> channel = diff_assets(a, b).channels[0]
+>>> round(channel.max, 9), round(channel.mean, 9), channel.at, channel.unit  # grid 0, 0.5, 1 s
+(90.0, 45.0, 1.0, 'deg')
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+from .track import Asset, Clip, Track
+
+__all__ = ["DEFAULTS", "TIME_TOLERANCE", "UNITS", "ChannelDiff", "Missing", "DiffReport", "diff_assets"]
+
+#: Defaults of :func:`diff_assets` and of the picture of the worst channels, reused by ``quatanim diff``.
+DEFAULTS = {"fps": None, "distance": None, "plot_channels": 3}
+
+#: First/last key times closer than this (seconds, times ``max(1, |t|)``) are the same: float32
+#: storage moves a time by at most 6e-8 of it.
+TIME_TOLERANCE = 1e-6
+
+#: The unit of ``max`` and ``mean`` per path (rotations: degrees; with a distance: file units).
+UNITS = {"rotation": "deg", "translation": "units", "scale": "scale", "weights": "weight"}
+DISTANCE_UNIT = "units"
+
+#: At most this many samples (grid times x channels) are evaluated at once, to bound the memory.
+PASS_SAMPLES = 2_000_000
+
+
+@dataclass
+class ChannelDiff:
+    """The difference of one channel found in both files.
+
+    ``max``, ``mean`` are in ``unit`` (degrees for rotations, file units for
+    rotations measured at a distance and for translations, plain numbers for
+    scale and weights); ``at`` is the time (s) of the largest. ``times`` and
+    ``errors`` are the grid and the difference at each grid time, in ``unit``.
+    """
+
+    animation: str
+    node: str
+    path: str
+    max: float
+    mean: float
+    at: float
+    unit: str
+    track_a: Track = field(repr=False)
+    track_b: Track = field(repr=False)
+    times: np.ndarray = field(repr=False)
+    errors: np.ndarray = field(repr=False)
+    lever: float | None = None
+
+    @property
+    def ranges(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """``((start, end) in A, (start, end) in B)``, seconds."""
+        return self.track_a.duration, self.track_b.duration
+
+    @property
+    def ranges_differ(self) -> bool:
+        return any(abs(x - y) > TIME_TOLERANCE * max(1.0, abs(x)) for x, y in zip(*self.ranges))
+
+    @property
+    def label(self) -> str:
+        return f"{self.animation} {self.node} {self.path}"
+
+    def to_dict(self) -> dict:
+        return {"animation": self.animation, "node": self.node, "path": self.path, "max": float(self.max),
+                "mean": float(self.mean), "at": float(self.at), "unit": self.unit}
+
+
+@dataclass
+class Missing:
+    """An animation (``node`` and ``path`` None) or a channel found in one file only."""
+
+    animation: str
+    node: str | None = None
+    path: str | None = None
+
+    @property
+    def label(self) -> str:
+        return f"animation {self.animation!r}" if self.node is None else f"{self.animation} {self.node} {self.path}"
+
+    def to_dict(self) -> dict:
+        return {"animation": self.animation, "node": self.node, "path": self.path}
+
+
+@dataclass
+class DiffReport:
+    """What :func:`diff_assets` found: matched channels and what is in one file only."""
+
+    channels: list[ChannelDiff]
+    only_in_a: list[Missing]
+    only_in_b: list[Missing]
+    a: str = "A"
+    b: str = "B"
+    distance: float | None = None
+
+    def to_dict(self) -> dict:
+        """The ``--json`` document: ``channels``, ``only_in_a``, ``only_in_b``, ``ranges_differ``."""
+        return {
+            "channels": [channel.to_dict() for channel in self.channels],
+            "only_in_a": [missing.to_dict() for missing in self.only_in_a],
+            "only_in_b": [missing.to_dict() for missing in self.only_in_b],
+            "ranges_differ": [{"animation": c.animation, "node": c.node, "path": c.path,
+                               "a": list(c.ranges[0]), "b": list(c.ranges[1])}
+                              for c in self.channels if c.ranges_differ],
+        }
+
+    def bound(self, channel: ChannelDiff, tolerance: float | None = None,
+              tolerance_distance: float | None = None) -> float | None:
+        """The gate's bound for ``channel`` in its unit, or None when the channel is not gated.
+
+        Rotations: ``tolerance`` (radians) in degrees; measured at a distance ``D``,
+        ``tolerance_distance``, else ``2 D sin(tolerance / 2)`` as ``reduce`` bounds
+        a chain end. Translation, scale, weights: ``tolerance_distance``.
+        """
+        if channel.path == "rotation" and self.distance is None:
+            return None if tolerance is None else math.degrees(tolerance)
+        if channel.path == "rotation" and tolerance_distance is None and tolerance is not None:
+            from .reduce import displacement
+
+            return float(displacement(tolerance, self.distance))
+        return tolerance_distance
+
+    def failures(self, tolerance: float | None = None, tolerance_distance: float | None = None,
+                 allow_missing: bool = False) -> list[str]:
+        """Why the gate fails (empty when it passes): channels over their bound, channels missing.
+
+        With no tolerance at all there is no gate (always empty). A channel or an
+        animation in one file only fails it unless ``allow_missing``.
+        """
+        if tolerance is None and tolerance_distance is None:
+            return []
+        reasons = []
+        for channel in self.channels:
+            bound = self.bound(channel, tolerance, tolerance_distance)
+            if bound is not None and channel.max > bound:
+                reasons.append(f"{channel.label}: {_amount(channel.max, channel.unit)} at {channel.at:.6g} s "
+                               f"exceeds {_amount(bound, channel.unit)}")
+        if not allow_missing:
+            reasons += [f"{missing.label}: only in {self.a}" for missing in self.only_in_a]
+            reasons += [f"{missing.label}: only in {self.b}" for missing in self.only_in_b]
+        return reasons
+
+    def worst(self, count: int = DEFAULTS["plot_channels"], tolerance: float | None = None,
+              tolerance_distance: float | None = None) -> list[ChannelDiff]:
+        """The ``count`` channels that differ most: by ``max / bound`` where the gate bounds them,
+        else the rotations by ``max`` (the other channels when there is no rotation)."""
+        bounded = [(c.max / b if b else math.inf, c) for c in self.channels
+                   if (b := self.bound(c, tolerance, tolerance_distance)) is not None]
+        if not bounded:
+            rotations = [c for c in self.channels if c.path == "rotation"] or self.channels
+            bounded = [(c.max, c) for c in rotations]
+        ranked = sorted(bounded, key=lambda item: -item[0])
+        return [channel for _, channel in ranked[:count]]
+
+    def format_table(self) -> str:
+        """The report as a table (one row per matched channel), then what is in one file only."""
+        headers = ("animation", "node", "path", "max", "mean", "at (s)")
+        rows = [(c.animation, c.node, c.path, _amount(c.max, c.unit), _amount(c.mean, c.unit), f"{c.at:.6g}")
+                for c in self.channels]
+        lines = [f"{self.a} -> {self.b}"]
+        if rows:
+            widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(headers)]
+
+            def line(cells):
+                return "  ".join(cell.rjust(w) if i >= 3 else cell.ljust(w)
+                                 for i, (cell, w) in enumerate(zip(cells, widths))).rstrip()
+
+            lines.append(line(headers))
+            lines.extend(line(row) for row in rows)
+        else:
+            lines.append("no channel is in both files")
+        lines += [f"only in {self.a}: {missing.label}" for missing in self.only_in_a]
+        lines += [f"only in {self.b}: {missing.label}" for missing in self.only_in_b]
+        for c in self.channels:
+            if c.ranges_differ:
+                (sa, ea), (sb, eb) = c.ranges
+                lines.append(f"time range differs: {c.label}: {sa:.6g}-{ea:.6g} s in {self.a}, "
+                             f"{sb:.6g}-{eb:.6g} s in {self.b}")
+        return "\n".join(lines)
+
+    def summary(self) -> str:
+        """One line: channels compared and the largest rotation difference."""
+        rotations = [c for c in self.channels if c.path == "rotation"]
+        text = f"{len(self.channels)} channel{'s' if len(self.channels) != 1 else ''} compared"
+        if rotations:
+            worst = max(rotations, key=lambda c: c.max)
+            text += (f"; largest rotation difference {_amount(worst.max, worst.unit)} "
+                     f"({worst.animation} {worst.node} at {worst.at:.6g} s)")
+        missing = len(self.only_in_a) + len(self.only_in_b)
+        if missing:
+            text += f"; {missing} in one file only"
+        return text
+
+
+def _amount(value: float, unit: str) -> str:
+    return f"{value:.4g}°" if unit == "deg" else f"{value:.4g}"
+
+
+def display_name(path: str | None, fallback: str) -> str:
+    """A file's name without its directories (``-`` for stdin), for reports and titles."""
+    if not path:
+        return fallback
+    return path if path == "-" else os.path.basename(path)
+
+
+# ---------------------------------------------------------------------------
+# Matching
+
+
+def _pair_clips(a: Asset, b: Asset) -> list[tuple[int, int]]:
+    """Pairs ``(i, j)`` of clips: by name first, then the remaining ones by index."""
+    pairs, used_a, used_b = [], set(), set()
+    names_b: dict[str, int] = {}
+    for j, clip in enumerate(b.clips):
+        names_b.setdefault(clip.name, j)
+    for i, clip in enumerate(a.clips):
+        j = names_b.get(clip.name)
+        if j is not None and j not in used_b:
+            pairs.append((i, j))
+            used_a.add(i)
+            used_b.add(j)
+    for i in range(min(len(a.clips), len(b.clips))):
+        if i not in used_a and i not in used_b:
+            pairs.append((i, i))
+            used_a.add(i)
+            used_b.add(i)
+    return sorted(pairs)
+
+
+def _channels(clip: Clip) -> dict[tuple[str, str], Track]:
+    """``(node, path) -> track``, the first of duplicates (glTF forbids two channels with one target)."""
+    channels: dict[tuple[str, str], Track] = {}
+    for track in clip.tracks:
+        channels.setdefault((track.target, track.path), track)
+    return channels
+
+
+def grid(tracks, fps: float | None = None) -> np.ndarray:
+    """The times :func:`diff_assets` compares ``tracks`` at (see the module docstring), shape (m,)."""
+    if fps is not None:
+        from .resample import frame_times
+
+        return frame_times(min(t.times[0] for t in tracks), max(t.times[-1] for t in tracks), fps)
+    keys = np.unique(np.concatenate([t.times for t in tracks]))
+    times = np.empty(2 * keys.size - 1)
+    times[0::2] = keys
+    times[1::2] = 0.5 * (keys[1:] + keys[:-1])
+    return times
+
+
+def _differences(path: str, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per sample, ``(m, tracks)``: the rotation angle (radians) or the largest component difference."""
+    if path == "rotation":
+        from .quat import angle
+
+        return angle(a, b)
+    return np.max(np.abs(a - b), axis=-1)
+
+
+# ---------------------------------------------------------------------------
+# The comparison
+
+
+def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
+                distance: float | None = DEFAULTS["distance"]) -> DiffReport:
+    """Compare two assets channel by channel, as they are played.
+
+    Parameters
+    ----------
+    a, b : Asset
+        Any readers' results (:func:`quatanim.io.load`); ``a`` is the reference.
+    fps : float, optional
+        Compare at frame times ``start + k/fps`` over both files' time range
+        instead of at every key time and midpoint.
+    distance : float, optional
+        Measure rotations as the displacement of a point ``distance`` beyond the
+        end of each joint's chain (file units), as ``reduce --distance`` does.
+
+    Returns
+    -------
+    DiffReport
+        Channels in A's order (animations, then tracks), then what is in one
+        file only.
+
+    Raises
+    ------
+    InputError
+        ``fps`` or ``distance`` not finite and positive; a channel whose values
+        have a different number of components in the two files (morph weights).
+    """
+    from .reduce import chain_levers, displacement, skeleton_of
+    from .resample import play_tracks
+
+    for name, value in (("fps", fps), ("distance", distance)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise InputError(f"expected `{name}` to be finite and positive, got {value!r}")
+    name_a, name_b = display_name(a.path, "A"), display_name(b.path, "B")
+    if name_a == name_b:
+        name_a, name_b = a.path or "A", b.path or "B"
+    skeleton_asset = None
+    if distance is not None:
+        skeleton_asset = a if skeleton_of(a) is not None or skeleton_of(b) is None else b
+        skeleton = skeleton_of(skeleton_asset)
+    channels: list[ChannelDiff] = []
+    only_a: list[Missing] = []
+    only_b: list[Missing] = []
+    pairs = _pair_clips(a, b)
+    paired_a, paired_b = {i for i, _ in pairs}, {j for _, j in pairs}
+    only_a += [Missing(clip.name) for i, clip in enumerate(a.clips) if i not in paired_a]
+    only_b += [Missing(clip.name) for j, clip in enumerate(b.clips) if j not in paired_b]
+    for i, j in pairs:
+        clip_a, clip_b = a.clips[i], b.clips[j]
+        tracks_a, tracks_b = _channels(clip_a), _channels(clip_b)
+        only_a += [Missing(clip_a.name, *key) for key in tracks_a if key not in tracks_b]
+        only_b += [Missing(clip_a.name, *key) for key in tracks_b if key not in tracks_a]
+        keys = [key for key in tracks_a if key in tracks_b]
+        if not keys:
+            continue
+        for key in keys:
+            width_a, width_b = tracks_a[key].values.shape[1], tracks_b[key].values.shape[1]
+            if width_a != width_b:
+                raise InputError(f"animation {clip_a.name!r} node {key[0]!r} {key[1]}: {width_a} components in "
+                                 f"{name_a}, {width_b} in {name_b}; expected the same number to compare them")
+        levers = {}
+        if distance is not None:
+            clip = clip_a if skeleton_asset is a else clip_b
+            levers = chain_levers(clip, distance, skeleton)
+        times = grid([tracks_a[k] for k in keys] + [tracks_b[k] for k in keys], fps)
+        step = max(1, PASS_SAMPLES // times.size)
+        found = {}
+        for first in range(0, len(keys), step):  # bounded memory: a few channels per pass on long grids
+            chunk = keys[first:first + step]
+            played_a = play_tracks([tracks_a[k] for k in chunk], times)
+            played_b = play_tracks([tracks_b[k] for k in chunk], times)
+            by_shape: dict[tuple[str, int], list[int]] = {}
+            for index, (node, path) in enumerate(chunk):
+                by_shape.setdefault((path == "rotation", played_a[index].shape[1]), []).append(index)
+            for (rotation, _), members in by_shape.items():
+                errors = _differences("rotation" if rotation else "vector",
+                                      np.stack([played_a[m] for m in members], axis=1),
+                                      np.stack([played_b[m] for m in members], axis=1))
+                for column, m in enumerate(members):
+                    found[chunk[m]] = errors[:, column]
+        for key in keys:
+            node, path = key
+            errors, unit, lever = found[key], UNITS[path], None
+            if path == "rotation":
+                if distance is not None:
+                    lever = levers.get(node, float(distance))
+                    errors, unit = displacement(errors, lever), DISTANCE_UNIT
+                else:
+                    errors = np.degrees(errors)
+            worst = int(np.argmax(errors))
+            channels.append(ChannelDiff(clip_a.name, node, path, float(errors[worst]), float(np.mean(errors)),
+                                        float(times[worst]), unit, tracks_a[key], tracks_b[key], times, errors,
+                                        lever))
+    return DiffReport(channels, only_a, only_b, name_a, name_b, distance)
