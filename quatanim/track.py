@@ -155,7 +155,7 @@ class Asset:
         ``"csv"``, ``"gltf"``, ``"glb"`` or ``"bvh"``.
     source : object
         The format's own document, kept so a writer can preserve everything
-        quatanim does not touch (the parsed ``pygltflib.GLTF2`` for glTF, the
+        quatanim does not touch (a :class:`quatanim.io.gltf.GltfSource` holding the JSON for glTF, the
         column layout for CSV, the skeleton for BVH).
     """
 
