@@ -342,32 +342,30 @@ def _check_gimbal(track: Track, euler: np.ndarray, order: str, degrees: bool, ma
 # --------------------------------------------------------------------------- glTF nodes
 
 
-def _gltf_document(source):
-    """The pygltflib document inside ``Asset.source`` (the glTF reader may wrap it)."""
-    for name in ("gltf", "document", "doc"):
-        inner = getattr(source, name, None)
-        if inner is not None and hasattr(inner, "nodes"):
-            return inner
-    return source if hasattr(source, "nodes") else None
+def _gltf_nodes(source) -> list[dict]:
+    """The ``nodes`` of the glTF JSON the reader kept in ``Asset.source`` (no pygltflib needed)."""
+    document = getattr(source, "json", None)
+    nodes = document.get("nodes") if isinstance(document, dict) else None
+    return [node if isinstance(node, dict) else {} for node in nodes] if isinstance(nodes, list) else []
 
 
 def _check_gltf_nodes(asset: Asset) -> list[Finding]:
     if asset.format not in ("gltf", "glb"):
         return []
-    document = _gltf_document(asset.source)
-    nodes = list(getattr(document, "nodes", None) or [])
+    nodes = _gltf_nodes(asset.source)
     if not nodes:
         return []
     findings = []
     for index, node in enumerate(nodes):
-        rotation = getattr(node, "rotation", None)
-        if rotation is not None and len(rotation) == 4:
+        rotation = node.get("rotation")
+        if isinstance(rotation, list) and len(rotation) == 4 and all(
+                isinstance(c, (int, float)) and not isinstance(c, bool) for c in rotation):
             length = math.sqrt(sum(float(c) * float(c) for c in rotation))
             if abs(length - 1.0) > UNIT_TOLERANCE:
                 findings.append(Finding(f"nodes[{index}].rotation", "NODE_ROTATION_NON_UNIT", (
-                    f"node {getattr(node, 'name', None) or index!r} has |rotation| = {length:.6g}; expected "
+                    f"node {node.get('name') or index!r} has |rotation| = {length:.6g}; expected "
                     f"| |q| - 1 | <= {UNIT_TOLERANCE:g}"), SEVERITIES["NODE_ROTATION_NON_UNIT"]))
-    names = {getattr(node, "name", None): index for index, node in enumerate(nodes)}
+    names = {node.get("name"): index for index, node in enumerate(nodes)}
     animated: dict[int, str] = {}
     for clip in asset.clips:
         for track in clip.tracks:
@@ -377,9 +375,9 @@ def _check_gltf_nodes(asset: Asset) -> list[Finding]:
             if index is not None and 0 <= int(index) < len(nodes):
                 animated.setdefault(int(index), track.where or track.target)
     for index, where in sorted(animated.items()):
-        if getattr(nodes[index], "matrix", None) is not None:
+        if nodes[index].get("matrix") is not None:
             findings.append(Finding(f"nodes[{index}].matrix", "ANIMATED_NODE_MATRIX", (
-                f"node {getattr(nodes[index], 'name', None) or index!r} is animated ({where}) and also has a "
+                f"node {nodes[index].get('name') or index!r} is animated ({where}) and also has a "
                 "`matrix`; expected translation/rotation/scale only (glTF 2.0: a node targeted by an animation "
                 "must not have a matrix)"),
                 SEVERITIES["ANIMATED_NODE_MATRIX"]))

@@ -201,7 +201,8 @@ def test_proper_euler_sequences_lock_at_0_and_180():
 
 
 def gltf_source(nodes):
-    return types.SimpleNamespace(nodes=[types.SimpleNamespace(**n) for n in nodes])
+    """A stand-in for the reader's GltfSource: the glTF JSON (``None`` = property absent)."""
+    return types.SimpleNamespace(json={"nodes": [{k: v for k, v in n.items() if v is not None} for n in nodes]})
 
 
 def test_animated_node_with_matrix_and_non_unit_node_rotation():
