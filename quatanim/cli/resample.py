@@ -20,13 +20,13 @@ from .options import (
     end_option,
     fps_option,
     global_options,
-    input_argument,
     loop_option,
     output_option,
     overwrite_option,
     start_option,
     state,
 )
+from .batching import batch_options, check_single_output, inputs_argument
 
 EPILOG = """\b
 Examples:
@@ -35,6 +35,7 @@ Examples:
   quatanim resample samples/rig.glb --fps 60 --animation walk -o rig60.glb
   cat keys.csv | quatanim resample - --fps 24 --format json -o frames.json
   quatanim resample samples/walk_cycle.csv --fps 60 --method squad --to cubic --tolerance 0.1deg -o walk.glb
+  quatanim resample assets/ --fps 30 --out-dir build/30fps --report build/30fps.json
 """
 
 #: Output formats --format accepts (glTF output is chosen by the .gltf / .glb suffix).
@@ -57,6 +58,16 @@ def _check_to(ctx, chosen, to, tolerance, method):
                                "squad)", ctx=ctx)
 
 
+def _check_format(ctx, chosen, matrices):
+    """Usage errors of an output format (exit 2)."""
+    if matrices and chosen in ("gltf", "glb"):
+        raise click.UsageError(
+            f"--matrices writes per-frame 4x4 transforms to CSV, .npy or .json; a {chosen} output stores "
+            "rotation channels (drop --matrices, or write e.g. -o frames.npy)",
+            ctx=ctx,
+        )
+
+
 def _check_options(ctx, output, fmt, matrices, start, end):
     """Usage errors (exit 2) that need more than one option, before anything is read."""
     from ..errors import InputError
@@ -65,21 +76,18 @@ def _check_options(ctx, output, fmt, matrices, start, end):
     if start is not None and end is not None and start > end:
         raise click.BadParameter(f"expected --start <= --end, got --start {start} and --end {end}",
                                  ctx=ctx, param_hint="'--start' / '--end'")
+    if output is None:
+        return None
     try:
         chosen = output_format(output, fmt)
     except InputError as error:
         raise click.BadParameter(str(error), ctx=ctx, param_hint="'-o' / '--output'") from None
-    if matrices and chosen in ("gltf", "glb"):
-        raise click.UsageError(
-            f"--matrices writes per-frame 4x4 transforms to CSV, .npy or .json; a {chosen} output stores "
-            "rotation channels (drop --matrices, or write e.g. -o frames.npy)",
-            ctx=ctx,
-        )
+    _check_format(ctx, chosen, matrices)
     return chosen
 
 
 @click.command("resample", epilog=EPILOG, context_settings={"help_option_names": ["-h", "--help"]})
-@input_argument
+@inputs_argument
 @output_option
 @fps_option
 @click.option("--method", cls=LibraryDefault, library="quatanim.resample", type=LibraryChoice("quatanim.resample"),
@@ -100,10 +108,12 @@ def _check_options(ctx, output, fmt, matrices, start, end):
                    "and keys, as few as keep the curve within --tolerance (quatanim.reduce.bake_cubic).")
 @click.option("--tolerance", type=POSITIVE_ANGLE, default=None, metavar="ANGLE",
               help="With --to cubic: the largest rotation error (0.1deg, 0.002rad, degrees).")
+@batch_options()
 @overwrite_option
 @global_options
 @click.pass_context
-def resample(ctx, input, output, fps, method, start, end, loop, matrices, fmt, animations, to, tolerance, overwrite):
+def resample(ctx, inputs, output, fps, method, start, end, loop, matrices, fmt, animations, to, tolerance, overwrite,
+             **batch):
     """Resample keyframes at a frame rate with slerp, squad or step.
 
     Frame times are start + k/fps (start and end default to the first and
@@ -113,35 +123,37 @@ def resample(ctx, input, output, fps, method, start, end, loop, matrices, fmt, a
     w,x,y,z, then tx,ty,tz / sx,sy,sz where the input had them), .npy
     (frames × nodes × 4), .json, .gltf/.glb; '-' writes CSV to stdout.
 
+    Several INPUTs (files, or directories searched recursively) need
+    --out-dir DIR: each output keeps its input's relative path, with the
+    suffix of --format (default: the input's own format, CSV for BVH).
+    Outputs already up to date (same input bytes, options and version,
+    per DIR's manifest) are skipped; --force redoes them.
+
     \b
     Example:
       quatanim resample samples/walk_cycle.csv --fps 30 --method squad --loop -o walk30.csv
     """
-    chosen = _check_options(ctx, output, fmt, matrices, start, end)
-    _check_to(ctx, chosen, to, tolerance, method)
-    from dataclasses import replace
+    many = check_single_output(ctx, inputs, batch["out_dir"])
+    chosen = _check_options(ctx, None if many else output, fmt, matrices, start, end)
+    options = {"fps": fps, "method": method, "start": start, "end": end, "loop": loop, "matrices": matrices,
+               "animations": list(animations), "to": to, "tolerance": tolerance, "format": fmt}
 
-    from .. import io
-    from ..resample import resample_clip
-    from ..track import select_clips
+    def check_format(chosen):
+        _check_format(ctx, chosen, matrices)
+        _check_to(ctx, chosen, to, tolerance, method)
+
+    if many:
+        from . import batching
+
+        jobs = batching.plan(ctx, "resample", inputs, out_dir=batch["out_dir"], fmt=fmt, overwrite=overwrite,
+                             check_format=check_format)
+        if not batching.run(ctx, "resample", jobs, options, label="Resampling", overwrite=overwrite, **batch).ok:
+            ctx.exit(1)
+        return
+    check_format(chosen)
+    from ..batch.tasks import resample_file
+    from . import batching
     from .progress import progress
 
-    asset = io.load(input)
-    clips = list(asset.clips)
-    for index in progress(select_clips(asset, animations), "Resampling"):
-        if to == "cubic":
-            from ..reduce import bake_cubic
-
-            frames, report = bake_cubic(clips[index], tolerance, fps, "slerp" if method == "slerp" else
-                                        "squad" if method == "squad" else "auto", start=start, end=end, loop=loop,
-                                        float32=True)
-            if not state.quiet:
-                channels = sum(c.reduced for c in report.channels)
-                click.echo(f"{clips[index].name}: {channels} channel(s) x {report.settings['frames']} frames baked "
-                           f"into {report.keys_after} CUBICSPLINE keys; max rotation error "
-                           f"{math.degrees(report.max_error()):.4g}°", err=True)
-        else:
-            frames = resample_clip(clips[index], fps, method=method, start=start, end=end, loop=loop)
-        meta = {**frames.meta, "resampled": True, "index": index, "fps": fps, "method": method, "loop": loop}
-        clips[index] = replace(frames, meta=meta)
-    io.save(replace(asset, clips=clips), output, chosen, matrices=matrices, overwrite=overwrite, inputs=[input])
+    batching.run_single(resample_file, inputs[0], output, {**options, "format": chosen, "overwrite": overwrite},
+                        progress=progress, report=batch["report"])

@@ -1,0 +1,197 @@
+"""Where the per-file tasks run: this process, local worker processes, or a Dask cluster.
+
+Each executor takes chunks of ``(index, input, output)`` and yields, as chunks
+finish (in any order), lists of ``(index, record)`` from
+:func:`quatanim.batch.tasks.run_chunk`. :meth:`submit` is called again after
+each finished chunk, so at most :attr:`slots` chunks are queued or running
+and a ``--fail-fast`` stop starts nothing new.
+"""
+
+from __future__ import annotations
+
+import os
+
+from ..errors import QuatanimError
+from . import tasks
+
+#: Seconds to wait for a Dask scheduler to answer.
+CONNECT_TIMEOUT = 5.0
+#: How many times Dask may lose a worker running a chunk before the chunk's files fail.
+ALLOWED_FAILURES = 3
+DASK_INSTALL = "pip install 'quatanim[dask]'"
+
+
+class SchedulerError(QuatanimError):
+    """The Dask scheduler cannot be used (dask missing, not answering, no workers)."""
+
+
+def available_cpus() -> int:
+    """The CPUs this process may run on (``os.sched_getaffinity``; ``os.cpu_count`` elsewhere)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+class Inline:
+    """Run every chunk in this process, one after the other."""
+
+    slots = 1
+    workers = 1
+
+    def __init__(self, command: str, options: dict, strict: bool):
+        self.command, self.options, self.strict = command, options, strict
+        self._queue: list = []
+
+    def submit(self, chunk) -> None:
+        self._queue.append(chunk)
+
+    def pending(self) -> int:
+        return len(self._queue)
+
+    def next_done(self) -> list:
+        chunk = self._queue.pop(0)
+        return tasks.run_chunk(self.command, chunk, self.options, self.strict)
+
+    def close(self, cancel: bool = False) -> None:
+        self._queue.clear()
+
+
+def _init_worker() -> None:
+    # Files run in parallel processes; one thread each keeps the processes from competing for cores.
+    os.environ.setdefault("QUATANIM_THREADS", "1")
+
+
+class Processes:
+    """Run chunks in ``jobs`` local worker processes (forked where the platform allows: cheap to start)."""
+
+    def __init__(self, command: str, options: dict, strict: bool, jobs: int, preload=((), ())):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None
+        context = multiprocessing.get_context(method)
+        tasks.preload(command, *preload)
+        self.command, self.options, self.strict = command, options, strict
+        self.workers = jobs
+        self.slots = 2 * jobs
+        self._pool = ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_init_worker)
+        self._futures: set = set()
+        self._done: list = []
+
+    def submit(self, chunk) -> None:
+        self._futures.add(self._pool.submit(tasks.run_chunk, self.command, chunk, self.options, self.strict))
+
+    def pending(self) -> int:
+        return len(self._futures) + len(self._done)
+
+    def next_done(self) -> list:
+        from concurrent.futures import FIRST_COMPLETED, wait
+
+        if not self._done:
+            done, _ = wait(self._futures, return_when=FIRST_COMPLETED)
+            self._futures -= done
+            self._done.extend(done)
+        return self._done.pop().result()
+
+    def close(self, cancel: bool = False) -> None:
+        if cancel:
+            for future in self._futures:
+                future.cancel()
+            processes = list(getattr(self._pool, "_processes", {}).values())
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            for process in processes:  # a run being interrupted: do not wait for running files
+                if process.is_alive():
+                    process.terminate()
+            for process in processes:
+                process.join(timeout=5)
+        else:
+            self._pool.shutdown(wait=True)
+
+
+def connect(scheduler):
+    """A ``distributed.Client`` for ``scheduler`` (an address, or a client, returned as is).
+
+    Raises
+    ------
+    SchedulerError
+        dask is not installed (the message names the install command), or the scheduler does
+        not answer within :data:`CONNECT_TIMEOUT` seconds.
+    """
+    if not isinstance(scheduler, str):
+        return scheduler
+    try:
+        import distributed
+    except ImportError:
+        raise SchedulerError(f"--scheduler needs Dask's distributed scheduler, which is not installed; "
+                             f"install it with: {DASK_INSTALL}") from None
+    try:
+        return distributed.Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as error:
+        reason = " ".join(str(error).split()) or type(error).__name__
+        raise SchedulerError(f"{scheduler}: the Dask scheduler did not answer within {CONNECT_TIMEOUT:g} s "
+                             f"({reason}); expected a running 'dask scheduler' at that address (see README: "
+                             "Many files and clusters)") from None
+
+
+class Dask:
+    """Run chunks as tasks on a Dask distributed cluster (workers must see the same paths).
+
+    A chunk lost with its worker is rerun elsewhere by the scheduler (up to
+    :data:`ALLOWED_FAILURES` times); outputs are renamed into place only when
+    complete, so a rerun finds no half-written file.
+    """
+
+    def __init__(self, command: str, options: dict, strict: bool, scheduler):
+        from distributed import as_completed
+
+        self.client = connect(scheduler)
+        self._own_client = isinstance(scheduler, str)
+        self.command, self.options, self.strict = command, options, strict
+        try:
+            workers = self.client.scheduler_info().get("workers", {})
+        except Exception:  # noqa: BLE001 - an old or busy scheduler: assume one slot per worker
+            workers = {}
+        threads = sum(int(info.get("nthreads", 1)) for info in workers.values())
+        self.workers = max(1, threads)
+        self.slots = 2 * self.workers
+        self._completed = as_completed([], with_results=False)
+        self._count = 0
+        self._chunks: dict = {}
+
+    def submit(self, chunk) -> None:
+        future = self.client.submit(tasks.run_chunk, self.command, chunk, self.options, self.strict, pure=False)
+        self._chunks[future.key] = chunk
+        self._completed.add(future)
+        self._count += 1
+
+    def pending(self) -> int:
+        return self._count
+
+    def next_done(self) -> list:
+        future = next(self._completed)
+        self._count -= 1
+        chunk = self._chunks.pop(future.key)
+        try:
+            return future.result()
+        except Exception as error:  # noqa: BLE001 - KilledWorker, a worker that cannot import quatanim...
+            message = " ".join(str(error).split())
+            reason = (f"its Dask worker died {ALLOWED_FAILURES} or more times while running it"
+                      if type(error).__name__ == "KilledWorker" else f"{type(error).__name__}: {message}")
+            return [(index, {"ok": False, "error": f"{input}: not processed: {reason}; expected a worker that "
+                                                    "stays up and sees the same files", "warnings": [],
+                             "seconds": 0.0}) for index, input, _ in chunk]
+
+    def close(self, cancel: bool = False) -> None:
+        if cancel:
+            futures = list(self._completed.futures) if hasattr(self._completed, "futures") else []
+            if futures:
+                try:
+                    self.client.cancel(futures)
+                except Exception:  # noqa: BLE001 - closing anyway
+                    pass
+        if self._own_client:
+            try:
+                self.client.close(timeout=CONNECT_TIMEOUT)
+            except Exception:  # noqa: BLE001 - nothing more to do with a scheduler that went away
+                pass

@@ -1,0 +1,369 @@
+"""``quatanim.batch.run``: one command over many files, incremental, in processes or on a Dask cluster."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+
+from .. import __version__
+from . import inputs as discovery
+from .executors import Dask, Inline, Processes, available_cpus
+from .inputs import BatchUsageError, Job
+from .manifest import Manifest, file_hash
+
+#: commands :func:`run` knows, and whether each writes an output per input
+COMMANDS = {"resample": True, "reduce": True, "convert": True, "check": False, "inspect": False}
+#: statuses of a file in the report
+WRITTEN, UP_TO_DATE, FAILED = "written", "up-to-date", "failed"
+#: status of a file of a command that writes nothing (check, inspect) when it was read
+DONE = "done"
+#: options that never change an output (so they are not part of the manifest's identity)
+NOT_RESULT_OPTIONS = ("overwrite",)
+#: largest number of files sent to a worker at once; chunks are smaller when there are few files
+MAX_CHUNK = 16
+#: the manifest is saved at most this often while files complete (and always at the end)
+SAVE_INTERVAL = 1.0
+#: input suffix -> the default output format of resample and reduce (BVH cannot be written: CSV)
+DEFAULT_FORMATS = {".csv": "csv", ".gltf": "gltf", ".glb": "glb", ".bvh": "csv"}
+
+
+class FileResult:
+    """What happened to one input of a batch.
+
+    Attributes
+    ----------
+    input, output : str
+        Paths as given (``output`` is None for ``check`` and ``inspect``).
+    status : {"written", "up-to-date", "failed", "done"}
+        ``done``: read and reported (``check``, ``inspect``).
+    error : str or None
+        The one-line message (what the CLI prints after ``Error:``).
+    seconds : float
+        Time spent on the file (0 when up to date).
+    tracks, keys_in, frames_out, keys_out : int or None
+        Counts: tracks processed, keys read, frames written (``resample``) or keys written
+        (``reduce``, ``convert``: rows).
+    warnings : list of str
+        One line per warning, without the ``Warning:`` prefix.
+    data : dict
+        The command's own results: ``findings`` (check), ``summary`` (inspect), ``reduce``.
+    """
+
+    __slots__ = ("index", "input", "output", "status", "error", "seconds", "tracks", "keys_in", "frames_out",
+                 "keys_out", "warnings", "data")
+    COUNTS = ("tracks", "keys_in", "frames_out", "keys_out")
+
+    def __init__(self, job: Job, status: str, record: dict):
+        self.index, self.input, self.output = job.index, job.input, job.output
+        self.status = status
+        self.error = record.get("error")
+        self.seconds = float(record.get("seconds", 0.0))
+        for name in self.COUNTS:
+            setattr(self, name, record.get(name))
+        self.warnings = list(record.get("warnings", ()))
+        self.data = {key: value for key, value in record.items()
+                     if key not in self.COUNTS and key not in ("ok", "error", "seconds", "warnings",
+                                                               "input_sha256", "output_sha256")}
+
+    @property
+    def ok(self) -> bool:
+        return self.status != FAILED
+
+    def as_dict(self) -> dict:
+        """The report's record: input, output, status, error, seconds, counts, warnings."""
+        record = {"input": self.input, "output": self.output, "status": self.status, "error": self.error,
+                  "seconds": round(self.seconds, 6), "tracks": self.tracks, "keys_in": self.keys_in}
+        if self.frames_out is not None or self.keys_out is None:
+            record["frames_out"] = self.frames_out
+        if self.keys_out is not None:
+            record["keys_out"] = self.keys_out
+        record["warnings"] = self.warnings
+        if "reduce" in self.data:
+            record["reduce"] = self.data["reduce"]
+        return record
+
+    def __repr__(self) -> str:
+        return f"FileResult({self.input!r}, {self.status!r})"
+
+
+class BatchResult:
+    """The results of :func:`run`, one per input in input order (files never started are left out)."""
+
+    def __init__(self, command: str, results: list, not_started: int = 0):
+        self.command = command
+        self.results = results
+        self.not_started = not_started
+
+    def count(self, status: str) -> int:
+        return sum(result.status == status for result in self.results)
+
+    @property
+    def ok(self) -> bool:
+        """True when no file failed (and none was left unstarted)."""
+        return not self.not_started and all(result.ok for result in self.results)
+
+    def summary(self) -> str:
+        """``120 written, 3 up to date, 1 failed`` (and how many ``--fail-fast`` left unstarted)."""
+        if COMMANDS.get(self.command, True):
+            text = f"{self.count(WRITTEN)} written, {self.count(UP_TO_DATE)} up to date, {self.count(FAILED)} failed"
+        else:
+            text = f"{self.count(DONE)} read, {self.count(FAILED)} failed"
+        if self.not_started:
+            text += f", {self.not_started} not started"
+        return text
+
+    def report(self, options: dict | None = None) -> dict:
+        """The ``--report`` document: ``{"quatanim", "command", "summary", "files": [record, …]}``."""
+        return {"quatanim": __version__, "command": self.command,
+                "summary": {WRITTEN: self.count(WRITTEN), UP_TO_DATE: self.count(UP_TO_DATE),
+                            FAILED: self.count(FAILED), "not_started": self.not_started},
+                "files": [result.as_dict() for result in self.results]}
+
+
+def default_format(command: str, input: str) -> str:
+    """The output format of ``input`` when none is asked for: its own (CSV for BVH, and for ``convert``)."""
+    if command == "convert":
+        return "csv"
+    return DEFAULT_FORMATS.get(os.path.splitext(input)[1].lower(), "csv")
+
+
+def plan(inputs, command: str, *, out_dir: str | None = None, format: str | None = None,
+         overwrite: bool = False) -> list[Job]:
+    """The jobs of a batch: every input found in ``inputs`` and, with ``out_dir``, its output.
+
+    Raises
+    ------
+    InputError
+        A directory holds no file quatanim reads.
+    BatchUsageError
+        See :func:`quatanim.batch.inputs.plan`.
+    """
+    if command not in COMMANDS:
+        raise ValueError(f"unknown command {command!r}; expected one of {', '.join(COMMANDS)}")
+    jobs = discovery.discover(inputs, out_dir)
+    if COMMANDS[command]:
+        if out_dir is None:
+            raise BatchUsageError(f"{command} of several files needs --out-dir DIR for the outputs")
+        discovery.plan(jobs, out_dir, lambda job: format or default_format(command, job.input), overwrite)
+    return jobs
+
+
+def _identity(command: str, options: dict, fmt: str | None, strict: bool) -> dict:
+    """The options that change an output, as the manifest stores them (JSON types only)."""
+    chosen = {key: value for key, value in options.items() if key not in NOT_RESULT_OPTIONS}
+    return json.loads(json.dumps({"command": command, "format": fmt, "strict": strict, **chosen}, sort_keys=True,
+                                 default=str))
+
+
+def _chunks(jobs: list, size: int):
+    for start in range(0, len(jobs), size):
+        yield jobs[start:start + size]
+
+
+def _remove_stale_temporaries(jobs: list) -> None:
+    """Remove temporary files of this batch's outputs left by a worker that was killed mid-write."""
+    from ..io.atomic import TEMPORARY_NAME_STEM, TEMPORARY_SUFFIX
+
+    by_directory: dict[str, set] = {}
+    for job in jobs:
+        name = os.path.basename(job.output)
+        by_directory.setdefault(os.path.dirname(job.output) or ".", set()).add("." + name[:TEMPORARY_NAME_STEM] + ".")
+    for directory, prefixes in by_directory.items():
+        try:
+            names = os.listdir(directory)
+        except OSError:
+            continue
+        for name in names:
+            if name.endswith(TEMPORARY_SUFFIX) and name.startswith(".") and any(map(name.startswith, prefixes)):
+                try:
+                    os.unlink(os.path.join(directory, name))
+                except OSError:
+                    pass
+
+
+def run(inputs, command: str, options: dict | None = None, *, out_dir: str | None = None,
+        format: str | None = None, jobs: int | None = None, executor: str = "auto", scheduler=None,
+        force: bool = False, fail_fast: bool = False, strict: bool = False, overwrite: bool = False,
+        report: str | None = None, on_result=None) -> BatchResult:
+    """Run ``command`` on every file of ``inputs``; return what happened to each.
+
+    Parameters
+    ----------
+    inputs : sequence of str, or of :class:`~quatanim.batch.inputs.Job`
+        Files and directories (searched recursively, sorted), or jobs from :func:`plan`.
+    command : {"resample", "reduce", "convert", "check", "inspect"}
+    options : dict
+        The command's options, as :mod:`quatanim.batch.tasks` reads them (``fps``, ``method``…;
+        ``convert`` also ``conversion``). Angles are radians.
+    out_dir : str
+        Where outputs go (required for commands that write), mirroring each input's path
+        relative to its argument; it also holds the manifest.
+    format : str, optional
+        Output format for every file (default: each input's own; CSV for BVH and ``convert``).
+    jobs : int, optional
+        Worker processes (default: the CPUs this process may use). 1 runs in this process.
+    executor : {"auto", "inline", "processes"}
+        ``auto``: in this process for one job or one file, else processes.
+    scheduler : str or distributed.Client, optional
+        Run on a Dask cluster instead (``tcp://host:8786``, or a client). Workers must see the
+        inputs and ``out_dir`` at the same paths; this process writes the manifest and report.
+    force : bool
+        Redo every output, even those the manifest says are up to date.
+    fail_fast : bool
+        Start no new file after the first failure.
+    strict : bool
+        quatanim's warnings fail their file.
+    overwrite : bool
+        Allow an output to replace an input.
+    report : str, optional
+        Write the JSON report there (``-`` for stdout).
+    on_result : callable, optional
+        Called with each :class:`FileResult`, in input order, as soon as it and all before it are done.
+
+    Returns
+    -------
+    BatchResult
+        Results in input order; results, outputs, manifest and report do not depend on ``jobs``
+        or the executor (apart from ``seconds``).
+
+    Raises
+    ------
+    BatchUsageError, InputError, SchedulerError
+        Before anything is written: the batch cannot run as asked.
+
+    Examples
+    --------
+    >>> from quatanim import batch
+    >>> result = batch.run(["assets/"], "resample", {"fps": 30}, out_dir="build/30fps")  # doctest: +SKIP
+    >>> result.summary()  # doctest: +SKIP
+    '120 written, 3 up to date, 1 failed'
+    """
+    options = dict(options or {})
+    if options.get("overwrite"):
+        overwrite = True
+    planned = (list(inputs) if inputs and all(isinstance(item, Job) for item in inputs)
+               else plan(inputs, command, out_dir=out_dir, format=format, overwrite=overwrite))
+    writes = COMMANDS[command]
+    manifest = None
+    if writes:
+        os.makedirs(out_dir, exist_ok=True)
+        manifest = Manifest.load(out_dir)
+    results: dict[int, FileResult] = {}
+    todo: list[Job] = []
+    for job in planned:
+        entry = None
+        if manifest is not None and not force:
+            entry = manifest.up_to_date(job.output, job.input, _identity(command, options, job.format, strict),
+                                        __version__)
+        if entry is not None:
+            results[job.index] = FileResult(job, UP_TO_DATE, {**entry.get("record", {}), "seconds": 0.0})
+        else:
+            todo.append(job)
+    by_index = {job.index: job for job in planned}
+    emitted = 0
+    order = [job.index for job in planned]
+
+    def emit() -> None:
+        nonlocal emitted
+        while emitted < len(order) and order[emitted] in results:
+            if on_result is not None:
+                on_result(results[order[emitted]])
+            emitted += 1
+
+    emit()
+    if scheduler is not None:
+        pool = Dask(command, options, strict, scheduler)
+    elif executor == "inline" or (executor == "auto" and (len(todo) <= 1 or (jobs or available_cpus()) <= 1)):
+        pool = Inline(command, options, strict)
+    else:
+        formats = {job.format for job in todo if job.format}
+        pool = Processes(command, options, strict, max(1, jobs or available_cpus()),
+                         preload=([job.input for job in todo], formats))
+    remote = isinstance(pool, Dask)
+    size = 1 if (fail_fast or isinstance(pool, Inline)) else max(1, min(MAX_CHUNK, -(-len(todo) // (4 * pool.workers))))
+    chunks = _chunks([(job.index, os.path.abspath(job.input) if remote else job.input,
+                       (os.path.abspath(job.output) if remote else job.output) if job.output else None)
+                      for job in todo], size)
+    stop = False
+    finished = False
+    last_save = time.monotonic()
+    try:
+        for chunk in chunks:
+            pool.submit(chunk)
+            if pool.pending() >= pool.slots:
+                break
+        while pool.pending():
+            for index, record in pool.next_done():
+                job = by_index[index]
+                if remote:
+                    record = _local_paths(record, job)
+                status = FAILED if not record.get("ok") else WRITTEN if writes else DONE
+                record["warnings"] = [_name_file(line, job.input) for line in record.get("warnings", ())]
+                if status == FAILED:
+                    record["error"] = _name_file(record.get("error") or "failed", job.input)
+                    stop = stop or fail_fast
+                results[index] = FileResult(job, status, record)
+                if manifest is not None:
+                    if status == WRITTEN and record.get("output_sha256"):
+                        manifest.record(job.output, {
+                            "input": job.input, "input_sha256": record.get("input_sha256"),
+                            "options": _identity(command, options, job.format, strict), "quatanim": __version__,
+                            "output_sha256": record["output_sha256"],
+                            "record": {key: record.get(key) for key in (*FileResult.COUNTS, "warnings")
+                                       if record.get(key) is not None}})
+                    elif status == FAILED:
+                        manifest.forget(job.output)
+            if manifest is not None and manifest.dirty and time.monotonic() - last_save >= SAVE_INTERVAL:
+                manifest.save()
+                last_save = time.monotonic()
+            emit()
+            if not stop:
+                for chunk in chunks:
+                    pool.submit(chunk)
+                    if pool.pending() >= pool.slots:
+                        break
+        finished = True
+    finally:
+        pool.close(cancel=not finished)
+        if manifest is not None:
+            manifest.save()
+    if writes and todo:
+        _remove_stale_temporaries(todo)
+    emit()
+    ordered = [results[index] for index in order if index in results]
+    batch = BatchResult(command, ordered, not_started=len(order) - len(ordered))
+    if report is not None:
+        write_report(report, batch, [job.input for job in planned], overwrite=overwrite)
+    return batch
+
+
+def _name_file(message: str, input: str) -> str:
+    """``FILE: message`` unless the message already starts with the file."""
+    return message if message.startswith(input) else f"{input}: {message}"
+
+
+def _local_paths(record: dict, job: Job) -> dict:
+    """A Dask worker's record with the absolute paths it was given put back as the user gave them."""
+    replacements = [(os.path.abspath(job.input), job.input)]
+    if job.output:
+        replacements.append((os.path.abspath(job.output), job.output))
+
+    def local(text):
+        for absolute, given in replacements:
+            text = text.replace(absolute, given)
+        return text
+
+    record = dict(record)
+    if record.get("error"):
+        record["error"] = local(record["error"])
+    record["warnings"] = [local(line) for line in record.get("warnings", ())]
+    return record
+
+
+def write_report(path: str, batch: BatchResult, inputs=(), overwrite: bool = False) -> None:
+    """Write :meth:`BatchResult.report` as JSON to ``path`` (atomically; ``-`` is stdout)."""
+    from ..io.atomic import open_output
+
+    with open_output(path, "w", inputs=list(inputs), overwrite=overwrite) as stream:
+        stream.write(json.dumps(batch.report(), indent=2, allow_nan=False) + "\n")

@@ -1,0 +1,284 @@
+"""The work of each command on one file: the same in the CLI, in worker processes and on Dask workers.
+
+Every function here takes ``(input, output, options)`` and returns a small
+dict of counts for the report (``tracks``, ``keys_in``, ``frames_out`` or
+``keys_out``, and for ``check``/``inspect`` the findings or the summary).
+It imports only what its command needs, inside the function, so that a
+worker resampling CSV files never loads pygltflib or scipy.
+
+``progress`` (a CLI progress bar factory) and ``echo`` (a line printer for
+messages on stderr) are given by the CLI for a single file; worker runs pass
+neither, and the report carries what a user needs.
+
+:func:`run_chunk` runs a list of files in a worker and returns one record per
+file; it never raises for a file's error, so one bad file never costs the
+others of its chunk.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+#: Test-only hook: when this environment variable names a file, the first task (in any process)
+#: to create that file writes its process id into it and waits up to PAUSE_SECONDS, so that a
+#: test can kill the worker process mid-batch. Later tasks see the file and do not pause.
+TEST_PAUSE_VARIABLE = "QUATANIM_TEST_BATCH_PAUSE"
+PAUSE_SECONDS = 60.0
+
+
+def resample_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:
+    """``quatanim resample`` of one file: read, resample the chosen clips, write ``output``."""
+    import math
+    from dataclasses import replace
+
+    from .. import io
+    from ..resample import resample_clip
+    from ..track import select_clips
+
+    fps, method, loop = options["fps"], options.get("method", "auto"), options.get("loop", False)
+    start, end = options.get("start"), options.get("end")
+    to, tolerance = options.get("to", "linear"), options.get("tolerance")
+    asset = io.load(input)
+    clips = list(asset.clips)
+    chosen = select_clips(asset, options.get("animations") or ())
+    tracks = keys_in = frames_out = 0
+    for index in progress(chosen, "Resampling") if progress else chosen:
+        tracks += len(clips[index].tracks)
+        keys_in += sum(int(track.times.size) for track in clips[index].tracks)
+        if to == "cubic":
+            from ..reduce import bake_cubic
+
+            frames, report = bake_cubic(clips[index], tolerance, fps, method if method in ("slerp", "squad")
+                                        else "auto", start=start, end=end, loop=loop, float32=True)
+            if echo is not None:
+                channels = sum(c.reduced for c in report.channels)
+                echo(f"{clips[index].name}: {channels} channel(s) x {report.settings['frames']} frames baked "
+                     f"into {report.keys_after} CUBICSPLINE keys; max rotation error "
+                     f"{math.degrees(report.max_error()):.4g}°")
+            frames_out += int(report.settings["frames"])
+        else:
+            frames = resample_clip(clips[index], fps, method=method, start=start, end=end, loop=loop)
+            frames_out += int(frames.tracks[0].times.size) if frames.tracks else 0
+        meta = {**frames.meta, "resampled": True, "index": index, "fps": fps, "method": method, "loop": loop}
+        clips[index] = replace(frames, meta=meta)
+    io.save(replace(asset, clips=clips), output, options.get("format"), matrices=options.get("matrices", False),
+            overwrite=options.get("overwrite", False), inputs=[input])
+    return {"tracks": tracks, "keys_in": keys_in, "frames_out": frames_out}
+
+
+def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:
+    """``quatanim reduce`` of one file; the record carries the reduction summary (``reduce``)."""
+    from dataclasses import replace
+
+    from .. import io
+    from ..reduce import reduce_asset
+
+    fmt = options["format"]
+    gltf = fmt in ("gltf", "glb")
+    asset = io.load(input)
+    reduced, summary = reduce_asset(
+        asset, options["tolerance"], options.get("method", "slerp"), animations=options.get("animations") or (),
+        distance=options.get("distance"), position_tolerance=options.get("position_tolerance"),
+        scale_tolerance=options.get("scale_tolerance"), quantize=options.get("quantize"), float32=gltf,
+        shared_keys=not gltf, progress=progress,
+    )
+    if not gltf:  # a CSV / JSON output holds the reduced clips only
+        reduced = replace(reduced, clips=[clip for clip in reduced.clips if clip.meta.get("reduced")])
+    io.save(reduced, output, fmt, overwrite=options.get("overwrite", False), inputs=[input],
+            quantize=options.get("quantize"))
+    return {"tracks": len(summary.channels), "keys_in": summary.keys_before, "keys_out": summary.keys_after,
+            "reduce": summary.to_dict(), "summary": summary}
+
+
+def convert_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:
+    """``quatanim convert <conversion>`` of one table; ``options["conversion"]`` names it."""
+    from ..io import csv as csv_io
+
+    conversion = options["conversion"]
+    overwrite = options.get("overwrite", False)
+    if conversion == "euler-to-quat":
+        from ..convert import from_euler
+
+        table = csv_io.read_euler(input)
+        quats = csv_io.apply(table, from_euler, table.values, order=options["order"], degrees=options["degrees"])
+        columns = list(zip(csv_io.QUAT_COLUMNS, quats.T))
+    elif conversion == "quat-to-euler":
+        from ..convert import to_euler
+        from ..io.table import read_rotations
+
+        table = read_rotations(input)
+        angles = csv_io.apply(table, to_euler, table.values, order=options["order"], degrees=options["degrees"],
+                              continuous=options["continuous"], per_node=True)
+        columns = list(zip(("angle1", "angle2", "angle3"), angles.T))
+    elif conversion == "matrix-to-quat":
+        from ..convert import from_matrix, from_transform
+
+        table = csv_io.read_matrices(input)
+        if table.values.shape[-1] == 4:
+            translation, quats, scale = csv_io.apply(table, from_transform, table.values)
+            columns = [*zip(csv_io.QUAT_COLUMNS, quats.T), *zip(csv_io.TRANSLATION_COLUMNS, translation.T),
+                       *zip(csv_io.SCALE_COLUMNS, scale.T)]
+        else:
+            quats = csv_io.apply(table, from_matrix, table.values)
+            columns = list(zip(csv_io.QUAT_COLUMNS, quats.T))
+    elif conversion == "quat-to-matrix":
+        from ..convert import to_matrix, to_transform
+        from ..io.table import read_rotations
+
+        table = read_rotations(input, transform=True)
+        if table.translation is None and table.scale is None:
+            matrices, names = to_matrix(table.values), csv_io.MATRIX3_COLUMNS
+        else:
+            matrices, names = to_transform(table.translation, table.values, table.scale), csv_io.MATRIX4_COLUMNS
+        columns = list(zip(names, matrices.reshape(len(table), -1).T))
+    else:
+        raise ValueError(f"unknown conversion {conversion!r}")
+    csv_io.write_table(output, table, columns, inputs=[input], overwrite=overwrite)
+    tracks = len(table.node_names) if table.nodes is not None else 1
+    return {"tracks": tracks, "keys_in": len(table), "keys_out": len(table)}
+
+
+def check_file(input: str, output, options: dict, *, progress=None, echo=None) -> dict:
+    """``quatanim check`` of one file: its findings (as dicts) and whether it fails the gate."""
+    from ..check import check_file as check, failed
+
+    findings = check(input, max_step=options["max_step"], progress=progress)
+    errors = sum(f.severity == "error" for f in findings)
+    return {"findings": [f.as_dict() for f in findings], "errors": errors, "warning_count": len(findings) - errors,
+            "bad": failed(findings, strict=options.get("strict", False)), "finding_lines": [str(f) for f in findings]}
+
+
+def inspect_file(input: str, output, options: dict, *, progress=None, echo=None) -> dict:
+    """``quatanim inspect`` of one file: the summary document and its table."""
+    from .. import inspect as library
+    from .. import io
+
+    summary = library.summarize(io.load(input), unit_tolerance=options["unit_tolerance"])
+    tracks = sum(len(animation["channels"]) for animation in summary["animations"])
+    return {"summary": summary, "table": library.format_table(summary), "tracks": tracks}
+
+
+#: command name (as given to :func:`quatanim.batch.run`) -> function
+TASKS = {"resample": resample_file, "reduce": reduce_file, "convert": convert_file, "check": check_file,
+         "inspect": inspect_file}
+
+
+#: modules each command's task imports whatever the input (the readers are added by suffix)
+_COMMAND_MODULES = {
+    "resample": ("quatanim.resample", "quatanim.track"),
+    "reduce": ("quatanim.reduce",),
+    "convert": ("quatanim.convert", "quatanim.io.csv", "quatanim.io.table"),
+    "check": ("quatanim.check",),
+    "inspect": ("quatanim.inspect",),
+}
+_READER_MODULES = {".csv": "quatanim.io.csv", ".gltf": "quatanim.io.gltf", ".glb": "quatanim.io.gltf",
+                   ".bvh": "quatanim.io.bvh"}
+
+
+def preload(command: str, paths=(), formats=()) -> None:
+    """Import what ``command`` needs for ``paths`` (inputs) and output ``formats``, before forking workers.
+
+    Forked workers then start with the modules loaded instead of each importing them.
+    """
+    import importlib
+
+    names = list(_COMMAND_MODULES.get(command, ()))
+    names += sorted({_READER_MODULES[suffix] for suffix in {os.path.splitext(p)[1].lower() for p in paths}
+                     if suffix in _READER_MODULES})
+    writers = {"csv": "quatanim.io.csv", "npy": "quatanim.io.arrays", "json": "quatanim.io.arrays",
+               "gltf": "quatanim.io.gltf", "glb": "quatanim.io.gltf"}
+    names += sorted({writers[fmt] for fmt in formats if fmt in writers})
+    for name in dict.fromkeys(names):
+        importlib.import_module(name)
+
+
+def _pause_for_test() -> None:
+    marker = os.environ.get(TEST_PAUSE_VARIABLE)
+    if not marker:
+        return
+    try:
+        handle = os.open(marker + ".claim", os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        return
+    os.close(handle)
+    with open(marker + ".part", "w", encoding="utf-8") as stream:
+        stream.write(str(os.getpid()))
+    os.replace(marker + ".part", marker)
+    deadline = time.monotonic() + PAUSE_SECONDS
+    while time.monotonic() < deadline:
+        time.sleep(0.01)
+
+
+def run_one(command: str, input: str, output: str | None, options: dict, strict: bool = False) -> dict:
+    """Run ``command`` on one file; return its record (never raises for the file's own errors).
+
+    The record has ``ok``, ``seconds``, ``warnings`` (one line each, as the CLI prints them, without
+    the ``Warning:`` prefix), the task's counts, and on failure ``error`` (the one-line message).
+    With ``strict``, quatanim's warnings are errors, as ``--strict`` makes them.
+    """
+    import warnings
+
+    from ..errors import QuatanimError, QuatanimWarning
+
+    started = time.perf_counter()
+    record: dict = {"ok": True}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if strict:
+            warnings.simplefilter("error", QuatanimWarning)
+        try:
+            if output is not None and output != "-":
+                from .manifest import file_hash
+
+                record["input_sha256"] = file_hash(input)
+                directory = os.path.dirname(output)
+                if directory:
+                    os.makedirs(directory, exist_ok=True)
+            _pause_for_test()
+            counts = TASKS[command](input, output, options)
+            counts.pop("summary", None)  # library objects stay in the process that made them
+            record.update(counts)
+        except (QuatanimError, QuatanimWarning, OSError) as error:
+            record.update(ok=False, error=describe_error(error))
+        except MemoryError:
+            record.update(ok=False, error="out of memory; expected an input small enough for this machine")
+        except Exception as error:  # a bug: say so, as the CLI does, but let the other files go on
+            record.update(ok=False, error=f"internal error ({type(error).__name__}: {_one_line(error)}); rerun "
+                                          "with --debug or QUATANIM_DEBUG=1 and report the traceback")
+    if record["ok"] and output is not None and output != "-":
+        from .manifest import file_hash
+
+        record["output_sha256"] = file_hash(output)
+    record["warnings"] = [_describe_warning(item) for item in caught]
+    record["seconds"] = time.perf_counter() - started
+    return record
+
+
+def run_chunk(command: str, items: list, options: dict, strict: bool = False) -> list:
+    """:func:`run_one` over ``items`` of ``(index, input, output)``; returns ``(index, record)`` pairs."""
+    return [(index, run_one(command, input, output, options, strict)) for index, input, output in items]
+
+
+def _one_line(text) -> str:
+    return " ".join(str(text).split())
+
+
+def describe_error(error: BaseException) -> str:
+    """The one-line message the CLI prints after ``Error:`` for ``error``."""
+    from ..errors import QuatanimError
+
+    if isinstance(error, OSError) and not isinstance(error, QuatanimError):
+        what = (error.strerror or str(error)).rstrip(".")
+        where = os.fsdecode(error.filename) if error.filename is not None else "quatanim"
+        return _one_line(f"{where}: {what[:1].lower() + what[1:]}; expected a readable input and a writable output")
+    return _one_line(error)
+
+
+def _describe_warning(item) -> str:
+    from ..errors import QuatanimWarning
+
+    if issubclass(item.category, QuatanimWarning):
+        return _one_line(item.message)
+    return (f"internal warning ({item.category.__name__}: {_one_line(item.message)}); rerun with --debug or "
+            "QUATANIM_DEBUG=1 and report it")

@@ -1,0 +1,161 @@
+"""Many inputs per command: the shared options and the driver over :func:`quatanim.batch.run`.
+
+A command runs in *batch mode* when it is given ``--out-dir``, several inputs,
+or a directory; otherwise one input with ``-o`` behaves exactly as it always
+has. In batch mode every file is attempted: a failed file prints its one-line
+``Error: FILE: …`` and the others go on; the summary line
+(``120 written, 3 up to date, 1 failed``) goes to stderr unless ``-q``; the
+exit status is 1 when any file failed. Nothing here imports numpy or dask.
+"""
+
+from __future__ import annotations
+
+import os
+
+import click
+
+from .options import state
+
+inputs_argument = click.argument("inputs", metavar="INPUT...", nargs=-1, required=True,
+                                 type=click.Path(allow_dash=True))
+
+
+def _at_least_one(ctx, param, value):
+    if value is not None and value < 1:
+        raise click.BadParameter(f"expected a number of processes >= 1, got {value}")
+    return value
+
+
+def batch_options(*, outputs: bool = True, report: bool = True):
+    """``--jobs``, ``--fail-fast``, ``--scheduler``, and for commands that write ``--out-dir``, ``--force``,
+    ``--report``. The command receives them as keyword arguments (collect them with ``**batch``)."""
+    decorators = []
+    if outputs:
+        decorators.append(click.option(
+            "--out-dir", "out_dir", type=click.Path(file_okay=True, dir_okay=True), default=None, metavar="DIR",
+            help="Write one output per input under DIR, keeping each input's path relative to its argument "
+                 "(created if missing; holds the manifest that lets later runs skip up-to-date outputs)."))
+    decorators += [
+        click.option("--jobs", "-j", "jobs", type=int, default=None, callback=_at_least_one, metavar="N",
+                     help="Worker processes for several files [default: the CPUs this process may use]."),
+        click.option("--fail-fast", is_flag=True, help="Start no new file after the first one that fails."),
+        click.option("--scheduler", envvar="QUATANIM_SCHEDULER", default=None, metavar="ADDRESS",
+                     help="Run the files on a Dask cluster (tcp://host:8786, also QUATANIM_SCHEDULER); needs "
+                          "'pip install quatanim[dask]' and workers that see the same paths."),
+    ]
+    if outputs:
+        decorators.append(click.option("--force", is_flag=True,
+                                       help="Redo every output, even those the manifest says are up to date."))
+    if report:
+        decorators.append(click.option(
+            "--report", "report", type=click.Path(dir_okay=False, allow_dash=True), default=None, metavar="FILE",
+            help="Write one JSON record per input (status, error, seconds, counts, warnings); '-' for stdout."))
+
+    def decorate(function):
+        for decorator in reversed(decorators):
+            function = decorator(function)
+        return function
+
+    return decorate
+
+
+def is_batch(inputs, out_dir=None) -> bool:
+    """True when the command runs over many files (``--out-dir``, several inputs, or a directory)."""
+    return out_dir is not None or len(inputs) > 1 or any(path != "-" and os.path.isdir(path) for path in inputs)
+
+
+def explicit(ctx, name: str) -> bool:
+    """True when option ``name`` was given on the command line (not its default)."""
+    from click.core import ParameterSource
+
+    return ctx.get_parameter_source(name) not in (ParameterSource.DEFAULT, ParameterSource.DEFAULT_MAP, None)
+
+
+def check_single_output(ctx, inputs, out_dir, name: str = "output") -> bool:
+    """Batch mode or not; ``-o`` with several inputs (or with ``--out-dir``) is a usage error (exit 2)."""
+    if not is_batch(inputs, out_dir):
+        return False
+    if explicit(ctx, name):
+        many = ("several inputs were given" if len(inputs) > 1 else "the input is a directory" if out_dir is None
+                else "--out-dir was given")
+        raise click.UsageError(f"-o/--output names one output file, but {many}; use --out-dir DIR (and no -o) to "
+                               "write one output per input", ctx=ctx)
+    if out_dir is None:
+        what = "several inputs need" if len(inputs) > 1 else "a directory of inputs needs"
+        raise click.UsageError(f"{what} --out-dir DIR for their outputs (-o names one output file)", ctx=ctx)
+    return True
+
+
+def plan(ctx, command: str, inputs, *, out_dir=None, fmt=None, overwrite=False, check_format=None):
+    """The jobs of the batch; a batch that cannot run as asked is a usage error (exit 2)."""
+    from .. import batch
+
+    try:
+        jobs = batch.plan(inputs, command, out_dir=out_dir, format=fmt, overwrite=overwrite)
+    except batch.BatchUsageError as error:
+        raise click.UsageError(str(error), ctx=ctx) from None
+    if check_format is not None:
+        for chosen in sorted({job.format for job in jobs if job.format}):
+            check_format(chosen)
+    return jobs
+
+
+def run(ctx, command: str, planned, options: dict, *, label: str, out_dir=None, show=None, **batch_settings):
+    """Run the batch, printing each file's errors and warnings as it completes (in input order).
+
+    ``show(result)`` prints what the command reports per file (check findings, inspect tables).
+    Returns the :class:`~quatanim.batch.BatchResult`; the caller exits 1 when it is not ok.
+    """
+    from .. import batch
+    from .progress import progress
+
+    settings = {key: batch_settings.get(key) for key in ("jobs", "scheduler", "report")}
+    flags = {key: bool(batch_settings.get(key)) for key in ("force", "fail_fast", "overwrite")}
+    with progress(len(planned), label) as bar:
+
+        def on_result(result) -> None:
+            if not state.quiet and result.status != "up-to-date":  # warnings were shown when it was made
+                for line in result.warnings:
+                    click.echo(f"Warning: {line}", err=True)
+            if result.error is not None:
+                click.echo(f"Error: {result.error}", err=True)
+            elif show is not None:
+                show(result)
+            bar.update(1)
+
+        result = batch.run(planned, command, options, out_dir=out_dir, strict=state.strict, on_result=on_result,
+                           **settings, **flags)
+    if not state.quiet:
+        click.echo(result.summary(), err=True)
+    return result
+
+
+def run_single(task, input, output, options: dict, *, progress=None, report=None) -> dict:
+    """One input and ``-o``, as the command always ran: errors propagate to ``main`` (one ``Error:`` line).
+
+    ``task`` is the command's function in :mod:`quatanim.batch.tasks`. With ``report``, the run also
+    writes the batch report's document with its one record.
+    """
+    import time
+    import warnings
+
+    echo = None if state.quiet else (lambda line: click.echo(line, err=True))
+    if report is None:
+        return task(input, output, options, progress=progress, echo=echo)
+    from .. import batch
+
+    started = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:  # the filters stay: --strict still raises
+        counts = task(input, output, options, progress=progress, echo=echo)
+    seconds = time.perf_counter() - started
+    for item in caught:
+        warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
+    from ..batch.tasks import _describe_warning
+
+    counts.pop("summary", None)
+    job = batch.Job(0, input, os.path.basename(input), output)
+    result = batch.FileResult(job, "written", {**counts, "seconds": seconds,
+                                               "warnings": [_describe_warning(item) for item in caught]})
+    batch.write_report(report, batch.BatchResult(task.__name__.split("_")[0], [result]), [input],
+                       overwrite=options.get("overwrite", False))
+    return counts
