@@ -74,7 +74,7 @@ def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=N
     from .. import io
     from ..reduce import reduce_asset
 
-    fmt = options["format"]
+    fmt = io.output_format(output, options.get("format"))
     gltf = fmt in ("gltf", "glb")
     asset = io.load(input)
     reduced, summary = reduce_asset(

@@ -16,8 +16,31 @@ import click
 
 from .options import state
 
-inputs_argument = click.argument("inputs", metavar="INPUT...", nargs=-1, required=True,
-                                 type=click.Path(allow_dash=True))
+class _Inputs(click.Argument):
+    """``INPUT...``: one or more inputs, named ``INPUT`` in messages (``Missing argument 'INPUT'``)."""
+
+    def __init__(self, *args, label: str = "INPUT", **kwargs):
+        self.label = label
+        super().__init__(*args, **kwargs)
+
+    @property
+    def human_readable_name(self) -> str:
+        return self.label
+
+    def make_metavar(self, *args, **kwargs) -> str:
+        return self.label + "..."
+
+    def get_error_hint(self, ctx) -> str:
+        return f"'{self.label}'"
+
+
+def many_inputs(label: str = "INPUT"):
+    """The ``inputs`` argument: one or more files or directories (``-`` is stdin for a single input)."""
+    return click.argument("inputs", cls=_Inputs, label=label, nargs=-1, required=True,
+                          type=click.Path(allow_dash=True))
+
+
+inputs_argument = many_inputs()
 
 
 def _at_least_one(ctx, param, value):
@@ -100,7 +123,8 @@ def plan(ctx, command: str, inputs, *, out_dir=None, fmt=None, overwrite=False, 
     return jobs
 
 
-def run(ctx, command: str, planned, options: dict, *, label: str, out_dir=None, show=None, **batch_settings):
+def run(ctx, command: str, planned, options: dict, *, label: str, out_dir=None, show=None, summary=True,
+        **batch_settings):
     """Run the batch, printing each file's errors and warnings as it completes (in input order).
 
     ``show(result)`` prints what the command reports per file (check findings, inspect tables).
@@ -125,7 +149,7 @@ def run(ctx, command: str, planned, options: dict, *, label: str, out_dir=None, 
 
         result = batch.run(planned, command, options, out_dir=out_dir, strict=state.strict, on_result=on_result,
                            **settings, **flags)
-    if not state.quiet:
+    if not state.quiet and summary:
         click.echo(result.summary(), err=True)
     return result
 

@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import click
 
+from .batching import batch_options, check_single_output, inputs_argument
 from .options import (
     check_order,
     degrees_option,
     global_options,
-    input_argument,
     order_option,
     overwrite_option,
 )
@@ -35,6 +35,7 @@ Examples:
   quatanim convert quat-to-euler samples/walk.bvh --order ZXY -o angles.csv
   quatanim convert matrix-to-quat transforms.csv -o quats.csv
   quatanim convert quat-to-matrix samples/rig.csv -o matrices.csv
+  quatanim convert quat-to-euler mocap/ --order ZXY --out-dir angles/
 """
 
 
@@ -60,14 +61,31 @@ def convert():
     """
 
 
+def _convert(conversion: str, inputs, output, options: dict, overwrite: bool, batch: dict) -> None:
+    """Run one conversion: on one input as always, or on many with --out-dir (CSV outputs)."""
+    from . import batching
+
+    ctx = click.get_current_context()
+    options = {"conversion": conversion, **options}
+    if check_single_output(ctx, inputs, batch["out_dir"]):
+        jobs = batching.plan(ctx, "convert", inputs, out_dir=batch["out_dir"], overwrite=overwrite)
+        if not batching.run(ctx, "convert", jobs, options, label="Converting", overwrite=overwrite, **batch).ok:
+            ctx.exit(1)
+        return
+    from ..batch.tasks import convert_file
+
+    batching.run_single(convert_file, inputs[0], output, {**options, "overwrite": overwrite}, report=batch["report"])
+
+
 @convert.command("euler-to-quat")
-@input_argument
+@inputs_argument
 @table_output_option
 @order_option
 @degrees_option
+@batch_options()
 @overwrite_option
 @global_options
-def euler_to_quat(input, output, order, degrees, overwrite):
+def euler_to_quat(inputs, output, order, degrees, overwrite, **batch):
     """Euler angles (three columns) to quaternions w,x,y,z.
 
     \b
@@ -75,25 +93,21 @@ def euler_to_quat(input, output, order, degrees, overwrite):
       quatanim convert euler-to-quat angles.csv --order ZYX -o quats.csv
     """
     _order(order)
-    from ..convert import from_euler
-    from ..io import csv as csv_io
-
-    table = csv_io.read_euler(input)
-    quats = csv_io.apply(table, from_euler, table.values, order=order, degrees=degrees)
-    csv_io.write_table(output, table, zip(csv_io.QUAT_COLUMNS, quats.T), inputs=[input], overwrite=overwrite)
+    _convert("euler-to-quat", inputs, output, {"order": order, "degrees": degrees}, overwrite, batch)
 
 
 @convert.command("quat-to-euler")
-@input_argument
+@inputs_argument
 @table_output_option
 @order_option
 @degrees_option
 @click.option("--continuous/--no-continuous", default=True, show_default=True,
               help="Unwrap the angles along the rows (per node) so that spinning gives smooth curves; "
                    "--no-continuous gives scipy's ranges.")
+@batch_options()
 @overwrite_option
 @global_options
-def quat_to_euler(input, output, order, degrees, continuous, overwrite):
+def quat_to_euler(inputs, output, order, degrees, continuous, overwrite, **batch):
     """Quaternions w,x,y,z to Euler angles angle1,angle2,angle3.
 
     angle1 is the first rotation of --order, angle3 the last. With
@@ -107,23 +121,17 @@ def quat_to_euler(input, output, order, degrees, continuous, overwrite):
       quatanim convert quat-to-euler samples/walk_cycle.csv --order ZYX
     """
     _order(order)
-    from ..convert import to_euler
-    from ..io import csv as csv_io
-    from ..io.table import read_rotations
-
-    table = read_rotations(input)
-    angles = csv_io.apply(table, to_euler, table.values, order=order, degrees=degrees,
-                          continuous=continuous, per_node=True)
-    names = ("angle1", "angle2", "angle3")
-    csv_io.write_table(output, table, zip(names, angles.T), inputs=[input], overwrite=overwrite)
+    _convert("quat-to-euler", inputs, output, {"order": order, "degrees": degrees, "continuous": continuous},
+             overwrite, batch)
 
 
 @convert.command("matrix-to-quat")
-@input_argument
+@inputs_argument
 @table_output_option
+@batch_options()
 @overwrite_option
 @global_options
-def matrix_to_quat(input, output, overwrite):
+def matrix_to_quat(inputs, output, overwrite, **batch):
     """Matrices m00…m22 (or 4x4 m00…m33) to quaternions w,x,y,z.
 
     4x4 input is decomposed as translation · rotation · scale and also
@@ -134,26 +142,16 @@ def matrix_to_quat(input, output, overwrite):
     Example:
       quatanim convert matrix-to-quat transforms.csv -o quats.csv
     """
-    from ..convert import from_matrix, from_transform
-    from ..io import csv as csv_io
-
-    table = csv_io.read_matrices(input)
-    if table.values.shape[-1] == 4:
-        translation, quats, scale = csv_io.apply(table, from_transform, table.values)
-        columns = [*zip(csv_io.QUAT_COLUMNS, quats.T), *zip(csv_io.TRANSLATION_COLUMNS, translation.T),
-                   *zip(csv_io.SCALE_COLUMNS, scale.T)]
-    else:
-        quats = csv_io.apply(table, from_matrix, table.values)
-        columns = list(zip(csv_io.QUAT_COLUMNS, quats.T))
-    csv_io.write_table(output, table, columns, inputs=[input], overwrite=overwrite)
+    _convert("matrix-to-quat", inputs, output, {}, overwrite, batch)
 
 
 @convert.command("quat-to-matrix")
-@input_argument
+@inputs_argument
 @table_output_option
+@batch_options()
 @overwrite_option
 @global_options
-def quat_to_matrix(input, output, overwrite):
+def quat_to_matrix(inputs, output, overwrite, **batch):
     """Quaternions w,x,y,z to matrices m00…m22 (m00…m33 with tx,ty,tz / sx,sy,sz).
 
     With translation or scale columns the 4x4 transform T · R · S is
@@ -165,14 +163,4 @@ def quat_to_matrix(input, output, overwrite):
     Example:
       quatanim convert quat-to-matrix samples/rig.csv -o matrices.csv
     """
-    from ..convert import to_matrix, to_transform
-    from ..io import csv as csv_io
-    from ..io.table import read_rotations
-
-    table = read_rotations(input, transform=True)
-    if table.translation is None and table.scale is None:
-        matrices, names = to_matrix(table.values), csv_io.MATRIX3_COLUMNS
-    else:
-        matrices, names = to_transform(table.translation, table.values, table.scale), csv_io.MATRIX4_COLUMNS
-    columns = zip(names, matrices.reshape(len(table), -1).T)
-    csv_io.write_table(output, table, columns, inputs=[input], overwrite=overwrite)
+    _convert("quat-to-matrix", inputs, output, {}, overwrite, batch)

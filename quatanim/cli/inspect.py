@@ -1,10 +1,11 @@
-"""``quatanim inspect FILE [--json]``: summarise a file's animations, channels and key statistics."""
+"""``quatanim inspect FILE... [--json]``: summarise files' animations, channels and key statistics."""
 
 from __future__ import annotations
 
 import click
 
-from .options import global_options, input_argument
+from .batching import batch_options, inputs_argument, is_batch
+from .options import global_options
 
 #: Mirrors quatanim.inspect.UNIT_TOLERANCE (kept here so that --help does not import numpy);
 #: tests check that the two agree.
@@ -12,12 +13,14 @@ UNIT_TOLERANCE = 1e-3
 
 
 @click.command("inspect")
-@input_argument
+@inputs_argument
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of a table.")
 @click.option("--unit-tolerance", type=click.FloatRange(min=0.0), default=UNIT_TOLERANCE, show_default=True,
               help="Rotation keys with | |q| - 1 | above this are reported as not unit length.")
+@batch_options(outputs=False, report=False)
 @global_options
-def inspect(input, as_json, unit_tolerance):
+@click.pass_context
+def inspect(ctx, inputs, as_json, unit_tolerance, **batch):
     """Summarise the animations, channels and key statistics of INPUT (CSV, glTF, GLB, BVH).
 
     For each animation: its channels (node, path, interpolation, key count,
@@ -25,15 +28,40 @@ def inspect(input, as_json, unit_tolerance):
     the maximum angular speed, hemisphere flips (consecutive keys with a
     negative dot product) and keys that are not unit length.
 
+    Several INPUTs, or directories (searched recursively), give one table
+    per file, each headed by its file, or with --json one document
+    {"files": [...]}; a file that cannot be read is an error (exit 1) and
+    the others are still shown.
+
     \b
     Examples:
       quatanim inspect samples/rig.glb
       quatanim inspect samples/walk_cycle.csv --json
+      quatanim inspect samples/
     """
     import json
 
-    from .. import inspect as library
-    from .. import io
+    if not is_batch(inputs):
+        from .. import inspect as library
+        from .. import io
 
-    summary = library.summarize(io.load(input), unit_tolerance=unit_tolerance)
-    click.echo(json.dumps(summary, indent=2, allow_nan=False) if as_json else library.format_table(summary))
+        summary = library.summarize(io.load(inputs[0]), unit_tolerance=unit_tolerance)
+        click.echo(json.dumps(summary, indent=2, allow_nan=False) if as_json else library.format_table(summary))
+        return
+    from . import batching
+
+    jobs = batching.plan(ctx, "inspect", inputs)
+    shown = []
+
+    def show(result) -> None:
+        if not as_json:
+            click.echo(("\n" if shown else "") + result.data["table"])
+            shown.append(result.input)
+
+    result = batching.run(ctx, "inspect", jobs, {"unit_tolerance": unit_tolerance}, label="Inspecting", show=show,
+                          **batch)
+    if as_json:
+        files = [r.data["summary"] if r.ok else {"file": r.input, "error": r.error} for r in result.results]
+        click.echo(json.dumps({"files": files}, indent=2, allow_nan=False))
+    if not result.ok:
+        ctx.exit(1)

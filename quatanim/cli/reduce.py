@@ -12,7 +12,8 @@ import math
 
 import click
 
-from .options import POSITIVE_ANGLE, LibraryChoice, LibraryDefault, global_options, input_argument, output_option, overwrite_option, state
+from .batching import batch_options, check_single_output, inputs_argument
+from .options import POSITIVE_ANGLE, LibraryChoice, LibraryDefault, global_options, output_option, overwrite_option, state
 
 EPILOG = """\b
 Examples:
@@ -20,6 +21,7 @@ Examples:
   quatanim reduce rig60.glb --tolerance 0.05deg --method cubic --quantize int16 -o rig_tiny.glb
   quatanim reduce mocap.bvh --tolerance 0.5deg --distance 0.1 --report report.json -o mocap.glb
   quatanim reduce walk30.csv --tolerance 0.2deg --method squad -o walk_keys.csv
+  quatanim reduce build/60fps/ --tolerance 0.1deg --out-dir build/small --report build/small.json
 """
 
 #: Output formats --format accepts (glTF output is chosen by the .gltf / .glb suffix).
@@ -57,15 +59,8 @@ def _positive(ctx, param, value):
     return value
 
 
-def _check_options(ctx, output, fmt, method, quantize, tolerance, report):
-    """Usage errors (exit 2) that need more than one option, before anything is read."""
-    from ..errors import InputError
-    from ..io import output_format
-
-    try:
-        chosen = output_format(output, fmt)
-    except InputError as error:
-        raise click.BadParameter(str(error), ctx=ctx, param_hint="'-o' / '--output'") from None
+def _check_format(ctx, chosen, method, quantize, tolerance):
+    """Usage errors of an output format (exit 2)."""
     gltf = chosen in ("gltf", "glb")
     if method == "cubic" and not gltf:
         raise click.UsageError(
@@ -83,6 +78,13 @@ def _check_options(ctx, output, fmt, method, quantize, tolerance, report):
             f"glTF stores rotations as float32, which can be off by about 2.4e-7 rad on its own; expected a "
             f"tolerance above {_library().FLOAT32_FLOOR:g} rad ({math.degrees(_library().FLOAT32_FLOOR):.2g}°)",
             ctx=ctx, param_hint="'--tolerance'")
+
+
+def _check_options(ctx, output, fmt, method, quantize, tolerance, report):
+    """Usage errors (exit 2) that need more than one option, before anything is read."""
+    from ..errors import InputError
+    from ..io import output_format
+
     floor = _library().quantization_error(quantize)
     if quantize and tolerance <= floor:
         raise click.BadParameter(
@@ -90,13 +92,20 @@ def _check_options(ctx, output, fmt, method, quantize, tolerance, report):
             f"tolerance above that (got {math.degrees(tolerance):.3g}°)"
             + ("; or use --quantize int16" if quantize == "int8" else ""),
             ctx=ctx, param_hint="'--tolerance'")
+    if output is None:
+        return None
+    try:
+        chosen = output_format(output, fmt)
+    except InputError as error:
+        raise click.BadParameter(str(error), ctx=ctx, param_hint="'-o' / '--output'") from None
+    _check_format(ctx, chosen, method, quantize, tolerance)
     if report == "-" and output == "-":
         raise click.UsageError("the output and --report cannot both go to stdout ('-')", ctx=ctx)
     return chosen
 
 
 @click.command("reduce", epilog=EPILOG, context_settings={"help_option_names": ["-h", "--help"]})
-@input_argument
+@inputs_argument
 @output_option
 @click.option("--tolerance", required=True, type=POSITIVE_ANGLE, metavar="ANGLE",
               help="Largest rotation error, as a geodesic angle: 0.1deg, 0.002rad (a plain number is degrees).")
@@ -114,16 +123,18 @@ def _check_options(ctx, output, fmt, method, quantize, tolerance, report):
 @click.option("--quantize", type=click.Choice(["int16", "int8"]),
               help="Store glTF rotation outputs as normalized SHORT/BYTE; the error bound includes it.")
 @click.option("--report", "report", type=click.Path(dir_okay=False, allow_dash=True), metavar="FILE",
-              help="Also write the summary as JSON ('-' for stdout).")
+              help="Also write the summary as JSON ('-' for stdout); with --out-dir, one record per input, "
+                   "each with its summary.")
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default=None,
               help="Output format when the suffix does not say (needed for '-' other than CSV).")
 @click.option("--animation", "animations", multiple=True, metavar="NAME|INDEX",
               help="Reduce only this animation (repeatable) [default: all].")
+@batch_options(report=False)
 @overwrite_option
 @global_options
 @click.pass_context
-def reduce(ctx, input, output, tolerance, method, distance, position_tolerance, scale_tolerance, quantize, report,
-           fmt, animations, overwrite):
+def reduce(ctx, inputs, output, tolerance, method, distance, position_tolerance, scale_tolerance, quantize, report,
+           fmt, animations, overwrite, **batch):
     """Remove keys while staying within a rotation error bound.
 
     The bound is checked the way the output will be played (slerp for glTF
@@ -139,34 +150,37 @@ def reduce(ctx, input, output, tolerance, method, distance, position_tolerance, 
     Example:
       quatanim reduce rig60.glb --tolerance 0.1deg -o rig_small.glb
     """
-    chosen = _check_options(ctx, output, fmt, method, quantize, tolerance, report)
+    many = check_single_output(ctx, inputs, batch["out_dir"])
+    chosen = _check_options(ctx, None if many else output, fmt, method, quantize, tolerance, report)
+    options = {"tolerance": tolerance, "method": method, "distance": distance,
+               "position_tolerance": position_tolerance, "scale_tolerance": scale_tolerance, "quantize": quantize,
+               "animations": list(animations), "format": fmt}
+    from . import batching
+
+    if many:
+        jobs = batching.plan(ctx, "reduce", inputs, out_dir=batch["out_dir"], fmt=fmt, overwrite=overwrite,
+                             check_format=lambda chosen: _check_format(ctx, chosen, method, quantize, tolerance))
+        if not batching.run(ctx, "reduce", jobs, options, label="Reducing", overwrite=overwrite, report=report,
+                            **batch).ok:
+            ctx.exit(1)
+        return
     import json
-    from dataclasses import replace
 
-    from .. import io
+    from ..batch.tasks import reduce_file
     from ..io.atomic import open_output
-    from ..reduce import reduce_asset
-
     from .progress import progress
 
-    asset = io.load(input)
-    gltf = chosen in ("gltf", "glb")
     bar = _Bar(progress)
     try:
-        reduced, summary = reduce_asset(
-            asset, tolerance, method, animations=animations, distance=distance,
-            position_tolerance=position_tolerance, scale_tolerance=scale_tolerance, quantize=quantize,
-            float32=gltf, shared_keys=not gltf, progress=bar,
-        )
+        counts = batching.run_single(reduce_file, inputs[0], output,
+                                     {**options, "format": chosen, "overwrite": overwrite}, progress=bar)
     finally:
         bar.close()
-    if not gltf:  # a CSV / JSON output holds the reduced clips only
-        reduced = replace(reduced, clips=[clip for clip in reduced.clips if clip.meta.get("reduced")])
-    io.save(reduced, output, fmt, overwrite=overwrite, inputs=[input], quantize=quantize)
+    summary = counts["summary"]
     if report:
         data = summary.to_dict()
-        data["input"], data["output"] = input, output
-        with open_output(report, "w", inputs=[input], overwrite=overwrite) as stream:
+        data["input"], data["output"] = inputs[0], output
+        with open_output(report, "w", inputs=[inputs[0]], overwrite=overwrite) as stream:
             stream.write(json.dumps(data, indent=2, allow_nan=False) + "\n")
     if not state.quiet:
         click.echo(summary.summary(), err=True)
