@@ -127,11 +127,14 @@ def connect(scheduler):
                              f"install it with: {DASK_INSTALL}") from None
     try:
         return distributed.Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
-    except (OSError, TimeoutError, ValueError) as error:
+    except (OSError, TimeoutError) as error:
+        raise SchedulerError(f"{scheduler}: the Dask scheduler did not answer within {CONNECT_TIMEOUT:g} s; "
+                             "expected a running 'dask scheduler' at that address (see README: Many files on a "
+                             "Dask cluster)") from None
+    except (ValueError, TypeError) as error:
         reason = " ".join(str(error).split()) or type(error).__name__
-        raise SchedulerError(f"{scheduler}: the Dask scheduler did not answer within {CONNECT_TIMEOUT:g} s "
-                             f"({reason}); expected a running 'dask scheduler' at that address (see README: "
-                             "Many files and clusters)") from None
+        raise SchedulerError(f"{scheduler}: not a Dask scheduler address ({reason}); expected e.g. "
+                             "tcp://10.0.0.5:8786") from None
 
 
 class Dask:
@@ -142,11 +145,11 @@ class Dask:
     complete, so a rerun finds no half-written file.
     """
 
-    def __init__(self, command: str, options: dict, strict: bool, scheduler):
+    def __init__(self, command: str, options: dict, strict: bool, client, own_client: bool = False):
         from distributed import as_completed
 
-        self.client = connect(scheduler)
-        self._own_client = isinstance(scheduler, str)
+        self.client = client
+        self._own_client = own_client
         self.command, self.options, self.strict = command, options, strict
         try:
             workers = self.client.scheduler_info().get("workers", {})
@@ -155,7 +158,7 @@ class Dask:
         threads = sum(int(info.get("nthreads", 1)) for info in workers.values())
         self.workers = max(1, threads)
         self.slots = 2 * self.workers
-        self._completed = as_completed([], with_results=False)
+        self._completed = as_completed([], loop=self.client.loop, with_results=False)
         self._count = 0
         self._chunks: dict = {}
 

@@ -8,7 +8,7 @@ import time
 
 from .. import __version__
 from . import inputs as discovery
-from .executors import Dask, Inline, Processes, available_cpus
+from .executors import Dask, Inline, Processes, available_cpus, connect
 from .inputs import BatchUsageError, Job
 from .manifest import Manifest, file_hash
 
@@ -245,10 +245,16 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
     planned = (list(inputs) if inputs and all(isinstance(item, Job) for item in inputs)
                else plan(inputs, command, out_dir=out_dir, format=format, overwrite=overwrite))
     writes = COMMANDS[command]
+    client = connect(scheduler) if scheduler is not None else None  # before anything is written
     manifest = None
     if writes:
-        os.makedirs(out_dir, exist_ok=True)
-        manifest = Manifest.load(out_dir)
+        try:
+            os.makedirs(out_dir, exist_ok=True)
+            manifest = Manifest.load(out_dir)
+        except BaseException:
+            if client is not None and client is not scheduler:
+                client.close()
+            raise
     results: dict[int, FileResult] = {}
     todo: list[Job] = []
     for job in planned:
@@ -272,8 +278,8 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
             emitted += 1
 
     emit()
-    if scheduler is not None:
-        pool = Dask(command, options, strict, scheduler)
+    if client is not None:
+        pool = Dask(command, options, strict, client, own_client=client is not scheduler)
     elif executor == "inline" or (executor == "auto" and (len(todo) <= 1 or (jobs or available_cpus()) <= 1)):
         pool = Inline(command, options, strict)
     else:

@@ -20,11 +20,12 @@ from __future__ import annotations
 import os
 import time
 
-#: Test-only hook: when this environment variable names a file, the first task (in any process)
-#: to create that file writes its process id into it and waits up to PAUSE_SECONDS, so that a
-#: test can kill the worker process mid-batch. Later tasks see the file and do not pause.
+#: Test-only hook: when this environment variable names a file ``MARKER`` and ``MARKER.arm`` exists,
+#: the first task (in any process) to create ``MARKER.claim`` writes its process id into ``MARKER.pid``
+#: and turns on :mod:`quatanim.io.atomic`'s mid-write pause for its output (which writes the
+#: temporary file's path into ``MARKER`` and waits), so that a test can kill the worker process
+#: while a partial output exists. Later tasks find the claim taken and do not pause.
 TEST_PAUSE_VARIABLE = "QUATANIM_TEST_BATCH_PAUSE"
-PAUSE_SECONDS = 60.0
 
 
 def resample_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:
@@ -88,7 +89,7 @@ def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=N
     io.save(reduced, output, fmt, overwrite=options.get("overwrite", False), inputs=[input],
             quantize=options.get("quantize"))
     return {"tracks": len(summary.channels), "keys_in": summary.keys_before, "keys_out": summary.keys_after,
-            "reduce": summary.to_dict(), "summary": summary}
+            "reduce": summary.to_dict(), "_summary": summary}
 
 
 def convert_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:
@@ -195,19 +196,19 @@ def preload(command: str, paths=(), formats=()) -> None:
 
 def _pause_for_test() -> None:
     marker = os.environ.get(TEST_PAUSE_VARIABLE)
-    if not marker:
+    if not marker or not os.path.exists(marker + ".arm"):
         return
     try:
         handle = os.open(marker + ".claim", os.O_CREAT | os.O_EXCL | os.O_WRONLY)
     except FileExistsError:
         return
     os.close(handle)
-    with open(marker + ".part", "w", encoding="utf-8") as stream:
+    from ..io import atomic
+
+    with open(marker + ".pid.part", "w", encoding="utf-8") as stream:
         stream.write(str(os.getpid()))
-    os.replace(marker + ".part", marker)
-    deadline = time.monotonic() + PAUSE_SECONDS
-    while time.monotonic() < deadline:
-        time.sleep(0.01)
+    os.replace(marker + ".pid.part", marker + ".pid")
+    os.environ[atomic.TEST_PAUSE_VARIABLE] = marker
 
 
 def run_one(command: str, input: str, output: str | None, options: dict, strict: bool = False) -> dict:
@@ -237,7 +238,7 @@ def run_one(command: str, input: str, output: str | None, options: dict, strict:
                     os.makedirs(directory, exist_ok=True)
             _pause_for_test()
             counts = TASKS[command](input, output, options)
-            counts.pop("summary", None)  # library objects stay in the process that made them
+            counts.pop("_summary", None)  # library objects stay in the process that made them
             record.update(counts)
         except (QuatanimError, QuatanimWarning, OSError) as error:
             record.update(ok=False, error=describe_error(error))

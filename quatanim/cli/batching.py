@@ -176,7 +176,7 @@ def run_single(task, input, output, options: dict, *, progress=None, report=None
         warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
     from ..batch.tasks import _describe_warning
 
-    counts.pop("summary", None)
+    counts.pop("_summary", None)
     job = batch.Job(0, input, os.path.basename(input), output)
     result = batch.FileResult(job, "written", {**counts, "seconds": seconds,
                                                "warnings": [_describe_warning(item) for item in caught]})

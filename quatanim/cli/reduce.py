@@ -176,7 +176,7 @@ def reduce(ctx, inputs, output, tolerance, method, distance, position_tolerance,
                                      {**options, "format": chosen, "overwrite": overwrite}, progress=bar)
     finally:
         bar.close()
-    summary = counts["summary"]
+    summary = counts["_summary"]
     if report:
         data = summary.to_dict()
         data["input"], data["output"] = inputs[0], output
