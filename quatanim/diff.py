@@ -54,7 +54,7 @@ import numpy as np
 from .errors import InputError
 from .track import Asset, Clip, Track
 
-__all__ = ["DEFAULTS", "TIME_TOLERANCE", "UNITS", "ChannelDiff", "Missing", "DiffReport", "diff_assets"]
+__all__ = ["DEFAULTS", "TIME_TOLERANCE", "UNITS", "ChannelDiff", "Missing", "DiffReport", "diff_assets", "compare", "grid"]
 
 #: Defaults of :func:`diff_assets` and of the picture of the worst channels, reused by ``quatanim diff``.
 DEFAULTS = {"fps": None, "distance": None, "plot_channels": 3}
@@ -294,13 +294,40 @@ def grid(tracks, fps: float | None = None) -> np.ndarray:
     return times
 
 
-def _differences(path: str, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Per sample, ``(m, tracks)``: the rotation angle (radians) or the largest component difference."""
-    if path == "rotation":
-        from .quat import angle
+def compare(tracks_a, tracks_b, times) -> list[np.ndarray]:
+    """Play each pair of tracks at ``times`` and measure how far apart they are at each time.
 
-        return angle(a, b)
-    return np.max(np.abs(a - b), axis=-1)
+    Parameters
+    ----------
+    tracks_a, tracks_b : sequence of Track
+        Pairs of tracks of the same path and width, each played as its file defines it.
+    times : ndarray, shape (m,)
+
+    Returns
+    -------
+    list of ndarray, each shape (m,)
+        Rotations: the geodesic angle in radians (:func:`quatanim.quat.angle`, ``q ≡ -q``);
+        other paths: the largest absolute difference of a component.
+    """
+    from .quat import angle
+    from .resample import play_tracks
+
+    times = np.asarray(times, dtype=np.float64)
+    found: list[np.ndarray | None] = [None] * len(tracks_a)
+    step = max(1, PASS_SAMPLES // max(1, times.size))
+    for first in range(0, len(tracks_a), step):  # bounded memory: a few channels per pass on long grids
+        played_a = play_tracks(tracks_a[first:first + step], times)
+        played_b = play_tracks(tracks_b[first:first + step], times)
+        by_shape: dict[tuple[bool, int], list[int]] = {}
+        for index, track in enumerate(tracks_a[first:first + step]):
+            by_shape.setdefault((track.path == "rotation", played_a[index].shape[1]), []).append(index)
+        for (rotation, _), members in by_shape.items():
+            a = np.stack([played_a[m] for m in members], axis=1)
+            b = np.stack([played_b[m] for m in members], axis=1)
+            errors = angle(a, b) if rotation else np.max(np.abs(a - b), axis=-1)
+            for column, m in enumerate(members):
+                found[first + m] = errors[:, column]
+    return found
 
 
 # ---------------------------------------------------------------------------
@@ -335,7 +362,6 @@ def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
         have a different number of components in the two files (morph weights).
     """
     from .reduce import chain_levers, displacement, skeleton_of
-    from .resample import play_tracks
 
     for name, value in (("fps", fps), ("distance", distance)):
         if value is not None and not (math.isfinite(value) and value > 0):
@@ -372,21 +398,8 @@ def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
             clip = clip_a if skeleton_asset is a else clip_b
             levers = chain_levers(clip, distance, skeleton)
         times = grid([tracks_a[k] for k in keys] + [tracks_b[k] for k in keys], fps)
-        step = max(1, PASS_SAMPLES // times.size)
-        found = {}
-        for first in range(0, len(keys), step):  # bounded memory: a few channels per pass on long grids
-            chunk = keys[first:first + step]
-            played_a = play_tracks([tracks_a[k] for k in chunk], times)
-            played_b = play_tracks([tracks_b[k] for k in chunk], times)
-            by_shape: dict[tuple[str, int], list[int]] = {}
-            for index, (node, path) in enumerate(chunk):
-                by_shape.setdefault((path == "rotation", played_a[index].shape[1]), []).append(index)
-            for (rotation, _), members in by_shape.items():
-                errors = _differences("rotation" if rotation else "vector",
-                                      np.stack([played_a[m] for m in members], axis=1),
-                                      np.stack([played_b[m] for m in members], axis=1))
-                for column, m in enumerate(members):
-                    found[chunk[m]] = errors[:, column]
+        compared = compare([tracks_a[k] for k in keys], [tracks_b[k] for k in keys], times)
+        found = dict(zip(keys, compared))
         for key in keys:
             node, path = key
             errors, unit, lever = found[key], UNITS[path], None

@@ -1,23 +1,35 @@
-"""A picture of one rotation track: what ``quatanim plot`` draws.
+"""Pictures of rotation tracks: what ``quatanim plot`` and ``quatanim diff --plot`` draw.
 
-Three panels over time, sharing the time axis:
+One track (:func:`plot_track`): three panels over time, sharing the time axis,
 
-1. the quaternion components ``w, x, y, z`` of the curve,
+1. the quaternion components ``w, x, y, z`` of the curve, one colour per component,
 2. its Euler angles in a chosen order (default :data:`DEFAULTS` ``["order"]``,
    ``ZYX`` = yaw, pitch, roll), unwrapped continuously
-   (``to_euler(..., continuous=True)``) so that a turn past 180° does not jump,
+   (``to_euler(..., continuous=True)``) so that a turn past 180° does not jump;
+   each angle in the colour of its axis (x red, y green, z blue),
 3. its angular speed ``|ω| = angle(q_k, q_{k+1}) / (t_{k+1} - t_k)`` in °/s,
 
-with one colour per interpolation method and the keys marked (black dots on
-the first two panels, dotted vertical lines on the third). Slerp's speed is
-constant between keys and jumps at them; squad's is continuous, so the
-difference is visible at a glance.
+with one line style per interpolation method on the first two panels and one
+colour and width per method on the third: earlier methods are drawn wider and
+lighter underneath, so slerp's steps stay visible under squad's smooth curve.
+Keys are dots on the curves while at most :data:`KEY_MARKERS` are in view, and
+thin ticks along the panel's bottom edge beyond that (no wall of key lines).
 
-The curves are exactly what ``quatanim resample`` computes: each method is
-sampled with :func:`quatanim.resample.resample_clip` on a dense frame grid
-(:func:`sample_curves`); plotting never touches the input data. Keys are drawn
-normalised and hemisphere-aligned (:func:`quatanim.quat.unflip`), as the
-curves use them, so the dots lie on the curves.
+Two tracks (:func:`plot_overlay`, ``quatanim plot A B``): the same track from two
+files, each played as its file defines it (method ``auto``), A solid and B
+dashed, plus a fourth panel with the angle between them over time
+(:func:`quatanim.diff.compare`) and the tolerance as a line when one is given.
+:func:`plot_diff` draws, for the worst channels of a
+:class:`~quatanim.diff.DiffReport`, the values of both files and their difference.
+
+The curves are exactly what ``quatanim resample`` plays: each is sampled with
+:func:`quatanim.resample.play_tracks` on a grid that subdivides every key
+interval evenly and contains every key time, so that no sampled interval
+straddles a key: slerp's speed is flat between keys and jumps at them, and a
+curve that has no gap is drawn without one (only STEP's jumps are left out of
+its speed line). Plotting never changes the input data. Keys are drawn at
+the curve's own sample at each key time (on the grid), so the dots lie on the
+curves in every panel, whatever the sign of the stored quaternions.
 
 matplotlib is an optional extra (``pip install 'quatanim[plot]'``), imported
 only when drawing, without pyplot (a bare ``Figure`` on the Agg canvas): no
@@ -26,13 +38,14 @@ window, no global backend switch, safe in servers and threads.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .errors import InputError, QuatanimError
-from .quat import angle, normalize, unflip
+from .quat import angle
 from .track import Asset, Clip, Track, select_clips
 
 #: Defaults of :func:`plot_track`, reused by ``quatanim plot``.
@@ -42,56 +55,84 @@ DEFAULTS = {
     "width": 1200,  # pixels of a PNG (SVG: the same size in points at 72/in: 864 x 648 pt at dpi 100)
     "height": 900,
     "dpi": 100,
-    "samples": 1200,  # frames of the dense grid each method is sampled on (at least)
+    "samples": 1200,  # samples in view per curve (at least)
 }
 
-#: Frames per key interval at least, so that dense keys (mocap) are still drawn between keys.
+#: Samples per key interval at least, so that dense keys (mocap) are still drawn between keys.
 SAMPLES_PER_INTERVAL = 16
-#: Upper bound of the frames drawn per method (10,000 keys x 16 = 160,000 fits).
+#: Upper bound of the samples drawn per curve (10,000 keys x 16 = 160,000 fits).
 MAX_SAMPLES = 200_000
+#: Keys in view up to which they are drawn as dots on the curves; beyond, as ticks on the bottom edge.
+KEY_MARKERS = 100
 
 #: Output suffix -> matplotlib format.
 FORMATS = {".png": "png", ".svg": "svg"}
 
-#: One colour per method (matplotlib's tab10 colours), keys in black.
-COLOURS = {"auto": "#2ca02c", "slerp": "#1f77b4", "squad": "#d62728", "step": "#9467bd"}
+#: One colour per quaternion component; Euler angles take the colour of their axis.
+COMPONENT_COLOURS = {"w": "#7f3fbf", "x": "#d62728", "y": "#2ca02c", "z": "#1f77b4"}
+#: Colours of further vector components (morph weights), in turn.
+CYCLE = ("#d62728", "#2ca02c", "#1f77b4", "#7f3fbf", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
+#: Speed lines, one colour per method (or per file: A then B), distinct from the component colours.
+COLOURS = {"auto": "#ff7f0e", "slerp": "#ff7f0e", "squad": "#222222", "step": "#8c564b"}
+SERIES_COLOURS = ("#ff7f0e", "#222222", "#8c564b", "#e377c2")
 KEY_COLOUR = "black"
-#: Line style per component / Euler angle.
+DIFFERENCE_COLOUR = "#b2182b"
+#: Line style per method (or per file) on the component and Euler panels.
 STYLES = ("-", "--", "-.", ":")
 
 INSTALL_HINT = "pip install 'quatanim[plot]'"
 
 
 @dataclass
+class Series:
+    """One curve drawn: a track played one way.
+
+    ``times`` ``(m,)`` and ``quats`` ``(m, 4)`` are the samples; ``euler`` ``(m, 3)``
+    continuous Euler angles in degrees; ``speed_times``, ``speed`` ``(m - 1,)``
+    the interval midpoints and the angular speed (°/s), NaN across a STEP jump.
+    """
+
+    label: str
+    track: Track
+    method: str
+    times: np.ndarray
+    quats: np.ndarray
+    euler: np.ndarray
+    speed_times: np.ndarray
+    speed: np.ndarray
+
+
+@dataclass
 class PlotData:
-    """What is drawn: the key data and, per method, the sampled curve.
+    """What is drawn: the series and, for two files, the angle between them.
 
     Attributes
     ----------
-    track : Track
-        The rotation track plotted (as read, unchanged).
-    keys : ndarray, shape (n, 4)
-        Its keys normalised and hemisphere-aligned, as drawn.
-    times : dict of str -> ndarray, shape (m,)
-        Sample times per method.
-    curves : dict of str -> ndarray, shape (m, 4)
-        The sampled quaternions per method (:func:`sample_curves`).
-    euler : dict of str -> ndarray, shape (m, 3)
-        Continuous Euler angles in degrees, ``order`` as given.
-    speed_times, speed : dict of str -> ndarray, shape (m - 1,)
-        Interval midpoints and angular speed (°/s); NaN for an interval with a
-        key strictly inside (it would average two segments).
+    series : list of Series
+        One per method (one track) or per file (two tracks).
+    keys : list of (int, ndarray (n,))
+        Whose keys are marked: a series index and the key times of its track. A
+        key is drawn at the series' own sample at that time (every key time is on
+        the grid), so the dots lie on the curves in every panel.
     order : str
+    window : (float, float)
+        The time range shown.
+    difference : (ndarray (m,), ndarray (m,)) or None
+        Times and the angle between the two files' curves (degrees).
+    tolerance : float or None
+        Degrees, drawn as a line on the difference panel.
     """
 
-    track: Track
-    keys: np.ndarray
+    series: list
+    keys: list
     order: str
-    times: dict = field(default_factory=dict)
-    curves: dict = field(default_factory=dict)
-    euler: dict = field(default_factory=dict)
-    speed_times: dict = field(default_factory=dict)
-    speed: dict = field(default_factory=dict)
+    window: tuple
+    difference: tuple | None = None
+    tolerance: float | None = None
+    labels: dict = field(default_factory=dict)
+
+    def by_label(self, label: str) -> Series:
+        return next(s for s in self.series if s.label == label)
 
 
 def select_track(asset: Asset, node: str | None = None, animation=None) -> tuple[Clip, Track]:
@@ -116,37 +157,48 @@ def select_track(asset: Asset, node: str | None = None, animation=None) -> tuple
                      asset.path)
 
 
-def sample_curves(track: Track, methods=DEFAULTS["methods"], samples: int = DEFAULTS["samples"],
-                  loop: bool = False) -> tuple[dict, dict]:
-    """Sample ``track`` with each method exactly as ``quatanim resample`` would.
+def _window(tracks, start, end) -> tuple[float, float]:
+    first = min(float(t.times[0]) for t in tracks)
+    last = max(float(t.times[-1]) for t in tracks)
+    lo = first if start is None else float(start)
+    hi = last if end is None else float(end)
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise InputError(f"expected a finite time window, got {lo:g} to {hi:g} s")
+    if lo >= hi and not (start is None and end is None):
+        raise InputError(f"expected --start before --end, got {lo:g} to {hi:g} s")
+    return lo, hi
 
-    Each method runs :func:`quatanim.resample.resample_clip` on a one-track
-    clip at ``fps = (frames - 1) / duration``, with ``frames`` the largest of
-    ``samples`` and :data:`SAMPLES_PER_INTERVAL` per key interval, at most
-    :data:`MAX_SAMPLES`.
 
-    Returns
-    -------
-    times, curves : dict of str -> ndarray
-        Per method, the frame times ``(m,)`` and quaternions ``(m, 4)``.
+def sample_times(key_times, samples: int = DEFAULTS["samples"], start: float | None = None,
+                 end: float | None = None) -> np.ndarray:
+    """The plot grid: every key interval overlapping ``[start, end]`` split into equal steps.
+
+    Every key time of ``key_times`` (a list of ``(n_i,)`` arrays) is on the grid, so
+    no sampled interval straddles a key. Each interval gets ``n`` steps, the largest
+    of :data:`SAMPLES_PER_INTERVAL` and ``samples`` over the intervals in view, at
+    most :data:`MAX_SAMPLES` in all; the window's ends are added where they lie
+    outside the keys (the curves hold their end keys there).
     """
-    from .resample import METHODS, resample_clip
-
-    unknown = [m for m in methods if m not in METHODS]
-    if unknown or not methods:
-        raise InputError(f"unknown method {', '.join(map(repr, unknown)) or '(none)'}; expected some of "
-                         f"{', '.join(METHODS)}")
-    start, end = track.duration
-    duration = end - start
-    frames = min(max(int(samples), SAMPLES_PER_INTERVAL * (track.times.size - 1) + 1, 2), MAX_SAMPLES)
-    fps = (frames - 1) / duration if duration > 0 else 1.0
-    times, curves = {}, {}
-    for method in methods:
-        clip = resample_clip(Clip("plot", [track]), fps, method=method, loop=loop)
-        (frames,) = clip.tracks
-        times[method] = frames.times
-        curves[method] = frames.values
-    return times, curves
+    keys = np.unique(np.concatenate([np.asarray(t, dtype=np.float64) for t in key_times]))
+    lo = keys[0] if start is None else float(start)
+    hi = keys[-1] if end is None else float(end)
+    first = max(0, int(np.searchsorted(keys, lo, side="right")) - 1)
+    last = min(keys.size - 1, int(np.searchsorted(keys, hi, side="left")))
+    inside = keys[first:last + 1]
+    if inside.size >= 2:
+        intervals = inside.size - 1
+        steps = max(SAMPLES_PER_INTERVAL, math.ceil(samples / intervals))
+        steps = max(1, min(steps, MAX_SAMPLES // intervals))
+        fractions = np.arange(steps) / steps
+        grid = (inside[:-1, None] + np.diff(inside)[:, None] * fractions).ravel()
+        grid = np.append(grid, inside[-1])
+    else:
+        grid = inside
+    if lo < grid[0]:
+        grid = np.concatenate([[lo], grid])
+    if hi > grid[-1]:
+        grid = np.append(grid, hi)
+    return grid
 
 
 def angular_speed(times, quats) -> tuple[np.ndarray, np.ndarray]:
@@ -162,23 +214,70 @@ def angular_speed(times, quats) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (times[1:] + times[:-1]), np.degrees(steps / np.diff(times))
 
 
-def compute(track: Track, methods=DEFAULTS["methods"], order: str = DEFAULTS["order"],
-            samples: int = DEFAULTS["samples"], loop: bool = False) -> PlotData:
-    """Everything :func:`plot_track` draws, without drawing (no matplotlib needed)."""
+def _series(label: str, track: Track, method: str, times: np.ndarray, order: str, loop: bool) -> Series:
     from .convert import to_euler
+    from .resample import play_tracks
 
-    keys = unflip(normalize(track.values), axis=0)
-    data = PlotData(track=track, keys=keys, order=order)
-    data.times, data.curves = sample_curves(track, methods, samples, loop)
-    for method, quats in data.curves.items():
-        data.euler[method] = to_euler(quats, order, degrees=True, continuous=True)
-        midpoints, speed = angular_speed(data.times[method], quats)
-        # An interval with a key strictly inside averages two segments (and, where the motion
-        # reverses at the key, shows a false dip): leave it out, so a jump reads as a jump.
-        grid = data.times[method]
-        straddled = np.searchsorted(track.times, grid[:-1], side="right") < np.searchsorted(track.times, grid[1:])
-        data.speed_times[method], data.speed[method] = midpoints, np.where(straddled, np.nan, speed)
-    return data
+    (quats,) = play_tracks([track], times, method=method, loop=loop)
+    midpoints, speed = angular_speed(times, quats)
+    if method == "step" or (method == "auto" and track.interpolation == "STEP"):
+        # A held curve jumps at its keys: an interval ending at a key is a jump, not a speed.
+        jumps = np.isin(times[1:], track.times) & (times[1:] > track.times[0])
+        speed = np.where(jumps, np.nan, speed)
+    return Series(label, track, method, times, quats, to_euler(quats, order, degrees=True, continuous=True),
+                  midpoints, speed)
+
+
+def _check_methods(methods) -> None:
+    from .resample import METHODS
+
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown or not methods:
+        raise InputError(f"unknown method {', '.join(map(repr, unknown)) or '(none)'}; expected some of "
+                         f"{', '.join(METHODS)}")
+
+
+def compute(track: Track, methods=DEFAULTS["methods"], order: str = DEFAULTS["order"],
+            samples: int = DEFAULTS["samples"], loop: bool = False, start: float | None = None,
+            end: float | None = None) -> PlotData:
+    """Everything :func:`plot_track` draws, without drawing (no matplotlib needed)."""
+    _check_methods(methods)
+    window = _window([track], start, end)
+    times = sample_times([track.times], samples, *window)
+    series = [_series(method, track, method, times, order, loop) for method in methods]
+    labels = {method: f"auto ({track.interpolation})" if method == "auto" else method for method in methods}
+    return PlotData(series, [(0, track.times)], order, window, labels=labels)
+
+
+def compute_overlay(track_a: Track, track_b: Track, labels=("A", "B"), method: str = "auto",
+                    order: str = DEFAULTS["order"], samples: int = DEFAULTS["samples"], loop: bool = False,
+                    start: float | None = None, end: float | None = None,
+                    tolerance: float | None = None) -> PlotData:
+    """What :func:`plot_overlay` draws: both tracks on one grid and the angle between them.
+
+    B's samples are put in A's hemisphere (``q ≡ -q``) so that equal rotations draw
+    as one curve. ``tolerance`` is in radians (drawn in degrees).
+    """
+    _check_methods([method])
+    window = _window([track_a, track_b], start, end)
+    times = sample_times([track_a.times, track_b.times], samples, *window)
+    first, second = (_series(label, track, method, times, order, loop)
+                     for label, track in zip(labels, (track_a, track_b)))
+    second.quats = _hemisphere(first.quats, second.quats)
+    difference = np.degrees(angle(first.quats, second.quats))
+    return PlotData([first, second], [(0, track_a.times), (1, track_b.times)], order, window, (times, difference),
+                    None if tolerance is None else math.degrees(tolerance), labels={label: label for label in labels})
+
+
+def _hemisphere(reference: np.ndarray, quats: np.ndarray) -> np.ndarray:
+    """``quats`` with each sample negated where it is in the other hemisphere from ``reference``'s."""
+    return quats * np.where(np.sum(reference * quats, axis=-1) < 0, -1.0, 1.0)[:, None]
+
+
+def _at_keys(times: np.ndarray, key_times: np.ndarray) -> np.ndarray:
+    """Indices of the grid ``times`` at the key times found on it."""
+    index = np.clip(np.searchsorted(times, key_times), 0, times.size - 1)
+    return index[times[index] == key_times]
 
 
 def _matplotlib():
@@ -191,59 +290,150 @@ def _matplotlib():
     return Figure, FigureCanvasAgg, Line2D
 
 
-def figure(data: PlotData, title: str | None = None, width: int = DEFAULTS["width"],
-           height: int = DEFAULTS["height"], dpi: int = DEFAULTS["dpi"]):
-    """A matplotlib ``Figure`` of ``data`` (three panels), on an Agg canvas."""
-    Figure, FigureCanvasAgg, Line2D = _matplotlib()
-    from .convert import to_euler
+def _component_colours(names) -> list[str]:
+    return [COMPONENT_COLOURS.get(name.lower(), CYCLE[i % len(CYCLE)]) for i, name in enumerate(names)]
 
+
+def _in_view(times: np.ndarray, window) -> np.ndarray:
+    return times[(times >= window[0]) & (times <= window[1])]
+
+
+def _key_colour(index: int, count: int) -> str:
+    """Keys of one track in black; of two files, each in the colour of its speed line."""
+    return KEY_COLOUR if count == 1 else SERIES_COLOURS[index % len(SERIES_COLOURS)]
+
+
+def _mark_keys(axes, key_times, key_values, colours, window, edge: int = 0, pixels: int = 1000,
+               dots: bool = True, colour: str = KEY_COLOUR) -> str:
+    """Keys on one panel: dots on the curves when few are in view, else ticks on an edge.
+
+    ``edge`` 0 puts the ticks on the bottom edge, 1 on the top (a second file).
+    Returns ``"dots"`` or ``"ticks"`` (for the legend).
+    """
+    from matplotlib.markers import TICKDOWN, TICKUP
+
+    shown = (key_times >= window[0]) & (key_times <= window[1])
+    if dots and np.count_nonzero(shown) <= KEY_MARKERS:
+        marker = "o" if edge == 0 else "D"
+        for column, colour in enumerate(colours):
+            axes.plot(key_times[shown], key_values[shown, column], linestyle="none", marker=marker, markersize=4,
+                      markerfacecolor=colour, markeredgecolor=colour, markeredgewidth=0.6, zorder=5)
+        return "dots"
+    times = key_times[shown]
+    every = max(1, math.ceil(times.size / max(1, pixels // 3)))  # ticks at least 3 pixels apart
+    axes.plot(times[::every], np.full(times[::every].size, float(edge)), linestyle="none",
+              marker=TICKUP if edge == 0 else TICKDOWN, markersize=5, markeredgewidth=0.6, color=colour,
+              alpha=0.7, transform=axes.get_xaxis_transform(), zorder=5)
+    return "ticks"
+
+
+def _draw_components(axes, data_series, names, values_of, key_sets, window, pixels, Line2D, outside, title=None,
+                     labels=None):
+    colours = _component_colours(names)
+    for index, series in enumerate(data_series):
+        values = values_of(series)
+        for column, colour in enumerate(colours):
+            axes.plot(series.times, values[:, column], color=colour, linestyle=STYLES[index % len(STYLES)],
+                      linewidth=1.2)
+    marks = [_mark_keys(axes, times, values, colours, window, edge=i % 2, pixels=pixels,
+                        colour=_key_colour(i, len(key_sets))) for i, (times, values) in enumerate(key_sets)]
+    handles = [Line2D([], [], color=c, label=n) for c, n in zip(colours, names)]
+    if len(data_series) > 1:
+        handles += [Line2D([], [], color="grey", linestyle=STYLES[i % len(STYLES)],
+                           label=(labels or {}).get(s.label, s.label)) for i, s in enumerate(data_series)]
+    for i, mark in enumerate(marks):
+        owner = "keys" if len(marks) == 1 else f"keys {'AB'[i] if i < 2 else i}"
+        if mark == "dots":
+            handles.append(Line2D([], [], color=_key_colour(i, len(marks)), marker="o" if i % 2 == 0 else "D", linestyle="none",
+                                  markerfacecolor="white", label=owner))
+        else:
+            where = "" if len(marks) == 1 else (" (bottom)" if i % 2 == 0 else " (top)")
+            handles.append(Line2D([], [], color=_key_colour(i, len(marks)), marker="|", linestyle="none",
+                                  label=f"{owner}{where}"))
+    axes.legend(handles=handles, title=title, ncol=2 if len(handles) > 7 else 1, columnspacing=0.8, **outside)
+
+
+def _draw_speed(axes, data: PlotData, outside) -> None:
+    count = len(data.series)
+    for index, series in enumerate(data.series):
+        colour = COLOURS.get(series.label) or SERIES_COLOURS[index % len(SERIES_COLOURS)]
+        width = 1.1 + 1.8 * (count - 1 - index)  # earlier ones wider, underneath: both stay visible
+        axes.plot(series.speed_times, series.speed, color=colour, linewidth=width,
+                  alpha=0.55 if index < count - 1 else 1.0, solid_capstyle="butt", zorder=2 + index,
+                  label=data.labels.get(series.label, series.label))
+    axes.legend(**outside)
+
+
+def _draw_difference(axes, times, values, tolerance, unit_label, outside, name="difference") -> None:
+    axes.plot(times, values, color=DIFFERENCE_COLOUR, linewidth=1.2, label=name)
+    if values.size:
+        worst = int(np.nanargmax(values))
+        axes.plot([times[worst]], [values[worst]], linestyle="none", marker="o", markersize=5,
+                  color=DIFFERENCE_COLOUR, label=f"max {values[worst]:.4g}{unit_label} at {times[worst]:.4g} s")
+    if tolerance is not None:
+        axes.axhline(tolerance, color="#444444", linestyle="--", linewidth=1.0,
+                     label=f"tolerance {tolerance:.4g}{unit_label}")
+    axes.set_ylim(bottom=0)
+    axes.legend(**outside)
+
+
+def _figure(width, height, dpi, rows, ratios=None):
+    Figure, FigureCanvasAgg, Line2D = _matplotlib()
     fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
     FigureCanvasAgg(fig)
-    quat_axes, euler_axes, speed_axes = fig.subplots(3, 1, sharex=True)
-    track = data.track
-    key_euler = to_euler(data.keys, data.order, degrees=True, continuous=True)
+    axes = fig.subplots(rows, 1, sharex=True, gridspec_kw={"height_ratios": ratios} if ratios else None)
+    fig.subplots_adjust(left=0.08, right=0.79, top=1 - 60 / height, bottom=45 / height, hspace=0.18)
+    return fig, list(np.atleast_1d(axes)), Line2D
 
-    for method in data.curves:
-        colour = COLOURS.get(method, None)
-        for component, style in zip(range(4), STYLES):
-            quat_axes.plot(data.times[method], data.curves[method][:, component], color=colour, linestyle=style,
-                           linewidth=1.2)
-        for component in range(3):
-            euler_axes.plot(data.times[method], data.euler[method][:, component], color=colour,
-                            linestyle=STYLES[component], linewidth=1.2)
-        speed_axes.plot(data.speed_times[method], data.speed[method], color=colour, linewidth=1.2,
-                        label=_method_label(method, track))
-    for component in range(4):
-        quat_axes.plot(track.times, data.keys[:, component], linestyle="none", marker="o", markersize=3.5,
-                       color=KEY_COLOUR)
-    for component in range(3):
-        euler_axes.plot(track.times, key_euler[:, component], linestyle="none", marker="o", markersize=3.5,
-                        color=KEY_COLOUR)
-    for time in track.times[: 500]:  # beyond that the lines would only grey the panel
-        speed_axes.axvline(time, color=KEY_COLOUR, linestyle=":", linewidth=0.6, alpha=0.5)
 
+#: Legends right of the panels, where they hide no curve.
+OUTSIDE = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0, "fontsize": "small"}
+
+
+def figure(data: PlotData, title: str | None = None, width: int = DEFAULTS["width"],
+           height: int = DEFAULTS["height"], dpi: int = DEFAULTS["dpi"]):
+    """A matplotlib ``Figure`` of ``data`` (three panels, four with a difference), on an Agg canvas."""
+    rows = 3 if data.difference is None else 4
+    fig, axes, Line2D = _figure(width, height, dpi, rows)
+    quat_axes, euler_axes, speed_axes = axes[:3]
+    pixels = int(width * 0.7)
+    at_keys = [(data.series[i], _at_keys(data.series[i].times, key_times)) for i, key_times in data.keys]
+    key_sets = [(series.times[index], series.quats[index]) for series, index in at_keys]
+    _draw_components(quat_axes, data.series, "wxyz", lambda s: s.quats, key_sets, data.window, pixels, Line2D,
+                     OUTSIDE, labels=data.labels)
+    euler_keys = [(series.times[index], series.euler[index]) for series, index in at_keys]
+    angle_names = [f"{axis} (angle {i + 1})" for i, axis in enumerate(data.order)]
+    colours = _component_colours(data.order)
+    for index, series in enumerate(data.series):
+        for column, colour in enumerate(colours):
+            euler_axes.plot(series.times, series.euler[:, column], color=colour,
+                            linestyle=STYLES[index % len(STYLES)], linewidth=1.2)
+    for i, (times, values) in enumerate(euler_keys):
+        _mark_keys(euler_axes, times, values, colours, data.window, edge=i % 2, pixels=pixels,
+                   colour=_key_colour(i, len(euler_keys)))
+    euler_axes.legend(handles=[Line2D([], [], color=c, label=n) for c, n in zip(colours, angle_names)], **OUTSIDE)
+    _draw_speed(speed_axes, data, OUTSIDE)
+    for i, (times, _) in enumerate(key_sets):  # the speed panel marks keys by ticks only: no wall of lines
+        _mark_keys(speed_axes, times, None, (), data.window, edge=i % 2, pixels=pixels, dots=False,
+                   colour=_key_colour(i, len(key_sets)))
     quat_axes.set_ylabel("quaternion")
     euler_axes.set_ylabel(f"Euler {data.order} (°)")
     speed_axes.set_ylabel("angular speed (°/s)")
-    speed_axes.set_xlabel("time (s)")
-    for axes in (quat_axes, euler_axes, speed_axes):
-        axes.grid(True, alpha=0.3)
-    # Legends right of the panels, where they hide no curve.
-    fig.subplots_adjust(left=0.08, right=0.8, top=0.92, bottom=0.07, hspace=0.12)
-    outside = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0, "fontsize": "small"}
-    component_handles = [Line2D([], [], color="grey", linestyle=s, label=n) for s, n in zip(STYLES, "wxyz")]
-    component_handles.append(Line2D([], [], color=KEY_COLOUR, marker="o", linestyle="none", label="keys"))
-    quat_axes.legend(handles=component_handles, **outside)
-    angle_names = [f"{axis} (angle {i + 1})" for i, axis in enumerate(data.order)]
-    euler_axes.legend(handles=[Line2D([], [], color="grey", linestyle=s, label=n) for s, n in zip(STYLES, angle_names)],
-                      **outside)
-    speed_axes.legend(**outside)
-    fig.suptitle(title or f"{track.target} rotation")
+    if data.difference is not None:
+        times, degrees = data.difference
+        _draw_difference(axes[3], times, degrees, data.tolerance, "°", OUTSIDE, name="angle between")
+        axes[3].set_ylabel("angle between (°)")
+    _finish(fig, axes, data.window, title or f"{data.series[0].track.target} rotation")
     return fig
 
 
-def _method_label(method: str, track: Track) -> str:
-    return f"auto ({track.interpolation})" if method == "auto" else method
+def _finish(fig, axes, window, title) -> None:
+    for panel in axes:
+        panel.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time (s)")
+    if window[1] > window[0]:
+        axes[-1].set_xlim(*window)
+    fig.suptitle(title)
 
 
 def output_format(path: str) -> str:
@@ -255,8 +445,17 @@ def output_format(path: str) -> str:
     return FORMATS[suffix]
 
 
+def _save(fig, output: str, fmt: str, dpi: int, inputs, overwrite: bool) -> None:
+    from .io.atomic import open_output
+
+    metadata = {"Date": None} if fmt == "svg" else {}
+    with open_output(output, "wb", inputs=inputs, overwrite=overwrite) as stream:
+        fig.savefig(stream, format=fmt, dpi=dpi, metadata=metadata)
+
+
 def plot_track(track: Track, output: str, methods=DEFAULTS["methods"], order: str = DEFAULTS["order"], *,
                title: str | None = None, loop: bool = False, samples: int = DEFAULTS["samples"],
+               start: float | None = None, end: float | None = None,
                width: int = DEFAULTS["width"], height: int = DEFAULTS["height"], dpi: int = DEFAULTS["dpi"],
                inputs=(), overwrite: bool = False) -> PlotData:
     """Draw ``track`` (quaternion, Euler and angular-speed panels) to a PNG or SVG file.
@@ -273,6 +472,9 @@ def plot_track(track: Track, output: str, methods=DEFAULTS["methods"], order: st
         Interpolations to compare, from :data:`quatanim.resample.METHODS`.
     order : str
         Euler order of the middle panel (scipy convention).
+    start, end : float, optional
+        The time window shown (default: the keys' range); it is sampled as densely
+        as the whole track would be.
     inputs, overwrite
         As for :func:`~quatanim.io.atomic.open_output` (refuse to overwrite an input).
 
@@ -281,13 +483,83 @@ def plot_track(track: Track, output: str, methods=DEFAULTS["methods"], order: st
     PlotData
         The arrays that were drawn.
     """
-    from .io.atomic import open_output
-
     fmt = output_format(output)
     _matplotlib()  # fail before any work when matplotlib is missing
-    data = compute(track, methods, order, samples, loop)
-    fig = figure(data, title=title, width=width, height=height, dpi=dpi)
-    metadata = {"Date": None} if fmt == "svg" else {}
-    with open_output(output, "wb", inputs=inputs, overwrite=overwrite) as stream:
-        fig.savefig(stream, format=fmt, dpi=dpi, metadata=metadata)
+    data = compute(track, methods, order, samples, loop, start, end)
+    _save(figure(data, title=title, width=width, height=height, dpi=dpi), output, fmt, dpi, inputs, overwrite)
     return data
+
+
+def plot_overlay(track_a: Track, track_b: Track, output: str, labels=("A", "B"), method: str = "auto",
+                 order: str = DEFAULTS["order"], *, tolerance: float | None = None, title: str | None = None,
+                 loop: bool = False, samples: int = DEFAULTS["samples"], start: float | None = None,
+                 end: float | None = None, width: int = DEFAULTS["width"], height: int = DEFAULTS["height"],
+                 dpi: int = DEFAULTS["dpi"], inputs=(), overwrite: bool = False) -> PlotData:
+    """Draw the same track from two files over each other, and the angle between them.
+
+    Both are played as their files define them (``method="auto"``) unless a method
+    is given; ``tolerance`` (radians) is drawn as a line on the angle panel.
+    Otherwise as :func:`plot_track`.
+    """
+    fmt = output_format(output)
+    _matplotlib()
+    data = compute_overlay(track_a, track_b, labels, method, order, samples, loop, start, end, tolerance)
+    _save(figure(data, title=title, width=width, height=height, dpi=dpi), output, fmt, dpi, inputs, overwrite)
+    return data
+
+
+def plot_diff(report, output: str, count: int | None = None, *, tolerance: float | None = None,
+              tolerance_distance: float | None = None, samples: int = DEFAULTS["samples"],
+              width: int = DEFAULTS["width"], height: int | None = None, dpi: int = DEFAULTS["dpi"],
+              inputs=(), overwrite: bool = False) -> list:
+    """Draw the worst channels of a :class:`~quatanim.diff.DiffReport`: values of both files, and their difference.
+
+    Two panels per channel (:meth:`~quatanim.diff.DiffReport.worst`, ``count``
+    of them, default ``DEFAULTS["plot_channels"]`` of :mod:`quatanim.diff`):
+    the components of A (solid) and B (dashed), keys marked as in
+    :func:`plot_track`; then the difference over time on a dense grid (degrees,
+    or the report's units), with the gate's bound as a line when one is given.
+    ``height`` defaults to 300 pixels per channel. Returns the channels drawn.
+    """
+    from .diff import DEFAULTS as DIFF_DEFAULTS
+    from .diff import compare
+    from .reduce import displacement
+    from .resample import play_tracks
+
+    fmt = output_format(output)
+    _matplotlib()
+    channels = report.worst(DIFF_DEFAULTS["plot_channels"] if count is None else count, tolerance,
+                            tolerance_distance)
+    if not channels:
+        raise InputError("no channel is in both files; nothing to draw")
+    height = height or 300 * len(channels) + 100
+    fig, axes, Line2D = _figure(width, height, dpi, 2 * len(channels), [3, 2] * len(channels))
+    window = (min(min(c.track_a.times[0], c.track_b.times[0]) for c in channels),
+              max(max(c.track_a.times[-1], c.track_b.times[-1]) for c in channels))
+    for index, channel in enumerate(channels):
+        a, b = channel.track_a, channel.track_b
+        times = sample_times([a.times, b.times], samples)
+        (errors,) = compare([a], [b], times)
+        if channel.path == "rotation":
+            errors = np.degrees(errors) if channel.lever is None else displacement(errors, channel.lever)
+        played = play_tracks([a, b], times)
+        if channel.path == "rotation":
+            played[1] = _hemisphere(played[0], played[1])
+            names = "wxyz"
+        else:
+            names = "xyz" if played[0].shape[1] == 3 else [f"weight {i}" for i in range(played[0].shape[1])]
+        series = [Series(label, track, "auto", times, values, None, None, None)
+                  for label, track, values in zip((report.a, report.b), (a, b), played)]
+        keys = [(times[i], values[i]) for values, i in ((played[0], _at_keys(times, a.times)),
+                                                         (played[1], _at_keys(times, b.times)))]
+        _draw_components(axes[2 * index], series, names, lambda s: s.quats, keys, window, int(width * 0.7), Line2D,
+                         OUTSIDE, title=f"{channel.node} {channel.path}")
+        axes[2 * index].set_ylabel(channel.path)
+        bound = report.bound(channel, tolerance, tolerance_distance)
+        _draw_difference(axes[2 * index + 1], times, errors, bound, "°" if channel.unit == "deg" else "", OUTSIDE,
+                         name="difference")
+        axes[2 * index + 1].set_ylabel(f"difference ({channel.unit})")
+    _finish(fig, axes, window, f"{report.a} vs {report.b}: the {len(channels)} channel"
+            f"{'s' if len(channels) != 1 else ''} that differ most")
+    _save(fig, output, fmt, dpi, inputs, overwrite)
+    return channels

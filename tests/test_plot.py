@@ -15,8 +15,11 @@ import pytest
 
 from quatanim import plot as plot_module
 from quatanim.errors import InputError, QuatanimError
-from quatanim.plot import DEFAULTS, angular_speed, compute, figure, plot_track, select_track
+from quatanim.plot import (DEFAULTS, KEY_MARKERS, SAMPLES_PER_INTERVAL, angular_speed, compute, compute_overlay,
+                           figure, plot_diff, plot_overlay, plot_track, select_track)
 from quatanim.track import Asset, Clip, Track
+
+from mocap_sample import five_keys_csv, mocap_bvh
 
 SAMPLES = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "samples")
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -90,7 +93,7 @@ def test_unknown_suffix_is_refused_before_writing(tmp_path):
 def test_plot_draws_the_library_curves_and_leaves_the_input_alone(tmp_path, resample):
     from quatanim.io import load
 
-    frame_times, sample_tracks = resample.frame_times, resample.sample_tracks
+    sample_tracks = resample.sample_tracks
 
     source = tmp_path / "walk_cycle.csv"
     shutil.copy(os.path.join(SAMPLES, "walk_cycle.csv"), source)
@@ -101,36 +104,107 @@ def test_plot_draws_the_library_curves_and_leaves_the_input_alone(tmp_path, resa
     data = plot_track(track, str(tmp_path / "walk.png"), methods=("slerp", "squad"), inputs=[str(source)])
     assert digest(source) == before
     np.testing.assert_array_equal(track.values, keys_before)
-    start, end = track.duration
+    # The grid: every key interval split into the same number of equal steps, every key on it.
+    intervals = track.times.size - 1
+    steps = max(SAMPLES_PER_INTERVAL, -(-DEFAULTS["samples"] // intervals))
+    expected_grid = np.append((track.times[:-1, None] + np.diff(track.times)[:, None] * np.arange(steps) / steps)
+                              .ravel(), track.times[-1])
     for method in ("slerp", "squad"):
-        grid = data.times[method]
-        fps = (DEFAULTS["samples"] - 1) / (end - start)
-        np.testing.assert_allclose(grid, frame_times(start, end, fps), rtol=0, atol=1e-12)
-        expected = sample_tracks([track.times], [track.values], grid, method=method)[:, 0]
-        np.testing.assert_allclose(data.curves[method], expected, rtol=0, atol=1e-12)
+        series = data.by_label(method)
+        np.testing.assert_allclose(series.times, expected_grid, rtol=0, atol=1e-12)
+        assert np.all(np.isin(track.times, series.times))
+        expected = sample_tracks([track.times], [track.values], series.times, method=method)[:, 0]
+        np.testing.assert_allclose(series.quats, expected, rtol=0, atol=1e-12)
     # What is drawn is those arrays: the first panel's lines are the curves' components.
     fig = figure(data)
     lines = fig.axes[0].get_lines()
-    np.testing.assert_array_equal(lines[0].get_ydata(), data.curves["slerp"][:, 0])
-    np.testing.assert_array_equal(lines[4 + 3].get_ydata(), data.curves["squad"][:, 3])
+    np.testing.assert_array_equal(lines[0].get_ydata(), data.by_label("slerp").quats[:, 0])
+    np.testing.assert_array_equal(lines[4 + 3].get_ydata(), data.by_label("squad").quats[:, 3])
+    # The keys are drawn on the curve, at the keys' own times.
+    dots = [line for line in lines if line.get_marker() == "o"]
+    assert len(dots) == 4
+    np.testing.assert_array_equal(dots[0].get_xdata(), track.times)
+    played = sample_tracks([track.times], [track.values], track.times, method="slerp")[:, 0]
+    np.testing.assert_allclose(np.abs(dots[0].get_ydata()), np.abs(played[:, 0]), atol=1e-12)
 
 
 def test_speed_shows_slerp_jumps_and_squad_smoothness(resample):
     data = compute(uneven_track(), methods=("slerp", "squad"))
-    times, speed = data.speed_times["slerp"], data.speed["slerp"]
+    slerp, squad = data.by_label("slerp"), data.by_label("squad")
+    times, speed = slerp.speed_times, slerp.speed
     # Slerp: 90 °/s in the first second, 10 °/s after (a jump at the key at t = 1).
-    np.testing.assert_allclose(speed[times < 0.99], 90.0, rtol=1e-9)
-    np.testing.assert_allclose(speed[(times > 1.01) & (times < 1.99)], 10.0, rtol=1e-9)
-    # The interval with the key inside is left out (NaN), so the jump is the change across the gap.
-    assert np.sum(np.isnan(speed)) == 2  # the keys at t = 1 and t = 2
-    squad_times, squad_speed = data.speed_times["squad"], data.speed["squad"]
+    np.testing.assert_allclose(speed[times < 1.0], 90.0, rtol=1e-9)
+    np.testing.assert_allclose(speed[(times > 1.0) & (times < 2.0)], 10.0, rtol=1e-9)
+    # No interval straddles a key, so no sample is left out: a curve without gaps is drawn without gaps.
+    assert np.all(np.isfinite(speed)) and np.all(np.isfinite(squad.speed))
 
     def jump(times, speed, key=1.0):
-        near = (np.abs(times - key) < 0.01) & ~np.isnan(speed)
-        return np.max(speed[near]) - np.min(speed[near])
+        before = speed[np.searchsorted(times, key) - 1]
+        after = speed[np.searchsorted(times, key)]
+        return abs(after - before)
 
-    assert jump(times, speed) == pytest.approx(80.0, rel=1e-6)
-    assert jump(squad_times, squad_speed) < jump(times, speed) / 4
+    assert jump(times, speed) == pytest.approx(80.0, rel=1e-9)
+    assert jump(squad.speed_times, squad.speed) < 0.05 * 80.0  # squad: continuous across the key
+
+
+def test_no_gaps_on_steep_rises_of_dense_capture(tmp_path, resample):
+    """The issue's wrist: 455 frames with quick flicks. Every speed sample is drawn (no NaN)."""
+    from quatanim.io import load
+
+    source = tmp_path / "mocap.bvh"
+    source.write_text(mocap_bvh())
+    _, track = select_track(load(str(source)), node="LeftWrist")
+    data = compute(track, methods=("slerp", "squad"))
+    for series in data.series:
+        assert np.all(np.isfinite(series.speed))
+        assert series.times.size == SAMPLES_PER_INTERVAL * 454 + 1
+    assert np.nanmax(data.by_label("slerp").speed) > 400  # the flicks are there
+
+
+def test_step_speed_leaves_out_only_the_jumps(resample):
+    track = uneven_track().replace(interpolation="STEP")
+    series = compute(track, methods=("auto",)).by_label("auto")
+    gaps = np.isnan(series.speed)
+    assert np.count_nonzero(gaps) == 3  # the jumps onto the keys at 1, 2, 3 s
+    np.testing.assert_array_equal(series.speed[~gaps], 0.0)
+
+
+def test_zoom_samples_the_window_as_densely(resample):
+    track = Track("hip", "rotation", np.arange(200) * 0.1, about_z(np.arange(200) * 3.0))
+    data = compute(track, methods=("slerp",), start=5.0, end=6.0)
+    times = data.by_label("slerp").times
+    assert data.window == (5.0, 6.0)
+    assert times[0] == pytest.approx(5.0) and times[-1] == pytest.approx(6.0)
+    assert times.size >= DEFAULTS["samples"]
+    fig = figure(data)
+    assert fig.axes[-1].get_xlim() == (5.0, 6.0)
+    with pytest.raises(InputError, match="expected --start before --end"):
+        compute(track, start=3.0, end=2.0)
+
+
+def test_key_markers_thin_out_to_ticks_on_dense_data(resample):
+    from matplotlib.markers import TICKUP
+
+    def markers(track, **window):
+        fig = figure(compute(track, methods=("slerp",), **window))
+        return [(line.get_marker(), len(line.get_xdata())) for line in fig.axes[0].get_lines()
+                if line.get_marker() not in (None, "None", "")]
+
+    few = Track("hip", "rotation", np.arange(KEY_MARKERS) * 0.1, about_z(np.arange(KEY_MARKERS)))
+    many = Track("hip", "rotation", np.arange(KEY_MARKERS + 1) * 0.1, about_z(np.arange(KEY_MARKERS + 1)))
+    assert markers(few) == [("o", KEY_MARKERS)] * 4
+    assert markers(many) == [(TICKUP, KEY_MARKERS + 1)]
+    assert markers(many, start=0.0, end=5.0) == [("o", 51)] * 4  # zoomed in: dots again
+
+
+def test_each_speed_line_is_visible_where_methods_overlap(resample):
+    fig = figure(compute(uneven_track(), methods=("slerp", "squad")))
+    slerp, squad = (line for line in fig.axes[2].get_lines() if line.get_label() in ("slerp", "squad"))
+    assert slerp.get_linewidth() > 2 * squad.get_linewidth()  # underneath and wider
+    assert slerp.get_zorder() < squad.get_zorder()
+    assert slerp.get_color() != squad.get_color()
+    components = [line.get_color() for line in fig.axes[0].get_lines()[:4]]
+    assert len(set(components)) == 4  # one colour per component
 
 
 def test_angular_speed_by_hand():
@@ -142,7 +216,7 @@ def test_angular_speed_by_hand():
 def test_euler_panel_is_continuous_past_180(resample):
     track = Track("top", "rotation", np.arange(5.0), about_z([0, 100, 200, 300, 400]))
     data = compute(track, methods=("slerp",), order="ZYX")
-    yaw = data.euler["slerp"][:, 0]
+    yaw = data.by_label("slerp").euler[:, 0]
     assert np.max(np.abs(np.diff(yaw))) < 1.0  # no 360° jump
     assert yaw[-1] == pytest.approx(400.0, abs=1e-6)
 
@@ -249,3 +323,125 @@ def test_cli_defaults_are_the_library_defaults():
     assert tuple(METHODS_DEFAULT.split(",")) == DEFAULTS["methods"]
     assert ORDER_DEFAULT == DEFAULTS["order"]
     assert plot_module.INSTALL_HINT == "pip install 'quatanim[plot]'"
+
+
+# --------------------------------------------------------------------------- two files
+
+
+def hamilton(p, q):
+    w1, x1, y1, z1 = np.moveaxis(p, -1, 0)
+    w2, x2, y2, z2 = np.moveaxis(q, -1, 0)
+    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], axis=-1)
+
+
+def test_overlay_draws_both_files_and_the_angle_between_them(tmp_path, resample):
+    a = uneven_track()
+    # B: the same keys turned by 2° about x at the key at 1 s, stored with the opposite sign.
+    values = a.values.copy()
+    half = np.radians(2.0) / 2
+    values[1] = hamilton(values[1], np.array([np.cos(half), np.sin(half), 0, 0]))
+    b = a.replace(values=-values, where="b.csv")
+    output = tmp_path / "overlay.png"
+    data = plot_overlay(a, b, str(output), labels=("a.csv", "b.csv"), tolerance=np.radians(1.5))
+    assert png_size(output.read_bytes()) == (DEFAULTS["width"], DEFAULTS["height"])
+    times, degrees = data.difference
+    first, second = data.series
+    expected_a = resample.sample_tracks([a.times], [a.values], times)[:, 0]
+    expected_b = resample.sample_tracks([b.times], [b.values], times)[:, 0]
+    np.testing.assert_allclose(first.quats, expected_a, atol=1e-12)
+    np.testing.assert_allclose(np.abs(np.sum(second.quats * expected_b, axis=1)), 1.0, atol=1e-12)
+    # The angle of a* b: 2 atan2(|vector part|, |scalar part|).
+    relative = hamilton(expected_a * np.array([1, -1, -1, -1]), expected_b)
+    reference = np.degrees(2 * np.arctan2(np.linalg.norm(relative[:, 1:], axis=1), np.abs(relative[:, 0])))
+    np.testing.assert_allclose(degrees, reference, atol=1e-9)
+    assert degrees.max() == pytest.approx(2.0, abs=1e-9) and times[np.argmax(degrees)] == 1.0
+    # B is drawn in A's hemisphere, so equal rotations draw as one curve.
+    assert np.all(np.sum(first.quats * second.quats, axis=1) > 0)
+    fig = figure(data)
+    assert len(fig.axes) == 4
+    tolerance_lines = [l for l in fig.axes[3].get_lines() if l.get_label().startswith("tolerance")]
+    assert len(tolerance_lines) == 1
+    np.testing.assert_allclose(tolerance_lines[0].get_ydata(), 1.5, rtol=1e-12)
+
+
+def test_diff_plot_draws_the_worst_channels(tmp_path, resample):
+    from quatanim.diff import diff_assets
+
+    tracks = [Track(name, "rotation", [0.0, 1.0, 2.0], about_z([0, 10 * i, 20])) for i, name in
+              enumerate(("a", "b", "c", "d"), start=1)]
+    turned = [t.replace(values=about_z([0, 10 * i + i, 20])) for i, t in enumerate(tracks, start=1)]
+    report = diff_assets(Asset([Clip("walk", tracks)], "one.csv", "csv"), Asset([Clip("walk", turned)], "two.csv",
+                                                                               "csv"))
+    output = tmp_path / "diff.png"
+    drawn = plot_diff(report, str(output), tolerance=np.radians(2.5))
+    assert [c.node for c in drawn] == ["d", "c", "b"]  # 4°, 3°, 2° differences
+    assert png_size(output.read_bytes()) == (DEFAULTS["width"], 3 * 300 + 100)
+    assert plot_diff(report, str(tmp_path / "one.svg"), count=1)[0].node == "d"
+
+
+# --------------------------------------------------------------------------- looked at
+
+
+@pytest.mark.parametrize("case", ["mocap", "five"])
+def test_pictures_of_the_issue_cases(tmp_path, resample, case):
+    """The 455-frame capture and the 5-key clip the issue asks to look at: valid images, dense-data rules."""
+    from quatanim.io import load
+
+    source = tmp_path / ("mocap.bvh" if case == "mocap" else "five.csv")
+    source.write_text(mocap_bvh() if case == "mocap" else five_keys_csv())
+    _, track = select_track(load(str(source)), node="LeftWrist" if case == "mocap" else None)
+    output = tmp_path / f"{case}.png"
+    data = plot_track(track, str(output), methods=("slerp", "squad"))
+    assert png_size(output.read_bytes()) == (DEFAULTS["width"], DEFAULTS["height"])
+    marker = figure(data).axes[0].get_lines()[-1].get_marker()
+    assert marker == ("o" if case == "five" else 2)  # dots for 5 keys, ticks (TICKUP) for 455
+
+
+def test_cli_title_names_the_file_not_its_path(tmp_path, monkeypatch, run_cli):
+    seen = {}
+
+    def capture(track, output, *args, title=None, **kwargs):
+        seen["title"], seen["window"] = title, (kwargs.get("start"), kwargs.get("end"))
+
+    monkeypatch.setattr(plot_module, "plot_track", capture)
+    source = tmp_path / "deep" / "dir" / "walk_cycle.csv"
+    source.parent.mkdir(parents=True)
+    shutil.copy(os.path.join(SAMPLES, "walk_cycle.csv"), source)
+    result = run_cli(["plot", source, "--start", "0.5", "--end", "1", "-o", tmp_path / "c.png"])
+    assert result.status == 0, result.stderr
+    assert seen["title"].endswith("— walk_cycle.csv") and str(tmp_path) not in seen["title"]
+    assert seen["window"] == (0.5, 1.0)
+
+
+def test_cli_overlay_and_its_usage_errors(tmp_path, run_cli, resample):
+    source = os.path.join(SAMPLES, "walk.bvh")
+    reduced = tmp_path / "walk_small.glb"
+    assert run_cli(["reduce", source, "--tolerance", "0.5deg", "-o", reduced, "-q"]).status == 0
+    output = tmp_path / "overlay.png"
+    result = run_cli(["plot", source, reduced, "--node", "LeftLeg", "--tolerance", "0.5deg", "-o", output])
+    assert result.status == 0, result.stderr
+    assert png_size(output.read_bytes()) == (DEFAULTS["width"], DEFAULTS["height"])
+    for args, needle in [
+        ([source, "--tolerance", "1deg"], "give a second input B"),
+        ([source, reduced, "--method", "slerp,squad"], "expected one method with two inputs"),
+        ([source, "--start", "2", "--end", "1"], "expected --start before --end"),
+    ]:
+        result = run_cli(["plot", *args, "-o", tmp_path / "bad.png"])
+        assert result.status == 2, (args, result.stderr)
+        assert needle in result.stderr
+    result = run_cli(["plot", source, reduced, "--node", "Nope", "-o", tmp_path / "bad.png"])
+    assert result.status == 1 and "no rotation track for node 'Nope'" in result.stderr
+    assert not (tmp_path / "bad.png").exists()
+
+
+def test_cli_diff_plot(tmp_path, run_cli, resample):
+    source = os.path.join(SAMPLES, "walk.bvh")
+    reduced = tmp_path / "small.glb"
+    assert run_cli(["reduce", source, "--tolerance", "0.2deg", "-o", reduced, "-q"]).status == 0
+    output = tmp_path / "diff.png"
+    result = run_cli(["diff", source, reduced, "--tolerance", "0.1deg", "--plot", output, "-q"])
+    assert result.status == 1  # 0.2° reduction against a 0.1° gate
+    assert png_size(output.read_bytes()) == (DEFAULTS["width"], 3 * 300 + 100)
+    result = run_cli(["diff", source, reduced, "--plot", tmp_path / "diff.jpg"])
+    assert result.status == 2 and "expected a file name ending in .png or .svg" in result.stderr

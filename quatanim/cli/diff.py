@@ -4,16 +4,23 @@ from __future__ import annotations
 
 import click
 
-from .options import POSITIVE_ANGLE, _finite_positive, global_options, state
+from .options import POSITIVE_ANGLE, _finite_positive, global_options, overwrite_option, state
 
 EPILOG = """\b
 Examples:
   quatanim diff walk.bvh walk60.glb
   quatanim diff rig60.glb rig_small.glb --tolerance 0.1deg --tolerance-distance 1e-4
   quatanim diff mocap.bvh mocap.glb --distance 0.1 --tolerance-distance 0.002 --json
+  quatanim diff rig60.glb rig_packed.glb --tolerance 0.1deg --plot diff.png
 """
 
 _file = click.Path(dir_okay=False, allow_dash=True)
+
+
+def _image_output(ctx, param, value):
+    if value is not None and not value.lower().endswith((".png", ".svg")):
+        raise click.BadParameter(f"expected a file name ending in .png or .svg, got {value!r}")
+    return value
 
 
 @click.command("diff", epilog=EPILOG, context_settings={"help_option_names": ["-h", "--help"]})
@@ -33,8 +40,12 @@ _file = click.Path(dir_okay=False, allow_dash=True)
               help="Measure rotations as the displacement of a point D beyond the end of each joint's chain, "
                    "as reduce --distance does (file units).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of the table.")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False), callback=_image_output, default=None,
+              metavar="FILE", help="Also draw the channels that differ most: both files' values and their "
+                                   "difference over time (.png or .svg).")
+@overwrite_option
 @global_options
-def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, as_json):
+def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, as_json, plot_path, overwrite):
     """Compare A and B (CSV, glTF/GLB, BVH) channel by channel, each played
     with its own interpolation: per channel the largest and mean rotation
     angle between them (degrees), or the largest difference of translation,
@@ -52,6 +63,11 @@ def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, as_j
 
     report = diff_assets(io.load(a), io.load(b), fps=fps, distance=distance)
     failures = report.failures(tolerance, tolerance_distance, allow_missing)
+    if plot_path:
+        from ..plot import plot_diff
+
+        plot_diff(report, plot_path, tolerance=tolerance, tolerance_distance=tolerance_distance, inputs=[a, b],
+                  overwrite=overwrite)
     click.echo(json.dumps(report.to_dict(), indent=2, allow_nan=False) if as_json else report.format_table())
     if not state.quiet:
         click.echo(report.summary(), err=True)
