@@ -5,7 +5,8 @@ changes the curves a little; :func:`diff_assets` says how much, per channel:
 
 - **Matching.** Animations are paired by name, then the ones left by index (so
   two files with one animation each always pair). Within a pair, channels are
-  matched by node name (glTF's ``node<i>`` when unnamed) and path. Channels and
+  matched by node name (glTF's ``node<i>`` when unnamed; a CSV without a
+  ``node`` column matches a single node of the other file) and path. Channels and
   animations found in one file only are listed (``only_in_a``, ``only_in_b``).
 - **Playing.** Both files are evaluated *as played*: each track with its own
   interpolation (STEP, LINEAR = slerp for rotations, CUBICSPLINE) through the
@@ -273,12 +274,33 @@ def _pair_clips(a: Asset, b: Asset) -> list[tuple[int, int]]:
     return sorted(pairs)
 
 
-def _channels(clip: Clip) -> dict[tuple[str, str], Track]:
-    """``(node, path) -> track``, the first of duplicates (glTF forbids two channels with one target)."""
+def _channels(clip: Clip, names: dict[str, str] | None = None) -> dict[tuple[str, str], Track]:
+    """``(node, path) -> track``, the first of duplicates (glTF forbids two channels with one target).
+
+    ``names`` renames nodes (:func:`node_names`)."""
     channels: dict[tuple[str, str], Track] = {}
     for track in clip.tracks:
-        channels.setdefault((track.target, track.path), track)
+        channels.setdefault(((names or {}).get(track.target, track.target), track.path), track)
     return channels
+
+
+def _unnamed(asset: Asset) -> bool:
+    """A CSV without a ``node`` column: its one node is named after the file, not by the file."""
+    return asset.format == "csv" and getattr(asset.source, "node", True) is False
+
+
+def node_names(a: Asset, clip_a: Clip, b: Asset, clip_b: Clip) -> dict[str, str]:
+    """B's node names that stand for A's: ``{B's node: A's node}``.
+
+    Nodes match by name, except that a CSV without a ``node`` column (one node,
+    named after the file) matches the other file's node when that animation has
+    a single node.
+    """
+    if _unnamed(a) or _unnamed(b):
+        targets_a, targets_b = clip_a.targets(), clip_b.targets()
+        if len(targets_a) == 1 and len(targets_b) == 1:
+            return {targets_b[0]: targets_a[0]}
+    return {}
 
 
 def grid(tracks, fps: float | None = None) -> np.ndarray:
@@ -382,7 +404,7 @@ def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
     only_b += [Missing(clip.name) for j, clip in enumerate(b.clips) if j not in paired_b]
     for i, j in pairs:
         clip_a, clip_b = a.clips[i], b.clips[j]
-        tracks_a, tracks_b = _channels(clip_a), _channels(clip_b)
+        tracks_a, tracks_b = _channels(clip_a), _channels(clip_b, node_names(a, clip_a, b, clip_b))
         only_a += [Missing(clip_a.name, *key) for key in tracks_a if key not in tracks_b]
         only_b += [Missing(clip_a.name, *key) for key in tracks_b if key not in tracks_a]
         keys = [key for key in tracks_a if key in tracks_b]

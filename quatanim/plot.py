@@ -73,7 +73,7 @@ COMPONENT_COLOURS = {"w": "#7f3fbf", "x": "#d62728", "y": "#2ca02c", "z": "#1f77
 #: Colours of further vector components (morph weights), in turn.
 CYCLE = ("#d62728", "#2ca02c", "#1f77b4", "#7f3fbf", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
 #: Speed lines, one colour per method (or per file: A then B), distinct from the component colours.
-COLOURS = {"auto": "#ff7f0e", "slerp": "#ff7f0e", "squad": "#222222", "step": "#8c564b"}
+COLOURS = {"auto": "#8c564b", "slerp": "#ff7f0e", "squad": "#222222", "step": "#e377c2"}
 SERIES_COLOURS = ("#ff7f0e", "#222222", "#8c564b", "#e377c2")
 KEY_COLOUR = "black"
 DIFFERENCE_COLOUR = "#b2182b"
@@ -314,15 +314,15 @@ def _mark_keys(axes, key_times, key_values, colours, window, edge: int = 0, pixe
 
     shown = (key_times >= window[0]) & (key_times <= window[1])
     if dots and np.count_nonzero(shown) <= KEY_MARKERS:
-        marker = "o" if edge == 0 else "D"
+        marker, size = ("o", 5.5) if edge == 0 else ("D", 3.5)  # B's inside A's where they coincide
         for column, colour in enumerate(colours):
-            axes.plot(key_times[shown], key_values[shown, column], linestyle="none", marker=marker, markersize=4,
+            axes.plot(key_times[shown], key_values[shown, column], linestyle="none", marker=marker, markersize=size,
                       markerfacecolor=colour, markeredgecolor=colour, markeredgewidth=0.6, zorder=5)
         return "dots"
     times = key_times[shown]
     every = max(1, math.ceil(times.size / max(1, pixels // 3)))  # ticks at least 3 pixels apart
     axes.plot(times[::every], np.full(times[::every].size, float(edge)), linestyle="none",
-              marker=TICKUP if edge == 0 else TICKDOWN, markersize=5, markeredgewidth=0.6, color=colour,
+              marker=TICKUP if edge == 0 else TICKDOWN, markersize=7, markeredgewidth=0.6, color=colour,
               alpha=0.7, transform=axes.get_xaxis_transform(), zorder=5)
     return "ticks"
 

@@ -170,3 +170,19 @@ def test_gltf_against_reduce_output_passes_its_own_tolerance(run_cli, tmp_path):
     worst = max(c["max"] for c in json.loads(result.stdout)["channels"] if c["unit"] == "deg")
     assert 0 < worst <= 0.1
     assert run_cli(["diff", source, reduced, "--tolerance", f"{worst * 0.99}deg"]).status == 1
+
+
+def test_csvs_without_a_node_column_match_their_single_node(run_cli, tmp_path):
+    a = write_csv(tmp_path / "take.csv", [(0, *about_z(0)), (1, *about_z(30))], "time,w,x,y,z")
+    b = write_csv(tmp_path / "take_v2.csv", [(0, *about_z(0)), (1, *about_z(31))], "time,w,x,y,z")
+    result = run_cli(["diff", a, b, "--json", "--tolerance", "0.5deg"])
+    assert result.status == 1
+    document = json.loads(result.stdout)
+    assert document["only_in_a"] == document["only_in_b"] == []
+    (channel,) = document["channels"]
+    assert (channel["animation"], channel["node"], channel["at"]) == ("take", "take", 1.0)
+    assert channel["max"] == pytest.approx(1.0, abs=1e-9)
+    named = write_csv(tmp_path / "named.csv", [("hip", 0, *about_z(0)), ("hip", 1, *about_z(30))])
+    other = write_csv(tmp_path / "other.csv", [("knee", 0, *about_z(0)), ("knee", 1, *about_z(30))])
+    document = json.loads(run_cli(["diff", named, other, "--json"]).stdout)  # both named: no guessing
+    assert [m["node"] for m in document["only_in_a"]] == ["hip"]

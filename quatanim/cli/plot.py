@@ -86,6 +86,7 @@ def plot(ctx, input, other, output, methods, node, animation, order, start, end,
     import os
 
     from .. import io
+    from ..diff import node_names
     from ..plot import plot_overlay, plot_track, select_track
 
     asset = io.load(input)
@@ -96,7 +97,10 @@ def plot(ctx, input, other, output, methods, node, animation, order, start, end,
         plot_track(track, output, methods, order, title=title, loop=loop, start=start, end=end, inputs=[input],
                    overwrite=overwrite)
         return
-    _, track_b = select_track(io.load(other), node=track.target, animation=animation)
+    asset_b = io.load(other)
+    clip_b, _ = select_track(asset_b, animation=animation)  # the animation (and that it has a rotation)
+    aliases = {a: b for b, a in node_names(asset, clip, asset_b, clip_b).items()}
+    _, track_b = select_track(asset_b, node=aliases.get(track.target, track.target), animation=animation)
     name_b = os.path.basename(other) if other != "-" else "stdin"
     if name_b == name:
         name, name_b = input, other
