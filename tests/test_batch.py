@@ -231,6 +231,15 @@ def test_second_run_skips_up_to_date_outputs_and_redoes_changed_ones(tmp_path, m
     changed = statuses()
     assert changed.pop("cycle.csv") == "written" and set(changed.values()) == {"up-to-date"}
 
+    # a .gltf's external buffer is part of its input
+    with open(assets / "interpolations.bin", "r+b") as stream:
+        stream.seek(0, os.SEEK_END)
+        stream.write(b"\0" * 4)  # bytes past every bufferView: the output is the same, the input is not
+    changed = statuses()
+    assert changed.pop("interpolations.gltf") == "written" and set(changed.values()) == {"up-to-date"}
+    assert _manifest(out)["outputs"]["interpolations.gltf"]["resources"] == {
+        str(assets / "interpolations.bin"): sha256(assets / "interpolations.bin")}
+
     # output removed, output edited
     (out / "walk" / "rig.glb").unlink()
     with open(out / "rig.csv", "a") as stream:

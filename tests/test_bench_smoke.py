@@ -139,7 +139,7 @@ def test_bench_script_runs_end_to_end_at_tiny_sizes(tmp_path):
     import bench
 
     out = tmp_path / "bench.json"
-    status = bench.main(["--size", "tiny", "--runs", "1", "--warmup", "0", "--json", str(out)])
+    status = bench.main(["--size", "tiny", "--runs", "1", "--warmup", "0", "--json", str(out), "--skip-batch"])
     document = json.loads(out.read_text())
     assert status == 0, [c for c in document["agreement"] if c["ok"] is False]
     assert {row["workload"] for row in document["rows"]} == {"W1", "W2", "W3"}

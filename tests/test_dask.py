@@ -132,8 +132,8 @@ def test_a_worker_killed_mid_file_loses_nothing(cluster, assets, tmp_path, pause
     killer = threading.Thread(target=kill_the_paused_worker, daemon=True)
     killer.start()
     try:
-        remote = batch.run([assets], "resample", {"fps": 30}, out_dir=tmp_path / "dask", scheduler=cluster.scheduler_address,
-                           report=tmp_path / "dask.json")
+        remote = batch.run([assets], "resample", {"fps": 30}, out_dir=tmp_path / "dask",
+                           scheduler=cluster.scheduler_address, report=tmp_path / "dask.json")
     finally:
         killer.join(timeout=WAIT_SECONDS)
         Path(str(pause_marker) + ".arm").unlink(missing_ok=True)

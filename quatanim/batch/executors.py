@@ -57,11 +57,6 @@ class Inline:
         self._queue.clear()
 
 
-def _init_worker() -> None:
-    # Files run in parallel processes; one thread each keeps the processes from competing for cores.
-    os.environ.setdefault("QUATANIM_THREADS", "1")
-
-
 class Processes:
     """Run chunks in ``jobs`` local worker processes (forked where the platform allows: cheap to start)."""
 
@@ -75,12 +70,12 @@ class Processes:
         self.command, self.options, self.strict = command, options, strict
         self.workers = jobs
         self.slots = 2 * jobs
-        self._pool = ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_init_worker)
+        self._pool = ProcessPoolExecutor(max_workers=jobs, mp_context=context)
         self._futures: set = set()
         self._done: list = []
 
     def submit(self, chunk) -> None:
-        self._futures.add(self._pool.submit(tasks.run_chunk, self.command, chunk, self.options, self.strict))
+        self._futures.add(self._pool.submit(tasks.run_chunk, self.command, chunk, self.options, self.strict, True))
 
     def pending(self) -> int:
         return len(self._futures) + len(self._done)
@@ -129,8 +124,8 @@ def connect(scheduler):
         return distributed.Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
     except (OSError, TimeoutError) as error:
         raise SchedulerError(f"{scheduler}: the Dask scheduler did not answer within {CONNECT_TIMEOUT:g} s; "
-                             "expected a running 'dask scheduler' at that address (see README: Many files on a "
-                             "Dask cluster)") from None
+                             "expected a running 'dask scheduler' at that address (README: 'On a Dask "
+                             "cluster')") from None
     except (ValueError, TypeError) as error:
         reason = " ".join(str(error).split()) or type(error).__name__
         raise SchedulerError(f"{scheduler}: not a Dask scheduler address ({reason}); expected e.g. "
@@ -163,7 +158,8 @@ class Dask:
         self._chunks: dict = {}
 
     def submit(self, chunk) -> None:
-        future = self.client.submit(tasks.run_chunk, self.command, chunk, self.options, self.strict, pure=False)
+        future = self.client.submit(tasks.run_chunk, self.command, chunk, self.options, self.strict, True,
+                                    pure=False)
         self._chunks[future.key] = chunk
         self._completed.add(future)
         self._count += 1

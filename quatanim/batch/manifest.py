@@ -8,9 +8,11 @@ One JSON file, :data:`MANIFEST_NAME`, in the output directory::
                                    "record": {"tracks": 3, "keys_in": 150, "frames_out": 61, …}}}}
 
 Keys are output paths relative to the directory. An output is *up to date* when
-its entry has the same input bytes (SHA-256), the same options (those that
-change the result), the same quatanim version, and the output file still
-has the recorded SHA-256 (so a removed or edited output is redone).
+its entry has the same input bytes (SHA-256), the same bytes of the other files
+the reader used (``resources``: a ``.gltf``'s external buffers), the same
+options (those that change the result), the same quatanim version, and the
+output file still has the recorded SHA-256 (so a removed or edited output is
+redone).
 
 The file is replaced atomically each time it is saved, and an entry is added
 only after its output was renamed into place, so an interrupted run leaves a
@@ -103,6 +105,9 @@ class Manifest:
                 or not entry.get("input_sha256") or not entry.get("output_sha256")):
             return None
         if file_hash(input) != entry["input_sha256"] or file_hash(output) != entry["output_sha256"]:
+            return None
+        resources = entry.get("resources") or {}
+        if not isinstance(resources, dict) or any(file_hash(path) != digest for path, digest in resources.items()):
             return None
         return entry
 

@@ -64,7 +64,7 @@ class FileResult:
         self.warnings = list(record.get("warnings", ()))
         self.data = {key: value for key, value in record.items()
                      if key not in self.COUNTS and key not in ("ok", "error", "seconds", "warnings",
-                                                               "input_sha256", "output_sha256")}
+                                                               "input_sha256", "output_sha256", "resources")}
 
     @property
     def ok(self) -> bool:
@@ -316,6 +316,7 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
                             "input": job.input, "input_sha256": record.get("input_sha256"),
                             "options": _identity(command, options, job.format, strict), "quatanim": __version__,
                             "output_sha256": record["output_sha256"],
+                            "resources": record.get("resources") or {},
                             "record": {key: record.get(key) for key in (*FileResult.COUNTS, "warnings")
                                        if record.get(key) is not None}})
                     elif status == FAILED:

@@ -65,7 +65,15 @@ def resample_file(input: str, output: str, options: dict, *, progress=None, echo
         clips[index] = replace(frames, meta=meta)
     io.save(replace(asset, clips=clips), output, options.get("format"), matrices=options.get("matrices", False),
             overwrite=options.get("overwrite", False), inputs=[input])
-    return {"tracks": tracks, "keys_in": keys_in, "frames_out": frames_out}
+    return {"tracks": tracks, "keys_in": keys_in, "frames_out": frames_out, "resources": _resources(asset)}
+
+
+def _resources(asset) -> list:
+    """Other files the reader used (a ``.gltf``'s external buffers), which the output depends on too."""
+    source = asset.source
+    # GltfSource.resources is declared but left empty by the reader; its loader has the list.
+    paths = getattr(source, "resources", ()) or getattr(getattr(source, "_loader", None), "resources", ()) or ()
+    return [os.path.abspath(path) for path in paths]
 
 
 def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:
@@ -89,7 +97,7 @@ def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=N
     io.save(reduced, output, fmt, overwrite=options.get("overwrite", False), inputs=[input],
             quantize=options.get("quantize"))
     return {"tracks": len(summary.channels), "keys_in": summary.keys_before, "keys_out": summary.keys_after,
-            "reduce": summary.to_dict(), "_summary": summary}
+            "reduce": summary.to_dict(), "_summary": summary, "resources": _resources(asset)}
 
 
 def convert_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:
@@ -251,14 +259,29 @@ def run_one(command: str, input: str, output: str | None, options: dict, strict:
         from .manifest import file_hash
 
         record["output_sha256"] = file_hash(output)
+        record["resources"] = {path: file_hash(path) for path in record.get("resources", ())}
     record["warnings"] = [_describe_warning(item) for item in caught]
     record["seconds"] = time.perf_counter() - started
     return record
 
 
-def run_chunk(command: str, items: list, options: dict, strict: bool = False) -> list:
-    """:func:`run_one` over ``items`` of ``(index, input, output)``; returns ``(index, record)`` pairs."""
-    return [(index, run_one(command, input, output, options, strict)) for index, input, output in items]
+def run_chunk(command: str, items: list, options: dict, strict: bool = False, parallel: bool = False) -> list:
+    """:func:`run_one` over ``items`` of ``(index, input, output)``; returns ``(index, record)`` pairs.
+
+    Outputs are renamed into place without a per-file fsync (:data:`quatanim.io.atomic.FSYNC`: the
+    manifest's hashes catch an output a power failure cut short). With ``parallel`` (worker processes,
+    Dask workers: files already run side by side) the process keeps to one thread per file
+    (``QUATANIM_THREADS=1`` unless set).
+    """
+    from ..io import atomic
+
+    if parallel:
+        os.environ.setdefault("QUATANIM_THREADS", "1")
+    previous, atomic.FSYNC = atomic.FSYNC, False
+    try:
+        return [(index, run_one(command, input, output, options, strict)) for index, input, output in items]
+    finally:
+        atomic.FSYNC = previous
 
 
 def _one_line(text) -> str:

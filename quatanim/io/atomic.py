@@ -49,6 +49,11 @@ TEST_PAUSE_SECONDS = 60.0
 TEMPORARY_NAME_STEM = 100
 TEMPORARY_SUFFIX = ".tmp"
 
+#: Flush each output to the device (fsync) before renaming it into place. :mod:`quatanim.batch` turns
+#: this off in its workers: the rename alone keeps outputs whole when a process dies, and a batch's
+#: manifest records each output's hash, so one that a power failure left incomplete is redone.
+FSYNC = True
+
 #: What was wrong and what was expected, for the usual write errors.
 _WRITE_ERRORS = {
     errno.ENOSPC: ("no space left on device", "expected a device with enough free space"),
@@ -276,7 +281,8 @@ def _write_replacing(path: str, binary: bool, target_stat: os.stat_result | None
             marker = os.environ.get(TEST_PAUSE_VARIABLE)
             yield _PauseAfterFirstWrite(given, temporary, marker) if marker else given
             stream.flush()
-            os.fsync(raw.fileno())
+            if FSYNC:
+                os.fsync(raw.fileno())
         if target_stat is not None:
             os.chmod(temporary, stat.S_IMODE(target_stat.st_mode))
         else:

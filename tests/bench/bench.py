@@ -33,7 +33,7 @@ end to end) run without ``OPENBLAS_CORETYPE`` / ``OPENBLAS_L2_SIZE``; when eithe
 script re-executes itself without them (``--keep-openblas-env`` to keep them).
 
 Usage: ``python tests/bench/bench.py [--json PATH] [--runs N] [--quick] [--workloads W1,W2]
-[--size full|tiny] [--skip-scale] [--skip-cli] [--profile] [--strict]``; ``--profile`` prints
+[--size full|tiny] [--skip-scale] [--skip-cli] [--skip-batch] [--profile] [--strict]``; ``--profile`` prints
 the slowest lines of quatanim's code per row (``bench_profile.py``), the scale section
 (``bench_scale.py``) prints the README's "how cost grows" paragraph, and the GLB case
 (``bench_gltf.py``) also reports the reduction row of issue 7. Exit status 0 unless an agreement
@@ -79,6 +79,7 @@ import bench_workloads as wl  # noqa: E402
 import bench_gltf as gltf_case  # noqa: E402
 import bench_scale as scale_mode  # noqa: E402
 import bench_profile  # noqa: E402
+import bench_batch  # noqa: E402
 
 #: Agreement expected between quatanim slerp and scipy Slerp (radians).
 SLERP_AGREEMENT = 1e-12
@@ -502,6 +503,8 @@ def main(argv=None) -> int:
     parser.add_argument("--workloads", default="W1,W2,W3", help="comma-separated subset of W1,W2,W3")
     parser.add_argument("--skip-scale", action="store_true", help="skip the 'how cost grows' section")
     parser.add_argument("--skip-cli", action="store_true", help="skip the subprocess measurements")
+    parser.add_argument("--skip-batch", action="store_true",
+                        help="skip the many-files rows: --out-dir, --jobs, second run, Dask (bench_batch.py)")
     parser.add_argument("--profile", action="store_true",
                         help="time each line of quatanim's code over one call per quatanim row; print the slowest")
     parser.add_argument("--strict", action="store_true", help="exit 1 when a target fails")
@@ -538,6 +541,14 @@ def main(argv=None) -> int:
         log("GLB end to end ...")
         gltf_result = gltf_case.measure(args.size, max(args.runs, 5) if args.size == "full" else 1,
                                         quatanim_command(), clean_environment())
+    batch_result = None
+    if not args.skip_cli and not args.skip_batch:
+        log("many files: --jobs, second run, Dask ...")
+        try:
+            batch_result = bench_batch.measure(args.size, 3 if args.size == "full" else 1, quatanim_command(),
+                                               clean_environment())
+        except Exception as error:  # noqa: BLE001 - reported as n/a rows
+            batch_result = dict(notes={key: f"failed: {error}" for key, *_ in bench_batch.TARGETS})
     scale_result = None
     if not args.skip_scale and have_quatanim:
         log("scale ...")
@@ -592,6 +603,9 @@ def main(argv=None) -> int:
         print(f"GLB: {gltf_result.get('summary', gltf_result.get('note', ''))}", file=out)
         for line in gltf_case.describe_reduce(gltf_result.get("reduce")):
             print(line, file=out)
+    if batch_result and batch_result.get("summary"):
+        print(f"Many files: {batch_result['summary']}", file=out)
+    targets += bench_batch.targets(batch_result) if not args.skip_cli and not args.skip_batch else []
     print("", file=out)
     print("Targets:", file=out)
     print_targets(targets, out)
@@ -622,7 +636,7 @@ def main(argv=None) -> int:
             runs=args.runs, warmup=args.warmup, size=args.size,
             given={f"{method}/{name}": given for method, peers in PEERS.items() for name, given, _ in peers},
             rows=[row.as_dict() for row in rows], agreement=checks, startup=startup_result,
-            gltf=gltf_result, targets=targets, scale=scale_result)
+            gltf=gltf_result, batch=batch_result, targets=targets, scale=scale_result)
         Path(args.json).write_text(json.dumps(document, indent=2, default=_json_default) + "\n")
         log(f"wrote {args.json}")
     if failed_agreement:
