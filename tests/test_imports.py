@@ -1,0 +1,156 @@
+"""No second spent on what a command does not use (issue 13).
+
+Each case runs the CLI in a fresh interpreter (a subprocess: nothing imported by
+pytest or by other tests is already loaded), then lists ``sys.modules``. A case
+fails when a module is loaded that the command does not need:
+
+- numpy for ``--help``, ``--version`` and usage errors (also a command's ``--help``);
+- scipy, matplotlib or pygltflib for ``resample``, ``inspect`` and ``check`` of CSV,
+  glTF/GLB and BVH files;
+- trimesh anywhere (the axis gizmo of a new glTF is stored, not built: see
+  :mod:`quatanim.io.gizmo`).
+
+The runner also checks the command's exit status, so a case cannot pass by failing early.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLES = ROOT / "samples"
+
+#: Runs ``quatanim.cli.main(argv)`` and writes the exit status and ``sorted(sys.modules)`` as JSON
+#: to the file named by the first argument.
+RUNNER = """
+import json, sys
+report, argv = sys.argv[1], sys.argv[2:]
+from quatanim.cli import main
+try:
+    main(argv)
+    status = 0
+except SystemExit as exit_:
+    status = exit_.code
+with open(report, "w") as out:
+    json.dump({"status": status, "modules": sorted(sys.modules)}, out)
+"""
+
+#: Top-level packages that no command here may load, and those that only some may.
+NUMERICAL = ("numpy",)
+UNUSED_LIBRARIES = ("scipy", "matplotlib", "pygltflib")
+NEVER = ("trimesh",)
+
+
+def loaded(tmp_path: Path, *argv: str, status: int = 0) -> set:
+    """Top-level package names loaded by ``quatanim *argv`` in a fresh interpreter."""
+    report = tmp_path / "modules.json"
+    environment = {key: value for key, value in os.environ.items() if not key.startswith("QUATANIM_")}
+    done = subprocess.run([sys.executable, "-c", RUNNER, str(report), *argv], cwd=tmp_path, env=environment,
+                          capture_output=True, text=True, timeout=120)
+    assert report.exists(), done.stderr
+    result = json.loads(report.read_text())
+    assert result["status"] == status, (result["status"], done.stderr)
+    return {name.split(".")[0] for name in result["modules"]}
+
+
+def assert_not_loaded(modules: set, forbidden) -> None:
+    found = sorted(set(forbidden) & modules)
+    assert not found, f"loaded but not used by this command: {', '.join(found)}"
+
+
+# -- no numpy: help, version, usage errors ---------------------------------------------------------
+
+NO_NUMPY = [
+    (["--help"], 0),
+    (["-h"], 0),
+    (["--version"], 0),
+    ([], 2),  # the group without a command prints its help (click: status 2)
+    (["resample", "--help"], 0),
+    (["reduce", "--help"], 0),
+    (["convert", "--help"], 0),
+    (["inspect", "--help"], 0),
+    (["check", "--help"], 0),
+    (["plot", "--help"], 0),
+    (["bogus"], 2),  # no such command
+    (["resample"], 2),  # missing INPUT
+    (["resample", "walk.csv"], 2),  # missing --fps
+    (["resample", "walk.csv", "--fps", "-1"], 2),  # --fps not > 0
+    (["resample", "walk.csv", "--fps", "30", "--start", "2", "--end", "1"], 2),
+    (["resample", "walk.csv", "--fps", "30", "-o", "out.txt"], 2),  # unknown output suffix
+    (["resample", "walk.csv", "--fps", "30", "--tolerance", "1deg"], 2),  # --tolerance without --to cubic
+    (["reduce", "walk.csv"], 2),  # missing --tolerance
+    (["check", "walk.csv", "--max-step", "abc"], 2),
+    (["convert", "euler-to-quat", "angles.csv", "--order", "XXY"], 2),
+]
+
+
+@pytest.mark.parametrize("argv,status", NO_NUMPY, ids=[" ".join(a) or "(none)" for a, _ in NO_NUMPY])
+def test_help_version_and_usage_errors_do_not_load_numpy(tmp_path, argv, status):
+    modules = loaded(tmp_path, *argv, status=status)
+    assert "quatanim" in modules
+    assert_not_loaded(modules, NUMERICAL + UNUSED_LIBRARIES + NEVER)
+
+
+# -- resample, inspect, check of each input format ------------------------------------------------
+
+INPUTS = {
+    "csv": SAMPLES / "rig.csv",
+    "gltf": SAMPLES / "interpolations.gltf",
+    "glb": SAMPLES / "multi_animation.glb",
+    "bvh": SAMPLES / "walk.bvh",
+}
+
+
+def _commands():
+    for fmt, path in INPUTS.items():
+        yield f"resample {fmt} to csv", ["resample", str(path), "--fps", "30", "-o", "out.csv"], 0
+        yield f"resample {fmt} to glb", ["resample", str(path), "--fps", "30", "-o", "out.glb"], 0
+        yield f"inspect {fmt}", ["inspect", str(path)], 0
+        yield f"inspect {fmt} --json", ["inspect", str(path), "--json"], 0
+        yield f"check {fmt}", ["check", str(path)], None
+
+
+COMMANDS = list(_commands())
+
+
+@pytest.mark.parametrize("argv,status", [(a, s) for _, a, s in COMMANDS], ids=[name for name, _, _ in COMMANDS])
+def test_commands_load_only_what_they_use(tmp_path, argv, status):
+    if status is None:  # check exits 1 when a sample has findings on purpose; either is a finished run
+        report = tmp_path / "modules.json"
+        subprocess.run([sys.executable, "-c", RUNNER, str(report), *argv], cwd=tmp_path, capture_output=True,
+                       timeout=120)
+        result = json.loads(report.read_text())
+        assert result["status"] in (0, 1)
+        modules = {name.split(".")[0] for name in result["modules"]}
+    else:
+        modules = loaded(tmp_path, *argv, status=status)
+    assert "numpy" in modules  # the command really ran
+    assert_not_loaded(modules, UNUSED_LIBRARIES + NEVER)
+
+
+def test_the_runner_sees_a_module_that_is_loaded(tmp_path):
+    """The check can fail: plotting does load matplotlib."""
+    pytest.importorskip("matplotlib")
+    modules = loaded(tmp_path, "plot", str(SAMPLES / "walk_cycle.csv"), "-o", "curves.png")
+    assert "matplotlib" in modules
+
+
+def test_constants_mirrored_for_the_command_line_equal_the_library():
+    """``--help`` and option parsing read quatanim.resample / quatanim.reduce constants without importing them."""
+    import importlib
+
+    from quatanim.cli.options import MIRRORED
+
+    assert MIRRORED
+    for (module, name), value in MIRRORED.items():
+        actual = getattr(importlib.import_module(module), name)
+        if isinstance(value, dict):
+            assert value == {key: actual[key] for key in value}, (module, name)
+        else:
+            assert tuple(value) == tuple(actual), (module, name)
