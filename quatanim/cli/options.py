@@ -193,6 +193,26 @@ ANGLE = AngleType()
 POSITIVE_ANGLE = AngleType(positive=True)
 
 
+#: The library constants that option parsing and ``--help`` read, as the library defines them:
+#: ``quatanim.resample`` and ``quatanim.reduce`` import numpy, which a usage error or ``--help``
+#: must not load (issue 13). tests/test_imports.py keeps these equal to the library's own.
+MIRRORED = {
+    ("quatanim.resample", "METHODS"): ("auto", "slerp", "squad", "step"),
+    ("quatanim.resample", "DEFAULTS"): {"method": "auto"},
+    ("quatanim.reduce", "METHODS"): ("slerp", "squad", "cubic"),
+    ("quatanim.reduce", "DEFAULTS"): {"method": "slerp"},
+}
+
+
+def library_constant(module: str, name: str):
+    """``<module>.<name>``: from :data:`MIRRORED` when it is there, else imported from the library."""
+    if (module, name) in MIRRORED:
+        return MIRRORED[module, name]
+    import importlib
+
+    return getattr(importlib.import_module(module), name)
+
+
 class LibraryChoice(click.Choice):
     """``click.Choice`` over a library constant (``quatanim.resample.METHODS``), imported only when needed.
 
@@ -206,10 +226,7 @@ class LibraryChoice(click.Choice):
 
     @property
     def choices(self):
-        import importlib
-
-        module, name = self._source
-        return tuple(getattr(importlib.import_module(module), name))
+        return tuple(library_constant(*self._source))
 
     @choices.setter
     def choices(self, value):  # click.Choice.__init__ assigns it; the library owns the list
@@ -228,7 +245,5 @@ class LibraryDefault(click.Option):
         super().__init__(*args, **kwargs)
 
     def get_default(self, ctx, call=True):
-        import importlib
-
-        return importlib.import_module(self._library).DEFAULTS[self.name]
+        return library_constant(self._library, "DEFAULTS")[self.name]
 
