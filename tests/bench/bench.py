@@ -33,7 +33,7 @@ end to end) run without ``OPENBLAS_CORETYPE`` / ``OPENBLAS_L2_SIZE``; when eithe
 script re-executes itself without them (``--keep-openblas-env`` to keep them).
 
 Usage: ``python tests/bench/bench.py [--json PATH] [--runs N] [--quick] [--workloads W1,W2]
-[--size full|tiny] [--skip-scale] [--skip-cli] [--skip-batch] [--profile] [--strict]``; ``--profile`` prints
+[--size full|tiny] [--skip-scale] [--skip-cli] [--skip-batch] [--skip-e2e] [--profile] [--strict]``; ``--profile`` prints
 the slowest lines of quatanim's code per row (``bench_profile.py``), the scale section
 (``bench_scale.py``) prints the README's "how cost grows" paragraph, and the GLB case
 (``bench_gltf.py``) also reports the reduction row of issue 7. Exit status 0 unless an agreement
@@ -80,6 +80,7 @@ import bench_gltf as gltf_case  # noqa: E402
 import bench_scale as scale_mode  # noqa: E402
 import bench_profile  # noqa: E402
 import bench_batch  # noqa: E402
+import bench_e2e  # noqa: E402
 
 #: Agreement expected between quatanim slerp and scipy Slerp (radians).
 SLERP_AGREEMENT = 1e-12
@@ -505,6 +506,8 @@ def main(argv=None) -> int:
     parser.add_argument("--skip-cli", action="store_true", help="skip the subprocess measurements")
     parser.add_argument("--skip-batch", action="store_true",
                         help="skip the many-files rows: --out-dir, --jobs, second run, Dask (bench_batch.py)")
+    parser.add_argument("--skip-e2e", action="store_true",
+                        help="skip the end-to-end rows against gltfpack (bench_e2e.py)")
     parser.add_argument("--profile", action="store_true",
                         help="time each line of quatanim's code over one call per quatanim row; print the slowest")
     parser.add_argument("--strict", action="store_true", help="exit 1 when a target fails")
@@ -549,6 +552,11 @@ def main(argv=None) -> int:
                                                clean_environment())
         except Exception as error:  # noqa: BLE001 - reported as n/a rows
             batch_result = dict(notes={key: f"failed: {error}" for key, *_ in bench_batch.TARGETS})
+    e2e_result = None
+    if not args.skip_cli and not args.skip_e2e:
+        log("end to end vs gltfpack ...")
+        e2e_result = bench_e2e.measure(args.size, max(args.runs, 7) if args.size == "full" else 1,
+                                       quatanim_command(), clean_environment())
     scale_result = None
     if not args.skip_scale and have_quatanim:
         log("scale ...")
@@ -556,6 +564,7 @@ def main(argv=None) -> int:
     load_after = os.getloadavg()
     env_info["load_average_after"] = list(load_after)
     targets = evaluate_targets(rows, workloads_by_name, startup_result, gltf_result)
+    targets += e2e_result["targets"] if e2e_result else []
 
     print("quatanim benchmark", file=out)
     print(f"  python {env_info['python']}, numpy {env_info['numpy']}, scipy {env_info['scipy']}, "
@@ -606,6 +615,8 @@ def main(argv=None) -> int:
     if batch_result and batch_result.get("summary"):
         print(f"Many files: {batch_result['summary']}", file=out)
     targets += bench_batch.targets(batch_result) if not args.skip_cli and not args.skip_batch else []
+    if e2e_result:
+        print("\n".join(bench_e2e.describe(e2e_result)), file=out)
     print("", file=out)
     print("Targets:", file=out)
     print_targets(targets, out)
@@ -636,7 +647,7 @@ def main(argv=None) -> int:
             runs=args.runs, warmup=args.warmup, size=args.size,
             given={f"{method}/{name}": given for method, peers in PEERS.items() for name, given, _ in peers},
             rows=[row.as_dict() for row in rows], agreement=checks, startup=startup_result,
-            gltf=gltf_result, batch=batch_result, targets=targets, scale=scale_result)
+            gltf=gltf_result, batch=batch_result, e2e=e2e_result, targets=targets, scale=scale_result)
         Path(args.json).write_text(json.dumps(document, indent=2, default=_json_default) + "\n")
         log(f"wrote {args.json}")
     if failed_agreement:
