@@ -13,6 +13,7 @@ import pytest
 
 from quatanim.errors import IgnoredDataWarning, InputError, RenormalizedWarning
 from quatanim.io import csv as csv_io
+from quatanim.io.csv import parse as csv_parse  # the reader's chunk size lives there
 from quatanim.track import Asset, Clip, Track
 
 SAMPLES = Path(__file__).resolve().parent.parent / "samples"
@@ -183,7 +184,7 @@ def test_per_key_rows_and_norms_in_track_meta(tmp_path):
 
 
 def test_per_key_meta_across_chunks(tmp_path, monkeypatch):
-    monkeypatch.setattr(csv_io, "CHUNK_ROWS", 3)
+    monkeypatch.setattr(csv_parse, "CHUNK_ROWS", 3)
     rows = [f"{'ab'[k % 2]},{k // 2},{1 + k / 100!r},0,0,0" for k in range(10)]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RenormalizedWarning)
@@ -291,7 +292,7 @@ def test_oversized_cell_is_an_error_not_a_hang(tmp_path):
 
 
 def test_errors_and_nodes_across_chunks(tmp_path, monkeypatch):
-    monkeypatch.setattr(csv_io, "CHUNK_ROWS", 7)
+    monkeypatch.setattr(csv_parse, "CHUNK_ROWS", 7)
     rows = [f"{'ab'[k % 2]},{k // 2},1,0,0,0" for k in range(40)]
     path = write(tmp_path, "node,time,w,x,y,z\n" + "\n".join(rows) + "\n")
     asset = csv_io.read(path)

@@ -1,0 +1,114 @@
+"""Keyframe files: :func:`read` a CSV into an :class:`~quatanim.track.Asset` (one clip, one track per node and path)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import InputError
+from ...track import Asset, Clip, Track
+from .parse import SCALE_COLUMNS, TRANSLATION_COLUMNS, _quote, _scan, _stem, logger
+from .columns import _quat_plan, _unit_quats, _vectors
+
+
+@dataclass(frozen=True)
+class CsvLayout:
+    """The column layout of a keyframe CSV, kept in ``Asset.source``.
+
+    Writers use it to give CSV output the same identifying columns as the
+    input: ``node`` if the input had it, and translation / scale columns
+    where the input had them.
+    """
+
+    header: tuple[str, ...]
+    node: bool
+    translation: bool
+    scale: bool
+
+
+def read(path: str, **options) -> Asset:
+    """Read a keyframe CSV into an :class:`~quatanim.track.Asset`.
+
+    Parameters
+    ----------
+    path : str
+        The file, or ``"-"`` for standard input.
+
+    Returns
+    -------
+    Asset
+        ``format="csv"``, one clip named after the file's stem, with per node a
+        ``rotation`` track (``LINEAR``, i.e. slerp) and ``translation`` /
+        ``scale`` tracks when the file has those columns; ``source`` is a
+        :class:`CsvLayout`. Each track's ``meta`` holds ``lines`` (first and
+        last file line of the node's keys) and ``rows`` (int array, shape
+        ``(n,)``: the 1-based file line of each key, as the BVH reader
+        records it); rotation tracks also hold ``norms`` (shape ``(n,)``:
+        ``|q|`` of each key as written, before normalising), which
+        :mod:`quatanim.check` reports as ``NON_UNIT`` at ``file:line``.
+
+    Raises
+    ------
+    InputError
+        Located ``file:line``, see the module docstring; also for key times
+        that are not strictly increasing within a node.
+
+    Examples
+    --------
+    >>> asset = read("samples/walk_cycle.csv")          # doctest: +SKIP
+    >>> asset.clips[0].tracks[0].values.shape            # doctest: +SKIP
+    (9, 4)
+    """
+    columns = _scan(path, _quat_plan(transform=True, keys=True))
+    name = columns.name
+    quats, norms = _unit_quats(columns)
+    times = columns.numeric["time"]
+    translation = _vectors(columns, TRANSLATION_COLUMNS)
+    scale = _vectors(columns, SCALE_COLUMNS)
+    lines = columns.lines
+
+    if columns.nodes is None:
+        codes = np.zeros(times.size, dtype=np.int64)
+        targets = [_stem(path)]
+    else:
+        codes = columns.nodes
+        targets = columns.node_names
+    order = np.argsort(codes, kind="stable")
+    sorted_codes = codes[order]
+    sorted_times = times[order]
+    same_node = sorted_codes[1:] == sorted_codes[:-1]
+    not_increasing = np.flatnonzero(same_node & (np.diff(sorted_times) <= 0))
+    if not_increasing.size:
+        row = order[not_increasing[0] + 1]
+        previous = order[not_increasing[0]]
+        node = f" of node {_quote(targets[codes[row]])}" if columns.nodes is not None else ""
+        raise InputError(
+            f"column 'time' is not increasing ({float(times[row])!r} after {float(times[previous])!r} on line "
+            f"{lines[previous]}); "
+            f"expected strictly increasing key times{node}",
+            f"{name}:{lines[row]}",
+        )
+    bounds = np.flatnonzero(~same_node) + 1
+    tracks = []
+    for code, rows in enumerate(np.split(order, bounds)):
+        target = targets[code]
+        meta = {"lines": (int(lines[rows[0]]), int(lines[rows[-1]])), "rows": lines[rows]}
+        key_times = times[rows]
+        tracks.append(Track(target, "rotation", key_times, quats[rows], "LINEAR", where=name,
+                            meta={**meta, "norms": norms[rows]}))
+        if translation is not None:
+            tracks.append(Track(target, "translation", key_times, translation[rows], "LINEAR", where=name, meta=dict(meta)))
+        if scale is not None:
+            tracks.append(Track(target, "scale", key_times, scale[rows], "LINEAR", where=name, meta=dict(meta)))
+    layout = CsvLayout(
+        header=tuple(columns.header.cells),
+        node=columns.nodes is not None,
+        translation=translation is not None,
+        scale=scale is not None,
+    )
+    logger.info("%s: %d keys, %d node(s)", name, times.size, len(targets))
+    return Asset(clips=[Clip(_stem(path), tracks)], path=path, format="csv", source=layout)
+
+
+# ------------------------------------------------------------------ tables
