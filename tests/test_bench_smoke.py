@@ -143,7 +143,11 @@ def test_bench_script_runs_end_to_end_at_tiny_sizes(tmp_path):
     document = json.loads(out.read_text())
     assert status == 0, [c for c in document["agreement"] if c["ok"] is False]
     assert {row["workload"] for row in document["rows"]} == {"W1", "W2", "W3"}
-    assert len(document["targets"]) == 12
+    import bench_e2e
+
+    assert len(document["targets"]) == 12 + len(bench_e2e.TARGETS)
+    for check in document["e2e"]["checks"]:  # the three-way playback check ran on quatanim's output
+        assert check["quatanim"]["max_error_deg"] < 1e-3, check
     assert all(t["status"] in ("PASS", "FAIL", "n/a") for t in document["targets"])
     for row in document["rows"]:
         assert row["median_s"] is not None or row["note"]

@@ -254,11 +254,12 @@ def spec_linear(times: np.ndarray, quats: np.ndarray, at: np.ndarray) -> np.ndar
 
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Rotation angle (radians) between unit quaternions, q and -q alike: 2 atan2(|a - s b|, |a + s b|)."""
+    """Rotation angle (radians) between unit quaternions, q and -q alike: 4 atan2(|a - s b|, |a + s b|)
+    with s the sign of a.b (|a -/+ s b| = 2 sin/cos of a quarter of the angle)."""
     a = a / np.linalg.norm(a, axis=-1, keepdims=True)
     b = b / np.linalg.norm(b, axis=-1, keepdims=True)
     sign = np.where(np.sum(a * b, axis=-1, keepdims=True) < 0, -1.0, 1.0)
-    return 2 * np.arctan2(np.linalg.norm(a - sign * b, axis=-1), np.linalg.norm(a + sign * b, axis=-1))
+    return 4 * np.arctan2(np.linalg.norm(a - sign * b, axis=-1), np.linalg.norm(a + sign * b, axis=-1))
 
 
 def playback_error(source: Path, output: Path, fps: float) -> dict:
