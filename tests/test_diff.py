@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import gltf_reference as ref
+from quat_helpers import hamilton, relative_angle_deg
 from quatanim import io
 from quatanim.diff import TIME_TOLERANCE, diff_assets, grid
 from quatanim.errors import InputError
@@ -35,22 +36,6 @@ def axis_angle(axis, degrees):
     axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
     half = math.radians(degrees) / 2
     return np.concatenate([[math.cos(half)], math.sin(half) * axis])
-
-
-def hamilton(p, q):
-    """``p q`` for (..., 4) arrays, (w, x, y, z), written out from i² = j² = k² = ijk = -1."""
-    w1, x1, y1, z1 = np.moveaxis(p, -1, 0)
-    w2, x2, y2, z2 = np.moveaxis(q, -1, 0)
-    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], axis=-1)
-
-
-def relative_angle_deg(p, q):
-    """Rotation angle of ``p* q`` in degrees: ``2 atan2(|vector part|, |scalar part|)`` (q ≡ -q)."""
-    p = p / np.linalg.norm(p, axis=-1, keepdims=True)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    r = hamilton(p * np.array([1, -1, -1, -1]), q)
-    return np.degrees(2 * np.arctan2(np.linalg.norm(r[..., 1:], axis=-1), np.abs(r[..., 0])))
 
 
 def random_rig(seed=7, nodes=("hips", "spine", "head"), keys=12):

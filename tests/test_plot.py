@@ -20,6 +20,7 @@ from quatanim.plot import (DEFAULTS, KEY_MARKERS, SAMPLES_PER_INTERVAL, angular_
 from quatanim.track import Asset, Clip, Track
 
 from mocap_sample import five_keys_csv, mocap_bvh
+from quat_helpers import hamilton, relative_angle_deg
 
 SAMPLES = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "samples")
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -328,13 +329,6 @@ def test_cli_defaults_are_the_library_defaults():
 # --------------------------------------------------------------------------- two files
 
 
-def hamilton(p, q):
-    w1, x1, y1, z1 = np.moveaxis(p, -1, 0)
-    w2, x2, y2, z2 = np.moveaxis(q, -1, 0)
-    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], axis=-1)
-
-
 def test_overlay_draws_both_files_and_the_angle_between_them(tmp_path, resample):
     a = uneven_track()
     # B: the same keys turned by 2° about x at the key at 1 s, stored with the opposite sign.
@@ -351,10 +345,8 @@ def test_overlay_draws_both_files_and_the_angle_between_them(tmp_path, resample)
     expected_b = resample.sample_tracks([b.times], [b.values], times)[:, 0]
     np.testing.assert_allclose(first.quats, expected_a, atol=1e-12)
     np.testing.assert_allclose(np.abs(np.sum(second.quats * expected_b, axis=1)), 1.0, atol=1e-12)
-    # The angle of a* b: 2 atan2(|vector part|, |scalar part|).
-    relative = hamilton(expected_a * np.array([1, -1, -1, -1]), expected_b)
-    reference = np.degrees(2 * np.arctan2(np.linalg.norm(relative[:, 1:], axis=1), np.abs(relative[:, 0])))
-    np.testing.assert_allclose(degrees, reference, atol=1e-9)
+    # The angle of a* b, from a Hamilton product written in the test.
+    np.testing.assert_allclose(degrees, relative_angle_deg(expected_a, expected_b), atol=1e-9)
     assert degrees.max() == pytest.approx(2.0, abs=1e-9) and times[np.argmax(degrees)] == 1.0
     # B is drawn in A's hemisphere, so equal rotations draw as one curve.
     assert np.all(np.sum(first.quats * second.quats, axis=1) > 0)
