@@ -180,8 +180,8 @@ class DiffReport:
         for channel in self.channels:
             bound = self.bound(channel, tolerance, tolerance_distance)
             if bound is not None and channel.max > bound:
-                reasons.append(f"{channel.label}: {_amount(channel.max, channel.unit)} at {channel.at:.6g} s "
-                               f"exceeds {_amount(bound, channel.unit)}")
+                reasons.append(f"{channel.label}: {_amount(channel.max, channel.unit, 7)} at {channel.at:.6g} s "
+                               f"exceeds {_amount(bound, channel.unit, 7)}")
         if not allow_missing:
             reasons += [f"{missing.label}: only in {self.a}" for missing in self.only_in_a]
             reasons += [f"{missing.label}: only in {self.b}" for missing in self.only_in_b]
@@ -218,11 +218,16 @@ class DiffReport:
             lines.append("no channel is in both files")
         lines += [f"only in {self.a}: {missing.label}" for missing in self.only_in_a]
         lines += [f"only in {self.b}: {missing.label}" for missing in self.only_in_b]
+        groups: dict[tuple, list[ChannelDiff]] = {}  # one line for an animation whose channels all moved alike
         for c in self.channels:
             if c.ranges_differ:
-                (sa, ea), (sb, eb) = c.ranges
-                lines.append(f"time range differs: {c.label}: {sa:.6g}-{ea:.6g} s in {self.a}, "
-                             f"{sb:.6g}-{eb:.6g} s in {self.b}")
+                groups.setdefault((c.animation, c.ranges), []).append(c)
+        for (animation, ((sa, ea), (sb, eb))), members in groups.items():
+            count = sum(c.animation == animation for c in self.channels)
+            labels = [f"{animation} (all {count} channels)"] if len(members) == count > 1 else [
+                c.label for c in members]
+            lines += [f"time range differs: {label}: {sa:.9g}-{ea:.9g} s in {self.a}, {sb:.9g}-{eb:.9g} s in {self.b}"
+                      for label in labels]
         return "\n".join(lines)
 
     def summary(self) -> str:
@@ -239,8 +244,8 @@ class DiffReport:
         return text
 
 
-def _amount(value: float, unit: str) -> str:
-    return f"{value:.4g}°" if unit == "deg" else f"{value:.4g}"
+def _amount(value: float, unit: str, digits: int = 4) -> str:
+    return f"{value:.{digits}g}°" if unit == "deg" else f"{value:.{digits}g}"
 
 
 def display_name(path: str | None, fallback: str) -> str:

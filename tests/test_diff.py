@@ -208,6 +208,12 @@ def test_time_ranges_that_differ_are_reported_and_compared_held():
     assert channel.max == pytest.approx(20.0, abs=1e-9) and channel.at == 2.0  # A holds 10° after 1 s
     assert report.to_dict()["ranges_differ"] == [{"animation": "c", "node": "hip", "path": "rotation",
                                                   "a": [0.0, 1.0], "b": [0.0, 2.0]}]
+    assert report.format_table().splitlines()[-1] == ("time range differs: c hip rotation: 0-1 s in rig.csv, "
+                                                      "0-2 s in b.csv")
+    both = diff_assets(asset(Clip("c", [a, a.replace(target="knee")])),
+                       asset(Clip("c", [b, b.replace(target="knee")]), path="b.csv"))
+    assert both.format_table().splitlines()[-1] == ("time range differs: c (all 2 channels): 0-1 s in rig.csv, "
+                                                    "0-2 s in b.csv")
     shifted = b.replace(times=b.times * (1 + TIME_TOLERANCE / 10))
     assert not diff_assets(asset(Clip("c", [b])), asset(Clip("c", [shifted]))).channels[0].ranges_differ
 
