@@ -186,3 +186,21 @@ def test_csvs_without_a_node_column_match_their_single_node(run_cli, tmp_path):
     other = write_csv(tmp_path / "other.csv", [("knee", 0, *about_z(0)), ("knee", 1, *about_z(30))])
     document = json.loads(run_cli(["diff", named, other, "--json"]).stdout)  # both named: no guessing
     assert [m["node"] for m in document["only_in_a"]] == ["hip"]
+
+
+def test_quatanim_resample_against_gltfpacks(run_cli, tmp_path):
+    """The issue's pipeline question: how much did gltfpack (12-bit rotations, 30 Hz) change the motion?"""
+    from node_tools import node_tool
+
+    ours = tmp_path / "walk30.glb"
+    assert run_cli(["resample", SAMPLES / "walk.bvh", "--fps", "30", "-o", ours, "-q"]).status == 0
+    packed = tmp_path / "packed.glb"
+    done = subprocess.run([node_tool("gltfpack"), "-i", str(ours), "-o", str(packed)], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    result = run_cli(["diff", ours, packed, "--json", "--tolerance", "0.5deg", "--allow-missing"])
+    assert result.status == 0, result.stderr
+    rotations = [c for c in json.loads(result.stdout)["channels"] if c["unit"] == "deg"]
+    assert len(rotations) == 7
+    # 12-bit components are off by up to 1/4094 each, |dq| <= 2/4094, so the angle 2 |dq| <= 0.056°.
+    assert all(0 < c["max"] < 0.06 for c in rotations)
