@@ -204,3 +204,26 @@ def test_quatanim_resample_against_gltfpacks(run_cli, tmp_path):
     assert len(rotations) == 7
     # 12-bit components are off by up to 1/4094 each, |dq| <= 2/4094, so the angle 2 |dq| <= 0.056°.
     assert all(0 < c["max"] < 0.06 for c in rotations)
+
+
+@pytest.mark.parametrize("argv, status", [
+    (["diff", "--help"], 0),
+    (["diff", "a.csv"], 2),
+    (["diff", "a.csv", "b.csv", "--tolerance", "abc"], 2),
+    (["plot", "a.csv"], 2),
+    (["plot", "a.csv", "-o", "c.png", "--method", "cubic"], 2),
+])
+def test_help_and_usage_errors_do_not_load_numpy(tmp_path, argv, status):
+    from test_imports import NEVER, NUMERICAL, UNUSED_LIBRARIES, assert_not_loaded, loaded
+
+    assert_not_loaded(loaded(tmp_path, *argv, status=status), NUMERICAL + UNUSED_LIBRARIES + NEVER)
+
+
+@pytest.mark.parametrize("name", ["walk.bvh", "rig.csv", "multi_animation.glb", "interpolations.gltf"])
+def test_diff_loads_only_what_it_uses(tmp_path, name):
+    from test_imports import NEVER, UNUSED_LIBRARIES, assert_not_loaded, loaded
+
+    source = str(SAMPLES / name)
+    modules = loaded(tmp_path, "diff", source, source, "--tolerance", "0.1deg")
+    assert "numpy" in modules
+    assert_not_loaded(modules, UNUSED_LIBRARIES + NEVER)

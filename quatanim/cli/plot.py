@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import click
 
-from .options import (POSITIVE_ANGLE, check_order, end_option, global_options, input_argument, loop_option,
-                      overwrite_option, start_option)
+from .options import (POSITIVE_ANGLE, check_order, end_option, global_options, input_argument, library_constant,
+                      loop_option, overwrite_option, start_option)
 
 #: quatanim.plot.DEFAULTS as written on the command line (no numpy import for --help); a test keeps them equal.
 METHODS_DEFAULT = "slerp,squad"
@@ -16,8 +16,7 @@ def _methods(ctx, param, value):
     methods = tuple(m.strip().lower() for m in value.split(",") if m.strip())
     if not methods:
         raise click.BadParameter("expected one or more of auto, slerp, squad, step, separated by commas")
-    from ..resample import METHODS
-
+    METHODS = library_constant("quatanim.resample", "METHODS")
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise click.BadParameter(f"unknown method {', '.join(map(repr, unknown))}; expected one or more of "
