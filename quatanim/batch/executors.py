@@ -10,6 +10,7 @@ and a ``--fail-fast`` stop starts nothing new.
 from __future__ import annotations
 
 import os
+import time
 
 from ..errors import QuatanimError
 from . import tasks
@@ -19,6 +20,8 @@ CONNECT_TIMEOUT = 5.0
 #: How many times Dask may lose a worker running a chunk before the chunk's files fail.
 ALLOWED_FAILURES = 3
 DASK_INSTALL = "pip install 'quatanim[dask]'"
+#: Seconds an interrupted run gives its worker processes to remove their unfinished outputs.
+STOP_SECONDS = 2.0
 
 
 class SchedulerError(QuatanimError):
@@ -57,6 +60,28 @@ class Inline:
         self._queue.clear()
 
 
+class _Stop(SystemExit):
+    """Raised in a worker process by SIGINT/SIGTERM: unwinds the file being written (its temporary file
+    is removed on the way out); a second signal then ends the process. A ``SystemExit``, so that an
+    idle worker ends quietly (no traceback from multiprocessing)."""
+
+
+def _stop(signum, frame):
+    import signal
+
+    for other in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(other, signal.SIG_DFL)
+    tasks.STOPPING = True  # no further file starts in this process
+    raise _Stop(signum)
+
+
+def _init_worker() -> None:
+    import signal
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, _stop)
+
+
 class Processes:
     """Run chunks in ``jobs`` local worker processes (forked where the platform allows: cheap to start)."""
 
@@ -70,7 +95,7 @@ class Processes:
         self.command, self.options, self.strict = command, options, strict
         self.workers = jobs
         self.slots = 2 * jobs
-        self._pool = ProcessPoolExecutor(max_workers=jobs, mp_context=context)
+        self._pool = ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_init_worker)
         self._futures: set = set()
         self._done: list = []
 
@@ -95,11 +120,15 @@ class Processes:
                 future.cancel()
             processes = list(getattr(self._pool, "_processes", {}).values())
             self._pool.shutdown(wait=False, cancel_futures=True)
-            for process in processes:  # a run being interrupted: do not wait for running files
+            for process in processes:  # a run being interrupted: stop the files being written
                 if process.is_alive():
                     process.terminate()
+            deadline = time.monotonic() + STOP_SECONDS
             for process in processes:
-                process.join(timeout=5)
+                process.join(timeout=max(0.0, deadline - time.monotonic()))
+                if process.is_alive():  # unwound its file (first signal) but still waiting for work
+                    process.kill()
+                    process.join(timeout=STOP_SECONDS)
         else:
             self._pool.shutdown(wait=True)
 

@@ -156,9 +156,17 @@ def _identity(command: str, options: dict, fmt: str | None, strict: bool) -> dic
                                  default=str))
 
 
-def _chunks(jobs: list, size: int):
-    for start in range(0, len(jobs), size):
-        yield jobs[start:start + size]
+def _chunks(items: list, workers: int, largest: int):
+    """Chunks of ``items``, each about a quarter of an even share of what is left (1 to ``largest``).
+
+    Big chunks while much is left keep the per-chunk cost small; chunks shrink towards the end so
+    that the workers finish together.
+    """
+    start = 0
+    while start < len(items):
+        size = max(1, min(largest, (len(items) - start) // (4 * workers)))
+        yield items[start:start + size]
+        start += size
 
 
 def _remove_stale_temporaries(jobs: list) -> None:
@@ -287,10 +295,10 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
         pool = Processes(command, options, strict, max(1, jobs or available_cpus()),
                          preload=([job.input for job in todo], formats))
     remote = isinstance(pool, Dask)
-    size = 1 if (fail_fast or isinstance(pool, Inline)) else max(1, min(MAX_CHUNK, -(-len(todo) // (4 * pool.workers))))
+    largest = 1 if (fail_fast or isinstance(pool, Inline)) else MAX_CHUNK
     chunks = _chunks([(job.index, os.path.abspath(job.input) if remote else job.input,
                        (os.path.abspath(job.output) if remote else job.output) if job.output else None)
-                      for job in todo], size)
+                      for job in todo], pool.workers, largest)
     stop = False
     finished = False
     last_save = time.monotonic()
@@ -335,6 +343,8 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
         pool.close(cancel=not finished)
         if manifest is not None:
             manifest.save()
+        if not finished and isinstance(pool, Processes) and writes:
+            _remove_stale_temporaries(todo)  # of workers stopped mid-write (all have exited by now)
     if writes and todo:
         _remove_stale_temporaries(todo)
     emit()

@@ -26,6 +26,8 @@ import time
 #: temporary file's path into ``MARKER`` and waits), so that a test can kill the worker process
 #: while a partial output exists. Later tasks find the claim taken and do not pause.
 TEST_PAUSE_VARIABLE = "QUATANIM_TEST_BATCH_PAUSE"
+#: Set in a worker process that was told to stop (SIGINT/SIGTERM): it starts no further file.
+STOPPING = False
 
 
 def resample_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:
@@ -278,8 +280,13 @@ def run_chunk(command: str, items: list, options: dict, strict: bool = False, pa
     if parallel:
         os.environ.setdefault("QUATANIM_THREADS", "1")
     previous, atomic.FSYNC = atomic.FSYNC, False
+    results = []
     try:
-        return [(index, run_one(command, input, output, options, strict)) for index, input, output in items]
+        for index, input, output in items:
+            if STOPPING:
+                raise SystemExit(1)
+            results.append((index, run_one(command, input, output, options, strict)))
+        return results
     finally:
         atomic.FSYNC = previous
 
