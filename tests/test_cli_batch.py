@@ -227,3 +227,21 @@ def test_usage_errors_do_not_import_dask_or_process_pools():
             "bad = [m for m in ('dask', 'distributed', 'concurrent.futures', 'multiprocessing') if m in sys.modules]\n"
             "assert not bad, bad\n")
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=60)
+
+
+def test_directory_without_keyframe_files_and_a_corrupt_manifest(run_cli, assets, tmp_path):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    (empty / "readme.txt").write_text("x")
+    result = run_cli(["resample", empty, "--fps", "30", "--out-dir", tmp_path / "out"])
+    assert result.status == 1
+    assert result.stderr_lines == [f"Error: {empty}: no file quatanim reads (.csv, .gltf, .glb, .bvh) in this "
+                                   "directory or below it; expected a directory of keyframe files"]
+    assert not (tmp_path / "out").exists()
+    assert run_cli(["resample", assets, "--fps", "30", "--out-dir", tmp_path / "out", "-q"]).status == 0
+    (tmp_path / "out" / ".quatanim-manifest.json").write_text("[1, 2")
+    rebuilt = run_cli(["resample", assets, "--fps", "30", "--out-dir", tmp_path / "out"])
+    assert rebuilt.status == 0
+    assert rebuilt.stderr_lines == [f"Warning: {tmp_path / 'out' / '.quatanim-manifest.json'}: it is not valid JSON; "
+                                    "rebuilding it, so every output is redone", "3 written, 0 up to date, 0 failed"]
+    assert json.loads((tmp_path / "out" / ".quatanim-manifest.json").read_text())["format"] == "quatanim-manifest"

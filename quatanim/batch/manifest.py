@@ -102,7 +102,8 @@ class Manifest:
         """The entry of ``output`` when it is up to date for ``input`` with ``options``, else None."""
         entry = self.entries.get(self.key(output))
         if (entry is None or entry.get("options") != options or entry.get("quatanim") != version
-                or not entry.get("input_sha256") or not entry.get("output_sha256")):
+                or not isinstance(entry.get("input_sha256"), str) or not isinstance(entry.get("output_sha256"), str)
+                or not isinstance(entry.get("record", {}), dict)):
             return None
         if file_hash(input) != entry["input_sha256"] or file_hash(output) != entry["output_sha256"]:
             return None

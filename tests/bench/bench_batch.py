@@ -201,7 +201,9 @@ def measure(size: str, runs: int, command: list, environment: dict) -> dict:
                     for _ in range(runs):
                         local.append(_time(rig_batch(root / "rig-local", "--jobs", "2"), env))
                         remote.append(_time(rig_batch(root / "rig-dask", "--scheduler", cluster.address), env))
-                times.update(rigs_jobs2=statistics.median(local), rigs_dask=statistics.median(remote))
+                imports = [_time([sys.executable, "-c", "import distributed"], env) for _ in range(runs + 1)][1:]
+                times.update(rigs_jobs2=statistics.median(local), rigs_dask=statistics.median(remote),
+                             import_distributed=statistics.median(imports))
                 results["ratios"]["dask"] = times["rigs_dask"] / times["rigs_jobs2"]
             except Exception as error:  # noqa: BLE001 - reported, the rest of the bench goes on
                 results["notes"]["dask"] = f"failed: {error}"
@@ -229,7 +231,8 @@ def describe(results: dict) -> str:
              f"({times['jobs1_per_file'] * 1e3:.1f} ms per file)",
              f"--jobs 2 {times['jobs2']:.2f} s", f"second run {times['second_run']:.3f} s"]
     if "rigs_dask" in times:
-        parts.append(f"{files.get('rigs')} rigs: --jobs 2 {times['rigs_jobs2']:.2f} s, dask {times['rigs_dask']:.2f} s")
+        parts.append(f"{files.get('rigs')} rigs: --jobs 2 {times['rigs_jobs2']:.2f} s, dask {times['rigs_dask']:.2f} s "
+                     f"(of which `python -c \"import distributed\"` {times['import_distributed']:.2f} s on the client)")
     return "; ".join(parts)
 
 
