@@ -158,3 +158,15 @@ def test_cli_scheduler_option(cluster, assets, tmp_path, run_cli):
     assert outputs(tmp_path / "dask") == outputs(tmp_path / "local")
     checked = run_cli(["check", assets, "--json", "--scheduler", cluster.scheduler_address])
     assert json.loads(checked.stdout) == json.loads(run_cli(["check", assets, "--json", "-j", "1"]).stdout)
+
+
+def test_a_scheduler_without_workers_is_an_error_not_a_hang(tmp_path, monkeypatch):
+    from quatanim.batch import executors
+
+    monkeypatch.setattr(executors, "CONNECT_TIMEOUT", 0.5)
+    with distributed.LocalCluster(n_workers=0, processes=True, host="127.0.0.1", dashboard_address=":0",
+                                  silence_logs=50) as empty:
+        with pytest.raises(batch.SchedulerError, match="has no workers"):
+            batch.run([SAMPLES / "rig.csv"], "resample", {"fps": 30}, out_dir=tmp_path / "out",
+                      scheduler=empty.scheduler_address)
+    assert not (tmp_path / "out" / "rig.csv").exists()

@@ -174,6 +174,13 @@ class Dask:
 
         self.client = client
         self._own_client = own_client
+        try:
+            client.wait_for_workers(1, timeout=CONNECT_TIMEOUT)
+        except (OSError, TimeoutError) as error:
+            address = getattr(client.scheduler, "address", "the scheduler")
+            self.close()
+            raise SchedulerError(f"{address}: the Dask scheduler has no workers (none joined within "
+                                 f"{CONNECT_TIMEOUT:g} s); expected 'dask worker {address}' processes") from error
         self.command, self.options, self.strict = command, options, strict
         try:
             workers = self.client.scheduler_info().get("workers", {})
