@@ -263,17 +263,7 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
             if client is not None and client is not scheduler:
                 client.close()
             raise
-    results: dict[int, FileResult] = {}
-    todo: list[Job] = []
-    for job in planned:
-        entry = None
-        if manifest is not None and not force:
-            entry = manifest.up_to_date(job.output, job.input, _identity(command, options, job.format, strict),
-                                        __version__)
-        if entry is not None:
-            results[job.index] = FileResult(job, UP_TO_DATE, {**entry.get("record", {}), "seconds": 0.0})
-        else:
-            todo.append(job)
+    results, todo = _skip_up_to_date(planned, manifest, command, options, strict, force)
     by_index = {job.index: job for job in planned}
     emitted = 0
     order = [job.index for job in planned]
@@ -286,14 +276,7 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
             emitted += 1
 
     emit()
-    if client is not None:
-        pool = Dask(command, options, strict, client, own_client=client is not scheduler)
-    elif executor == "inline" or (executor == "auto" and (len(todo) <= 1 or (jobs or available_cpus()) <= 1)):
-        pool = Inline(command, options, strict)
-    else:
-        formats = {job.format for job in todo if job.format}
-        pool = Processes(command, options, strict, max(1, jobs or available_cpus()),
-                         preload=([job.input for job in todo], formats))
+    pool = _executor(command, options, strict, client, scheduler, executor, jobs, todo)
     remote = isinstance(pool, Dask)
     largest = 1 if (fail_fast or isinstance(pool, Inline)) else MAX_CHUNK
     chunks = _chunks([(job.index, os.path.abspath(job.input) if remote else job.input,
@@ -318,17 +301,10 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
                     record["error"] = _name_file(record.get("error") or "failed", job.input)
                     stop = stop or fail_fast
                 results[index] = FileResult(job, status, record)
-                if manifest is not None:
-                    if status == WRITTEN and record.get("output_sha256"):
-                        manifest.record(job.output, {
-                            "input": job.input, "input_sha256": record.get("input_sha256"),
-                            "options": _identity(command, options, job.format, strict), "quatanim": __version__,
-                            "output_sha256": record["output_sha256"],
-                            "resources": record.get("resources") or {},
-                            "record": {key: record.get(key) for key in (*FileResult.COUNTS, "warnings")
-                                       if record.get(key) is not None}})
-                    elif status == FAILED:
-                        manifest.forget(job.output)
+                if manifest is not None and status == WRITTEN and record.get("output_sha256"):
+                    manifest.record(job.output, _entry(job, record, _identity(command, options, job.format, strict)))
+                elif manifest is not None and status == FAILED:
+                    manifest.forget(job.output)
             if manifest is not None and manifest.dirty and time.monotonic() - last_save >= SAVE_INTERVAL:
                 manifest.save()
                 last_save = time.monotonic()
@@ -353,6 +329,41 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
     if report is not None:
         write_report(report, batch, [job.input for job in planned], overwrite=overwrite)
     return batch
+
+
+def _skip_up_to_date(planned, manifest, command, options, strict, force):
+    """Results of the jobs the manifest says are up to date, and the jobs left to do."""
+    results: dict[int, FileResult] = {}
+    todo: list[Job] = []
+    for job in planned:
+        entry = None
+        if manifest is not None and not force:
+            entry = manifest.up_to_date(job.output, job.input, _identity(command, options, job.format, strict),
+                                        __version__)
+        if entry is not None:
+            results[job.index] = FileResult(job, UP_TO_DATE, {**entry.get("record", {}), "seconds": 0.0})
+        else:
+            todo.append(job)
+    return results, todo
+
+
+def _executor(command, options, strict, client, scheduler, executor, jobs, todo):
+    """Dask with a client; in this process for one job or one file; else worker processes."""
+    if client is not None:
+        return Dask(command, options, strict, client, own_client=client is not scheduler)
+    if executor == "inline" or (executor == "auto" and (len(todo) <= 1 or (jobs or available_cpus()) <= 1)):
+        return Inline(command, options, strict)
+    formats = {job.format for job in todo if job.format}
+    return Processes(command, options, strict, max(1, jobs or available_cpus()),
+                     preload=([job.input for job in todo], formats))
+
+
+def _entry(job: Job, record: dict, identity: dict) -> dict:
+    """The manifest entry of a written output."""
+    return {"input": job.input, "input_sha256": record.get("input_sha256"), "options": identity,
+            "quatanim": __version__, "output_sha256": record["output_sha256"],
+            "resources": record.get("resources") or {},
+            "record": {key: record.get(key) for key in (*FileResult.COUNTS, "warnings") if record.get(key) is not None}}
 
 
 def _name_file(message: str, input: str) -> str:
