@@ -245,3 +245,25 @@ def test_directory_without_keyframe_files_and_a_corrupt_manifest(run_cli, assets
     assert rebuilt.stderr_lines == [f"Warning: {tmp_path / 'out' / '.quatanim-manifest.json'}: it is not valid JSON; "
                                     "rebuilding it, so every output is redone", "3 written, 0 up to date, 0 failed"]
     assert json.loads((tmp_path / "out" / ".quatanim-manifest.json").read_text())["format"] == "quatanim-manifest"
+
+
+def test_progress_over_files_on_a_terminal(run_cli, assets, tmp_path, monkeypatch):
+    from quatanim.cli import progress
+
+    counted = []
+    original = progress.progress.update
+
+    def update(self, steps=1):
+        counted.append((self.label, self.length, steps))
+        return original(self, steps)
+
+    monkeypatch.setattr(progress, "enabled", lambda: not progress.state.quiet)  # stderr as if a terminal
+    monkeypatch.setattr(progress.progress, "update", update)
+    monkeypatch.setattr(progress.progress.__init__, "__kwdefaults__", {"delay": 0.0})
+    result = run_cli(["resample", assets, "--fps", "30", "--out-dir", tmp_path / "out", "-j", "1"])
+    assert result.status == 0, result.stderr
+    files = [entry for entry in counted if entry[0] == "Resampling files"]
+    assert files == [("Resampling files", 3, 1)] * 3
+    assert "Resampling files" in result.stderr and result.stdout == b""
+    quiet = run_cli(["resample", assets, "--fps", "30", "--out-dir", tmp_path / "out2", "-j", "1", "-q"])
+    assert quiet.stderr == ""

@@ -135,7 +135,7 @@ def run(ctx, command: str, planned, options: dict, *, label: str, out_dir=None, 
 
     settings = {key: batch_settings.get(key) for key in ("jobs", "scheduler", "report")}
     flags = {key: bool(batch_settings.get(key)) for key in ("force", "fail_fast", "overwrite")}
-    with progress(len(planned), label) as bar:
+    with progress(len(planned), f"{label} files") as bar:
 
         def on_result(result) -> None:
             if not state.quiet and result.status != "up-to-date":  # warnings were shown when it was made
