@@ -1517,7 +1517,7 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
         chain_data.append((chains, counts, budget))
         slots = []
         for k, track in enumerate(clip.tracks):
-            if track.path == "weights" or track.times.size < 2:
+            if track.path in ("weights", "pointer") or track.times.size < 2:  # pointer: KHR_animation_pointer, kept
                 slots.append(("keep", len(passthrough)))
                 passthrough.append((c, k))
                 continue

@@ -19,8 +19,10 @@ import numpy as np
 
 from .errors import InputError
 
-#: Target paths and the number of components of each value (``weights`` varies).
-PATH_WIDTHS = {"rotation": 4, "translation": 3, "scale": 3, "weights": None}
+#: Target paths and the number of components of each value (``weights`` and ``pointer`` vary).
+#: ``pointer`` is a glTF ``KHR_animation_pointer`` channel to a float or vector property
+#: (``target`` is the JSON pointer): resampled component-wise like translation.
+PATH_WIDTHS = {"rotation": 4, "translation": 3, "scale": 3, "weights": None, "pointer": None}
 
 INTERPOLATIONS = ("STEP", "LINEAR", "CUBICSPLINE")
 
@@ -33,7 +35,7 @@ class Track:
     ----------
     target : str
         The node's name (CSV ``node`` column, glTF node name).
-    path : {"rotation", "translation", "scale", "weights"}
+    path : {"rotation", "translation", "scale", "weights", "pointer"}
     times : array_like, shape (n,)
         Strictly increasing, finite key times in seconds.
     values : array_like, shape (n, k)

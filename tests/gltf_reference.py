@@ -19,7 +19,9 @@ with ``t_d = t_{k+1} - t_k`` and ``t = (t_c - t_k) / t_d``.
 from __future__ import annotations
 
 import bisect
+import json
 import os
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +33,25 @@ _WIDTHS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
 
 def load(path: str) -> pygltflib.GLTF2:
     return pygltflib.GLTF2().load(path)
+
+
+def _view_bytes(gltf: pygltflib.GLTF2, index: int, base_dir: str) -> tuple[bytes, int]:
+    """``(bytes holding bufferViews[index], offset of the view in them)``.
+
+    A view compressed with EXT_meshopt_compression is decoded by the ``meshopt`` PyPI binding of
+    meshoptimizer itself (the C++ decoder), an oracle independent of quatanim's NumPy decoder.
+    """
+    view = gltf.bufferViews[index]
+    extension = (view.extensions or {}).get("EXT_meshopt_compression")
+    if extension is None:
+        return _buffer_bytes(gltf, view.buffer, base_dir), view.byteOffset or 0
+    import meshopt
+
+    data = _buffer_bytes(gltf, extension["buffer"], base_dir)
+    start = extension.get("byteOffset", 0)
+    decoded = meshopt.decode_gltf_buffer(data[start:start + extension["byteLength"]], extension["count"],
+                                         extension["byteStride"], extension["mode"], extension.get("filter"))
+    return np.ascontiguousarray(decoded).tobytes(), 0
 
 
 def _buffer_bytes(gltf: pygltflib.GLTF2, index: int, base_dir: str) -> bytes:
@@ -53,23 +74,21 @@ def accessor(gltf: pygltflib.GLTF2, index: int, base_dir: str) -> np.ndarray:
     out = np.zeros((acc.count, width))
     if acc.bufferView is not None:
         view = gltf.bufferViews[acc.bufferView]
-        data = _buffer_bytes(gltf, view.buffer, base_dir)
+        data, view_offset = _view_bytes(gltf, acc.bufferView, base_dir)
         element = dtype.itemsize * width
         stride = view.byteStride or element
-        start = (view.byteOffset or 0) + (acc.byteOffset or 0)
+        start = view_offset + (acc.byteOffset or 0)
         for i in range(acc.count):
             at = start + i * stride
             out[i] = np.frombuffer(data[at:at + element], dtype=dtype)
     if acc.sparse is not None:
         sparse = acc.sparse
-        index_view = gltf.bufferViews[sparse.indices.bufferView]
         index_dtype = np.dtype(_DTYPES[sparse.indices.componentType])
-        data = _buffer_bytes(gltf, index_view.buffer, base_dir)
-        at = (index_view.byteOffset or 0) + (sparse.indices.byteOffset or 0)
+        data, view_offset = _view_bytes(gltf, sparse.indices.bufferView, base_dir)
+        at = view_offset + (sparse.indices.byteOffset or 0)
         positions = np.frombuffer(data[at:at + sparse.count * index_dtype.itemsize], dtype=index_dtype)
-        value_view = gltf.bufferViews[sparse.values.bufferView]
-        data = _buffer_bytes(gltf, value_view.buffer, base_dir)
-        at = (value_view.byteOffset or 0) + (sparse.values.byteOffset or 0)
+        data, view_offset = _view_bytes(gltf, sparse.values.bufferView, base_dir)
+        at = view_offset + (sparse.values.byteOffset or 0)
         values = np.frombuffer(data[at:at + sparse.count * width * dtype.itemsize], dtype=dtype).reshape(-1, width)
         for position, value in zip(positions, values):
             out[int(position)] = value
@@ -89,24 +108,35 @@ def accessor(gltf: pygltflib.GLTF2, index: int, base_dir: str) -> np.ndarray:
 class Sampler:
     """One channel's sampler as stored: ``outputs`` in glTF order (xyzw for rotations)."""
 
-    node: int
-    path: str
+    node: int | None
+    path: str  # a node path, or "pointer" for a KHR_animation_pointer to another property
     interpolation: str
     times: np.ndarray
     outputs: np.ndarray  # (n, k) or, for CUBICSPLINE, (n, 3, k): in-tangent, value, out-tangent
+    pointer: str | None = None
 
     def __call__(self, t_c: float) -> np.ndarray:
         return evaluate(self, t_c)
 
 
 def samplers(path: str, animation: int) -> list[Sampler]:
-    """The node channels of ``animations[animation]`` in channel order."""
+    """The node channels of ``animations[animation]`` in channel order, and KHR_animation_pointer channels
+    to node properties or to other numbers and vectors of the file."""
     gltf = load(path)
     base_dir = os.path.dirname(os.path.abspath(path))
     result = []
     anim = gltf.animations[animation]
+    document = json.loads(gltf.to_json())
     for channel in anim.channels:
-        if channel.target.node is None or channel.target.path not in ("translation", "rotation", "scale", "weights"):
+        node, path, pointer = channel.target.node, channel.target.path, None
+        if path == "pointer":
+            pointer = ((channel.target.extensions or {}).get("KHR_animation_pointer") or {}).get("pointer", "")
+            match = re.fullmatch(r"/nodes/(\d+)/(translation|rotation|scale|weights)", pointer)
+            if match and int(match.group(1)) < len(gltf.nodes):
+                node, path = int(match.group(1)), match.group(2)
+            elif not _is_number_or_vector(document, pointer):
+                continue
+        elif node is None or path not in ("translation", "rotation", "scale", "weights"):
             continue
         sampler = anim.samplers[channel.sampler]
         times = accessor(gltf, sampler.input, base_dir)[:, 0]
@@ -116,9 +146,24 @@ def samplers(path: str, animation: int) -> list[Sampler]:
         outputs = outputs.reshape(n, per_key, -1)
         if per_key == 1:
             outputs = outputs[:, 0]
-        result.append(Sampler(channel.target.node, channel.target.path, sampler.interpolation or "LINEAR", times,
-                              outputs))
+        result.append(Sampler(None if path == "pointer" else node, path, sampler.interpolation or "LINEAR", times,
+                              outputs, pointer))
     return result
+
+
+def _is_number_or_vector(document: dict, pointer: str) -> bool:
+    """True when the JSON pointer designates a number or an array of 2-4 numbers in the document."""
+    value = document
+    for token in pointer.split("/")[1:]:
+        token = token.replace("~1", "/").replace("~0", "~")
+        if isinstance(value, dict) and token in value:
+            value = value[token]
+        elif isinstance(value, list) and token.isdigit() and int(token) < len(value):
+            value = value[int(token)]
+        else:
+            return False
+    numbers = value if isinstance(value, list) and 2 <= len(value) <= 4 else [value]
+    return all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in numbers)
 
 
 def evaluate(sampler: Sampler, t_c: float) -> np.ndarray:

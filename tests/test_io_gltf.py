@@ -259,15 +259,20 @@ def test_extension_channels_are_kept_and_reported(tmp_path):
     document["animations"][0]["channels"] += [
         {"sampler": 0, "target": {"path": "pointer", "extensions": {"KHR_animation_pointer": {"pointer": "/nodes/0/rotation"}}}},
         {"sampler": 0, "target": {"path": "rotation"}},  # no node: ignored unless an extension says otherwise
+        {"sampler": 0, "target": {"path": "pointer", "extensions": {"KHR_animation_pointer": {"pointer": "/nodes/0/name"}}}},
     ]
     document["extensionsUsed"] = ["KHR_animation_pointer"]
     path = save_glb(tmp_path, document, blob)
-    with pytest.warns(IgnoredDataWarning, match=r"animations\[0\]\.channels\[1\] \(path 'pointer'\).*channels\[2\] \(no target node\)"):
+    with pytest.warns(IgnoredDataWarning, match=r"animations\[0\]\.channels\[2\] \(no target node\).*channels\[3\] "
+                                                r"\(pointer '/nodes/0/name'"):
         asset = gltf.read(path)
     clip = asset.clips[0]
-    assert len(clip.tracks) == 1 and clip.meta["untouched"] == [1, 2]
+    # The pointer to a node's rotation is a rotation track like the core channel.
+    assert [t.path for t in clip.tracks] == ["rotation", "rotation"] and clip.meta["untouched"] == [2, 3]
+    assert clip.tracks[1].meta["pointer"] == "/nodes/0/rotation" and clip.tracks[1].target == clip.tracks[0].target
 
-    # Resampling the clip rewrites channel 0 and keeps the two others with their sampler data.
+    # Resampling the clip rewrites channels 0 and 1 (keeping 1 a pointer channel) and keeps the two others
+    # with their sampler data.
     resampled = reference_resample(asset, path)
     out = str(tmp_path / "out.glb")
     gltf.write(resampled, out)
@@ -275,17 +280,20 @@ def test_extension_channels_are_kept_and_reported(tmp_path):
     channels = written["animations"][0]["channels"]
     assert channels[1]["target"] == document["animations"][0]["channels"][1]["target"]
     assert channels[2]["target"] == {"path": "rotation"}
-    kept = written["animations"][0]["samplers"][channels[1]["sampler"]]
-    assert channels[2]["sampler"] == channels[1]["sampler"] != channels[0]["sampler"]
+    assert channels[3]["target"] == document["animations"][0]["channels"][3]["target"]
+    kept = written["animations"][0]["samplers"][channels[2]["sampler"]]
+    assert channels[3]["sampler"] == channels[2]["sampler"] not in (channels[0]["sampler"], channels[1]["sampler"])
     old_times = ref.accessor(ref.load(path), 0, str(tmp_path))
     new_times = ref.accessor(ref.load(out), kept["input"], str(tmp_path))
     np.testing.assert_array_equal(old_times, new_times)
     np.testing.assert_array_equal(ref.accessor(ref.load(path), 1, str(tmp_path)),
                                   ref.accessor(ref.load(out), kept["output"], str(tmp_path)))
+    resampled_pointer = written["animations"][0]["samplers"][channels[1]["sampler"]]
+    assert ref.accessor(ref.load(out), resampled_pointer["input"], str(tmp_path)).size > old_times.size
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", IgnoredDataWarning)
         again = gltf.read(out)
-    assert again.clips[0].meta["untouched"] == [1, 2]
+    assert again.clips[0].meta["untouched"] == [2, 3]
     baseline = validate(path)[0]
     assert_valid(out, baseline={out: warning_codes(baseline)})
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import copy
 import json
 import os
+import re
 import urllib.parse
 import warnings
 from dataclasses import dataclass, field
@@ -20,15 +21,30 @@ import numpy as np
 from ...errors import FormatError, IgnoredDataWarning, InputError
 from ...quat import ZERO_NORM
 from ...track import INTERPOLATIONS, Clip, Track, Asset
+from . import meshopt
 from .container import decode_data_uri, parse_json, split_glb
 from .spec import (COMPONENT_DTYPES, COMPRESSION_EXTENSIONS, FLOAT, NORMALIZED_DIVISORS, PATH_TYPES, REST_DEFAULTS,
-                   SIGNED_TYPES, TYPE_WIDTHS, XYZW_TO_WXYZ, is_index, describe)
+                   SIGNED_TYPES, TYPE_WIDTHS, XYZW_TO_WXYZ, as_dict, describe, is_index)
 
 #: Largest element count accepted for an accessor without a buffer view (all
 #: zeros plus sparse substitutions): there are no bytes to check the count against.
 MAX_IMPLICIT_ELEMENTS = 1 << 24
 
 _REQUIRED = object()
+
+#: The extension whose channels target a JSON pointer instead of a node and path.
+POINTER_EXTENSION = "KHR_animation_pointer"
+#: Defaults of animatable float / vector properties that a file may leave out
+#: (glTF 2.0 core and the KHR extensions Blender and three.js animate).
+POINTER_DEFAULTS = {
+    "baseColorFactor": [1.0, 1.0, 1.0, 1.0], "emissiveFactor": [0.0, 0.0, 0.0], "metallicFactor": 1.0,
+    "roughnessFactor": 1.0, "alphaCutoff": 0.5, "strength": 1.0, "intensity": 1.0, "color": [1.0, 1.0, 1.0],
+    "innerConeAngle": 0.0, "outerConeAngle": 0.7853981633974483, "emissiveStrength": 1.0, "ior": 1.5, "transmissionFactor": 0.0,
+    "clearcoatFactor": 0.0, "clearcoatRoughnessFactor": 0.0, "sheenColorFactor": [0.0, 0.0, 0.0],
+    "sheenRoughnessFactor": 0.0, "specularFactor": 1.0, "specularColorFactor": [1.0, 1.0, 1.0],
+    "thicknessFactor": 0.0, "attenuationColor": [1.0, 1.0, 1.0], "iridescenceFactor": 0.0,
+    "iridescenceIor": 1.3, "anisotropyStrength": 0.0, "anisotropyRotation": 0.0, "dispersion": 0.0,
+}
 
 
 @dataclass(eq=False)
@@ -65,6 +81,11 @@ class GltfSource:
     untouched: dict[int, list[int]] = field(default_factory=dict)
     _loader: Any = None
     _document: Any = None
+
+    @property
+    def has_bin_chunk(self) -> bool:
+        """True for a GLB with a BIN chunk (buffer 0's data)."""
+        return self._loader is not None and self._loader.bin_chunk is not None
 
     @property
     def document(self):
@@ -152,6 +173,7 @@ class _Loader:
         self.bin_chunk = bin_chunk
         self.base_dir = os.path.dirname(os.path.abspath(path))
         self.buffers: dict[int, bytes] = {}
+        self.decoded: dict[int, memoryview] = {}  # meshopt-compressed buffer views, decoded
         self.resources: list[str] = []
         self.source = None
 
@@ -247,18 +269,55 @@ class _Loader:
         vat = f"bufferViews[{index}]"
         view = self.obj(views[index], vat)
         extensions = view.get("extensions")
-        if isinstance(extensions, dict) and any(name in extensions for name in COMPRESSION_EXTENSIONS):
-            self.fail(vat, "is compressed (EXT_meshopt_compression); expected uncompressed animation data "
-                           "(decompress the file first, e.g. with gltf-transform)")
-        buffer_index = self.ref(view, "buffer", vat, "buffers")
-        offset = self.integer(view, "byteOffset", vat, default=0)
+        compressed = [name for name in COMPRESSION_EXTENSIONS if isinstance(extensions, dict) and name in extensions]
+        self.ref(view, "buffer", vat, "buffers")
         length = self.integer(view, "byteLength", vat, minimum=1)
         stride = self.integer(view, "byteStride", vat, default=None, minimum=4)
+        if compressed:
+            return self.decompressed(index, view, compressed[0], length, stride), stride
+        buffer_index = self.ref(view, "buffer", vat, "buffers")
+        offset = self.integer(view, "byteOffset", vat, default=0)
         data = self.buffer(buffer_index)
         if offset + length > len(data):
             self.fail(vat, f"byteOffset {offset} + byteLength {length} = {offset + length} reaches past the end of "
                            f"buffers[{buffer_index}] ({len(data)} bytes); expected the view inside its buffer")
         return memoryview(data)[offset:offset + length], stride
+
+    def decompressed(self, index: int, view: dict, name: str, length: int, stride: int | None) -> memoryview:
+        """The bytes of a meshopt-compressed ``bufferViews[index]``, decoded once (:mod:`.meshopt`)."""
+        if index in self.decoded:
+            return self.decoded[index]
+        at = f"bufferViews[{index}].extensions.{name}"
+        extension = self.obj(view["extensions"][name], at)
+        buffer_index = self.ref(extension, "buffer", at, "buffers")
+        offset = self.integer(extension, "byteOffset", at, default=0)
+        compressed_length = self.integer(extension, "byteLength", at, minimum=1)
+        element = self.integer(extension, "byteStride", at, minimum=1)
+        count = self.integer(extension, "count", at, minimum=1)
+        mode = extension.get("mode")
+        filter_name = extension.get("filter", "NONE")
+        if mode != "ATTRIBUTES":
+            self.fail(f"{at}.mode", f"is {describe(mode)}; expected 'ATTRIBUTES' for animation data (TRIANGLES and "
+                                    "INDICES compress mesh indices)")
+        if not isinstance(filter_name, str) or filter_name not in meshopt.FILTERS:
+            self.fail(f"{at}.filter", f"is {describe(filter_name)}; expected one of {', '.join(meshopt.FILTERS)}")
+        if stride is not None and stride != element:
+            self.fail(at, f"byteStride {element} differs from the bufferView's byteStride {stride}; expected them "
+                          "to match")
+        if element * count != length:
+            self.fail(at, f"count {count} x byteStride {element} = {count * element} bytes, but the bufferView's "
+                          f"byteLength is {length}; expected them to match")
+        data = self.buffer(buffer_index)
+        if offset + compressed_length > len(data):
+            self.fail(at, f"byteOffset {offset} + byteLength {compressed_length} reaches past the end of "
+                          f"buffers[{buffer_index}] ({len(data)} bytes); expected the data inside its buffer")
+        try:
+            elements = meshopt.decode_attributes(memoryview(data)[offset:offset + compressed_length], count, element)
+            elements = meshopt.unfilter(elements, filter_name)
+        except ValueError as error:
+            self.fail(at, f"cannot be decoded: {error}")
+        self.decoded[index] = memoryview(elements.tobytes())
+        return self.decoded[index]
 
     def accessor(self, index: int, expect_type: str | None = None, where: str = "") -> np.ndarray:
         """Decode ``accessors[index]`` to float64, shape ``(count, width)``."""
@@ -437,11 +496,32 @@ class _Loader:
                 path = target.get("path")
                 if not isinstance(path, str):
                     self.fail(f"{cat}.target.path", f"is {describe(path)}; expected a string")
-                if "node" not in target or path not in PATH_TYPES:
+                pointer = self.pointer(target) if path == "pointer" else None
+                pointed = _node_pointer(pointer, len(names)) if pointer is not None else None
+                if pointed is not None:
+                    node, path = pointed
+                elif pointer is not None:
+                    expect = _pointer_type(self.doc, pointer)
+                    if expect is None:
+                        kept.append(c)
+                        ignored.append(f"{cat} (pointer {pointer!r}: not a number or vector in this file)")
+                        continue
+                    key = (sampler, expect)
+                    if key not in decoded:
+                        decoded[key] = self.sampler(a, sampler, samplers[sampler], "pointer", expect)
+                    interpolation, times, values, in_tangents, out_tangents = decoded[key]
+                    tracks.append(Track(
+                        target=pointer, path="pointer", times=times, values=values, interpolation=interpolation,
+                        in_tangents=in_tangents, out_tangents=out_tangents, where=cat,
+                        meta={"pointer": pointer, "channel": c, "sampler": sampler},
+                    ))
+                    continue
+                elif "node" not in target or path not in PATH_TYPES:
                     kept.append(c)
                     ignored.append(f"{cat} ({f'path {path!r}' if path not in PATH_TYPES else 'no target node'})")
                     continue
-                node = self.ref(target, "node", f"{cat}.target", "nodes")
+                else:
+                    node = self.ref(target, "node", f"{cat}.target", "nodes")
                 key = (sampler, path)
                 if key not in decoded:
                     decoded[key] = self.sampler(a, sampler, samplers[sampler], path)
@@ -451,7 +531,8 @@ class _Loader:
                 tracks.append(Track(
                     target=names[node], path=path, times=times, values=values, interpolation=interpolation,
                     in_tangents=in_tangents, out_tangents=out_tangents, where=cat,
-                    meta={"node": node, "channel": c, "sampler": sampler, "rest": rests[node]},
+                    meta={"node": node, "channel": c, "sampler": sampler, "rest": rests[node],
+                          **({"pointer": pointer} if pointer is not None else {})},
                 ))
             name = animation.get("name")
             meta = {"index": a}
@@ -467,8 +548,14 @@ class _Loader:
             )
         return clips, names, clip_tracks, untouched
 
-    def sampler(self, a: int, s: int, sampler, path: str):
-        """Decode ``animations[a].samplers[s]`` for a channel with target ``path``."""
+    def pointer(self, target: dict) -> str | None:
+        """The JSON pointer of a ``KHR_animation_pointer`` target, or None."""
+        extension = as_dict(as_dict(target.get("extensions")).get(POINTER_EXTENSION))
+        pointer = extension.get("pointer")
+        return pointer if isinstance(pointer, str) and pointer.startswith("/") else None
+
+    def sampler(self, a: int, s: int, sampler, path: str, expect: str | None = None):
+        """Decode ``animations[a].samplers[s]`` for a channel with target ``path`` (output type ``expect``)."""
         sat = f"animations[{a}].samplers[{s}]"
         sampler = self.obj(sampler, sat)
         interpolation = sampler.get("interpolation", "LINEAR")
@@ -479,7 +566,7 @@ class _Loader:
         component, _, _, key_count = self.accessor_header(input_index, "SCALAR", f"{sat}.input")
         if component != FLOAT:
             self.fail(f"{sat}.input", f"accessors[{input_index}] has componentType {component}; expected 5126 (FLOAT) times")
-        _, _, width, output_count = self.accessor_header(output_index, PATH_TYPES[path], f"{sat}.output")
+        _, _, width, output_count = self.accessor_header(output_index, expect or PATH_TYPES[path], f"{sat}.output")
         per_key = 3 if interpolation == "CUBICSPLINE" else 1
         if path == "weights":
             if output_count % (key_count * per_key):
@@ -513,3 +600,57 @@ class _Loader:
             return interpolation, times, values[:, 1], values[:, 0], values[:, 2]
         return interpolation, times, values[:, 0], None, None
 
+
+
+#: ``/nodes/<i>/<path>`` pointers: animated exactly like the core channel paths.
+_NODE_POINTER = re.compile(r"^/nodes/(0|[1-9][0-9]*)/(rotation|translation|scale|weights)$")
+
+
+def _node_pointer(pointer: str, nodes: int) -> tuple[int, str] | None:
+    """``(node, path)`` of a pointer to a node's TRS or weights (an existing node), else None."""
+    match = _NODE_POINTER.match(pointer)
+    if match is None or int(match.group(1)) >= nodes:
+        return None
+    return int(match.group(1)), match.group(2)
+
+
+def resolve_pointer(document: dict, pointer: str):
+    """The value a JSON pointer (RFC 6901) designates in ``document``; raises KeyError when there is none."""
+    value = document
+    for token in pointer.split("/")[1:]:
+        token = token.replace("~1", "/").replace("~0", "~")
+        if isinstance(value, dict) and token in value:
+            value = value[token]
+        elif isinstance(value, list) and token.isdigit() and int(token) < len(value):
+            value = value[int(token)]
+        else:
+            raise KeyError(pointer)
+    return value
+
+
+def _pointer_type(document: dict, pointer: str) -> str | None:
+    """The accessor type of a pointer to a float or vector property (``SCALAR``, ``VEC2``-``VEC4``), else None.
+
+    The property must exist in the file, or be a known float property of an
+    existing object (its default then applies); booleans, integers used as
+    indices, strings and objects are not animated by quatanim.
+    """
+    try:
+        value = resolve_pointer(document, pointer)
+    except KeyError:
+        parent, _, leaf = pointer.rpartition("/")
+        try:
+            owner = resolve_pointer(document, parent)
+        except KeyError:
+            return None
+        if not isinstance(owner, dict) or leaf not in POINTER_DEFAULTS:
+            return None
+        value = POINTER_DEFAULTS[leaf]
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, (int, float)):
+        return "SCALAR"
+    if (isinstance(value, list) and 2 <= len(value) <= 4
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+        return f"VEC{len(value)}"
+    return None

@@ -18,8 +18,8 @@ import urllib.parse
 from ...errors import InputError
 from ...track import Asset, Clip, Track
 from .container import Blob
-from .reader import GltfSource
-from .spec import as_dict, is_index, items
+from .reader import POINTER_EXTENSION, GltfSource
+from .spec import COMPRESSION_EXTENSIONS, as_dict, is_index, items
 from .writer import AnimationData
 
 logger = logging.getLogger(__name__)
@@ -34,7 +34,45 @@ SAFE_EXTENSIONS = frozenset({
     "KHR_physics_rigid_bodies", "KHR_interactivity", "KHR_audio_emitter",
 })
 #: Extensions whose references this module remaps.
-HANDLED_EXTENSIONS = frozenset({"KHR_draco_mesh_compression", "EXT_mesh_gpu_instancing"})
+HANDLED_EXTENSIONS = frozenset({"KHR_draco_mesh_compression", "EXT_mesh_gpu_instancing", *COMPRESSION_EXTENSIONS})
+
+
+#: Stands for the placeholder buffer's index until the output's buffers are known.
+PLACEHOLDER = object()
+
+
+class Placeholder:
+    """The byte layout of a meshopt fallback buffer that holds no data (``{"byteLength": n}``)."""
+
+    def __init__(self):
+        self.size = 0
+        self.name = COMPRESSION_EXTENSIONS[0]
+
+    def add(self, length) -> int:
+        """Room for ``length`` bytes, 4-byte aligned; returns its byteOffset."""
+        offset = self.size + (-self.size % 4)
+        self.size = offset + (length if is_index(length) else 0)
+        return offset
+
+
+def compression(view: dict) -> tuple[str | None, dict | None]:
+    """``(name, object)`` of a buffer view's meshopt compression extension, or ``(None, None)``."""
+    extensions = as_dict(view.get("extensions"))
+    for name in COMPRESSION_EXTENSIONS:
+        if isinstance(extensions.get(name), dict):
+            return name, extensions[name]
+    return None, None
+
+
+def _drop_unused_compression(doc: dict) -> None:
+    """Remove a meshopt extension from extensionsUsed/Required when no buffer view uses it any more."""
+    used = {name for view in items(doc, "bufferViews") for name in [compression(view)[0]] if name}
+    for key in ("extensionsUsed", "extensionsRequired"):
+        names = doc.get(key)
+        if isinstance(names, list):
+            doc[key] = [n for n in names if n not in COMPRESSION_EXTENSIONS or n in used]
+            if not doc[key]:
+                del doc[key]
 
 
 def _is_modified(clip: Clip, source: GltfSource, index: int) -> bool:
@@ -218,6 +256,12 @@ class Rewriter:
         channel = dict(template)
         channel["sampler"] = sampler
         target = dict(as_dict(template.get("target")))
+        pointer = track.meta.get("pointer")
+        if track.path == "pointer" or (pointer is not None and target.get("path") == "pointer"):
+            if target.get("path") != "pointer":  # a pointer track without its channel: a new one
+                target = {"path": "pointer", "extensions": {POINTER_EXTENSION: {"pointer": pointer or track.target}}}
+            channel["target"] = target
+            return channel
         target["node"] = self.node_index(track)
         target["path"] = track.path
         channel["target"] = target
@@ -250,28 +294,32 @@ class Rewriter:
         old_views = original.get("bufferViews") if isinstance(original.get("bufferViews"), list) else []
         kept_views = [v for v in range(n_views) if v not in dropped_views]
         # Merge the kept views of every buffer into one buffer; each view keeps
-        # its byteOffset modulo 4, so the accessors inside stay aligned.
+        # its byteOffset modulo 4, so the accessors inside stay aligned. A
+        # meshopt-compressed view keeps its compressed bytes verbatim (in the
+        # merged buffer) and its uncompressed layout in a placeholder buffer
+        # without data, or its fallback bytes when the input had them.
         blob = Blob()
+        fallback = Placeholder()
         new_views = []
         for v in kept_views:
             view = copy.deepcopy(old_views[v])
             if not isinstance(view, dict):
                 new_views.append(view)
                 continue
-            offset = view.get("byteOffset", 0)
-            length = view.get("byteLength", 0)
-            offset = offset if is_index(offset) else 0
-            length = length if is_index(length) else 0
-            buffer_index = view.get("buffer")
-            data = self.source.buffer(buffer_index) if is_index(buffer_index) else b""
-            new_offset = blob.add(data[offset:offset + length], alignment=4, phase=offset % 4)
-            view["buffer"] = 0
-            if new_offset or "byteOffset" in view:
-                view["byteOffset"] = new_offset
+            name, extension = compression(view)
+            if extension is not None:
+                self.move(extension, blob)
+                fallback.name = name
+                if not self.has_data(view.get("buffer")):
+                    view["byteOffset"] = fallback.add(view.get("byteLength", 0))
+                    view["buffer"] = PLACEHOLDER
+                    new_views.append(view)
+                    continue
+            self.move(view, blob)
             new_views.append(view)
         _renumber(list(_view_sites(doc)), kept_views)
         doc["bufferViews"] = new_views
-        self.data.finish(blob)
+        self.data.finish(blob, fallback)
         old_buffers = original.get("buffers") if isinstance(original.get("buffers"), list) else []
         first = as_dict(old_buffers[0]) if old_buffers else {}
         if blob.size:
@@ -279,10 +327,38 @@ class Rewriter:
                                "byteLength": blob.size}]
         else:
             doc.pop("buffers", None)
+        if fallback.size:
+            buffers = doc.setdefault("buffers", [{"byteLength": 0}])
+            for view in new_views:
+                if isinstance(view, dict) and view.get("buffer") is PLACEHOLDER:
+                    view["buffer"] = len(buffers)
+            buffers.append({"byteLength": fallback.size, "extensions": {fallback.name: {"fallback": True}}})
+        _drop_unused_compression(doc)
         for key in ("accessors", "bufferViews"):
             if key in doc and not doc[key]:
                 del doc[key]
         return doc, blob.bytes()
+
+    def move(self, part: dict, blob: Blob) -> None:
+        """Copy the bytes ``part`` (a buffer view or its meshopt extension) refers to into ``blob``, as buffer 0."""
+        offset = part.get("byteOffset", 0)
+        length = part.get("byteLength", 0)
+        offset = offset if is_index(offset) else 0
+        length = length if is_index(length) else 0
+        buffer_index = part.get("buffer")
+        data = self.source.buffer(buffer_index) if is_index(buffer_index) else b""
+        new_offset = blob.add(data[offset:offset + length], alignment=4, phase=offset % 4)
+        part["buffer"] = 0
+        if new_offset or "byteOffset" in part:
+            part["byteOffset"] = new_offset
+
+    def has_data(self, index) -> bool:
+        """True unless ``buffers[index]`` is a placeholder without bytes (no uri, not the GLB BIN chunk)."""
+        buffers = self.source.json.get("buffers")
+        if not is_index(index) or not isinstance(buffers, list) or index >= len(buffers):
+            return False
+        buffer = as_dict(buffers[index])
+        return "uri" in buffer or (index == 0 and self.source.has_bin_chunk)
 
     def append_only(self) -> tuple[dict, bytes]:
         """Keep every accessor, view and buffer at its index; new data goes at the end of buffer 0."""

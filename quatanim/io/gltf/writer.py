@@ -122,6 +122,13 @@ def write(asset: Asset, path: str, fmt: str | None = None, matrices: bool = Fals
         stream.write(data)
 
 
+def output_type(track: Track) -> str:
+    """The accessor type of a track's sampler output: by path, or by width for ``pointer`` tracks."""
+    if track.path == "pointer":
+        return "SCALAR" if track.values.shape[1] == 1 else f"VEC{track.values.shape[1]}"
+    return PATH_TYPES[track.path]
+
+
 class AnimationData:
     """Writes samplers for tracks: accessors appended to a document, bytes to a pending block.
 
@@ -155,7 +162,7 @@ class AnimationData:
                 inputs[key] = self.add_accessor(block, accessors, times[:, None], FLOAT, "SCALAR", False,
                                                 bounds=([float(times[0])], [float(times[-1])]))
             data, component, normalized = self.output(track)
-            output = self.add_accessor(block, accessors, data, component, PATH_TYPES[track.path], normalized)
+            output = self.add_accessor(block, accessors, data, component, output_type(track), normalized)
             samplers.append({"input": inputs[key], "interpolation": track.interpolation, "output": output})
         if accessors:
             self.pending.append((accessors, block.bytes()))
@@ -212,7 +219,7 @@ class AnimationData:
     def float32(values: np.ndarray, track: Track) -> np.ndarray:
         return _to_float32(values, "values overflow float32; expected magnitudes below 3.4e38", track)
 
-    def finish(self, blob: Blob) -> None:
+    def finish(self, blob: Blob, fallback=None) -> None:
         """Place the pending animation data in ``blob``, one buffer view per animation."""
         views = self.doc.setdefault("bufferViews", [])
         for accessors, data in self.pending:
@@ -306,7 +313,12 @@ def build_new(asset: Asset, quantize: str | None) -> tuple[dict, bytes]:
         warnings.warn(f"{asset.path}: morph target weights tracks are skipped in a new glTF (its gizmo meshes have "
                       f"no morph targets): {', '.join(sorted({t.target for t in weights}))}", IgnoredDataWarning,
                       stacklevel=3)
-    targets = list(dict.fromkeys(t.target for t in tracks if t.path != "weights"))
+    pointers = [t for t in tracks if t.path == "pointer"]
+    if pointers:
+        warnings.warn(f"{asset.path}: KHR_animation_pointer tracks are skipped in a new glTF (the properties they "
+                      f"animate are not in it): {', '.join(sorted({t.target for t in pointers}))}", IgnoredDataWarning,
+                      stacklevel=3)
+    targets = list(dict.fromkeys(t.target for t in tracks if t.path not in ("weights", "pointer")))
     skeleton = _skeleton(asset.source)
     nodes: list[dict] = []
     roots: list[int] = []
@@ -382,7 +394,7 @@ def build_new(asset: Asset, quantize: str | None) -> tuple[dict, bytes]:
     writer = AnimationData(document, quantize)
     animations = []
     for clip in asset.clips:
-        clip_tracks = [t for t in clip.tracks if t.path != "weights"]
+        clip_tracks = [t for t in clip.tracks if t.path not in ("weights", "pointer")]
         if not clip_tracks:
             continue
         samplers = writer.samplers(clip_tracks)
