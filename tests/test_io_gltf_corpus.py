@@ -1,0 +1,177 @@
+"""The glTF corpus (``tests/corpus``, made by ``make_corpus.py``): files as shipped, end to end.
+
+For every file: ``inspect`` and ``check`` succeed, ``resample`` and ``reduce`` write files the
+Khronos validator accepts with no warning the input did not have, that play, at the output's key
+times, as the input evaluated with the specification's formulas (``tests/gltf_reference.py``,
+which decodes meshopt data with meshoptimizer's own decoder), and whose mesh data -- compressed
+or not -- is byte for byte the input's.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+import gltf_reference as ref
+from gltf_validator import assert_valid, validate, warning_codes
+from quatanim.errors import InputError
+from quatanim.io import gltf
+from test_cli_resample_gltf import check_against_reference
+from test_io_gltf import split_glb
+
+CORPUS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "corpus")
+FILES = ["rig_plain.glb", "rig_c.glb", "rig_cc.glb", "multi_plain.glb", "multi_c.glb", "multi_cc.glb",
+         "pointer.gltf", "sparse_quantized.glb"]
+
+
+def corpus(name: str) -> str:
+    return os.path.join(CORPUS, name)
+
+
+def document_of(path: str) -> tuple[dict, bytes | None]:
+    if path.endswith(".glb"):
+        return split_glb(path)
+    with open(path) as stream:
+        return json.load(stream), None
+
+
+def buffer_bytes(path: str, document: dict, blob: bytes | None, index: int) -> bytes:
+    uri = document["buffers"][index].get("uri")
+    if uri is None:
+        return blob
+    import base64
+
+    return base64.b64decode(uri.split(",", 1)[1])
+
+
+def mesh_data(path: str) -> list[tuple]:
+    """For every mesh primitive accessor: its JSON and the bytes stored for its buffer view.
+
+    A compressed view contributes its compressed bytes and its extension object (minus the
+    buffer/byteOffset, which the output may move); a plain view its bytes.
+    """
+    document, blob = document_of(path)
+    result = []
+    for mesh in document.get("meshes", []):
+        for primitive in mesh["primitives"]:
+            for index in [*primitive["attributes"].values(), primitive.get("indices")]:
+                if index is None:
+                    continue
+                accessor = dict(document["accessors"][index])
+                view = document["bufferViews"][accessor.pop("bufferView")]
+                extension = view.get("extensions", {}).get("EXT_meshopt_compression")
+                part = extension if extension is not None else view
+                data = buffer_bytes(path, document, blob, part["buffer"])
+                start = part.get("byteOffset", 0)
+                described = {k: v for k, v in (extension or view).items() if k not in ("buffer", "byteOffset")}
+                result.append((json.dumps(accessor, sort_keys=True), json.dumps(described, sort_keys=True),
+                               data[start:start + part["byteLength"]]))
+    return result
+
+
+@pytest.fixture(scope="module")
+def baselines():
+    """The validator's warnings for each corpus file (what an output may keep)."""
+    return {name: warning_codes(report) for name, report in zip(FILES, validate(*map(corpus, FILES)))}
+
+
+@pytest.mark.parametrize("name", FILES)
+def test_inspect_and_check_read_the_file(name, run_cli):
+    for argv in (["inspect", corpus(name)], ["inspect", "--json", corpus(name)], ["check", corpus(name)]):
+        result = run_cli(argv)
+        assert result.status == 0 and result.exception is None, (argv, result.stderr)
+
+
+@pytest.mark.parametrize("name", FILES)
+def test_resample_plays_the_input_and_keeps_the_mesh(name, tmp_path, run_cli, baselines):
+    suffix = os.path.splitext(name)[1]
+    out = str(tmp_path / f"out{suffix}")
+    result = run_cli(["resample", corpus(name), "--fps", "24", "-o", out])
+    assert result.status == 0, result.stderr
+    assert not [line for line in result.stderr_lines if "pointer" in line], result.stderr  # no pointer left out
+    assert_valid(out, baseline={out: baselines[name]})
+    check_against_reference(corpus(name), out, 24.0)
+    assert mesh_data(out) == mesh_data(corpus(name))
+
+
+@pytest.mark.parametrize("name", FILES)
+@pytest.mark.parametrize("method", ["slerp", "cubic"])
+def test_reduce_stays_within_the_bound(name, method, tmp_path, run_cli, baselines):
+    tolerance = 0.5  # degrees
+    out = str(tmp_path / f"out{os.path.splitext(name)[1]}")
+    result = run_cli(["reduce", corpus(name), "--tolerance", f"{tolerance}deg", "--method", method, "-o", out, "-q"])
+    assert result.status == 0, result.stderr
+    assert_valid(out, baseline={out: baselines[name]})
+    assert mesh_data(out) == mesh_data(corpus(name))
+    before_document = gltf.read(corpus(name))
+    for index in range(len(before_document.clips)):
+        inputs, outputs = ref.samplers(corpus(name), index), ref.samplers(out, index)
+        assert [(s.node, s.path, s.pointer) for s in inputs] == [(s.node, s.path, s.pointer) for s in outputs]
+        for before, after in zip(inputs, outputs):
+            times = np.linspace(before.times[0], before.times[-1], 97)
+            expected, played = ref.evaluate_many(before, times), ref.evaluate_many(after, times)
+            if before.path == "rotation":
+                expected /= np.linalg.norm(expected, axis=1, keepdims=True)
+                played /= np.linalg.norm(played, axis=1, keepdims=True)
+                angles = 2 * np.degrees(np.arccos(np.minimum(1.0, np.abs(np.sum(expected * played, axis=1)))))
+                assert angles.max() <= tolerance * 1.001 + 1e-4, (name, index, before.node)
+            else:  # translation, scale and pointer channels are reduced losslessly (or kept)
+                np.testing.assert_allclose(played, expected, rtol=0, atol=1e-5 * max(1.0, np.abs(expected).max()))
+
+
+def test_meshopt_decoding_matches_the_uncompressed_twin():
+    """gltfpack -c is lossless: its decoded tracks are exactly those of the uncompressed file."""
+    for plain, packed in (("rig_plain.glb", "rig_c.glb"), ("multi_plain.glb", "multi_c.glb")):
+        a, b = gltf.read(corpus(plain)), gltf.read(corpus(packed))
+        for clip_a, clip_b in zip(a.clips, b.clips, strict=True):
+            for track_a, track_b in zip(clip_a.tracks, clip_b.tracks, strict=True):
+                assert (track_a.target, track_a.path) == (track_b.target, track_b.path)
+                np.testing.assert_array_equal(track_a.times, track_b.times)
+                np.testing.assert_array_equal(track_a.values, track_b.values)
+
+
+def test_filtered_meshopt_data_reads_as_meshoptimizer_decodes_it():
+    """-cc's filters are lossy: the reference is meshoptimizer's decoder (through tests/gltf_reference.py)."""
+    for name in ("rig_cc.glb", "multi_cc.glb"):
+        asset = gltf.read(corpus(name))
+        for index, clip in enumerate(asset.clips):
+            for track, sampler in zip(clip.tracks, ref.samplers(corpus(name), index), strict=True):
+                np.testing.assert_array_equal(track.times, sampler.times)
+                outputs = ref.xyzw_to_wxyz(sampler.outputs) if track.path == "rotation" else sampler.outputs
+                np.testing.assert_array_equal(track.values, outputs)
+
+
+def test_pointer_channels_resample_component_wise(tmp_path, run_cli):
+    out = str(tmp_path / "out.gltf")
+    assert run_cli(["resample", corpus("pointer.gltf"), "--fps", "10", "-o", out]).status == 0
+    written = json.load(open(out))
+    targets = [c["target"] for c in written["animations"][0]["channels"]]
+    original = [c["target"] for c in json.load(open(corpus("pointer.gltf")))["animations"][0]["channels"]]
+    assert targets == original  # pointer channels stay pointer channels
+    inputs, outputs = ref.samplers(corpus("pointer.gltf"), 0), ref.samplers(out, 0)
+    assert [s.pointer for s in outputs] == ["/nodes/1/rotation", "/materials/0/pbrMetallicRoughness/baseColorFactor",
+                                            "/cameras/0/perspective/yfov",
+                                            "/extensions/KHR_lights_punctual/lights/0/intensity", None]
+    frames = np.arange(21) / 10
+    for before, after in zip(inputs, outputs):
+        np.testing.assert_allclose(after.times, frames, atol=1e-6)
+    # Held (STEP) camera field of view: the key value until the next key.
+    np.testing.assert_allclose(outputs[2].outputs[:, 0], np.where(frames < 0.7, 0.8, np.where(frames < 1.4, 0.5, 1.1)),
+                               atol=1e-6)
+    # CUBICSPLINE light intensity: Hermite of the keys (closed form at t = 0.5 s, halfway in [0, 1] s).
+    t, t_d = 0.5, 1.0
+    v0, b0, v1, a1 = 0.0, 0.0, 5.0, -3.0
+    hermite = ((2 * t**3 - 3 * t**2 + 1) * v0 + t_d * (t**3 - 2 * t**2 + t) * b0 + (-2 * t**3 + 3 * t**2) * v1
+               + t_d * (t**3 - t**2) * a1)
+    assert outputs[3].outputs[5, 0] == pytest.approx(hermite, abs=1e-5)
+
+
+def test_undecodable_compression_is_a_clear_error():
+    with pytest.raises(InputError) as caught:
+        gltf.read(corpus("rig_khr.glb"))
+    message = str(caught.value)
+    assert "rig_khr.glb" in message and "bufferViews[" in message and "KHR_meshopt_compression" in message
+    assert "0xa1" in message and "expected" in message
