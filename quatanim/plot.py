@@ -559,7 +559,7 @@ def plot_diff(report, output: str, count: int | None = None, *, tolerance: float
         _draw_difference(axes[2 * index + 1], times, errors, bound, "°" if channel.unit == "deg" else "", OUTSIDE,
                          name="difference")
         axes[2 * index + 1].set_ylabel(f"difference ({channel.unit})")
-    _finish(fig, axes, window, f"{report.a} vs {report.b}: the {len(channels)} channel"
-            f"{'s' if len(channels) != 1 else ''} that differ most")
+    what = "the channel that differs most" if len(channels) == 1 else f"the {len(channels)} channels that differ most"
+    _finish(fig, axes, window, f"{report.a} vs {report.b}: {what}")
     _save(fig, output, fmt, dpi, inputs, overwrite)
     return channels

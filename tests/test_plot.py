@@ -437,3 +437,15 @@ def test_cli_diff_plot(tmp_path, run_cli, resample):
     assert png_size(output.read_bytes()) == (DEFAULTS["width"], 3 * 300 + 100)
     result = run_cli(["diff", source, reduced, "--plot", tmp_path / "diff.jpg"])
     assert result.status == 2 and "expected a file name ending in .png or .svg" in result.stderr
+
+
+def test_diff_plot_of_vector_channels(tmp_path, resample):
+    from quatanim.diff import diff_assets
+
+    a = Track("hip", "translation", [0.0, 1.0], [[0.0, 0, 0], [1.0, 0, 0]])
+    b = a.replace(values=[[0.0, 0, 0], [1.0, 0.25, 0]])
+    report = diff_assets(Asset([Clip("c", [a])], "a.csv", "csv"), Asset([Clip("c", [b])], "b.csv", "csv"))
+    output = tmp_path / "vectors.png"
+    (channel,) = plot_diff(report, str(output), tolerance_distance=0.1)
+    assert channel.path == "translation" and channel.max == pytest.approx(0.25)
+    assert png_size(output.read_bytes()) == (DEFAULTS["width"], 400)
