@@ -64,8 +64,9 @@ DEFAULTS = {"fps": None, "distance": None, "plot_channels": 3}
 #: storage moves a time by at most 6e-8 of it.
 TIME_TOLERANCE = 1e-6
 
-#: The unit of ``max`` and ``mean`` per path (rotations: degrees; with a distance: file units).
-UNITS = {"rotation": "deg", "translation": "units", "scale": "scale", "weights": "weight"}
+#: The unit of ``max`` and ``mean`` per path (rotations: degrees; with a distance: file units;
+#: ``pointer``: a KHR_animation_pointer property, in its own unit).
+UNITS = {"rotation": "deg", "translation": "units", "scale": "scale", "weights": "weight", "pointer": "value"}
 DISTANCE_UNIT = "units"
 
 #: At most this many samples (grid times x channels) are evaluated at once, to bound the memory.

@@ -547,7 +547,9 @@ def plot_diff(report, output: str, count: int | None = None, *, tolerance: float
             played[1] = _hemisphere(played[0], played[1])
             names = "wxyz"
         else:
-            names = "xyz" if played[0].shape[1] == 3 else [f"weight {i}" for i in range(played[0].shape[1])]
+            width = played[0].shape[1]
+            names = "xyz" if channel.path in ("translation", "scale") else [
+                f"{'weight' if channel.path == 'weights' else 'component'} {i}" for i in range(width)]
         series = [Series(label, track, "auto", times, values, None, None, None)
                   for label, track, values in zip((report.a, report.b), (a, b), played)]
         keys = [(times[i], values[i]) for values, i in ((played[0], _at_keys(times, a.times)),

@@ -227,3 +227,25 @@ def test_diff_loads_only_what_it_uses(tmp_path, name):
     modules = loaded(tmp_path, "diff", source, source, "--tolerance", "0.1deg")
     assert "numpy" in modules
     assert_not_loaded(modules, UNUSED_LIBRARIES + NEVER)
+
+
+CORPUS = Path(__file__).resolve().parent / "corpus"
+
+
+def test_meshopt_compressed_glb_plays_as_its_plain_twin(run_cli):
+    """gltfpack -c of the rig against gltfpack without -c: the same motion, read through io.load."""
+    result = run_cli(["diff", CORPUS / "rig_plain.glb", CORPUS / "rig_c.glb", "--json", "-q",
+                      "--tolerance", "1e-9deg", "--tolerance-distance", "1e-12"])
+    assert result.status == 0, result.stderr
+    document = json.loads(result.stdout)
+    assert len(document["channels"]) == 9 and document["only_in_a"] == document["only_in_b"] == []
+    assert all(c["max"] == 0 for c in document["channels"])
+
+
+def test_animation_pointer_channels_are_compared(run_cli, tmp_path):
+    source = CORPUS / "pointer.gltf"
+    result = run_cli(["diff", source, source, "--json"])
+    assert result.status == 0, result.stderr
+    pointers = [c for c in json.loads(result.stdout)["channels"] if c["path"] == "pointer"]
+    assert {c["node"] for c in pointers} >= {"/cameras/0/perspective/yfov"}
+    assert all(c["unit"] == "value" and c["max"] == 0 for c in pointers)
