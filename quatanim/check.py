@@ -28,6 +28,15 @@ CUBIC_OFF_SPHERE     error    a CUBICSPLINE rotation curve whose un-normalised
                               :data:`CUBIC_TOLERANCE` between keys
 ANIMATED_NODE_MATRIX error    an animated glTF node that also has ``matrix``
                               (glTF forbids it: players ignore one of them)
+CUBIC_TOO_FEW_KEYS   error    a CUBICSPLINE glTF sampler with fewer than two keys
+                              (validator: ``..._INPUT_ACCESSOR_TOO_FEW_ELEMENTS``)
+SAMPLER_COUNT        error    a glTF sampler whose output count is not its key
+                              count (x 3 for CUBICSPLINE, x targets for weights)
+SAMPLER_INPUT_BOUNDS error    a glTF sampler input accessor without ``min`` and
+                              ``max``, which glTF requires
+ACCESSOR_FORMAT      error    a sampler accessor whose type or component type
+                              glTF does not allow for the input or the path
+                              (e.g. a rotation in unnormalized SHORT)
 HEMISPHERE_FLIP      warning  consecutive stored keys with a negative dot
                               product: viewers take the short way, tools that
                               interpolate the stored values the long way
@@ -51,7 +60,7 @@ from __future__ import annotations
 import math
 import re
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
@@ -97,6 +106,10 @@ SEVERITIES = {
     "LARGE_STEP": "error",
     "CUBIC_OFF_SPHERE": "error",
     "ANIMATED_NODE_MATRIX": "error",
+    "CUBIC_TOO_FEW_KEYS": "error",
+    "SAMPLER_COUNT": "error",
+    "SAMPLER_INPUT_BOUNDS": "error",
+    "ACCESSOR_FORMAT": "error",
     "HEMISPHERE_FLIP": "warning",
     "GIMBAL_LOCK": "warning",
 }
@@ -155,6 +168,9 @@ def check_file(path: str, fmt: str | None = None, *, progress: Callable | None =
         try:
             asset = load(path, fmt)
         except InputError as error:
+            structural = _sampler_findings_of_file(path, fmt)
+            if structural:  # what the validator rejects, found in the JSON: report it instead
+                return structural
             if "increasing" not in error.reason:
                 raise
             return [Finding(error.where or str(path), "TIMES_NOT_INCREASING", error.reason, "error")]
@@ -211,6 +227,9 @@ def check_asset(
     for track in progress(tracks) if progress is not None else tracks:
         findings += _check_rotation_track(track, max_step, cubic_tolerance, gimbal_margin)
     findings += _check_gltf_nodes(asset)
+    document = getattr(asset.source, "json", None)
+    if asset.format in ("gltf", "glb") and isinstance(document, dict):
+        findings += gltf_sampler_findings(document)
     return findings
 
 
@@ -382,6 +401,121 @@ def _check_gltf_nodes(asset: Asset) -> list[Finding]:
                 "must not have a matrix)"),
                 SEVERITIES["ANIMATED_NODE_MATRIX"]))
     return findings
+
+
+# --------------------------------------------------------------------------- glTF samplers
+
+#: Output accessor type of each channel path, and the component types glTF 2.0 allows (normalized
+#: integers only where marked): the animation output table of the specification.
+_OUTPUT_FORMATS = {
+    "translation": ("VEC3", {5126: False}),
+    "scale": ("VEC3", {5126: False}),
+    "rotation": ("VEC4", {5126: False, 5120: True, 5121: True, 5122: True, 5123: True}),
+    "weights": ("SCALAR", {5126: False, 5120: True, 5121: True, 5122: True, 5123: True}),
+}
+
+
+def gltf_sampler_findings(document: dict) -> list[Finding]:
+    """What the Khronos validator rejects in the animation samplers of a glTF JSON document.
+
+    Only the JSON is needed (accessor counts, types and bounds): the rules
+    hold for files the reader refuses. Channels with a node path (or a
+    ``KHR_animation_pointer`` to one) are checked; one finding per sampler
+    and rule, located at ``animations[a].samplers[s]``.
+    """
+    def array(value, key):
+        items = value.get(key) if isinstance(value, dict) else None
+        return items if isinstance(items, list) else []
+
+    accessors = array(document, "accessors")
+    findings: list[Finding] = []
+
+    def accessor(index):
+        if isinstance(index, int) and not isinstance(index, bool) and 0 <= index < len(accessors) \
+                and isinstance(accessors[index], dict):
+            return accessors[index]
+        return None
+
+    for a, animation in enumerate(array(document, "animations")):
+        samplers = array(animation, "samplers")
+        seen = set()
+        for channel in array(animation, "channels"):
+            if not isinstance(channel, dict):
+                continue
+            s = channel.get("sampler")
+            target = channel.get("target") if isinstance(channel.get("target"), dict) else {}
+            path = target.get("path")
+            if path == "pointer":
+                pointer = (((target.get("extensions") or {}).get("KHR_animation_pointer") or {}).get("pointer") or "")
+                match = re.fullmatch(r"/nodes/\d+/(translation|rotation|scale|weights)", str(pointer))
+                path = match.group(1) if match else None
+            if path not in _OUTPUT_FORMATS or not isinstance(s, int) or not 0 <= s < len(samplers) or s in seen:
+                continue
+            seen.add(s)
+            sampler = samplers[s] if isinstance(samplers[s], dict) else {}
+            where = f"animations[{a}].samplers[{s}]"
+            findings += _sampler_findings(sampler, where, path, accessor(sampler.get("input")),
+                                          accessor(sampler.get("output")), sampler.get("input"), sampler.get("output"))
+    return findings
+
+
+def _sampler_findings(sampler: dict, where: str, path: str, times, outputs, input_index, output_index) -> list:
+    findings = []
+
+    def add(code, message):
+        findings.append(Finding(where, code, message, SEVERITIES[code]))
+
+    interpolation = sampler.get("interpolation", "LINEAR")
+    if times is not None:
+        if times.get("type") != "SCALAR" or times.get("componentType") != 5126 or times.get("normalized"):
+            add("ACCESSOR_FORMAT", f"input accessors[{input_index}] is {times.get('type')} of componentType "
+                                   f"{times.get('componentType')}; expected SCALAR FLOAT (5126) key times")
+        if "min" not in times or "max" not in times:
+            add("SAMPLER_INPUT_BOUNDS", f"input accessors[{input_index}] has no min/max; expected both (glTF "
+                                        "requires the bounds of animation key times)")
+    if outputs is not None:
+        kind, components = _OUTPUT_FORMATS[path]
+        component = outputs.get("componentType")
+        normalized = bool(outputs.get("normalized", False))
+        if outputs.get("type") != kind or component not in components or components[component] != normalized:
+            allowed = ", ".join(f"{c}{' normalized' if n else ''}" for c, n in components.items())
+            add("ACCESSOR_FORMAT", f"{path} output accessors[{output_index}] is {outputs.get('type')} of "
+                                   f"componentType {component}{' normalized' if normalized else ''}; expected "
+                                   f"{kind} of {allowed}")
+    keys = times.get("count") if times is not None else None
+    count = outputs.get("count") if outputs is not None else None
+    if not isinstance(keys, int) or not isinstance(count, int):
+        return findings
+    per_key = 3 if interpolation == "CUBICSPLINE" else 1
+    if interpolation == "CUBICSPLINE" and keys < 2:
+        add("CUBIC_TOO_FEW_KEYS", f"CUBICSPLINE with {keys} key; expected at least 2 (a constant channel is "
+                                  "LINEAR or STEP with one key)")
+    if path == "weights":
+        if keys and count % (keys * per_key):
+            add("SAMPLER_COUNT", f"output has {count} elements for {keys} keys; expected a multiple of "
+                                 f"{per_key * keys} (one weight per morph target per {'tangent/value ' if per_key == 3 else ''}key)")
+    elif count != keys * per_key:
+        add("SAMPLER_COUNT", f"output has {count} elements for {keys} keys; expected {keys * per_key}"
+                             + (" (in-tangent, value, out-tangent per key)" if per_key == 3 else ""))
+    return findings
+
+
+def _sampler_findings_of_file(path: str, fmt: str | None) -> list[Finding]:
+    """:func:`gltf_sampler_findings` of a glTF/GLB file the reader refused (nothing for other formats)."""
+    from .errors import QuatanimError
+    from .io import input_format
+
+    try:
+        if path == "-" or input_format(path, fmt) not in ("gltf", "glb"):
+            return []
+        from .io.gltf.container import parse_json, split_glb
+
+        with open(path, "rb") as stream:
+            data = stream.read()
+        json_bytes = split_glb(data, path)[0] if data[:4] == b"glTF" else data
+        return [replace(f, location=f"{path}: {f.location}") for f in gltf_sampler_findings(parse_json(json_bytes, path))]
+    except (OSError, QuatanimError):
+        return []
 
 
 # --------------------------------------------------------------------------- reader warnings

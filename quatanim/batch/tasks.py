@@ -42,7 +42,7 @@ def resample_file(input: str, output: str, options: dict, *, progress=None, echo
     fps, method, loop = options["fps"], options.get("method", "auto"), options.get("loop", False)
     start, end = options.get("start"), options.get("end")
     to, tolerance = options.get("to", "linear"), options.get("tolerance")
-    asset = io.load(input)
+    asset = io.load(input, options.get("input_format"))
     clips = list(asset.clips)
     chosen = select_clips(asset, options.get("animations") or ())
     tracks = keys_in = frames_out = 0
@@ -87,7 +87,7 @@ def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=N
 
     fmt = io.output_format(output, options.get("format"))
     gltf = fmt in ("gltf", "glb")
-    asset = io.load(input)
+    asset = io.load(input, options.get("input_format"))
     reduced, summary = reduce_asset(
         asset, options["tolerance"], options.get("method", "slerp"), animations=options.get("animations") or (),
         distance=options.get("distance"), position_tolerance=options.get("position_tolerance"),
@@ -154,7 +154,7 @@ def check_file(input: str, output, options: dict, *, progress=None, echo=None) -
     """``quatanim check`` of one file: its findings (as dicts) and whether it fails the gate."""
     from ..check import check_file as check, failed
 
-    findings = check(input, max_step=options["max_step"], progress=progress)
+    findings = check(input, options.get("input_format"), max_step=options["max_step"], progress=progress)
     errors = sum(f.severity == "error" for f in findings)
     return {"findings": [f.as_dict() for f in findings], "errors": errors, "warning_count": len(findings) - errors,
             "bad": failed(findings, strict=options.get("strict", False)), "finding_lines": [str(f) for f in findings]}
@@ -165,7 +165,7 @@ def inspect_file(input: str, output, options: dict, *, progress=None, echo=None)
     from .. import inspect as library
     from .. import io
 
-    summary = library.summarize(io.load(input), unit_tolerance=options["unit_tolerance"])
+    summary = library.summarize(io.load(input, options.get("input_format")), unit_tolerance=options["unit_tolerance"])
     tracks = sum(len(animation["channels"]) for animation in summary["animations"])
     return {"summary": summary, "table": library.format_table(summary), "tracks": tracks}
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from .batching import batch_options, is_batch, many_inputs
-from .options import POSITIVE_ANGLE, global_options, state
+from .options import POSITIVE_ANGLE, global_options, input_format_option, state
 
 #: quatanim.check.DEFAULTS["max_step"] (π rad) as written on the command line; a test keeps them equal.
 MAX_STEP_DEFAULT = "180deg"
@@ -16,10 +16,11 @@ MAX_STEP_DEFAULT = "180deg"
 @click.option("--max-step", type=POSITIVE_ANGLE, default=MAX_STEP_DEFAULT, show_default=True, metavar="ANGLE",
               help="Report consecutive keys this far apart or more (180deg, 3.14rad, or degrees).")
 @click.option("--json", "as_json", is_flag=True, help="Print the findings as JSON on stdout (one document).")
+@input_format_option
 @batch_options(outputs=False, report=False)
 @global_options
 @click.pass_context
-def check(ctx, inputs, max_step, as_json, **batch):
+def check(ctx, inputs, max_step, as_json, input_format, **batch):
     """Check FILE (CSV, glTF/GLB or BVH) for keyframe problems.
 
     Reports, each with its location (file:line, or the glTF path and key):
@@ -41,13 +42,13 @@ def check(ctx, inputs, max_step, as_json, **batch):
     import json
 
     if is_batch(inputs):
-        _check_many(ctx, inputs, max_step, as_json, batch)
+        _check_many(ctx, inputs, max_step, as_json, batch, input_format)
         return
     from ..check import check_file, failed
     from .progress import progress
 
     file = inputs[0]
-    findings = check_file(file, max_step=max_step, progress=lambda tracks: progress(tracks, "Checking"))
+    findings = check_file(file, input_format, max_step=max_step, progress=lambda tracks: progress(tracks, "Checking"))
     bad = failed(findings, strict=state.strict)
     if as_json:
         click.echo(json.dumps(_document(file, [f.as_dict() for f in findings], bad), indent=2))
@@ -71,7 +72,7 @@ def _prefixed(file: str, line: str) -> str:
     return line if line.startswith(file) else f"{file}: {line}"
 
 
-def _check_many(ctx, inputs, max_step, as_json, batch) -> None:
+def _check_many(ctx, inputs, max_step, as_json, batch, input_format=None) -> None:
     import json
 
     from . import batching
@@ -87,7 +88,8 @@ def _check_many(ctx, inputs, max_step, as_json, batch) -> None:
         if not state.quiet:
             click.echo(_summary(result.input, result.data["findings"]), err=True)
 
-    result = batching.run(ctx, "check", jobs, {"max_step": max_step, "strict": state.strict}, label="Checking",
+    result = batching.run(ctx, "check", jobs, {"max_step": max_step, "strict": state.strict,
+                                                    "input_format": input_format}, label="Checking",
                           show=show, summary=False, **batch)
     bad = sum(1 for r in result.results if r.ok and r.data.get("bad"))
     if as_json:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from .batching import batch_options, inputs_argument, is_batch
-from .options import global_options
+from .options import global_options, input_format_option
 
 #: Mirrors quatanim.inspect.UNIT_TOLERANCE (kept here so that --help does not import numpy);
 #: tests check that the two agree.
@@ -17,10 +17,11 @@ UNIT_TOLERANCE = 1e-3
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of a table.")
 @click.option("--unit-tolerance", type=click.FloatRange(min=0.0), default=UNIT_TOLERANCE, show_default=True,
               help="Rotation keys with | |q| - 1 | above this are reported as not unit length.")
+@input_format_option
 @batch_options(outputs=False, report=False)
 @global_options
 @click.pass_context
-def inspect(ctx, inputs, as_json, unit_tolerance, **batch):
+def inspect(ctx, inputs, as_json, unit_tolerance, input_format, **batch):
     """Summarise the animations, channels and key statistics of INPUT (CSV, glTF, GLB, BVH).
 
     For each animation: its channels (node, path, interpolation, key count,
@@ -45,7 +46,7 @@ def inspect(ctx, inputs, as_json, unit_tolerance, **batch):
         from .. import inspect as library
         from .. import io
 
-        summary = library.summarize(io.load(inputs[0]), unit_tolerance=unit_tolerance)
+        summary = library.summarize(io.load(inputs[0], input_format), unit_tolerance=unit_tolerance)
         click.echo(json.dumps(summary, indent=2, allow_nan=False) if as_json else library.format_table(summary))
         return
     from . import batching
@@ -58,7 +59,7 @@ def inspect(ctx, inputs, as_json, unit_tolerance, **batch):
             click.echo(("\n" if shown else "") + result.data["table"])
             shown.append(result.input)
 
-    result = batching.run(ctx, "inspect", jobs, {"unit_tolerance": unit_tolerance}, label="Inspecting", show=show,
+    result = batching.run(ctx, "inspect", jobs, {"unit_tolerance": unit_tolerance, "input_format": input_format}, label="Inspecting", show=show,
                           **batch)
     if as_json:
         files = [r.data["summary"] if r.ok else {"file": r.input, "error": r.error} for r in result.results]

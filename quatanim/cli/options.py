@@ -99,7 +99,13 @@ input_argument = click.argument("input", metavar="INPUT", type=click.Path(dir_ok
 
 output_option = click.option(
     "-o", "--output", default="-", show_default=True, type=click.Path(dir_okay=False, allow_dash=True),
-    help="Output file; '-' writes CSV to stdout. The format follows the suffix unless --format is given.",
+    help="Output file; '-' writes to stdout (CSV unless --format says gltf, glb, ...). The format follows the "
+         "suffix unless --format is given.",
+)
+
+input_format_option = click.option(
+    "--input-format", "input_format", type=click.Choice(["csv", "gltf", "glb", "bvh"]), default=None,
+    help="Read the input as this format instead of by its suffix ('-' is sniffed: GLB, glTF JSON, else CSV).",
 )
 
 overwrite_option = click.option(

@@ -13,7 +13,8 @@ import math
 import click
 
 from .batching import batch_options, check_single_output, inputs_argument
-from .options import POSITIVE_ANGLE, LibraryChoice, LibraryDefault, global_options, output_option, overwrite_option, state
+from .options import (POSITIVE_ANGLE, LibraryChoice, LibraryDefault, global_options, input_format_option, output_option,
+                      overwrite_option, state)
 
 EPILOG = """\b
 Examples:
@@ -24,8 +25,8 @@ Examples:
   quatanim reduce build/60fps/ --tolerance 0.1deg --out-dir build/small --report build/small.json
 """
 
-#: Output formats --format accepts (glTF output is chosen by the .gltf / .glb suffix).
-FORMATS = ("csv", "json")
+#: Output formats --format accepts (a suffix .csv/.json/.gltf/.glb says it too).
+FORMATS = ("csv", "json", "gltf", "glb")
 
 
 def _library():
@@ -129,12 +130,13 @@ def _check_options(ctx, output, fmt, method, quantize, tolerance, report):
               help="Output format when the suffix does not say (needed for '-' other than CSV).")
 @click.option("--animation", "animations", multiple=True, metavar="NAME|INDEX",
               help="Reduce only this animation (repeatable) [default: all].")
+@input_format_option
 @batch_options(report=False)
 @overwrite_option
 @global_options
 @click.pass_context
 def reduce(ctx, inputs, output, tolerance, method, distance, position_tolerance, scale_tolerance, quantize, report,
-           fmt, animations, overwrite, **batch):
+           fmt, animations, input_format, overwrite, **batch):
     """Remove keys while staying within a rotation error bound.
 
     The bound is checked the way the output will be played (slerp for glTF
@@ -154,7 +156,7 @@ def reduce(ctx, inputs, output, tolerance, method, distance, position_tolerance,
     chosen = _check_options(ctx, None if many else output, fmt, method, quantize, tolerance, report)
     options = {"tolerance": tolerance, "method": method, "distance": distance,
                "position_tolerance": position_tolerance, "scale_tolerance": scale_tolerance, "quantize": quantize,
-               "animations": list(animations), "format": fmt}
+               "animations": list(animations), "format": fmt, "input_format": input_format}
     from . import batching
 
     if many:

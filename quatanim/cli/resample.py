@@ -20,6 +20,7 @@ from .options import (
     end_option,
     fps_option,
     global_options,
+    input_format_option,
     loop_option,
     output_option,
     overwrite_option,
@@ -38,8 +39,8 @@ Examples:
   quatanim resample assets/ --fps 30 --out-dir build/30fps --report build/30fps.json
 """
 
-#: Output formats --format accepts (glTF output is chosen by the .gltf / .glb suffix).
-FORMATS = ("csv", "npy", "json")
+#: Output formats --format accepts (a suffix .csv/.npy/.json/.gltf/.glb says it too).
+FORMATS = ("csv", "npy", "json", "gltf", "glb")
 
 
 def _check_to(ctx, chosen, to, tolerance, method):
@@ -108,12 +109,13 @@ def _check_options(ctx, output, fmt, matrices, start, end):
                    "and keys, as few as keep the curve within --tolerance (quatanim.reduce.bake_cubic).")
 @click.option("--tolerance", type=POSITIVE_ANGLE, default=None, metavar="ANGLE",
               help="With --to cubic: the largest rotation error (0.1deg, 0.002rad, degrees).")
+@input_format_option
 @batch_options()
 @overwrite_option
 @global_options
 @click.pass_context
-def resample(ctx, inputs, output, fps, method, start, end, loop, matrices, fmt, animations, to, tolerance, overwrite,
-             **batch):
+def resample(ctx, inputs, output, fps, method, start, end, loop, matrices, fmt, animations, to, tolerance,
+             input_format, overwrite, **batch):
     """Resample keyframes at a frame rate with slerp, squad or step.
 
     Frame times are start + k/fps (start and end default to the first and
@@ -136,7 +138,8 @@ def resample(ctx, inputs, output, fps, method, start, end, loop, matrices, fmt, 
     many = check_single_output(ctx, inputs, batch["out_dir"])
     chosen = _check_options(ctx, None if many else output, fmt, matrices, start, end)
     options = {"fps": fps, "method": method, "start": start, "end": end, "loop": loop, "matrices": matrices,
-               "animations": list(animations), "to": to, "tolerance": tolerance, "format": fmt}
+               "animations": list(animations), "to": to, "tolerance": tolerance, "format": fmt,
+               "input_format": input_format}
 
     def check_format(chosen):
         _check_format(ctx, chosen, matrices)

@@ -236,6 +236,10 @@ class _Loader:
             data = decode_data_uri(uri, lambda message: self.fail(f"{where}.uri", message))
             origin = "its data URI"
         else:
+            if self.path == "-":
+                self.fail(f"{where}.uri", f"is the external file {uri!r}, which glTF read from standard input "
+                                          "cannot refer to; expected buffers embedded as data: URIs (or pass the "
+                                          "file's path, or pipe a GLB)")
             file = self.resolve(uri, f"{where}.uri")
             try:
                 with open(file, "rb") as stream:

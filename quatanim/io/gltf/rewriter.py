@@ -156,6 +156,8 @@ def _renumber(sites, keep: list[int]) -> None:
 def rewrite(asset: Asset, source: GltfSource, quantize: str | None, output: str) -> tuple[dict, bytes]:
     """The output document and buffer 0 for ``asset`` read from glTF, to be written at ``output``."""
     document, binary = Rewriter(asset, source, quantize).run()
+    if source.path == "-":  # relative image URIs of piped JSON are left as they are
+        return document, binary
     return relocate_uris(document, source.base_dir, output), binary
 
 

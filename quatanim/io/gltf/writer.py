@@ -158,6 +158,9 @@ class AnimationData:
                 key = times.tobytes()
                 if track.times is original:
                     converted[id(original)] = (original, times, key)
+            if track.interpolation == "CUBICSPLINE" and times.size < 2:
+                # glTF requires two keys for CUBICSPLINE; one key plays the same as LINEAR.
+                track = track.replace(interpolation="LINEAR", in_tangents=None, out_tangents=None)
             if key not in inputs:
                 inputs[key] = self.add_accessor(block, accessors, times[:, None], FLOAT, "SCALAR", False,
                                                 bounds=([float(times[0])], [float(times[-1])]))
