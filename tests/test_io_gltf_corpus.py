@@ -175,3 +175,64 @@ def test_undecodable_compression_is_a_clear_error():
     message = str(caught.value)
     assert "rig_khr.glb" in message and "bufferViews[" in message and "KHR_meshopt_compression" in message
     assert "0xa1" in message and "expected" in message
+
+
+def angles_between(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Rotation angles (radians) between rows of unit quaternions, q = -q aware."""
+    p = p / np.linalg.norm(p, axis=1, keepdims=True)
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    return 2 * np.arccos(np.minimum(1.0, np.abs(np.sum(p * q, axis=1))))
+
+
+@pytest.mark.parametrize("name", ["rig_cc.glb", "multi_plain.glb", "pointer.gltf", "sparse_quantized.glb"])
+def test_compressed_output_plays_the_input_within_the_stated_error(name, tmp_path, run_cli, baselines):
+    from quatanim.io.gltf.writer import MESHOPT_ROTATION_ERROR
+
+    out = str(tmp_path / f"out{os.path.splitext(name)[1]}")
+    result = run_cli(["resample", corpus(name), "--fps", "24", "--compress", "meshopt", "-o", out])
+    assert result.status == 0, result.stderr
+    measured = [line for line in result.stderr_lines if line.startswith("meshopt: ")]
+    assert len(measured) == 1, result.stderr
+    stated = float(measured[0].split("at most ")[1].split("°")[0])
+    assert_valid(out, baseline={out: baselines[name]})
+    assert mesh_data(out) == mesh_data(corpus(name))
+    document, _ = document_of(out)
+    assert "EXT_meshopt_compression" in document["extensionsRequired"]
+    worst = 0.0
+    for index, clip in enumerate(gltf.read(corpus(name)).clips):
+        start, end = clip.time_range
+        frames = start + np.arange(int(np.floor((end - start) * 24 + 1e-9)) + 1) / 24
+        if end - frames[-1] > 1e-9:
+            frames = np.append(frames, end)
+        # ref decodes the output's compressed views with meshoptimizer's own decoder.
+        for before, after in zip(ref.samplers(corpus(name), index), ref.samplers(out, index), strict=True):
+            np.testing.assert_allclose(after.times, frames, rtol=0, atol=1e-6)
+            expected = ref.evaluate_many(before, frames)
+            if before.path == "rotation":
+                error = angles_between(expected, after.outputs)
+                worst = max(worst, float(error.max()))
+                assert error.max() <= MESHOPT_ROTATION_ERROR + 1e-6, (index, before.node)
+            else:  # lossless
+                np.testing.assert_allclose(after.outputs, expected, rtol=0, atol=3e-7 * max(1, np.abs(expected).max()))
+    assert abs(np.degrees(worst) - stated) <= 2e-3 + 0.01 * stated  # the printed error is the measured one
+
+
+def test_reduce_with_compression_keeps_the_tolerance(tmp_path, run_cli):
+    tolerance = 0.2
+    out = str(tmp_path / "out.glb")
+    result = run_cli(["reduce", corpus("rig_c.glb"), "--tolerance", f"{tolerance}deg", "--compress", "meshopt",
+                      "-o", out])
+    assert result.status == 0, result.stderr
+    assert any(line.startswith("meshopt: ") and "within" in line for line in result.stderr_lines), result.stderr
+    for index in range(2):
+        for before, after in zip(ref.samplers(corpus("rig_c.glb"), index), ref.samplers(out, index), strict=True):
+            if before.path != "rotation":
+                continue
+            times = np.linspace(before.times[0], before.times[-1], 101)
+            error = angles_between(ref.evaluate_many(before, times), ref.evaluate_many(after, times))
+            assert np.degrees(error.max()) <= tolerance * 1.001, (index, before.node)
+    usage = run_cli(["reduce", corpus("rig_c.glb"), "--tolerance", "0.01deg", "--compress", "meshopt", "-o", out])
+    assert usage.status == 2 and "QUATERNION filter" in usage.stderr
+    usage = run_cli(["resample", corpus("rig_c.glb"), "--fps", "10", "--compress", "meshopt", "-o",
+                     str(tmp_path / "out.csv")])
+    assert usage.status == 2 and "--compress meshopt" in usage.stderr

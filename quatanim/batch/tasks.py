@@ -65,9 +65,27 @@ def resample_file(input: str, output: str, options: dict, *, progress=None, echo
             frames_out += int(frames.tracks[0].times.size) if frames.tracks else 0
         meta = {**frames.meta, "resampled": True, "index": index, "fps": fps, "method": method, "loop": loop}
         clips[index] = replace(frames, meta=meta)
-    io.save(replace(asset, clips=clips), output, options.get("format"), matrices=options.get("matrices", False),
-            overwrite=options.get("overwrite", False), inputs=[input])
-    return {"tracks": tracks, "keys_in": keys_in, "frames_out": frames_out, "resources": _resources(asset)}
+    written = io.save(replace(asset, clips=clips), output, options.get("format"),
+                      matrices=options.get("matrices", False), overwrite=options.get("overwrite", False),
+                      inputs=[input], compress=options.get("compress"))
+    record = {"tracks": tracks, "keys_in": keys_in, "frames_out": frames_out, "resources": _resources(asset)}
+    return {**record, **_compression(options, written, echo)}
+
+
+def _compression(options: dict, written, echo, bound: float | None = None) -> dict:
+    """The measured error of ``--compress meshopt`` for the record, and its line on stderr."""
+    if not options.get("compress") or not isinstance(written, dict):
+        return {}
+    import math
+
+    error = written.get("encoder_error", 0.0)
+    if echo is not None:
+        line = (f"meshopt: rotation keys moved by at most {math.degrees(error):.3g}° (measured) by the QUATERNION "
+                "filter (16 bits)")
+        if bound is not None:
+            line += f"; with the reduction's error, within {math.degrees(bound + error):.4g}° of the input"
+        echo(line)
+    return {"meshopt_error": error}
 
 
 def _resources(asset) -> list:
@@ -88,18 +106,26 @@ def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=N
     fmt = io.output_format(output, options.get("format"))
     gltf = fmt in ("gltf", "glb")
     asset = io.load(input, options.get("input_format"))
+    tolerance, quantize = options["tolerance"], options.get("quantize")
+    if options.get("compress") and quantize != "int8":
+        # The QUATERNION filter stores the keys (as normalized SHORT) and may move each by up to
+        # MESHOPT_ROTATION_ERROR: the reduction keeps that much of the tolerance free for it.
+        from ..io.gltf.writer import MESHOPT_ROTATION_ERROR
+
+        tolerance, quantize = tolerance - MESHOPT_ROTATION_ERROR, None
     reduced, summary = reduce_asset(
-        asset, options["tolerance"], options.get("method", "slerp"), animations=options.get("animations") or (),
+        asset, tolerance, options.get("method", "slerp"), animations=options.get("animations") or (),
         distance=options.get("distance"), position_tolerance=options.get("position_tolerance"),
-        scale_tolerance=options.get("scale_tolerance"), quantize=options.get("quantize"), float32=gltf,
+        scale_tolerance=options.get("scale_tolerance"), quantize=quantize, float32=gltf,
         shared_keys=not gltf, progress=progress,
     )
     if not gltf:  # a CSV / JSON output holds the reduced clips only
         reduced = replace(reduced, clips=[clip for clip in reduced.clips if clip.meta.get("reduced")])
-    io.save(reduced, output, fmt, overwrite=options.get("overwrite", False), inputs=[input],
-            quantize=options.get("quantize"))
+    written = io.save(reduced, output, fmt, overwrite=options.get("overwrite", False), inputs=[input],
+                      quantize=options.get("quantize"), compress=options.get("compress"))
     return {"tracks": len(summary.channels), "keys_in": summary.keys_before, "keys_out": summary.keys_after,
-            "reduce": summary.to_dict(), "_summary": summary, "resources": _resources(asset)}
+            "reduce": summary.to_dict(), "_summary": summary, "resources": _resources(asset),
+            **_compression(options, written, echo, summary.max_error())}
 
 
 def convert_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:

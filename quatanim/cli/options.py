@@ -108,6 +108,28 @@ input_format_option = click.option(
     help="Read the input as this format instead of by its suffix ('-' is sniffed: GLB, glTF JSON, else CSV).",
 )
 
+compress_option = click.option(
+    "--compress", type=click.Choice(["meshopt"]), default=None,
+    help="glTF output: store the rewritten animation data EXT_meshopt_compression-compressed (rotations "
+         "through the QUATERNION filter, 16 bits; the error it adds is measured and printed).",
+)
+
+
+def check_compress(ctx, chosen, compress, tolerance=None) -> None:
+    """Usage errors of ``--compress`` (exit 2): glTF output only, and room for its error in a tolerance."""
+    if not compress:
+        return
+    if chosen not in ("gltf", "glb"):
+        raise click.UsageError(f"--compress meshopt compresses glTF buffer views; a {chosen} output has none "
+                               "(write .gltf/.glb or --format glb)", ctx=ctx)
+    # quatanim.io.gltf.writer.MESHOPT_ROTATION_ERROR, without importing numpy here.
+    floor = 4.0 * math.asin(1.0 / 32767.0)
+    if tolerance is not None and tolerance <= 2 * floor:
+        raise click.BadParameter(f"meshopt's QUATERNION filter can move a rotation by up to "
+                                 f"{math.degrees(floor):.3g}°; expected a tolerance above "
+                                 f"{math.degrees(2 * floor):.3g}°", ctx=ctx, param_hint="'--tolerance'")
+
+
 overwrite_option = click.option(
     "--overwrite", is_flag=True, help="Allow the output to be the input file (still written atomically)."
 )

@@ -13,8 +13,8 @@ import math
 import click
 
 from .batching import batch_options, check_single_output, inputs_argument
-from .options import (POSITIVE_ANGLE, LibraryChoice, LibraryDefault, global_options, input_format_option, output_option,
-                      overwrite_option, state)
+from .options import (POSITIVE_ANGLE, LibraryChoice, LibraryDefault, check_compress, compress_option, global_options,
+                      input_format_option, output_option, overwrite_option, state)
 
 EPILOG = """\b
 Examples:
@@ -81,7 +81,7 @@ def _check_format(ctx, chosen, method, quantize, tolerance):
             ctx=ctx, param_hint="'--tolerance'")
 
 
-def _check_options(ctx, output, fmt, method, quantize, tolerance, report):
+def _check_options(ctx, output, fmt, method, quantize, tolerance, report, compress=None):
     """Usage errors (exit 2) that need more than one option, before anything is read."""
     from ..errors import InputError
     from ..io import output_format
@@ -100,6 +100,7 @@ def _check_options(ctx, output, fmt, method, quantize, tolerance, report):
     except InputError as error:
         raise click.BadParameter(str(error), ctx=ctx, param_hint="'-o' / '--output'") from None
     _check_format(ctx, chosen, method, quantize, tolerance)
+    check_compress(ctx, chosen, compress, tolerance)
     if report == "-" and output == "-":
         raise click.UsageError("the output and --report cannot both go to stdout ('-')", ctx=ctx)
     return chosen
@@ -130,13 +131,14 @@ def _check_options(ctx, output, fmt, method, quantize, tolerance, report):
               help="Output format when the suffix does not say (needed for '-' other than CSV).")
 @click.option("--animation", "animations", multiple=True, metavar="NAME|INDEX",
               help="Reduce only this animation (repeatable) [default: all].")
+@compress_option
 @input_format_option
 @batch_options(report=False)
 @overwrite_option
 @global_options
 @click.pass_context
 def reduce(ctx, inputs, output, tolerance, method, distance, position_tolerance, scale_tolerance, quantize, report,
-           fmt, animations, input_format, overwrite, **batch):
+           fmt, animations, compress, input_format, overwrite, **batch):
     """Remove keys while staying within a rotation error bound.
 
     The bound is checked the way the output will be played (slerp for glTF
@@ -153,15 +155,17 @@ def reduce(ctx, inputs, output, tolerance, method, distance, position_tolerance,
       quatanim reduce rig60.glb --tolerance 0.1deg -o rig_small.glb
     """
     many = check_single_output(ctx, inputs, batch["out_dir"])
-    chosen = _check_options(ctx, None if many else output, fmt, method, quantize, tolerance, report)
+    chosen = _check_options(ctx, None if many else output, fmt, method, quantize, tolerance, report, compress)
     options = {"tolerance": tolerance, "method": method, "distance": distance,
                "position_tolerance": position_tolerance, "scale_tolerance": scale_tolerance, "quantize": quantize,
-               "animations": list(animations), "format": fmt, "input_format": input_format}
+               "animations": list(animations), "format": fmt, "input_format": input_format,
+               "compress": compress}
     from . import batching
 
     if many:
         jobs = batching.plan(ctx, "reduce", inputs, out_dir=batch["out_dir"], fmt=fmt, overwrite=overwrite,
-                             check_format=lambda chosen: _check_format(ctx, chosen, method, quantize, tolerance))
+                             check_format=lambda chosen: (_check_format(ctx, chosen, method, quantize, tolerance),
+                                                          check_compress(ctx, chosen, compress, tolerance)))
         if not batching.run(ctx, "reduce", jobs, options, label="Reducing", overwrite=overwrite, report=report,
                             **batch).ok:
             ctx.exit(1)

@@ -19,6 +19,8 @@ from .options import (
     LibraryDefault,
     end_option,
     fps_option,
+    check_compress,
+    compress_option,
     global_options,
     input_format_option,
     loop_option,
@@ -109,13 +111,14 @@ def _check_options(ctx, output, fmt, matrices, start, end):
                    "and keys, as few as keep the curve within --tolerance (quatanim.reduce.bake_cubic).")
 @click.option("--tolerance", type=POSITIVE_ANGLE, default=None, metavar="ANGLE",
               help="With --to cubic: the largest rotation error (0.1deg, 0.002rad, degrees).")
+@compress_option
 @input_format_option
 @batch_options()
 @overwrite_option
 @global_options
 @click.pass_context
 def resample(ctx, inputs, output, fps, method, start, end, loop, matrices, fmt, animations, to, tolerance,
-             input_format, overwrite, **batch):
+             compress, input_format, overwrite, **batch):
     """Resample keyframes at a frame rate with slerp, squad or step.
 
     Frame times are start + k/fps (start and end default to the first and
@@ -139,11 +142,12 @@ def resample(ctx, inputs, output, fps, method, start, end, loop, matrices, fmt, 
     chosen = _check_options(ctx, None if many else output, fmt, matrices, start, end)
     options = {"fps": fps, "method": method, "start": start, "end": end, "loop": loop, "matrices": matrices,
                "animations": list(animations), "to": to, "tolerance": tolerance, "format": fmt,
-               "input_format": input_format}
+               "input_format": input_format, "compress": compress}
 
     def check_format(chosen):
         _check_format(ctx, chosen, matrices)
         _check_to(ctx, chosen, to, tolerance, method)
+        check_compress(ctx, chosen, compress)
 
     if many:
         from . import batching

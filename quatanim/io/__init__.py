@@ -132,7 +132,7 @@ def _stdin_bytes(data: bytes):
         sys.stdin = saved
 
 
-def save(asset, path: str, fmt: str | None = None, **options) -> None:
-    """Write ``asset`` to ``path`` (``-`` = stdout) in ``fmt`` (default: by suffix)."""
+def save(asset, path: str, fmt: str | None = None, **options):
+    """Write ``asset`` to ``path`` (``-`` = stdout) in ``fmt`` (default: by suffix); returns the writer's report."""
     fmt = output_format(path, fmt)
-    _module(WRITERS[fmt]).write(asset, path, fmt=fmt, **options)
+    return _module(WRITERS[fmt]).write(asset, path, fmt=fmt, **options)

@@ -153,6 +153,40 @@ def serialise(document: dict, binary: bytes, fmt: str) -> bytes:
     return struct.pack("<III", GLB_MAGIC, GLB_VERSION, GLB_HEADER + len(chunks)) + chunks
 
 
+#: Stands for the placeholder buffer's index until the output's buffers are known.
+PLACEHOLDER = object()
+
+
+class Placeholder:
+    """The byte layout of a meshopt fallback buffer that holds no data (``{"byteLength": n}``)."""
+
+    def __init__(self, name: str = "EXT_meshopt_compression"):
+        self.size = 0
+        self.name = name
+
+    def add(self, length) -> int:
+        """Room for ``length`` bytes, 4-byte aligned; returns its byteOffset."""
+        offset = self.size + (-self.size % 4)
+        self.size = offset + (length if isinstance(length, int) and not isinstance(length, bool) else 0)
+        return offset
+
+    def place(self, document: dict) -> None:
+        """Append the placeholder buffer to ``document`` and point the views waiting for it at it."""
+        if not self.size:
+            return
+        buffers = document.setdefault("buffers", [])
+        if not buffers:
+            buffers.append({"byteLength": 0})
+        for view in document.get("bufferViews", []):
+            if isinstance(view, dict) and view.get("buffer") is PLACEHOLDER:
+                view["buffer"] = len(buffers)
+        buffers.append({"byteLength": self.size, "extensions": {self.name: {"fallback": True}}})
+        for key in ("extensionsUsed", "extensionsRequired"):  # the fallback holds no data: required
+            names = document.setdefault(key, [])
+            if self.name not in names:
+                names.append(self.name)
+
+
 class Blob:
     """A growing binary buffer with aligned appends."""
 

@@ -17,7 +17,7 @@ import urllib.parse
 
 from ...errors import InputError
 from ...track import Asset, Clip, Track
-from .container import Blob
+from .container import PLACEHOLDER, Blob, Placeholder
 from .reader import POINTER_EXTENSION, GltfSource
 from .spec import COMPRESSION_EXTENSIONS, as_dict, is_index, items
 from .writer import AnimationData
@@ -35,24 +35,6 @@ SAFE_EXTENSIONS = frozenset({
 })
 #: Extensions whose references this module remaps.
 HANDLED_EXTENSIONS = frozenset({"KHR_draco_mesh_compression", "EXT_mesh_gpu_instancing", *COMPRESSION_EXTENSIONS})
-
-
-#: Stands for the placeholder buffer's index until the output's buffers are known.
-PLACEHOLDER = object()
-
-
-class Placeholder:
-    """The byte layout of a meshopt fallback buffer that holds no data (``{"byteLength": n}``)."""
-
-    def __init__(self):
-        self.size = 0
-        self.name = COMPRESSION_EXTENSIONS[0]
-
-    def add(self, length) -> int:
-        """Room for ``length`` bytes, 4-byte aligned; returns its byteOffset."""
-        offset = self.size + (-self.size % 4)
-        self.size = offset + (length if is_index(length) else 0)
-        return offset
 
 
 def compression(view: dict) -> tuple[str | None, dict | None]:
@@ -153,9 +135,13 @@ def _renumber(sites, keep: list[int]) -> None:
             container[key] = new_index[container[key]]
 
 
-def rewrite(asset: Asset, source: GltfSource, quantize: str | None, output: str) -> tuple[dict, bytes]:
+def rewrite(asset: Asset, source: GltfSource, quantize: str | None, output: str, compress: str | None = None,
+            stats: dict | None = None) -> tuple[dict, bytes]:
     """The output document and buffer 0 for ``asset`` read from glTF, to be written at ``output``."""
-    document, binary = Rewriter(asset, source, quantize).run()
+    rewriter = Rewriter(asset, source, quantize, compress)
+    document, binary = rewriter.run()
+    if stats is not None:
+        stats["encoder_error"] = rewriter.data.encoder_error
     if source.path == "-":  # relative image URIs of piped JSON are left as they are
         return document, binary
     return relocate_uris(document, source.base_dir, output), binary
@@ -164,11 +150,11 @@ def rewrite(asset: Asset, source: GltfSource, quantize: str | None, output: str)
 class Rewriter:
     """Builds the output document and buffer for an asset read from glTF."""
 
-    def __init__(self, asset: Asset, source: GltfSource, quantize: str | None):
+    def __init__(self, asset: Asset, source: GltfSource, quantize: str | None, compress: str | None = None):
         self.asset = asset
         self.source = source
         self.doc = copy.deepcopy(source.json)
-        self.data = AnimationData(self.doc, quantize)
+        self.data = AnimationData(self.doc, quantize, compress)
         used = _used_extensions(self.doc, set())
         for key in ("extensionsUsed", "extensionsRequired"):
             if isinstance(self.doc.get(key), list):
@@ -302,6 +288,9 @@ class Rewriter:
         # without data, or its fallback bytes when the input had them.
         blob = Blob()
         fallback = Placeholder()
+        for view in old_views:
+            name = compression(view)[0] if isinstance(view, dict) else None
+            fallback.name = name or fallback.name
         new_views = []
         for v in kept_views:
             view = copy.deepcopy(old_views[v])
@@ -311,7 +300,6 @@ class Rewriter:
             name, extension = compression(view)
             if extension is not None:
                 self.move(extension, blob)
-                fallback.name = name
                 if not self.has_data(view.get("buffer")):
                     view["byteOffset"] = fallback.add(view.get("byteLength", 0))
                     view["buffer"] = PLACEHOLDER
@@ -329,12 +317,7 @@ class Rewriter:
                                "byteLength": blob.size}]
         else:
             doc.pop("buffers", None)
-        if fallback.size:
-            buffers = doc.setdefault("buffers", [{"byteLength": 0}])
-            for view in new_views:
-                if isinstance(view, dict) and view.get("buffer") is PLACEHOLDER:
-                    view["buffer"] = len(buffers)
-            buffers.append({"byteLength": fallback.size, "extensions": {fallback.name: {"fallback": True}}})
+        fallback.place(doc)
         _drop_unused_compression(doc)
         for key in ("accessors", "bufferViews"):
             if key in doc and not doc[key]:
@@ -368,7 +351,9 @@ class Rewriter:
         buffers = doc.get("buffers") if isinstance(doc.get("buffers"), list) else []
         start = self.source.buffer(0)[: as_dict(buffers[0]).get("byteLength", 0)] if buffers else b""
         blob = Blob(start)
-        self.data.finish(blob)
+        fallback = Placeholder()
+        self.data.finish(blob, fallback)
+        fallback.place(doc)
         if blob.size:
             if not buffers:
                 buffers = [{}]

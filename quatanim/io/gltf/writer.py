@@ -17,12 +17,22 @@ from ...errors import IgnoredDataWarning, InputError, RenormalizedWarning
 from ... import quantize as _quantize
 from ...track import Asset, Track
 from ..atomic import open_output
-from .container import Blob, serialise
+from . import meshopt
+from .container import PLACEHOLDER, Blob, Placeholder, serialise
 from .reader import GltfSource
 from .spec import (COMPONENT_DTYPES, FLOAT, FLOAT32_MAX, NORMALIZED_DIVISORS, PATH_TYPES, SIGNED_TYPES, WXYZ_TO_XYZW,
                    XYZW_TO_WXYZ)
 
 logger = logging.getLogger(__name__)
+
+#: ``compress`` values :func:`write` accepts.
+COMPRESSIONS = ("meshopt",)
+#: Bits per component of rotations stored through meshopt's QUATERNION filter.
+MESHOPT_QUATERNION_BITS = 16
+#: A bound on the rotation angle (radians) the QUATERNION filter moves a unit quaternion: three
+#: components rounded to 16-bit integers scaled by sqrt(2), the fourth recomputed, all four
+#: rounded again to normalized SHORT (chord < 2/32767 including the renormalisation players do).
+MESHOPT_ROTATION_ERROR = 4.0 * float(np.arcsin(1.0 / 32767.0))
 
 #: ``quantize`` option -> (componentType, dtype, largest magnitude).
 QUANTIZE = {"int16": (5122, "<i2", 32767), "int8": (5120, "<i1", 127)}
@@ -69,7 +79,7 @@ def quantized(quats, quantize: str | None) -> np.ndarray:
 
 
 def write(asset: Asset, path: str, fmt: str | None = None, matrices: bool = False, overwrite: bool = False,
-          inputs=(), quantize: str | None = None, **ignored) -> None:
+          inputs=(), quantize: str | None = None, compress: str | None = None, **ignored) -> dict:
     """Write ``asset`` as ``.gltf`` (JSON with an embedded buffer) or ``.glb``.
 
     Parameters
@@ -90,6 +100,15 @@ def write(asset: Asset, path: str, fmt: str | None = None, matrices: bool = Fals
         Input files never to be overwritten (the asset's own files are added).
     quantize : {None, "int16", "int8"}
         Store rotation outputs as normalized SHORT / BYTE.
+    compress : {None, "meshopt"}
+        Store the rewritten animation data EXT_meshopt_compression-compressed (ATTRIBUTES mode;
+        LINEAR/STEP rotations through the QUATERNION filter at 16 bits, the rest lossless).
+
+    Returns
+    -------
+    dict
+        ``{"encoder_error": radians}``: the largest angle by which compression moved a rotation key
+        (measured; at most :data:`MESHOPT_ROTATION_ERROR`), 0 without ``compress``.
 
     Raises
     ------
@@ -104,6 +123,8 @@ def write(asset: Asset, path: str, fmt: str | None = None, matrices: bool = Fals
                          "(glTF animates translation, rotation and scale)", path)
     if quantize not in (None, *QUANTIZE):
         raise InputError(f"unknown quantize {quantize!r}; expected one of {', '.join(QUANTIZE)}", path)
+    if compress not in (None, *COMPRESSIONS):
+        raise InputError(f"unknown compress {compress!r}; expected one of {', '.join(COMPRESSIONS)}", path)
     if fmt is None:
         fmt = "gltf" if path.lower().endswith(".gltf") else "glb"
     if fmt not in ("gltf", "glb"):
@@ -112,14 +133,17 @@ def write(asset: Asset, path: str, fmt: str | None = None, matrices: bool = Fals
     if isinstance(source, GltfSource):
         from .rewriter import rewrite  # it builds on AnimationData below
 
-        document, binary = rewrite(asset, source, quantize, path)
+        stats: dict = {}
+        document, binary = rewrite(asset, source, quantize, path, compress, stats)
         protected = (source.path, *source.resources)
     else:
-        document, binary = build_new(asset, quantize)
+        stats = {}
+        document, binary = build_new(asset, quantize, compress, stats)
         protected = (asset.path,) if asset.path else ()
     data = serialise(document, binary, fmt)
     with open_output(path, "wb", inputs=tuple(inputs) + tuple(p for p in protected if p), overwrite=overwrite) as stream:
         stream.write(data)
+    return {"encoder_error": float(stats.get("encoder_error", 0.0))}
 
 
 def output_type(track: Track) -> str:
@@ -136,10 +160,14 @@ class AnimationData:
     4-byte aligned); :meth:`finish` places that view in the output buffer.
     """
 
-    def __init__(self, document: dict, quantize: str | None):
+    def __init__(self, document: dict, quantize: str | None, compress: str | None = None):
         self.doc = document
         self.quantize = quantize
+        self.compress = compress
         self.pending: list[tuple[list[dict], bytes]] = []  # (new accessor objects, bytes) per animation
+        self.compressed: list[tuple[dict, np.ndarray, str]] = []  # (accessor, (count, stride) bytes, filter)
+        #: Largest rotation angle (radians) by which meshopt encoding moved a key (0 without ``compress``).
+        self.encoder_error = 0.0
 
     def samplers(self, tracks: list[Track]) -> list[dict]:
         """One sampler per track; tracks with equal float32 times share one input accessor."""
@@ -164,27 +192,50 @@ class AnimationData:
             if key not in inputs:
                 inputs[key] = self.add_accessor(block, accessors, times[:, None], FLOAT, "SCALAR", False,
                                                 bounds=([float(times[0])], [float(times[-1])]))
-            data, component, normalized = self.output(track)
-            output = self.add_accessor(block, accessors, data, component, output_type(track), normalized)
+            data, component, normalized, filter_name = self.output(track)
+            output = self.add_accessor(block, accessors, data, component, output_type(track), normalized,
+                                       filter_name=filter_name)
             samplers.append({"input": inputs[key], "interpolation": track.interpolation, "output": output})
         if accessors:
             self.pending.append((accessors, block.bytes()))
         return samplers
 
     def add_accessor(self, block: Blob, accessors: list, data: np.ndarray, component: int, kind: str,
-                     normalized: bool, bounds=None) -> int:
-        offset = block.add(np.ascontiguousarray(data, dtype=COMPONENT_DTYPES[component]).tobytes())
-        accessor = {"bufferView": None, "byteOffset": offset, "componentType": component, "count": int(data.shape[0]),
-                    "type": kind}
+                     normalized: bool, bounds=None, filter_name: str = "NONE") -> int:
+        stored = np.ascontiguousarray(data, dtype=COMPONENT_DTYPES[component])
+        accessor = {"bufferView": None, "componentType": component, "count": int(data.shape[0]), "type": kind}
+        if self.compress:  # a view of its own, compressed by finish()
+            self.compressed.append((accessor, stored.reshape(stored.shape[0], -1).view(np.uint8), filter_name))
+        else:
+            accessor["byteOffset"] = block.add(stored.tobytes())
         if normalized:
             accessor["normalized"] = True
         if bounds is not None:
             accessor["min"], accessor["max"] = bounds
         self.doc.setdefault("accessors", []).append(accessor)
-        accessors.append(accessor)
+        if not self.compress:
+            accessors.append(accessor)
         return len(self.doc["accessors"]) - 1
 
-    def output(self, track: Track) -> tuple[np.ndarray, int, bool]:
+    def output(self, track: Track) -> tuple[np.ndarray, int, bool, str]:
+        """The output accessor data ``(elements, width)``, componentType, normalized flag and meshopt filter.
+
+        With ``compress="meshopt"``, LINEAR/STEP rotations (not ``quantize="int8"``) are stored for
+        the QUATERNION filter (16 bits): normalized SHORT once decoded.
+        """
+        if (self.compress and track.path == "rotation" and track.interpolation != "CUBICSPLINE"
+                and self.quantize != "int8"):
+            xyzw = _unit_rotations(track.values, track)[:, WXYZ_TO_XYZW]
+            stored = meshopt.filter_quaternions(xyzw, MESHOPT_QUATERNION_BITS)
+            decoded = dequantize(meshopt.unfilter(stored.view(np.uint8).reshape(-1, 8), "QUATERNION")
+                                 .view("<i2").reshape(-1, 4), 5122)
+            decoded /= np.linalg.norm(decoded, axis=1, keepdims=True)
+            dots = np.abs(np.sum(decoded * xyzw, axis=1))
+            self.encoder_error = max(self.encoder_error, float(2 * np.arccos(np.clip(dots, 0.0, 1.0)).max()))
+            return stored, 5122, True, "QUATERNION"
+        return (*self.plain_output(track), "NONE")
+
+    def plain_output(self, track: Track) -> tuple[np.ndarray, int, bool]:
         """The output accessor data ``(elements, width)``, its componentType and normalized flag."""
         values = track.values
         if track.path == "rotation" and track.interpolation != "CUBICSPLINE":
@@ -222,9 +273,23 @@ class AnimationData:
     def float32(values: np.ndarray, track: Track) -> np.ndarray:
         return _to_float32(values, "values overflow float32; expected magnitudes below 3.4e38", track)
 
-    def finish(self, blob: Blob, fallback=None) -> None:
-        """Place the pending animation data in ``blob``, one buffer view per animation."""
+    def finish(self, blob: Blob, fallback: Placeholder | None = None) -> None:
+        """Place the pending animation data in ``blob``, one buffer view per animation.
+
+        Compressed accessors get a view each: the EXT_meshopt_compression stream in
+        ``blob``, the uncompressed layout in ``fallback`` (a buffer without data).
+        """
         views = self.doc.setdefault("bufferViews", [])
+        for accessor, data, filter_name in self.compressed:
+            encoded = meshopt.encode_attributes(data)
+            extension = {"buffer": 0, "byteOffset": blob.add(encoded, alignment=4), "byteLength": len(encoded),
+                         "byteStride": int(data.shape[1]), "mode": "ATTRIBUTES", "count": int(data.shape[0])}
+            if filter_name != "NONE":
+                extension["filter"] = filter_name
+            views.append({"buffer": PLACEHOLDER, "byteOffset": fallback.add(data.nbytes), "byteLength": int(data.nbytes),
+                          "extensions": {fallback.name: extension}})
+            accessor["bufferView"] = len(views) - 1
+        self.compressed = []
         for accessors, data in self.pending:
             offset = blob.add(data, alignment=4)
             views.append({"buffer": 0, "byteOffset": offset, "byteLength": len(data)})
@@ -306,7 +371,8 @@ def _skeleton(source):
     return names, resolved, offsets
 
 
-def build_new(asset: Asset, quantize: str | None) -> tuple[dict, bytes]:
+def build_new(asset: Asset, quantize: str | None, compress: str | None = None,
+              stats: dict | None = None) -> tuple[dict, bytes]:
     from ... import __version__
     from ..gizmo import axis_gizmo
 
@@ -394,7 +460,7 @@ def build_new(asset: Asset, quantize: str | None) -> tuple[dict, bytes]:
     document["meshes"].append({"name": "axis gizmo", "primitives": [
         {"attributes": attributes, "indices": indices, "material": 0, "mode": 4}]})
 
-    writer = AnimationData(document, quantize)
+    writer = AnimationData(document, quantize, compress)
     animations = []
     for clip in asset.clips:
         clip_tracks = [t for t in clip.tracks if t.path not in ("weights", "pointer")]
@@ -404,8 +470,12 @@ def build_new(asset: Asset, quantize: str | None) -> tuple[dict, bytes]:
         channels = [{"sampler": s, "target": {"node": index[t.target], "path": t.path}}
                     for s, t in enumerate(clip_tracks)]
         animations.append({"name": clip.name, "channels": channels, "samplers": samplers})
-    writer.finish(blob)
+    fallback = Placeholder()
+    writer.finish(blob, fallback)
+    if stats is not None:
+        stats["encoder_error"] = writer.encoder_error
     if animations:
         document["animations"] = animations
     document["buffers"][0]["byteLength"] = blob.size
+    fallback.place(document)
     return document, blob.bytes()
