@@ -33,7 +33,7 @@ end to end) run without ``OPENBLAS_CORETYPE`` / ``OPENBLAS_L2_SIZE``; when eithe
 script re-executes itself without them (``--keep-openblas-env`` to keep them).
 
 Usage: ``python tests/bench/bench.py [--json PATH] [--runs N] [--quick] [--workloads W1,W2]
-[--size full|tiny] [--skip-scale] [--skip-cli] [--skip-batch] [--skip-e2e] [--profile] [--strict]``; ``--profile`` prints
+[--size full|tiny] [--skip-scale] [--skip-cli] [--skip-batch] [--skip-e2e] [--skip-meshopt] [--profile] [--strict]``; ``--profile`` prints
 the slowest lines of quatanim's code per row (``bench_profile.py``), the scale section
 (``bench_scale.py``) prints the README's "how cost grows" paragraph, and the GLB case
 (``bench_gltf.py``) also reports the reduction row of issue 7. Exit status 0 unless an agreement
@@ -81,6 +81,7 @@ import bench_scale as scale_mode  # noqa: E402
 import bench_profile  # noqa: E402
 import bench_batch  # noqa: E402
 import bench_e2e  # noqa: E402
+import bench_meshopt  # noqa: E402
 
 #: Agreement expected between quatanim slerp and scipy Slerp (radians).
 SLERP_AGREEMENT = 1e-12
@@ -508,6 +509,8 @@ def main(argv=None) -> int:
                         help="skip the many-files rows: --out-dir, --jobs, second run, Dask (bench_batch.py)")
     parser.add_argument("--skip-e2e", action="store_true",
                         help="skip the end-to-end rows against gltfpack (bench_e2e.py)")
+    parser.add_argument("--skip-meshopt", action="store_true",
+                        help="skip the meshopt codec rows: NumPy vs meshoptimizer's C++ (bench_meshopt.py)")
     parser.add_argument("--profile", action="store_true",
                         help="time each line of quatanim's code over one call per quatanim row; print the slowest")
     parser.add_argument("--strict", action="store_true", help="exit 1 when a target fails")
@@ -617,6 +620,8 @@ def main(argv=None) -> int:
     targets += bench_batch.targets(batch_result) if not args.skip_cli and not args.skip_batch else []
     if e2e_result:
         print("\n".join(bench_e2e.describe(e2e_result)), file=out)
+    if not args.skip_meshopt:
+        print("\n".join(bench_meshopt.describe(bench_meshopt.measure(args.size, max(1, min(args.runs, 5))))), file=out)
     print("", file=out)
     print("Targets:", file=out)
     print_targets(targets, out)

@@ -15,11 +15,12 @@ byte of the previous element, starting from the baseline element stored at
 the end of the stream.
 
 Decoding is vectorised: only finding where each group starts is sequential
-(a group's length depends on its content), and that walk is a loop over
-groups doing integer arithmetic on lookup tables computed for the whole
-stream at once; unpacking, unzigzagging, the running sums and the filters are
-array operations over every byte. (Measured on a 1.5 MB rotation view, see
-``tests/bench/bench_meshopt.py``.)
+(a group's length depends on its content); that walk follows data blocks on
+a table of where a data block starting at each byte would end, computed for
+every position at once, and everything else (unpacking, unzigzagging, the
+running sums, the filters) is array code over every byte. Encoding needs no
+walk at all. ``tests/bench/bench_meshopt.py`` measures both against
+meshoptimizer's C++ codec.
 
 Errors are :class:`ValueError` with what was wrong; the reader names the
 buffer view.
@@ -276,53 +277,68 @@ def _round(values: np.ndarray) -> np.ndarray:
 def encode_attributes(data: np.ndarray) -> bytes:
     """Encode ``(count, stride)`` bytes as an ``ATTRIBUTES`` version-0 stream (inverse of :func:`decode_attributes`).
 
-    Each group takes the smallest of its four encodings; the baseline is the
-    first element, so its own deltas are zero. Vectorised over groups except
-    for joining the variable-length pieces.
+    Each group takes the shortest of its four encodings (ties to the lower mode); the baseline is
+    the first element, so its own deltas are zero. Vectorised: the length of every group is known
+    from its deltas, so every header and group is written at its offset in one pass.
     """
     data = np.ascontiguousarray(data, dtype=np.uint8)
     count, stride = data.shape
     if stride <= 0 or stride > 256 or stride % 4:
         raise ValueError(f"element size {stride}; expected a multiple of 4 up to 256 for ATTRIBUTES")
-    per_block = block_elements(stride)
-    previous = np.vstack((data[:1], data[:-1])) if count else data
-    delta = (data - previous).astype(np.uint8)
-    codes = ((delta << 1) ^ (np.uint8(0) - (delta >> 7))).astype(np.uint8)  # zigzag of int8
-    pieces = [bytes([ATTRIBUTES_HEADER])]
-    for first in range(0, count, per_block):
-        n = min(per_block, count - first)
-        groups = (n + GROUP - 1) // GROUP
-        block = np.zeros((groups * GROUP, stride), dtype=np.uint8)
-        block[:n] = codes[first:first + n]
-        lanes = block.T.reshape(stride, groups, GROUP)  # (byte, group, 16)
-        over2 = (lanes >= 3).sum(axis=2)
-        over4 = (lanes >= 15).sum(axis=2)
-        sizes = np.stack((np.where(lanes.any(axis=2), 10**6, 0), 4 + over2, 8 + over4,
-                          np.full(over2.shape, 16)), axis=2)
-        mode = np.argmin(sizes, axis=2)  # (byte, group)
-        for k in range(stride):
-            header = np.zeros((groups + 3) // 4, dtype=np.uint8)
-            np.add.at(header, np.arange(groups) // 4, (mode[k] << ((np.arange(groups) % 4) * 2)).astype(np.uint8))
-            pieces.append(header.tobytes())
-            for g in range(groups):
-                pieces.append(_encode_group(lanes[k, g], int(mode[k, g])))
     baseline = data[0] if count else np.zeros(stride, dtype=np.uint8)
-    pieces.append(bytes(max(0, TAIL - stride)) + baseline.tobytes())
-    return b"".join(pieces)
-
-
-def _encode_group(codes: np.ndarray, mode: int) -> bytes:
-    if mode == 0:
-        return b""
-    if mode == 3:
-        return codes.tobytes()
-    bits, sentinel = (2, 3) if mode == 1 else (4, 15)
-    small = np.minimum(codes, sentinel)
-    per_byte = 8 // bits
-    packed = np.zeros(GROUP // per_byte, dtype=np.uint8)
-    for j in range(per_byte):
-        packed |= (small[j::per_byte] << (8 - bits * (j + 1))).astype(np.uint8)
-    return packed.tobytes() + codes[codes >= sentinel].tobytes()
+    tail = (bytes(max(0, TAIL - stride)) + baseline.tobytes())
+    if not count:
+        return bytes([ATTRIBUTES_HEADER]) + tail
+    per_block = block_elements(stride)
+    previous = np.vstack((data[:1], data[:-1]))
+    delta = data - previous
+    codes = (delta << 1) ^ (np.uint8(0) - (delta >> 7))  # zigzag of int8
+    # Lay the codes out as groups in stream order (block, byte, group): pad each block to whole groups.
+    blocks = np.arange(0, count, per_block)
+    sizes = np.minimum(per_block, count - blocks)
+    groups_per_block = (sizes + GROUP - 1) // GROUP
+    parts = []
+    for first, size, groups in zip(blocks.tolist(), sizes.tolist(), groups_per_block.tolist()):
+        block = np.zeros((groups * GROUP, stride), dtype=np.uint8)
+        block[:size] = codes[first:first + size]
+        parts.append(block.T.reshape(stride * groups, GROUP))
+    lanes = np.concatenate(parts)  # (G, 16)
+    over2 = (lanes >= 3).sum(axis=1)
+    over4 = (lanes >= 15).sum(axis=1)
+    cost = np.stack((np.where(lanes.any(axis=1), 1 << 20, 0), 4 + over2, 8 + over4, np.full(over2.shape, 16)), axis=1)
+    mode = np.argmin(cost, axis=1)
+    length = cost[np.arange(mode.size), mode]
+    # Items in stream order: per data block (block, byte) a header of ceil(groups / 4) bytes, then its groups.
+    data_blocks = np.repeat(groups_per_block, stride)  # groups of each data block
+    header_bytes = (data_blocks + 3) // 4
+    block_of_group = np.repeat(np.arange(data_blocks.size), data_blocks)
+    first_group = np.concatenate(([0], np.cumsum(data_blocks)))[:-1]
+    # total bytes before each group: headers up to and including its data block + earlier groups
+    group_start = np.concatenate(([0], np.cumsum(length)))[:-1] + np.cumsum(header_bytes)[block_of_group]
+    header_start = np.concatenate(([0], np.cumsum(length)))[first_group] + np.concatenate(([0], np.cumsum(header_bytes)))[:-1]
+    total = int(length.sum() + header_bytes.sum())
+    out = np.zeros(total, dtype=np.uint8)
+    # headers
+    index_in_block = np.arange(mode.size) - first_group[block_of_group]
+    np.add.at(out, header_start[block_of_group] + index_in_block // 4, (mode << ((index_in_block % 4) * 2)).astype(np.uint8))
+    # verbatim groups
+    full = np.flatnonzero(mode == 3)
+    out[group_start[full, None] + np.arange(GROUP)] = lanes[full]
+    for which, bits, sentinel, packed in ((1, 2, 3, 4), (2, 4, 15, 8)):
+        chosen = np.flatnonzero(mode == which)
+        if not chosen.size:
+            continue
+        values = lanes[chosen]
+        small = np.minimum(values, sentinel).reshape(chosen.size, packed, 8 // bits)
+        shifts = (8 - bits * (np.arange(8 // bits) + 1)).astype(np.uint8)
+        bytes_ = np.bitwise_or.reduce(small << shifts, axis=2).astype(np.uint8)
+        start = group_start[chosen]
+        out[start[:, None] + np.arange(packed)] = bytes_
+        escaped = values >= sentinel
+        rank = np.cumsum(escaped, axis=1) - 1
+        rows, cols = np.nonzero(escaped)
+        out[start[rows] + packed + rank[rows, cols]] = values[rows, cols]
+    return bytes([ATTRIBUTES_HEADER]) + out.tobytes() + tail
 
 
 def filter_quaternions(quats: np.ndarray, bits: int = 16) -> np.ndarray:
