@@ -155,10 +155,10 @@ def test_sample_tracks_small_blocks_and_groups(method, monkeypatch):
     key_times, key_quats = mixed_tracks(rng, tracks=12)
     frames = np.sort(rng.uniform(-1.0, 8.0, 257))
     expected = sample_tracks(key_times, key_quats, frames, method=method, loop=True)
-    monkeypatch.setattr(curves, "BLOCK_SAMPLES", 7)
-    monkeypatch.setattr(curves, "BLOCK_KEYS", 5)
+    monkeypatch.setattr(curves.batch, "BLOCK_SAMPLES", 7)
+    monkeypatch.setattr(curves.batch, "BLOCK_KEYS", 5)
     for repeat_min in (0, 10**9):                     # both sampling strategies
-        monkeypatch.setattr(curves, "REPEAT_MIN_SAMPLES", repeat_min)
+        monkeypatch.setattr(curves.batch, "REPEAT_MIN_SAMPLES", repeat_min)
         np.testing.assert_allclose(sample_tracks(key_times, key_quats, frames, method=method, loop=True),
                                    expected, atol=1e-15)
 
@@ -175,9 +175,9 @@ def test_grouped_build_and_sample_equals_one_batch(method, loop, group_samples, 
     quats = resample._flatten_values(key_quats, offsets, 4, "key_quats")
     build = curves.slerp_batch if method == "slerp" else functools.partial(curves.squad_batch, loop=loop)
     frames = np.sort(rng.uniform(-1.0, 8.0, 211))
-    monkeypatch.setattr(curves, "GROUP_SAMPLES", group_samples)
+    monkeypatch.setattr(curves.rotations, "GROUP_SAMPLES", group_samples)
     for repeat_min in (0, 10**9):
-        monkeypatch.setattr(curves, "REPEAT_MIN_SAMPLES", repeat_min)
+        monkeypatch.setattr(curves.batch, "REPEAT_MIN_SAMPLES", repeat_min)
         batch = build(times, quats, offsets)
         for query in (frames, frames[::-1], rng.permutation(frames)):
             samples, long_arcs = curves.sample_keys(method, times, quats, offsets, query, loop=loop)
@@ -294,7 +294,7 @@ def test_renormalised_warning_at_the_unit_tolerance(off, warns):
 @pytest.mark.parametrize("group_samples", [1, None])          # every track its own group, or one group
 def test_keys_180_degrees_apart_warn_with_their_track(group_samples, monkeypatch):
     if group_samples:
-        monkeypatch.setattr(curves, "GROUP_SAMPLES", group_samples)
+        monkeypatch.setattr(curves.rotations, "GROUP_SAMPLES", group_samples)
     times = [np.array([0.0, 1.0]), np.array([0.0, 1.0, 2.0])]
     quats = [np.array([[1.0, 0, 0, 0], [0.6, 0.8, 0, 0]]), np.array([[1.0, 0, 0, 0], [0, 0, 0, 1.0], [0, 0, 0, 1.0]])]
     for method in ("slerp", "squad"):
@@ -456,15 +456,15 @@ def test_sample_tracks_keys_whose_squared_norm_overflows():
 @pytest.mark.parametrize("group_samples", [3000, 10**9])     # groups of tracks shared, or one table's tiles
 def test_sample_tracks_threads_give_bit_identical_results(monkeypatch, method, shape, group_samples):
     tracks, keys, frames, tiles = shape
-    monkeypatch.setattr(curves, "GROUP_SAMPLES", group_samples)
+    monkeypatch.setattr(curves.rotations, "GROUP_SAMPLES", group_samples)
     rng = np.random.default_rng(61)
     key_times, key_quats = zip(*(random_track(rng, keys, start=rng.uniform(0, 1), spread=(0.01, 0.03))
                                  for _ in range(tracks)))
     grid = np.linspace(-0.5, 0.02 * keys + 1.0, frames)
     # small blocks, groups and threshold: many chunks on a small problem
-    monkeypatch.setattr(curves, "THREAD_MIN_WORK", 1000)
-    monkeypatch.setattr(curves, "BLOCK_SAMPLES", 512)
-    monkeypatch.setattr(curves, "BLOCK_KEYS", 64)
+    monkeypatch.setattr(curves.threads, "THREAD_MIN_WORK", 1000)
+    monkeypatch.setattr(curves.batch, "BLOCK_SAMPLES", 512)
+    monkeypatch.setattr(curves.batch, "BLOCK_KEYS", 64)
     used = []
     real = curves._run_chunks
 
@@ -472,7 +472,7 @@ def test_sample_tracks_threads_give_bit_identical_results(monkeypatch, method, s
         used.append((len(tasks), work, curves.thread_count()))
         return real(tasks, work)
 
-    monkeypatch.setattr(curves, "_run_chunks", spy)
+    monkeypatch.setattr(curves.threads, "_run_chunks", spy)
     monkeypatch.setenv("QUATANIM_THREADS", "1")
     single = sample_tracks(list(key_times), list(key_quats), grid, method=method)
     monkeypatch.setenv("QUATANIM_THREADS", "2")
@@ -482,7 +482,7 @@ def test_sample_tracks_threads_give_bit_identical_results(monkeypatch, method, s
     # (np.repeat holds the GIL), and not inside sample_keys' groups, which stay in the calling
     # thread then (BLOCK_KEYS = 64 makes three of slerp's and squad's 150 keys, too few for
     # threaded table groups)
-    shared = any(count > 1 and threads == 2 and work >= curves.THREAD_MIN_WORK for count, work, threads in used)
+    shared = any(count > 1 and threads == 2 and work >= curves.threads.THREAD_MIN_WORK for count, work, threads in used)
     assert shared == (tiles == "gathered" or (tiles == "long runs" and method == "step"))
     # and against the per-track curve
     reference = {"slerp": Slerp, "squad": Squad, "step": Step}[method]
@@ -498,11 +498,11 @@ def test_one_long_track_shares_its_repeated_tiles_between_threads(monkeypatch, m
     rng = np.random.default_rng(62)
     times, keys = random_track(rng, 60, spread=(0.5, 1.5))
     grid = np.linspace(-1.0, times[-1] + 1.0, 40 * 60)               # 40 samples per segment
-    monkeypatch.setattr(curves, "THREAD_MIN_WORK", 1000)
-    monkeypatch.setattr(curves, "BLOCK_SAMPLES", 128)
+    monkeypatch.setattr(curves.threads, "THREAD_MIN_WORK", 1000)
+    monkeypatch.setattr(curves.batch, "BLOCK_SAMPLES", 128)
     used = []
     real = curves._run_chunks
-    monkeypatch.setattr(curves, "_run_chunks", lambda tasks, work: used.append((len(tasks), work)) or real(tasks, work))
+    monkeypatch.setattr(curves.threads, "_run_chunks", lambda tasks, work: used.append((len(tasks), work)) or real(tasks, work))
     monkeypatch.setenv("QUATANIM_THREADS", "1")
     single = sample_tracks([times], [keys], grid, method=method)
     monkeypatch.setenv("QUATANIM_THREADS", "2")
@@ -516,7 +516,7 @@ def test_one_long_track_shares_its_repeated_tiles_between_threads(monkeypatch, m
 
 def test_scratch_buffers_are_per_thread_reused_and_capped(monkeypatch):
     import threading
-    monkeypatch.setattr(curves, "SCRATCH_KEEP", 1000)
+    monkeypatch.setattr(curves.threads, "SCRATCH_KEEP", 1000)
     first = curves._scratch("test", 10)
     again = curves._scratch("test", 900)
     assert first.size == 10 and again.size == 900 and np.shares_memory(first, again)     # reused
@@ -542,7 +542,7 @@ def test_thread_count_reads_the_environment(monkeypatch):
 
 def test_threaded_chunks_run_every_task_once_and_propagate_errors(monkeypatch):
     monkeypatch.setenv("QUATANIM_THREADS", "2")
-    monkeypatch.setattr(curves, "THREAD_MIN_WORK", 1)
+    monkeypatch.setattr(curves.threads, "THREAD_MIN_WORK", 1)
     calls = []
     assert curves._run_chunks([lambda i=i: calls.append(i) or i * i for i in range(50)], 10) == \
         [i * i for i in range(50)]
@@ -563,7 +563,7 @@ def test_threaded_sampling_in_a_forked_child(monkeypatch):
     if "fork" not in multiprocessing.get_all_start_methods():
         pytest.skip("no fork on this platform")
     monkeypatch.setenv("QUATANIM_THREADS", "2")
-    monkeypatch.setattr(curves, "THREAD_MIN_WORK", 1)
+    monkeypatch.setattr(curves.threads, "THREAD_MIN_WORK", 1)
     assert curves._run_chunks([lambda i=i: i for i in range(10)], 10) == list(range(10))   # pool exists
     import time
     pid = os.fork()

@@ -1,0 +1,292 @@
+"""The batched engine: :class:`Batch`, a table of per-segment constants sampled in one pass."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import threads as _threads
+from .threads import _scratch
+
+#: Samples evaluated per block: the block's working set (a few dozen rows of
+#: this many float64) stays in the L2 cache.
+BLOCK_SAMPLES = 8192
+
+
+# ---------------------------------------------------------------------------
+# The batched engine
+#
+# Keys of many tracks are kept flat and COMPONENT-MAJOR: key times ``(N,)``,
+# values ``(k, N)`` (one column per key), track ``i`` owning keys
+# ``offsets[i]:offsets[i+1]``. The table of a :class:`Batch` has one column per
+# key: the constants of the segment ``[t_j, t_{j+1})`` starting there, or, for
+# a track's last key, of a constant segment holding it. Each track's first
+# segment also serves the times before its first key: every kernel clamps its
+# segment parameter at 0 from below, so those times give the first key.
+
+
+class _Layout:
+    """Index bookkeeping for flat keys with track ``offsets``."""
+
+    def __init__(self, offsets: np.ndarray):
+        self.offsets = offsets
+        self.tracks = offsets.size - 1
+        self.size = int(offsets[-1])
+        self.lengths = np.diff(offsets)
+        self.first = offsets[:-1]                         # first key of each track
+        self.last = offsets[1:] - 1                       # last key of each track
+        self.key_track = np.repeat(np.arange(self.tracks), self.lengths)
+
+    def shifted(self, values: np.ndarray, step: int) -> np.ndarray:
+        """``values[:, j + step]`` within each track, ``values[:, j]`` past its end (``step`` = ±1)."""
+        out = np.empty_like(values)
+        if step > 0:
+            out[..., :-1] = values[..., 1:]
+            out[..., self.last] = values[..., self.last]
+        else:
+            out[..., 1:] = values[..., :-1]
+            out[..., self.first] = values[..., self.first]
+        return out
+
+    def segment_times(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per key: ``h = t_{j+1} - t_j`` and ``1/h``, both 0 for last keys."""
+        span = self.shifted(times, 1)
+        span -= times
+        inverse = np.divide(1.0, span, out=np.zeros_like(span), where=span > 0)
+        return span, inverse
+
+
+class Batch:
+    """Many tracks' keys as one table of per-segment constants, sampled in one pass.
+
+    Built by :func:`slerp_batch`, :func:`squad_batch`, :func:`step_batch`,
+    :func:`linear_batch`, :func:`hermite_batch` and :func:`cubic_batch` from
+    flat keys (see the comment above :class:`_Layout`).
+
+    Parameters
+    ----------
+    times : ndarray, shape (N,)
+        Flat key times.
+    layout : _Layout
+    table : ndarray, shape (rows, N)
+        Per-segment constants, one column per key; what the rows mean is the
+        kernel's business.
+    width : int
+        Components per output value.
+    kernel : callable
+        ``kernel(rows, frame_times, out)`` writes the values of a block of
+        samples to ``out``, shape ``(width, tracks, frames)`` (a block of the
+        component planes behind the ``(m, T, width)`` result): ``rows`` is the table with
+        one column per sample, shape ``(rows, tracks, frames)`` (the kernel may
+        overwrite it), ``frame_times`` has shape ``(frames,)``.
+    """
+
+    def __init__(self, times: np.ndarray, layout: _Layout, table: np.ndarray, width: int, kernel):
+        self.times = times
+        self.layout = layout
+        self.table = table
+        self.width = int(width)
+        self.kernel = kernel
+        self.tracks = layout.tracks
+
+    def sample(self, frames: np.ndarray) -> np.ndarray:
+        """Values at ``frames`` (finite, shape ``(m,)``, any order): ``(m, tracks, width)``, a view of
+        component planes ``(width, tracks, m)``."""
+        return _in_given_order(np.asarray(frames, dtype=np.float64), self._sample_sorted)
+
+    def _sample_sorted(self, frames: np.ndarray) -> np.ndarray:
+        # Component planes (width, tracks, m): every kernel pass writes runs of frames; the
+        # result is the (m, tracks, width) view of them (no interleaving copy).
+        planes = np.empty((self.width, self.tracks, frames.size))
+        self._sample_into(frames, planes)
+        return planes.transpose(2, 1, 0)
+
+    def _sample_into(self, frames: np.ndarray, planes: np.ndarray, threads: bool = True) -> None:
+        """Write the samples at sorted ``frames`` into ``planes`` ``(width, tracks, m)``;
+        ``threads=False`` keeps the work in the calling thread."""
+        m, tracks, layout = frames.size, self.tracks, self.layout
+        out = planes.transpose(2, 1, 0)
+        if m == 0 or tracks == 0:
+            return
+        # First sample of every segment in the track-major flat order ``track * m + frame``;
+        # a track's first segment starts at its first frame.
+        starts = _first_at_or_after(frames, self.times)
+        starts[layout.first] = 0
+        starts += layout.key_track * m
+        ends = np.empty_like(starts)
+        ends[:-1] = starts[1:]
+        ends[-1] = tracks * m
+        if m * tracks >= REPEAT_MIN_SAMPLES * starts.size:
+            self._sample_repeated(frames, starts, ends, out,
+                                  threads and m * tracks >= REPEAT_THREAD_SAMPLES * starts.size)
+        else:
+            self._sample_gathered(frames, np.repeat(np.arange(starts.size), ends - starts), out, threads)
+
+    def _sample_repeated(self, frames, starts, ends, out, threads=False):
+        """Many samples per segment: blocks of whole tracks or of one track's frames, built by
+        repeating each segment's column of the table once per sample; ``threads``: blocks
+        :data:`GATHER_BLOCKS` times larger, shared between the threads."""
+        m, tracks = out.shape[:2]
+        view = out.transpose(2, 1, 0)                     # (width, tracks, m)
+        rows = self.table.shape[0]
+
+        def tile(track0, track1, frame0, frame1):
+            lo, hi = track0 * m + frame0, (track1 - 1) * m + frame1
+            e0 = int(np.searchsorted(starts, lo, side="right")) - 1
+            e1 = int(np.searchsorted(starts, hi, side="left"))
+            counts = np.minimum(ends[e0:e1], hi) - np.maximum(starts[e0:e1], lo)
+            block = np.repeat(self.table[:, e0:e1], counts, axis=1)
+            block = block.reshape(rows, track1 - track0, frame1 - frame0)
+            self.kernel(block, frames[frame0:frame1], view[:, track0:track1, frame0:frame1])
+
+        # np.repeat holds the GIL (np.take, below, releases it), so with short runs two threads
+        # only take turns (measured 0.8-0.93x of one thread on W3's 15 samples per segment);
+        # with long runs (REPEAT_THREAD_SAMPLES) the kernel, which releases it, dominates.
+        if threads:
+            blocks = _blocks(tracks, m, GATHER_BLOCKS * BLOCK_SAMPLES)
+            _threads._run_chunks([lambda b=b: tile(*b) for b in blocks], m * tracks)
+            return
+        for block_range in _blocks(tracks, m):
+            tile(*block_range)
+
+    def _sample_gathered(self, frames, segments, out, threads=True):
+        """Few samples per segment: gather each sample's column of the table by its segment
+        index, in tiles of tracks x frames whose table columns (per track) and output rows
+        (per frame) are both runs of some length."""
+        m, tracks = out.shape[:2]
+        segments = segments.reshape(tracks, m)
+        samples = GATHER_BLOCKS * BLOCK_SAMPLES
+        block_frames = min(m, max(1, samples // 8))
+        block_tracks = min(tracks, max(8, samples // block_frames))
+
+        rows = self.table.shape[0]
+
+        def tile(track0, track1, frame0, frame1):
+            # The thread's gather buffer (see _scratch); mode "clip" lets take write straight
+            # into it (the indices are valid).
+            index = segments[track0:track1, frame0:frame1]
+            block = _scratch("gather", rows * index.size).reshape((rows,) + index.shape)
+            np.take(self.table, index, axis=1, out=block, mode="clip")
+            self.kernel(block, frames[frame0:frame1], out[frame0:frame1, track0:track1].transpose(2, 1, 0))
+
+        tiles = [(track0, min(track0 + block_tracks, tracks), frame0, min(frame0 + block_frames, m))
+                 for track0 in range(0, tracks, block_tracks) for frame0 in range(0, m, block_frames)]
+        _threads._run_chunks([lambda b=b: tile(*b) for b in tiles], m * tracks if threads else 0)
+
+
+def _in_given_order(frames: np.ndarray, sample_sorted) -> np.ndarray:
+    """``sample_sorted(frames)`` ``(m, ...)`` for frames in any order: unsorted frames are
+    sampled sorted and the samples put back in the given order (a C-ordered result then)."""
+    if frames.size > 1 and np.any(frames[1:] < frames[:-1]):
+        order = np.argsort(frames, kind="stable")
+        ordered = sample_sorted(frames[order])
+        out = np.empty(ordered.shape)
+        out[order] = ordered
+        return out
+    return sample_sorted(frames)
+
+
+#: Samples per gathered tile (tracks x frames; see :meth:`Batch._sample_gathered`), in
+#: units of :data:`BLOCK_SAMPLES`: up to ``GATHER_BLOCKS * BLOCK_SAMPLES // 8`` frames of at
+#: least 8 tracks. Tiles of whole tracks of a few thousand frames (contiguous output runs,
+#: fewer and longer NumPy calls) measured squad W2 (100 tracks x 2,401 frames) 16.8 -> 11.2 ms
+#: and slerp 8.3 -> 5.8 ms to sample (median, 2 threads) with 4 (32768 samples) against 1,
+#: whose 1024-frame tiles split each track into 1024 + 1024 + 353 frames; 8 was slower
+#: again (out of cache). The gather buffer is ``20 x 32768`` float64 (5 MB) per thread.
+GATHER_BLOCKS = 4
+
+#: Below this many samples per segment (on average) :class:`Batch` gathers
+#: table columns by each sample's segment index, in tiles of tracks x frames;
+#: above, it repeats each segment's column (``np.repeat`` pays per run, a
+#: gather per sample).
+REPEAT_MIN_SAMPLES = 8
+
+#: From this many samples per segment (on average) repeated blocks are
+#: :data:`GATHER_BLOCKS` times larger and shared between the threads: runs are long,
+#: so ``np.repeat`` (which holds the GIL) costs little next to the kernel (which
+#: releases it). W1 of the benchmark (one track, 100 samples per segment): squad
+#: 56-72 ms in one thread, 44-48 ms in two; slerp 21-27 ms, 20-24 ms. Below it
+#: (W3's 15, a rig's 24) two threads were no faster or slower.
+REPEAT_THREAD_SAMPLES = 32
+
+
+def _first_at_or_after(frames: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """``np.searchsorted(frames, times, side="left")`` for sorted ``frames``.
+
+    Frame grids are (nearly) uniform, so the index is first estimated as
+    ``ceil((t - f_0) (m - 1) / (f_{m-1} - f_0))`` and then checked exactly
+    (``frames[k-1] < t <= frames[k]``); only the estimates that fail are
+    searched. Several times faster than a binary search per key.
+    """
+    m = frames.size
+    if m < 2 or not frames[-1] > frames[0]:
+        return np.searchsorted(frames, times, side="left")
+    guess = np.subtract(times, frames[0])
+    guess *= (m - 1) / (frames[-1] - frames[0])
+    np.ceil(guess, out=guess)
+    np.clip(guess, 0, m, out=guess)
+    index = guess.astype(np.intp)
+    bounds = np.empty(m + 2)
+    bounds[0], bounds[1:-1], bounds[-1] = -np.inf, frames, np.inf     # bounds[k + 1] = frames[k]
+    wrong = bounds[index] >= times
+    wrong |= bounds[index + 1] < times
+    if np.any(wrong):
+        index[wrong] = np.searchsorted(frames, times[wrong], side="left")
+    return index
+
+
+def _blocks(tracks: int, m: int, size: int | None = None):
+    """Blocks ``(track0, track1, frame0, frame1)`` of about ``size`` (:data:`BLOCK_SAMPLES`) samples.
+
+    Either whole tracks side by side (short tracks) or a frame range of one
+    track, so that a block's segments are one contiguous run of the table.
+    """
+    size = size or BLOCK_SAMPLES
+    if m >= size:
+        for track in range(tracks):
+            for frame0 in range(0, m, size):
+                yield track, track + 1, frame0, min(frame0 + size, m)
+    else:
+        step = max(1, size // m)
+        for track0 in range(0, tracks, step):
+            yield track0, min(track0 + step, tracks), 0, m
+
+
+def _parameter(frames: np.ndarray, start: np.ndarray, rate: np.ndarray) -> np.ndarray:
+    """``max(t - t_j, 0) * rate``: a segment's parameter, clamped before its start."""
+    u = np.subtract(frames, start)
+    np.maximum(u, 0.0, out=u)
+    u *= rate
+    return u
+
+
+#: Keys per construction group: a batch's table is built group by group of
+#: whole tracks, so that the per-key intermediates stay in cache, and the
+#: groups are shared between the threads. (With 2 threads, 32768 builds the
+#: 100,000-key rig of the benchmark in 4 even groups: squad ~10% faster than
+#: with 16384, whose 7 groups leave one thread idle at the end; one thread is
+#: indifferent between the two.)
+BLOCK_KEYS = 32768
+
+
+def _build_table(rows: int, offsets: np.ndarray, build, times: np.ndarray, *columns, **options):
+    """The ``(rows, N)`` table, filled by ``build(table_part, layout, times, *columns, **options)``
+    for groups of whole tracks of about :data:`BLOCK_KEYS` keys (``columns`` are ``(..., N)``).
+
+    ``build`` returns the (group-local) indices of keys starting a long arc (see
+    :data:`LONG_ARC`); the table and all those indices are returned.
+    """
+    size = int(offsets[-1])
+    table = np.empty((rows, size))
+    groups = np.unique(np.searchsorted(offsets, np.arange(0, size, BLOCK_KEYS), side="right") - 1)
+    groups = np.append(groups, offsets.size - 1)
+
+    def group(track0, track1):
+        key0, key1 = offsets[track0], offsets[track1]
+        layout = _Layout(offsets[track0:track1 + 1] - key0)
+        found = build(table[:, key0:key1], layout, times[key0:key1], *(c[..., key0:key1] for c in columns),
+                      **options)
+        return found + key0
+
+    long_arcs = _threads._run_chunks([lambda g=g: group(*g) for g in zip(groups[:-1], groups[1:])], size)
+    return table, np.concatenate([np.zeros(0, dtype=np.intp)] + long_arcs)
+
