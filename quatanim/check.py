@@ -307,27 +307,26 @@ def _check_rotation_track(track: Track, max_step: float, cubic_tolerance: float,
 def hermite_norms(times, values, in_tangents, out_tangents, samples: int = CUBIC_SAMPLES) -> np.ndarray:
     """``|p(s)|`` of glTF's cubic Hermite curve, sampled ``samples`` times per key interval.
 
-    With ``t_d = t_{k+1} - t_k`` and ``s`` in ``[0, 1)``:
-    ``p(s) = (2s³ - 3s² + 1) v_k + t_d (s³ - 2s² + s) b_k + (-2s³ + 3s²) v_{k+1} + t_d (s³ - s²) a_{k+1}``
-    (``b`` out-tangents, ``a`` in-tangents, per second), not normalised.
+    ``p`` is the curve a viewer evaluates before normalising (glTF's
+    ``CUBICSPLINE``, :func:`quatanim.curves.hermite_batch` without ``normalize``),
+    at ``s = 0, 1/samples, …`` of every key interval.
 
     Returns
     -------
     ndarray, shape (n - 1, samples)
     """
+    from .curves import build_batch
+
     times = np.asarray(times, dtype=np.float64)
-    values = np.asarray(values, dtype=np.float64)
-    s = np.arange(samples, dtype=np.float64) / samples
-    s2, s3 = s * s, s * s * s
-    h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
-    dt = np.diff(times)[:, None, None]
-    curve = (
-        h00[None, :, None] * values[:-1, None, :]
-        + h10[None, :, None] * dt * np.asarray(out_tangents, dtype=np.float64)[:-1, None, :]
-        + h01[None, :, None] * values[1:, None, :]
-        + h11[None, :, None] * dt * np.asarray(in_tangents, dtype=np.float64)[1:, None, :]
-    )
-    return np.sqrt(np.sum(curve * curve, axis=-1))
+    n = times.size
+    columns = [np.ascontiguousarray(np.asarray(a, dtype=np.float64).reshape(n, -1).T)
+               for a in (values, in_tangents, out_tangents)]
+    batch = build_batch("hermite", times, columns[0], np.array([0, n]), in_tangents=columns[1],
+                        out_tangents=columns[2])
+    segments = np.repeat(np.arange(n - 1), samples)
+    u = np.tile(np.arange(samples, dtype=np.float64) / samples, n - 1)
+    curve = batch.evaluate(segments, u)
+    return np.sqrt(np.einsum("ij,ij->i", curve, curve)).reshape(n - 1, samples)
 
 
 def _check_cubic(track: Track, tolerance: float) -> list[Finding]:

@@ -61,6 +61,26 @@ their runs are long (:data:`REPEAT_THREAD_SAMPLES` samples per segment). Set the
 ``QUATANIM_THREADS=1`` to keep all work in the calling thread (or ``N`` for
 ``N`` threads); see :func:`thread_count`.
 
+Evaluating at points
+--------------------
+Every other module plays curves through this package (reduction, check,
+plot, resample): :func:`build_batch` makes the :class:`Batch` of any kind from
+flat keys, :meth:`Batch.evaluate` evaluates it at ``(segment, parameter)`` or
+``(segment, time)`` points, :meth:`Batch.evaluate_times` at ``(track, time)``
+pairs (e.g. sorted dense times per track), :meth:`Batch.derivative` gives
+one-sided time derivatives of a segment's formula (tangents fitted to a
+curve), :attr:`Batch.spans` the segment durations and :attr:`Batch.table` the
+per-segment constants; :func:`segment_windows` picks the keys a batch of just
+some segments needs (a squad segment's neighbours).
+
+Modules
+-------
+``threads`` (thread pool, work buffers), ``keys`` (validation), ``arcs`` (great-arc
+arithmetic, element-wise :func:`slerp` and :func:`squad`), ``batch`` (:class:`Batch`:
+sampling and point evaluation), ``rotations`` (slerp and squad tables and kernels,
+:func:`sample_keys`), ``vectors`` (step, linear, Hermite, C1 cubic), ``build``
+(:func:`build_batch`, :func:`segment_windows`), ``classes`` (the curve classes).
+
 Examples
 --------
 >>> import numpy as np
@@ -73,6 +93,7 @@ array([0.707107, 0.      , 0.      , 0.707107])
 from __future__ import annotations
 
 from .arcs import TINY, slerp, squad
+from .build import KINDS, NEIGHBOURS, build_batch, segment_windows
 from .batch import BLOCK_KEYS, BLOCK_SAMPLES, GATHER_BLOCKS, REPEAT_MIN_SAMPLES, REPEAT_THREAD_SAMPLES, Batch
 from .classes import Cubic, CubicSpline, Linear, Slerp, Squad, Step
 from .keys import UNIT_TOLERANCE, long_arc_message, quat_norms
@@ -83,4 +104,5 @@ from .vectors import SAFE_EXPONENT, cubic_batch, hermite_batch, linear_batch, st
 __all__ = [
     "Slerp", "Squad", "Step", "Linear", "Cubic", "CubicSpline",
     "slerp", "squad", "Batch", "UNIT_TOLERANCE", "thread_count",
+    "build_batch", "segment_windows", "KINDS",
 ]

@@ -11,6 +11,9 @@ from .threads import _scratch
 #: this many float64) stays in the L2 cache.
 BLOCK_SAMPLES = 8192
 
+#: Points :meth:`Batch.evaluate` gathers and evaluates at a time (bounds its working set).
+POINT_BLOCK = 1 << 15
+
 
 # ---------------------------------------------------------------------------
 # The batched engine
@@ -73,20 +76,171 @@ class Batch:
     width : int
         Components per output value.
     kernel : callable
-        ``kernel(rows, frame_times, out)`` writes the values of a block of
-        samples to ``out``, shape ``(width, tracks, frames)`` (a block of the
-        component planes behind the ``(m, T, width)`` result): ``rows`` is the table with
-        one column per sample, shape ``(rows, tracks, frames)`` (the kernel may
-        overwrite it), ``frame_times`` has shape ``(frames,)``.
+        ``kernel(rows, u, out)`` writes the values of a block of samples to
+        ``out``, shape ``(width, tracks, frames)`` (a block of the component
+        planes behind the ``(m, T, width)`` result) or ``(width, P)`` (points of
+        :meth:`evaluate`): ``rows`` is the table with one column per sample, of
+        shape ``(rows,) + out.shape[1:]``, and ``u`` the segment parameter
+        ``max(t - t_j, 0) * rate`` (rows 0 and 1 hold ``t_j`` and the rate: ``1/h``,
+        or ``θ/(2h)`` for slerp, whose parameter is the half angle); the kernel may
+        overwrite both.
+    held : bool
+        The kernel holds the segment's start value (STEP): the table has no
+        time rows, no parameter is computed, and a segment's end is the next key.
+
+    Evaluating at points
+    --------------------
+    Besides :meth:`sample` (all tracks at common frame times), a batch evaluates
+    at any points: :meth:`evaluate` at ``(segment, u)`` pairs or at ``(segment,
+    time)`` pairs, :meth:`segment_at` finds the segment of ``(track, time)``
+    pairs, :meth:`evaluate_times` combines the two, and :meth:`derivative` gives
+    one-sided or central time derivatives of a segment's own formula. A segment
+    is named by the flat index of its first key; :attr:`spans` gives every
+    segment's duration.
     """
 
-    def __init__(self, times: np.ndarray, layout: _Layout, table: np.ndarray, width: int, kernel):
+    def __init__(self, times: np.ndarray, layout: _Layout, table: np.ndarray, width: int, kernel,
+                 held: bool = False, unit: bool = False):
         self.times = times
         self.layout = layout
         self.table = table
         self.width = int(width)
         self.kernel = kernel
+        self.held = bool(held)
+        #: Every value is a unit quaternion (slerp, squad, normalised Hermite).
+        self.unit = bool(unit)
         self.tracks = layout.tracks
+        self._spans = None
+        self._global = None
+
+    def _run_kernel(self, rows: np.ndarray, frames: np.ndarray, out: np.ndarray) -> None:
+        """The kernel on ``rows`` at times ``frames`` (broadcast against ``rows[0]``)."""
+        self.kernel(rows, None if self.held else _parameter(frames, rows[0], rows[1]), out)
+
+    # -- evaluating at points ----------------------------------------------------------------
+
+    @property
+    def spans(self) -> np.ndarray:
+        """``h_j = t_{j+1} - t_j`` of every segment ``(N,)``, 0 at a track's last key."""
+        if self._spans is None:
+            self._spans = self.layout.segment_times(self.times)[0]
+        return self._spans
+
+    def segment_at(self, tracks, times) -> np.ndarray:
+        """The segment (flat index of its first key) holding each ``(track, time)`` pair ``(P,)``.
+
+        ``t_j <= t < t_{j+1}``; times before a track's first key give its first
+        segment, times at or after its last key its last segment (a single-key
+        track: its key), so that :meth:`evaluate` at those times clamps (or, for
+        ``extrapolate=True``, extends the end segments' formulas).
+        """
+        tracks = np.asarray(tracks, dtype=np.intp)
+        times = np.asarray(times, dtype=np.float64)
+        layout = self.layout
+        if self._global is None:
+            # All tracks laid end to end on one increasing axis (each shifted to start one second
+            # after the previous one ends), so that one search finds every pair's key.
+            first = self.times[layout.first]
+            spans = self.times[layout.last] - first
+            start = np.zeros(layout.tracks)
+            np.cumsum(spans[:-1] + 1.0, out=start[1:])
+            shift = start - first
+            self._global = (self.times + np.repeat(shift, layout.lengths), shift)
+        axis, shift = self._global
+        index = np.searchsorted(axis, times + shift[tracks], side="right") - 1
+        first = layout.first[tracks]
+        return np.clip(index, first, np.maximum(layout.last[tracks] - 1, first))
+
+    def evaluate(self, segments, u=None, *, times=None, extrapolate: bool = False) -> np.ndarray:
+        """Values of ``segments`` ``(P,)`` at parameters ``u`` in ``[0, 1]`` or at ``times`` ``(P,)``.
+
+        Returns ``(P, width)``, the view of component planes ``(width, P)`` (so
+        ``.T`` is C-contiguous). ``u`` is the fraction of the segment,
+        ``(t - t_j) / h_j``; it is turned into the kernel's parameter exactly as
+        :meth:`sample` turns a time (``u h_j`` is the time since ``t_j``). Before
+        the segment's start the value is clamped to its start unless
+        ``extrapolate``; beyond its end the segment's formula is extended, except
+        for a held (STEP) segment, whose value from its end on is the next key
+        (glTF: ``t >= t_{k+1}`` gives ``v_{k+1}``).
+        """
+        segments = np.asarray(segments, dtype=np.intp).reshape(-1)
+        if (u is None) == (times is None):
+            raise ValueError("give exactly one of `u` and `times`")
+        if u is not None:
+            u = np.broadcast_to(np.asarray(u, dtype=np.float64), segments.shape)
+        else:
+            times = np.broadcast_to(np.asarray(times, dtype=np.float64), segments.shape)
+        if self.held:
+            last = np.zeros(self.times.size + 1, dtype=bool)
+            last[self.layout.last] = True
+            if u is not None:
+                after = np.asarray(u) >= 1.0
+            else:
+                after = np.asarray(times) >= self.times[np.minimum(segments + 1, self.times.size - 1)]
+            segments = np.where(after & ~last[segments], segments + 1, segments)
+        planes = np.empty((self.width, segments.size))
+        for start in range(0, segments.size, POINT_BLOCK):
+            part = slice(start, start + POINT_BLOCK)
+            index = segments[part]
+            rows = np.take(self.table, index, axis=1)
+            if self.held:
+                self.kernel(rows, None, planes[:, part])
+                continue
+            if u is not None:
+                elapsed = np.multiply(u[part], self.spans[index])
+            else:
+                elapsed = np.subtract(times[part], rows[0])
+            if not extrapolate:
+                np.maximum(elapsed, 0.0, out=elapsed)
+            elapsed *= rows[1]
+            self.kernel(rows, elapsed, planes[:, part])
+        return planes.T
+
+    def evaluate_times(self, tracks, times, extrapolate: bool = False) -> np.ndarray:
+        """Values at ``(track, time)`` pairs ``(P,)``: ``(P, width)`` (see :meth:`segment_at`).
+
+        Track ``i``'s values at its own times, e.g. a dense grid per track: the
+        values :meth:`sample` gives, clamped outside the keys (``extrapolate``
+        extends the first and last segments' formulas instead).
+        """
+        tracks = np.asarray(tracks, dtype=np.intp)
+        times = np.asarray(times, dtype=np.float64)
+        segments = self.segment_at(tracks, times)
+        if not extrapolate:                               # after the last key: its constant segment
+            last = self.layout.last[tracks]
+            segments = np.where(times >= self.times[last], last, segments)
+        return self.evaluate(segments, times=times, extrapolate=extrapolate)
+
+    def derivative(self, segments, times, side, step: float = 1e-4) -> np.ndarray:
+        """Time derivatives ``(P, width)`` of ``segments`` at ``times``, from the segment's own formula.
+
+        Second-order finite differences with a step of ``step`` times the
+        segment's duration: ``side`` ``(P,)`` -1 takes the left difference
+        ``(3 f(t) - 4 f(t - δ) + f(t - 2δ)) / 2δ``, +1 the right one, 0 the
+        central ``(f(t + δ) - f(t - δ)) / 2δ``; the formula is extended beyond
+        the segment's ends, so at a key the two sides give the two one-sided
+        derivatives of a curve with a corner there. Zero for single keys. For
+        rotations (:attr:`unit`) neighbouring samples are put in the hemisphere
+        of ``f(t)`` first.
+        """
+        segments = np.asarray(segments, dtype=np.intp)
+        times = np.asarray(times, dtype=np.float64)
+        side = np.broadcast_to(np.asarray(side), segments.shape)
+        spans = self.spans[segments]
+        delta = step * np.where(spans > 0, spans, 1.0)
+
+        def at(offset):
+            return self.evaluate(segments, times=times + offset * delta, extrapolate=True).T
+
+        f0, fp, fm, fpp, fmm = at(0), at(1), at(-1), at(2), at(-2)
+        if self.unit:
+            fp, fm, fpp, fmm = (f * np.where(np.einsum("ij,ij->j", f, f0) < 0, -1.0, 1.0)
+                                for f in (fp, fm, fpp, fmm))
+        central = (fp - fm) / (2 * delta)
+        right = (-3 * f0 + 4 * fp - fpp) / (2 * delta)
+        left = (3 * f0 - 4 * fm + fmm) / (2 * delta)
+        out = np.where(side < 0, left, np.where(side > 0, right, central))
+        return np.where(spans > 0, out, 0.0).T
 
     def sample(self, frames: np.ndarray) -> np.ndarray:
         """Values at ``frames`` (finite, shape ``(m,)``, any order): ``(m, tracks, width)``, a view of
@@ -136,7 +290,7 @@ class Batch:
             counts = np.minimum(ends[e0:e1], hi) - np.maximum(starts[e0:e1], lo)
             block = np.repeat(self.table[:, e0:e1], counts, axis=1)
             block = block.reshape(rows, track1 - track0, frame1 - frame0)
-            self.kernel(block, frames[frame0:frame1], view[:, track0:track1, frame0:frame1])
+            self._run_kernel(block, frames[frame0:frame1], view[:, track0:track1, frame0:frame1])
 
         # np.repeat holds the GIL (np.take, below, releases it), so with short runs two threads
         # only take turns (measured 0.8-0.93x of one thread on W3's 15 samples per segment);
@@ -166,7 +320,7 @@ class Batch:
             index = segments[track0:track1, frame0:frame1]
             block = _scratch("gather", rows * index.size).reshape((rows,) + index.shape)
             np.take(self.table, index, axis=1, out=block, mode="clip")
-            self.kernel(block, frames[frame0:frame1], out[frame0:frame1, track0:track1].transpose(2, 1, 0))
+            self._run_kernel(block, frames[frame0:frame1], out[frame0:frame1, track0:track1].transpose(2, 1, 0))
 
         tiles = [(track0, min(track0 + block_tracks, tracks), frame0, min(frame0 + block_frames, m))
                  for track0 in range(0, tracks, block_tracks) for frame0 in range(0, m, block_frames)]

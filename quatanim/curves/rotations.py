@@ -7,7 +7,7 @@ import numpy as np
 from . import batch as _batch
 from . import threads as _threads
 from .arcs import TINY, _body_axis, _cos_sin_double, _outer_slerp
-from .batch import Batch, _build_table, _in_given_order, _Layout, _parameter
+from .batch import Batch, _build_table, _in_given_order, _Layout
 from .keys import quat_norms
 from .threads import _scratch
 
@@ -74,8 +74,8 @@ def _arc_to_next(points: np.ndarray, layout: _Layout, directions: np.ndarray,
 # rows: 0 start time t_j, 1 half-angle rate θ/(2h), 2:6 start key, 6:10 arc direction
 
 
-def _slerp_kernel(rows, frames, out):
-    c, s = _cos_sin_double(_parameter(frames, rows[0], rows[1]))
+def _slerp_kernel(rows, u, out):
+    c, s = _cos_sin_double(u, overwrite=True)          # u: the half angle (t - t_j) θ/(2h)
     a = rows[2:6]
     a *= c
     e = rows[6:10]
@@ -102,7 +102,7 @@ def slerp_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, norms
     are listed in ``batch.long_arcs`` (flat key indices), for the caller to warn.
     """
     table, long_arcs = _build_table(10, offsets, _slerp_columns, times, quats, _norms(quats, norms))
-    batch = Batch(times, _Layout(offsets), table, 4, _slerp_kernel)
+    batch = Batch(times, _Layout(offsets), table, 4, _slerp_kernel, unit=True)
     batch.long_arcs = long_arcs
     return batch
 
@@ -111,8 +111,7 @@ def slerp_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, norms
 # rows: 0 t_j, 1 1/h, 2 θ1/2 (a→b), 3 θ2/2 (p→q), 4:8 a, 8:12 p, 12:16 e1, 16:20 e2
 
 
-def _squad_kernel(rows, frames, out):
-    u = _parameter(frames, rows[0], rows[1])
+def _squad_kernel(rows, u, out):
     shape = rows.shape[1:]
     phi = np.multiply(rows[2:4], u, out=rows[2:4])        # (2, ...) half angles of both arcs
     c, s = _cos_sin_double(phi, overwrite=True)
@@ -226,7 +225,7 @@ def squad_batch(times: np.ndarray, quats: np.ndarray, offsets: np.ndarray, loop:
     starting a long arc (see :data:`LONG_ARC`) as ``batch.long_arcs``.
     """
     table, long_arcs = _build_table(20, offsets, _squad_columns, times, quats, _norms(quats, norms), loop=loop)
-    batch = Batch(times, _Layout(offsets), table, 4, _squad_kernel)
+    batch = Batch(times, _Layout(offsets), table, 4, _squad_kernel, unit=True)
     batch.controls = table[8:12]
     batch.long_arcs = long_arcs
     return batch

@@ -5,27 +5,26 @@ from __future__ import annotations
 import numpy as np
 
 from .arcs import TINY
-from .batch import Batch, _Layout, _parameter
+from .batch import Batch, _Layout
 
 # --- step -------------------------------------------------------------------
 
 
-def _step_kernel(rows, frames, out):
+def _step_kernel(rows, u, out):
     out[...] = rows
 
 
 def step_batch(times: np.ndarray, values: np.ndarray, offsets: np.ndarray) -> Batch:
     """A :class:`Batch` holding the previous key; ``values`` ``(k, N)``."""
-    return Batch(times, _Layout(offsets), np.ascontiguousarray(values), values.shape[0], _step_kernel)
+    return Batch(times, _Layout(offsets), np.ascontiguousarray(values), values.shape[0], _step_kernel, held=True)
 
 
 # --- linear -----------------------------------------------------------------
 # rows: 0 t_j, 1 1/h, 2:2+k v_j, 2+k: v_{j+1}
 
 
-def _linear_kernel(rows, frames, out):
+def _linear_kernel(rows, u, out):
     width = out.shape[0]
-    u = _parameter(frames, rows[0], rows[1])
     after = rows[2 + width:]
     after *= u
     np.subtract(1.0, u, out=u)
@@ -65,8 +64,7 @@ def _exponent(array: np.ndarray) -> int:
     return int(np.frexp(np.max(np.abs(array)))[1]) if array.size else 0
 
 
-def _horner(rows, frames, out=None):
-    u = _parameter(frames, rows[0], rows[1])
+def _horner(rows, u, out=None):
     c = rows[2:].reshape((4, -1) + rows.shape[1:])
     value = c[3]
     value *= u
@@ -77,15 +75,15 @@ def _horner(rows, frames, out=None):
     return np.add(value, c[0], out=out)
 
 
-def _hermite_kernel(rows, frames, out, unscale=1.0):
+def _hermite_kernel(rows, u, out, unscale=1.0):
     if unscale == 1.0:
-        _horner(rows, frames, out)
+        _horner(rows, u, out)
     else:
-        np.multiply(_horner(rows, frames), unscale, out=out)
+        np.multiply(_horner(rows, u), unscale, out=out)
 
 
-def _normalized_hermite_kernel(rows, frames, out):
-    value = _horner(rows, frames)
+def _normalized_hermite_kernel(rows, u, out):
+    value = _horner(rows, u)
     length = np.sqrt(np.einsum("i...,i...->...", value, value))
     np.maximum(length, TINY, out=length)
     np.divide(value, length, out=out)
@@ -127,9 +125,9 @@ def hermite_batch(times: np.ndarray, values: np.ndarray, out_tangents: np.ndarra
     elif unscale == 1.0:
         kernel = _hermite_kernel
     else:
-        def kernel(rows, frames, out):
-            _hermite_kernel(rows, frames, out, unscale)
-    return Batch(times, layout, table, width, kernel)
+        def kernel(rows, u, out):
+            _hermite_kernel(rows, u, out, unscale)
+    return Batch(times, layout, table, width, kernel, unit=normalize)
 
 
 def _cubic_tangents(times: np.ndarray, values: np.ndarray, layout: _Layout, loop: bool) -> np.ndarray:
