@@ -499,31 +499,36 @@ def test_skeleton_of_gltf_nodes():
 
 
 # --------------------------------------------------------------------------------------------------
-# Squad playback matches quatanim.curves
+# The reference curve is the one quatanim.curves plays (with the loop setting)
 # --------------------------------------------------------------------------------------------------
 
 
-def test_squad_pieces_match_curves_squad_on_uneven_keys():
+def test_squad_reference_is_curves_squad_on_uneven_keys():
+    from quatanim.reduce.played import Reference
+    from quatanim.reduce.settings import _SQUAD
+
     rng = np.random.default_rng(14)
     times = irregular_times(rng, 12, 3.0)
     quats = random_walk(rng, times.size, 1.0)
     track = Track("j", "rotation", times, quats)
-    reference = R._Reference([track], [R._SQUAD], True)
+    reference = Reference([track], [_SQUAD], True)
     t = np.linspace(0, 3, 3001)
     j = reference.locate(np.zeros(t.size, dtype=int), t)
     ours = reference.evaluate(j, t).T
     assert angle(ours, Squad(times, quats)(t)).max() < 1e-12
-    looped = R._Reference([track], [R._SQUAD], True, loop=True)
+    looped = Reference([track], [_SQUAD], True, loop=True)
     assert angle(looped.evaluate(j, t).T, Squad(times, quats, loop=True)(t)).max() < 1e-12
 
 
-def test_cubic_tangents_match_curves_cubic():
+def test_vector_squad_reference_is_curves_cubic():
     from quatanim.curves import Cubic
+    from quatanim.reduce.played import Reference
+    from quatanim.reduce.settings import _SQUAD
 
     rng = np.random.default_rng(15)
     times = irregular_times(rng, 9, 2.0)
     values = rng.normal(size=(times.size, 3))
-    reference = R._Reference([Track("j", "translation", times, values)], [R._SQUAD], False)
+    reference = Reference([Track("j", "translation", times, values)], [_SQUAD], False)
     t = np.linspace(0, 2, 999)
     ours = reference.evaluate(reference.locate(np.zeros(t.size, dtype=int), t), t).T
     assert np.allclose(ours, Cubic(times, values)(t), atol=1e-12)

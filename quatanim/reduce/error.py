@@ -1,0 +1,68 @@
+"""The error measure: the geodesic angle between rotations, the distance between vectors.
+
+Point arrays are component-major, shape ``(k, P)``. No curve is evaluated here: both sides come
+from :mod:`quatanim.curves` (see :mod:`quatanim.reduce.played`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _dot(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Sum over the component axis 0 of ``p * q``."""
+    out = p[0] * q[0]
+    for i in range(1, p.shape[0]):
+        out += p[i] * q[i]
+    return out
+
+
+def _norm(v: np.ndarray) -> np.ndarray:
+    return np.sqrt(_dot(v, v))
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    """``v / |v|`` along axis 0 (zero stays zero)."""
+    n = _norm(v)
+    return v / np.where(n > 0, n, 1.0)
+
+
+def _angle(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Rotation angle between unit quaternions ``p`` and ``q`` ``(4, P)`` (q ≡ -q), accurate near 0.
+
+    With ``c = |p - s q|`` (``s = sign(p·q)``, the chord on the 3-sphere) the
+    angle of ``p* q`` is ``4 asin(c / 2)``: twice the angle between the points.
+    """
+    s = np.where(_dot(p, q) < 0, -1.0, 1.0)
+    return 4.0 * np.arcsin(np.minimum(0.5 * _norm(p - s * q), 1.0))
+
+
+
+def error(reference: np.ndarray, output: np.ndarray, rotation: bool) -> np.ndarray:
+    """Per point: the angle between rotations (:func:`_angle`), else the Euclidean distance."""
+    if rotation:
+        return _angle(reference, output)
+    return _norm(reference - output)
+
+
+def _segment_ids(counts: np.ndarray) -> np.ndarray:
+    return np.repeat(np.arange(counts.size), counts)
+
+
+def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Concatenation of ``arange(starts[i], starts[i] + counts[i])``."""
+    total = int(counts.sum())
+    if total == 0:
+        return np.zeros(0, dtype=np.int64)
+    offsets = np.cumsum(counts) - counts
+    return np.arange(total) - np.repeat(offsets - starts, counts)
+
+
+
+def _offsets(track: np.ndarray) -> np.ndarray:
+    """Offsets ``(T + 1,)`` of the runs of a sorted ``track`` array."""
+    if track.size == 0:
+        return np.zeros(1, dtype=np.int64)
+    starts = np.flatnonzero(np.concatenate(([True], track[1:] != track[:-1])))
+    return np.concatenate((starts, [track.size])).astype(np.int64)
+

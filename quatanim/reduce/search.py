@@ -1,0 +1,472 @@
+"""The key search: top-down refinement of many tracks at once (see :mod:`quatanim.reduce`)."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .error import _dot, _ranges, _segment_ids, _unit, error
+from .played import Flat, Reference, candidate
+from .settings import CHUNK_POINTS, MIN_SPLIT, REFINE_BAND, SUBDIVISION_LIMIT
+from .storage import _Storage
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class _Result:
+    """Per track: reduced keys and the error reached."""
+
+    times: list[np.ndarray]
+    values: list[np.ndarray]
+    in_tangents: list[np.ndarray | None]
+    out_tangents: list[np.ndarray | None]
+    max_error: np.ndarray
+    mean_error: np.ndarray
+    constant: np.ndarray
+
+
+class _Grid:
+    """Fixed check points of every track: ``samples`` per knot interval (the knots included).
+
+    Knots are the candidate key times (the original keys, or the frames of a
+    bake). Arrays are flat over all tracks, sorted by (track, time); ``ref``
+    holds the reference values ``(k, S)``.
+    """
+
+    def __init__(self, reference: Reference, knots: Flat, samples: int, primary: np.ndarray | None = None):
+        k = knots
+        per = np.where(k.last, 1, samples)
+        owner = np.repeat(np.arange(k.times.size), per)
+        m = np.arange(owner.size) - np.repeat(np.cumsum(per) - per, per)
+        h = k.times[k.next] - k.times
+        times = k.times[owner] + (m / samples) * h[owner]
+        self.track = k.track[owner]
+        self.time = times
+        self.knot = m == 0
+        # Knots tried first when splitting: all but a bake's frames (which come second).
+        self.primary = self.knot & (True if primary is None else primary[owner])
+        if k.times.size == reference.times.size and np.array_equal(k.times, reference.times):
+            # The knots are the keys (reduce): interval and parameter are known, no search.
+            last = k.last[owner]
+            self.j = np.where(last, np.maximum(owner - 1, reference.start[self.track]), owner)
+            self.ref = reference.evaluate_at(self.j, np.where(last, 1.0, m / samples), times)
+        else:
+            self.j = reference.locate(self.track, times)
+            self.ref = reference.evaluate(self.j, times)  # unit for rotations: every piece kind gives unit values
+        self.glob = times + reference.shift[self.track]
+        counts = np.bincount(self.track, minlength=k.count.size)
+        self.stop = np.cumsum(counts)
+        self.start = self.stop - counts
+        # At an interior original key the curve may have a corner: tangents are one-sided there.
+        at_key = times == reference.times[self.j]
+        self.corner = at_key & (self.j > reference.start[self.track])
+        at_next = times == reference.times[reference.next[self.j]]
+        self.key = np.where(at_key, self.j, np.where(at_next, reference.next[self.j], -1))
+
+    def locate(self, track: np.ndarray, glob: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Index of the first point at or after each global time, and whether it is that time exactly."""
+        pos = np.searchsorted(self.glob, glob, side="left")
+        at = np.minimum(pos, self.glob.size - 1)
+        return pos, (self.glob[at] == glob) & (self.track[at] == track)
+
+
+class _Keys:
+    """The kept keys of all tracks of one refinement, flat, sorted by (track, time)."""
+
+    FIELDS = ("track", "time", "glob", "pos", "on_grid", "raw", "out", "stored", "tin", "tout", "sin", "sout",
+              "done", "max", "mean")
+
+    def __init__(self, **arrays):
+        for name in self.FIELDS:
+            setattr(self, name, arrays[name])
+
+    def insert(self, at: np.ndarray, other: "_Keys") -> None:
+        for name in self.FIELDS:
+            setattr(self, name, np.insert(getattr(self, name), at, getattr(other, name), axis=0))
+
+    def last_of_track(self) -> np.ndarray:
+        last = np.ones(self.track.size, dtype=bool)
+        last[:-1] = self.track[1:] != self.track[:-1]
+        return last
+
+
+class _Refiner:
+    """Top-down refinement of many tracks of one kind (rotation or vector) and one output mode.
+
+    Two stages share one loop (see the module docstring): first on the knots
+    alone (each check is an original key), then on the dense grid plus evenly
+    spaced points of every kept segment, starting from the first stage's keys.
+    """
+
+    def __init__(self, reference: Reference, mode: str, tolerance: np.ndarray, storage: _Storage,
+                 samples: int, segment_samples: int, knots: list[np.ndarray] | None = None,
+                 snap: bool = False, discover: bool = False, secondary: list[np.ndarray | None] | None = None):
+        self.ref = reference
+        self.on_settled: Callable[[float], None] | None = None  # seconds of curve checked, for progress
+        self.snap = snap
+        self.discover = discover
+        self.discovered: list[tuple[int, float]] = []
+        self.mode = mode
+        self.rotation = reference.rotation
+        self.tol = np.asarray(tolerance, dtype=np.float64)
+        self.storage = storage
+        knots = knots if knots is not None else [reference.times[a:b] for a, b in zip(reference.start, reference.stop)]
+        self.knots = Flat(knots)
+        primary = None
+        if secondary is not None:
+            primary = np.concatenate([~np.isin(k, np.setdiff1d(sec, reference.times[a:b])) if sec is not None
+                                      else np.ones(k.size, dtype=bool)
+                                      for k, sec, a, b in zip(knots, secondary, reference.start, reference.stop)])
+        self.coarse = _Grid(reference, self.knots, 1, primary)
+        if mode == "step":  # piecewise constant against piecewise constant: the knots are exact checks
+            self.fine, self.segment_samples = self.coarse, 0
+        else:
+            self.fine = _Grid(reference, self.knots, max(int(samples), 1), primary)
+            self.segment_samples = max(int(segment_samples), 0)
+
+    # -- keys --------------------------------------------------------------------------------
+
+    def _new_keys(self, grid: _Grid, track: np.ndarray, time: np.ndarray, source: np.ndarray) -> _Keys:
+        """Keys at ``time`` on ``track``; ``source`` = index of each in ``grid``, or -1 for other times."""
+        on = source >= 0
+        src = np.where(on, source, 0)
+        glob = time + self.ref.shift[track]
+        j = np.where(on, grid.j[src], self.ref.locate(track, time))
+        raw = grid.ref[:, src].copy()
+        off = ~on
+        if off.any():
+            raw[:, off] = self.ref.evaluate(j[off], time[off])
+        if self.rotation:
+            raw = _unit(raw)
+        tin = tout = np.zeros_like(raw)
+        if self.mode == "cubic":
+            first = time <= self.ref.times[self.ref.start[track]]
+            end = time >= self.ref.times[self.ref.stop[track] - 1]
+            corner = on & grid.corner[src] & ~first & ~end
+            side_in = np.where(first, 1, np.where(end | corner, -1, 0))
+            side_out = np.where(end, -1, np.where(first | corner, 1, 0))
+            tin = self.ref.derivative(np.where(corner, j - 1, j), time, side_in)
+            tout = self.ref.derivative(j, time, side_out)
+            if self.rotation:  # tangent to the sphere at the (unit) key
+                tin = tin - raw * _dot(tin, raw)
+                tout = tout - raw * _dot(tout, raw)
+            tin = self.storage.clamp(tin, self.rotation)
+            tout = self.storage.clamp(tout, self.rotation)
+        raw, tin, tout = raw.T, tin.T, tout.T
+        out = raw
+        if self.mode != "cubic":  # a key at an original key is that key, exactly as the input stores it
+            key = np.where(on, grid.key[src], -1)
+            same = key >= 0
+            if same.any():
+                out = raw.copy()
+                out[same] = self.ref.given[key[same]]
+        n = time.size
+        pos, at = self.grid.locate(track, glob)
+        return _Keys(
+            track=track, time=time, glob=glob, pos=pos, on_grid=at, raw=raw, out=out,
+            stored=self.storage.values(out, self.rotation, self.mode == "cubic"), tin=tin, tout=tout,
+            sin=self.storage.tangents(tin, self.rotation), sout=self.storage.tangents(tout, self.rotation),
+            done=np.zeros(n, dtype=bool), max=np.zeros(n), mean=np.zeros(n),
+        )
+
+    def _initial_keys(self, starts: list[np.ndarray]) -> _Keys:
+        counts = np.array([s.size for s in starts], dtype=np.int64)
+        track = _segment_ids(counts)
+        time = np.concatenate(starts) if starts else np.zeros(0)
+        grid = self.fine
+        pos, at = grid.locate(track, time + self.ref.shift[track])
+        return self._new_keys(grid, track, time, np.where(at, np.minimum(pos, grid.glob.size - 1), -1))
+
+    # -- the output curve and errors ------------------------------------------------------------
+
+    def _error(self, reference: np.ndarray, output: np.ndarray) -> np.ndarray:
+        return error(reference, output, self.rotation)
+
+    def _pieces(self, keys: _Keys, a: np.ndarray):
+        """The output curve of segments ``a -> a + 1`` as played: ``play(seg, u)`` on segment ``a[seg]``."""
+        return candidate(self.mode, self.rotation, keys.time, keys.track, keys.stored, keys.sin, keys.sout, a)
+
+    # -- the loop ------------------------------------------------------------------------------
+
+    def run(self, required: list[np.ndarray | None] | None = None) -> _Result:
+        """Refine every track; ``required[i]`` are key times track ``i`` starts from (then never collapsed)."""
+        ntracks = self.knots.count.size
+        fine = self.fine
+        required = list(required) if required is not None else [None] * ntracks
+        free = np.array([r is None for r in required], dtype=bool)
+        # Constant channels: every check value within tolerance of the first one (as stored).
+        held = self.storage.values(fine.ref[:, fine.start].T, self.rotation, self.mode == "cubic").T
+        if self.rotation:
+            held = _unit(held)
+        e = self._error(fine.ref, held[:, fine.track])
+        const_max = np.maximum.reduceat(e, fine.start)
+        const_mean = np.add.reduceat(e, fine.start) / np.maximum(fine.stop - fine.start, 1)
+        constant = (const_max <= self.tol) & free
+        starts = []
+        for i in range(ntracks):  # initial key times per track: both ends, or the required ones
+            if constant[i]:
+                starts.append(np.zeros(0))
+            elif required[i] is not None:
+                starts.append(np.asarray(required[i], dtype=np.float64))
+            else:
+                starts.append(np.unique(fine.time[[fine.start[i], fine.stop[i] - 1]]))
+        self.grid = fine
+        keys = self._initial_keys(starts)
+        iterations = 0
+        for grid, samples in ((self.coarse, 0), (self.fine, self.segment_samples)):
+            self.grid = grid
+            keys.pos, keys.on_grid = grid.locate(keys.track, keys.glob)
+            keys.done[:] = keys.last_of_track()
+            while True:
+                a = np.flatnonzero(~keys.done)
+                if a.size == 0:
+                    break
+                iterations += 1
+                self._iterate(grid, samples, keys, a, grid is self.fine)
+            if grid is self.fine:
+                break
+        logger.debug("refined %d tracks in %d iterations", ntracks, iterations)
+        return self._collect(keys, constant, const_max, const_mean)
+
+    def _iterate(self, grid: _Grid, samples: int, keys: _Keys, a: np.ndarray, fine: bool) -> None:
+        """Check the segments ``a -> a + 1`` (in chunks of about :data:`CHUNK_POINTS` points), split the bad ones."""
+        b = a + 1
+        lo = keys.pos[a] + keys.on_grid[a]
+        size = np.maximum(keys.pos[b] - lo, 0) + (samples + 2 if fine else 0)
+        ends = np.cumsum(size)
+        cuts = np.searchsorted(ends, np.arange(CHUNK_POINTS, int(ends[-1]), CHUNK_POINTS), side="left") + 1
+        bounds = np.unique(np.concatenate(([0], cuts, [a.size])))
+        parts = [self._check(grid, samples, keys, a[i:j], fine) for i, j in zip(bounds[:-1], bounds[1:]) if j > i]
+        worst, mean, violate, pick_t, pick_source, pick_knot = (np.concatenate(x) for x in zip(*parts))
+        track = keys.track[a]
+        if fine and self.discover and violate.any():
+            # A split at a point that is not a candidate: make it one and refine the track again
+            # from scratch (see _run), so that every key of the result is a candidate's.
+            odd = violate & ~pick_knot
+            if odd.any():
+                self.discovered.extend(zip(track[odd].tolist(), pick_t[odd].tolist()))
+                restart = np.zeros(self.knots.count.size, dtype=bool)
+                restart[track[odd]] = True
+                keys.done |= restart[keys.track]
+                violate &= ~restart[track]
+        passed = ~violate
+        keys.done[a[passed]] = True
+        keys.max[a[passed]] = worst[passed]
+        keys.mean[a[passed]] = mean[passed]
+        if self.on_settled is not None:
+            self.on_settled(float(np.sum(keys.time[b[passed]] - keys.time[a[passed]])))
+        if not violate.any():
+            return
+        new = self._new_keys(grid, track[violate], pick_t[violate], pick_source[violate])
+        if self.mode == "squad":  # the neighbours' inner control points change: check them again
+            last = keys.last_of_track()
+            before_a = a[violate] - 1
+            before_a = before_a[(before_a >= 0) & ~last[np.maximum(before_a, 0)]]
+            keys.done[before_a] = False
+            after = b[violate]
+            keys.done[after[~last[after]]] = False
+        keys.insert(b[violate], new)
+
+    def _check(self, grid: _Grid, samples: int, keys: _Keys, a: np.ndarray, fine: bool):
+        """Errors of the segments ``a -> a + 1``: per segment the worst and mean error, whether to split, where.
+
+        Coarse stage (``fine=False``): the grid points strictly inside. Fine stage:
+        the segment's two keys (their stored values are checked too), the grid
+        points inside and ``samples`` evenly spaced points, in time order; then
+        every local maximum within :data:`REFINE_BAND` of the tolerance is
+        refined by evaluating the error again at the vertex of the parabola
+        through it and its two neighbours.
+        """
+        b = a + 1
+        nseg = a.size
+        ta, tb = keys.time[a], keys.time[b]
+        h = tb - ta
+        track = keys.track[a]
+        tol = self.tol[track]
+        lo = keys.pos[a] + keys.on_grid[a]
+        counts = np.maximum(keys.pos[b] - lo, 0)
+        inner = _ranges(lo, counts)
+        inner_seg = _segment_ids(counts)
+        m = samples if fine else 0
+        ends = 2 if fine else 0
+        size = counts + m + ends
+        offset = np.cumsum(size) - size
+        total = int(size.sum())
+        t = np.empty(total)
+        seg = np.repeat(np.arange(nseg), size)
+        source = np.full(total, -1, dtype=np.int64)
+        knot = np.zeros(total, dtype=bool)
+        primary = np.zeros(total, dtype=bool)
+        reference = np.empty((self.ref.width, total))
+        # Positions in time order within each segment.
+        rank = np.arange(inner.size) - np.repeat(np.cumsum(counts) - counts, counts)
+        u_inner = (grid.time[inner] - ta[inner_seg]) / h[inner_seg]
+        composite = 2.0 * inner_seg + u_inner             # increasing: segment, then time
+        if m:
+            seg_u = np.repeat(np.arange(nseg), m)
+            k = np.tile(np.arange(1, m + 1), nseg)
+            composite_u = 2.0 * seg_u + k / (m + 1)
+            # uniform points before each grid point (strictly), grid points before each uniform point
+            before = np.searchsorted(composite_u, composite, side="left") - m * inner_seg
+            grid_before = np.searchsorted(composite, composite_u, side="right") - (np.cumsum(counts) - counts)[seg_u]
+        else:
+            before = 0
+        at = offset[inner_seg] + (1 if fine else 0) + rank + before
+        t[at] = grid.time[inner]
+        source[at] = inner
+        knot[at] = grid.knot[inner]
+        primary[at] = grid.primary[inner]
+        reference[:, at] = grid.ref[:, inner]
+        if fine:
+            first, last = offset, offset + size - 1
+            t[first], t[last] = ta, tb
+            source[first] = source[last] = -2          # keys already: never inserted again
+            reference[:, first] = keys.raw[a].T
+            reference[:, last] = keys.raw[b].T
+        if m:
+            t_u = ta[seg_u] + (k / (m + 1)) * h[seg_u]
+            at_u = offset[seg_u] + 1 + (k - 1) + grid_before
+            t[at_u] = t_u
+            ref_u = self.ref.evaluate(self.ref.locate(track[seg_u], t_u), t_u)
+            reference[:, at_u] = ref_u
+        pieces = self._pieces(keys, a)
+        error = self._error(reference, pieces(seg, (t - ta[seg]) / h[seg])) if total else np.zeros(0)
+
+        if total:
+            starts = offset[size > 0]
+            worst = np.zeros(nseg)
+            worst[size > 0] = np.maximum.reduceat(error, starts)
+        else:
+            worst = np.zeros(nseg)
+        if fine:  # time-weighted mean (trapezoids)
+            area = np.zeros(nseg)
+            pair = seg[1:] == seg[:-1]
+            np.add.at(area, seg[1:][pair], 0.5 * (error[1:] + error[:-1])[pair] * np.diff(t)[pair])
+            mean = area / h
+        else:
+            mean = np.bincount(seg, weights=error, minlength=nseg) / np.maximum(np.bincount(seg, minlength=nseg), 1)
+
+        extra_t = extra_seg = extra_error = None
+        if fine and total > 2:
+            # Parabolic refinement of every interior local maximum near the tolerance.
+            mid = np.arange(1, total - 1)
+            interior = (seg[mid] == seg[mid - 1]) & (seg[mid] == seg[mid + 1])
+            e0, e1, e2 = error[mid - 1], error[mid], error[mid + 1]
+            peak = interior & (e1 >= e0) & (e1 >= e2) & (e1 > (1.0 - REFINE_BAND) * tol[seg[mid]])
+            i = mid[peak]
+            if i.size:
+                t0, t1, t2 = t[i - 1], t[i], t[i + 1]
+                e0, e1, e2 = error[i - 1], error[i], error[i + 1]
+                d1, d2 = t1 - t0, t1 - t2
+                denominator = d1 * (e1 - e2) - d2 * (e1 - e0)
+                safe = np.abs(denominator) > 0
+                vertex = t1 - 0.5 * (d1 * d1 * (e1 - e2) - d2 * d2 * (e1 - e0)) / np.where(safe, denominator, 1.0)
+                vertex = np.where(safe, np.clip(vertex, t0, t2), 0.5 * (t0 + t2))
+                vs = seg[i]
+                ref_v = self.ref.evaluate(self.ref.locate(track[vs], vertex), vertex)
+                extra_error = self._error(ref_v, pieces(vs, (vertex - ta[vs]) / h[vs]))
+                extra_t, extra_seg = vertex, vs
+                np.maximum.at(worst, vs, extra_error)
+
+        # Split point: the worst violating knot (original key or discovered; a bake's frames second),
+        # else the worst violating point.
+        if extra_t is not None:
+            t = np.concatenate([t, extra_t])
+            seg = np.concatenate([seg, extra_seg])
+            error = np.concatenate([error, extra_error])
+            source = np.concatenate([source, np.full(extra_t.size, -1)])
+            knot = np.concatenate([knot, np.zeros(extra_t.size, dtype=bool)])
+            primary = np.concatenate([primary, np.zeros(extra_t.size, dtype=bool)])
+        over = error > tol[seg]
+        # original keys first (a bake's frames next), then any other point
+        priority = np.where(over, np.where(primary, 3.0, np.where(knot, 2.0, 1.0)), 0.0)
+        score = priority * (1.0 + (error.max() if error.size else 0.0)) + error
+        score[source == -2] = -1.0
+        best = np.full(nseg, -1.0)
+        np.maximum.at(best, seg, score)
+        hit = np.flatnonzero((score == best[seg]) & (score >= 0))
+        pick = np.full(nseg, t.size)
+        np.minimum.at(pick, seg[hit], hit)
+        # Baking (``snap``): no knot over the bound but some point is: split at the knot nearest to
+        # that point, if any, so that keys stay on the frames wherever they can.
+        if self.snap and t.size:
+            chosen = np.minimum(pick, t.size - 1)
+            nearest = (pick < t.size) & ~knot[chosen] & (best > 0)
+            if nearest.any() and knot.any():
+                k_idx = np.flatnonzero(knot)
+                k_seg = seg[k_idx]
+                distance = np.abs(t[k_idx] - t[chosen][k_seg])
+                closest = np.full(nseg, np.inf)
+                np.minimum.at(closest, k_seg, distance)
+                winner = k_idx[distance == closest[k_seg]]
+                first_winner = np.full(nseg, t.size)
+                np.minimum.at(first_winner, seg[winner], winner)
+                use = nearest & (first_winner < t.size)
+                pick = np.where(use, first_winner, pick)
+
+        splittable = h > MIN_SPLIT * np.maximum(1.0, np.abs(tb))
+        if t.size:  # between candidates, subdivide an original key interval at most SUBDIVISION_LIMIT times
+            chosen = np.minimum(pick, t.size - 1)
+            interval = np.full(nseg, np.inf)
+            for where in (ta, tb, t[chosen]):  # the shortest original interval the segment touches
+                j = self.ref.locate(track, where)
+                inverse = self.ref.inverse_h[j]
+                interval = np.minimum(interval, np.where(inverse > 0, 1.0 / np.where(inverse > 0, inverse, 1.0), np.inf))
+                j = self.ref.locate(track, np.maximum(where - 1e-9 * np.maximum(1.0, np.abs(where)), ta))
+                inverse = self.ref.inverse_h[j]
+                interval = np.minimum(interval, np.where(inverse > 0, 1.0 / np.where(inverse > 0, inverse, 1.0), np.inf))
+            splittable &= knot[chosen] | (h * SUBDIVISION_LIMIT >= interval)
+        # Only a point inside can be fixed by a split (a stored key's own error cannot).
+        inside = np.zeros(nseg)
+        np.maximum.at(inside, seg, np.where(source == -2, 0.0, error))
+        violate = (inside > tol) & splittable & (pick < t.size)
+        chosen = np.minimum(pick, max(t.size - 1, 0))
+        if t.size == 0:
+            empty = np.zeros(nseg)
+            return worst, mean, np.zeros(nseg, dtype=bool), empty, np.full(nseg, -1), np.zeros(nseg, dtype=bool)
+        violate &= source[chosen] != -2
+        return worst, mean, violate, t[chosen], source[chosen], knot[chosen]
+
+    def _collect(self, keys: _Keys, constant, const_max, const_mean) -> _Result:
+        ntracks = self.knots.count.size
+        counts = np.bincount(keys.track, minlength=ntracks)
+        stop = np.cumsum(counts)
+        start = stop - counts
+        inside = ~keys.last_of_track()
+        seg_h = np.zeros(keys.time.size)
+        seg_h[:-1] = np.where(inside[:-1], keys.time[1:] - keys.time[:-1], 0.0)
+        max_error = const_max.copy()
+        mean_error = const_mean.copy()
+        present = counts > 0
+        if keys.time.size:
+            max_error[present] = np.maximum.reduceat(np.where(inside, keys.max, 0.0), start[present])
+            weighted = np.add.reduceat(keys.mean * seg_h, start[present])
+            span = np.add.reduceat(seg_h, start[present])
+            mean_error[present] = np.where(span > 0, weighted / np.where(span > 0, span, 1.0), 0.0)
+        raw = keys.out
+        cubic = self.mode == "cubic"
+        fine = self.fine
+        times, values, tins, touts = [], [], [], []
+        for i in range(ntracks):  # the output arrays of each track (one slice each)
+            if constant[i]:
+                s0, s1 = fine.start[i], fine.stop[i] - 1
+                value = fine.ref[:, s0]
+                if not cubic and fine.key[s0] >= 0:
+                    value = self.ref.given[fine.key[s0]]
+                ends = np.unique(fine.time[[s0, s1]])
+                times.append(ends)
+                values.append(np.tile(value, (ends.size, 1)))
+                tins.append(np.zeros_like(values[-1]) if cubic else None)
+                touts.append(np.zeros_like(values[-1]) if cubic else None)
+                continue
+            sl = slice(start[i], stop[i])
+            times.append(keys.time[sl].copy())
+            values.append(raw[sl].copy())
+            tins.append(keys.tin[sl].copy() if cubic else None)
+            touts.append(keys.tout[sl].copy() if cubic else None)
+        return _Result(times, values, tins, touts, max_error, mean_error, constant)
+
