@@ -1,10 +1,10 @@
 """Tests of quatanim.reduce: the error bound holds when the output is played independently.
 
 Every reduced curve is evaluated here straight from the formulas a player uses
-(scipy's ``Slerp`` for slerp, the glTF specification's Hermite written out for
-CUBICSPLINE, :class:`quatanim.curves.Squad` for squad playback) on a grid far
-denser than the one the reduction checks, against the original curve evaluated
-the same way, and the geodesic angle is measured with scipy.
+(``tests/reference_curves.py``: the glTF specification's slerp and Hermite, the
+README's squad rule; independent of quatanim.curves) on a grid far denser than
+the one the reduction checks, against the original curve evaluated the same
+way, and the geodesic angle is measured with scipy.
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ import warnings
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-from scipy.spatial.transform import Slerp as ScipySlerp
 
+import reference_curves
 from quatanim import reduce as R
 from quatanim.curves import Squad
 from quatanim.errors import InputError
@@ -40,60 +40,11 @@ def _rot(q):
     return Rotation.from_quat(np.asarray(q)[:, [1, 2, 3, 0]])
 
 
-def play_slerp(times, quats, t):
-    """Shortest-path slerp (scipy), clamped outside the keys."""
-    times = np.asarray(times)
-    if times.size == 1:
-        return np.repeat(np.asarray(quats)[:1], t.size, axis=0)
-    out = ScipySlerp(times, _rot(quats))(np.clip(t, times[0], times[-1])).as_quat()
-    return out[:, [3, 0, 1, 2]]
-
-
-def play_linear(times, values, t):
-    values = np.asarray(values)
-    return np.stack([np.interp(t, times, values[:, k]) for k in range(values.shape[1])], axis=1)
-
-
-def play_step(times, values, t):
-    k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 1)
-    return np.asarray(values)[k]
-
-
-def play_hermite(times, values, in_tangents, out_tangents, t, normalize):
-    """glTF CUBICSPLINE, written as in the specification."""
-    times = np.asarray(times)
-    values = np.asarray(values)
-    if times.size == 1:
-        out = np.repeat(values[:1], t.size, axis=0)
-    else:
-        t = np.clip(t, times[0], times[-1])
-        k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 2)
-        td = times[k + 1] - times[k]
-        s = (t - times[k]) / td
-        s2, s3 = s * s, s * s * s
-        out = ((2 * s3 - 3 * s2 + 1)[:, None] * values[k]
-               + (td * (s3 - 2 * s2 + s))[:, None] * np.asarray(out_tangents)[k]
-               + (-2 * s3 + 3 * s2)[:, None] * values[k + 1]
-               + (td * (s3 - s2))[:, None] * np.asarray(in_tangents)[k + 1])
-    if normalize:
-        out = out / np.linalg.norm(out, axis=1)[:, None]
-    return out
-
-
 def play(track: Track, t, squad=False):
-    """A track as a viewer plays it (``squad`` for keys meant for squad playback)."""
-    rotation = track.path == "rotation"
-    if track.interpolation == "STEP":
-        return play_step(track.times, track.values, t)
-    if track.interpolation == "CUBICSPLINE":
-        return play_hermite(track.times, track.values, track.in_tangents, track.out_tangents, t, rotation)
-    if squad:
-        if rotation:
-            return Squad(track.times, track.values)(np.clip(t, track.times[0], track.times[-1]))
-        from quatanim.curves import Cubic
-
-        return Cubic(track.times, track.values)(np.clip(t, track.times[0], track.times[-1]))
-    return play_slerp(track.times, track.values, t) if rotation else play_linear(track.times, track.values, t)
+    """A track as a viewer plays it (``squad`` for keys meant for squad playback): the glTF
+    specification's formulas and the README's squad rule (tests/reference_curves.py), so the
+    bound is checked independently of quatanim.curves as well as of the reduction."""
+    return reference_curves.play(track, np.asarray(t, dtype=np.float64), squad)
 
 
 def angle(p, q):
@@ -399,7 +350,7 @@ def test_vector_channels_are_lossless_by_default():
     reduced, _ = R.reduce_clip(clip, TOL)
     assert reduced.tracks[0].times.size == 2
     assert reduced.tracks[1].times.size == frames.size
-    assert np.allclose(play_linear(reduced.tracks[1].times, reduced.tracks[1].values, frames), bend, atol=1e-12)
+    assert np.allclose(reference_curves.gltf_linear(reduced.tracks[1].times, reduced.tracks[1].values, frames, rotation=False), bend, atol=1e-12)
 
 
 def test_shared_keys_give_each_node_one_set_of_times():

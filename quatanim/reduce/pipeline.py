@@ -222,6 +222,9 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
         errors: dict[str, float] = {}
         for (kind, index), track in zip(placement[c], clip.tracks):
             if kind == "keep":
+                if track.interpolation == "CUBICSPLINE" and track.times.size < 2:
+                    # glTF needs two keys for CUBICSPLINE: a single key plays the same as LINEAR
+                    track = track.replace(interpolation="LINEAR", in_tangents=None, out_tangents=None)
                 built.append(track)
                 channels.append(ChannelReport(name, track.target, track.path, track.interpolation,
                                               track.times.size, track.times.size, 0.0, 0.0, 0.0, reduced=False,
@@ -240,6 +243,10 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
                 tin = tin[:1] if tin is not None else None
                 tout = tout[:1] if tout is not None else None
             interpolation = _OUTPUT_INTERPOLATION[job.mode]
+            if interpolation == "CUBICSPLINE" and (constant or times.size < 2):
+                # A constant channel holds its value: LINEAR with one or two keys plays it exactly, is
+                # smaller, and glTF allows no CUBICSPLINE sampler with fewer than two keys.
+                interpolation, tin, tout = "LINEAR", None, None
             meta = dict(track.meta)
             meta["reduced"] = {"method": job.mode, "tolerance": job.tolerance, "max_error": max_error}
             built.append(track.replace(times=times, values=values, interpolation=interpolation,
