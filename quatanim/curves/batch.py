@@ -182,7 +182,7 @@ class Batch:
         for start in range(0, segments.size, POINT_BLOCK):
             part = slice(start, start + POINT_BLOCK)
             index = segments[part]
-            rows = np.take(self.table, index, axis=1)
+            rows = _gather(self.table, index)
             if self.held:
                 self.kernel(rows, None, planes[:, part])
                 continue
@@ -327,6 +327,30 @@ class Batch:
         _threads._run_chunks([lambda b=b: tile(*b) for b in tiles], m * tracks if threads else 0)
 
 
+def _gather(table: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """``np.take(table, index, axis=1)``; where ``index`` comes in runs of one column (many points
+    of each segment, as keyframe reduction evaluates them), each column is repeated over its run."""
+    if index.size > 64:
+        change = np.flatnonzero(index[1:] != index[:-1]) + 1
+        if change.size * 4 < index.size:
+            starts = np.concatenate(([0], change))
+            counts = np.diff(np.append(starts, index.size))
+            return np.repeat(table[:, index[starts]], counts, axis=1)
+    return np.take(table, index, axis=1)
+
+
+def sorted_unique(values) -> np.ndarray:
+    """The distinct values of a 1-D array, sorted: ``np.unique`` without its first call's import of
+    ``numpy.ma`` (tens of milliseconds of a command's start-up)."""
+    values = np.sort(np.asarray(values).reshape(-1))
+    if values.size < 2:
+        return values
+    keep = np.empty(values.size, dtype=bool)
+    keep[0] = True
+    np.not_equal(values[1:], values[:-1], out=keep[1:])
+    return values[keep]
+
+
 def _in_given_order(frames: np.ndarray, sample_sorted) -> np.ndarray:
     """``sample_sorted(frames)`` ``(m, ...)`` for frames in any order: unsorted frames are
     sampled sorted and the samples put back in the given order (a C-ordered result then)."""
@@ -431,7 +455,7 @@ def _build_table(rows: int, offsets: np.ndarray, build, times: np.ndarray, *colu
     """
     size = int(offsets[-1])
     table = np.empty((rows, size))
-    groups = np.unique(np.searchsorted(offsets, np.arange(0, size, BLOCK_KEYS), side="right") - 1)
+    groups = sorted_unique(np.searchsorted(offsets, np.arange(0, size, BLOCK_KEYS), side="right") - 1)
     groups = np.append(groups, offsets.size - 1)
 
     def group(track0, track1):

@@ -7,7 +7,7 @@ import numpy as np
 from . import batch as _batch
 from . import threads as _threads
 from .arcs import TINY, _body_axis, _cos_sin_double, _outer_slerp
-from .batch import Batch, _build_table, _in_given_order, _Layout
+from .batch import Batch, _build_table, _in_given_order, _Layout, sorted_unique
 from .keys import quat_norms
 from .threads import _scratch
 
@@ -276,7 +276,7 @@ def sample_keys(kind: str, times: np.ndarray, quats: np.ndarray, offsets: np.nda
         # groups of whole tracks, cut where the running count of samples or keys passes a multiple
         cost = np.maximum(np.arange(1, tracks + 1) * (m / group_samples), offsets[1:] / _batch.BLOCK_KEYS)
         cuts = np.flatnonzero(np.diff(np.floor(cost).astype(np.int64), prepend=0)) + 1
-        bounds = np.unique(np.concatenate(([0], cuts, [tracks]))).astype(np.intp)
+        bounds = sorted_unique(np.concatenate(([0], cuts, [tracks]))).astype(np.intp)
     if bounds is None or bounds.size <= 2 or m == 0:
         make = slerp_batch if kind == "slerp" else squad_batch
         batch = make(times, quats, offsets, norms=norms, **options)

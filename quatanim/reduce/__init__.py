@@ -114,6 +114,7 @@ import numpy as np
 from ..errors import InputError
 from ..track import Asset, Clip, Track, select_clips
 from .chains import Skeleton, _chains, chain_levers, displacement, skeleton_of
+from .error import _unique
 from .pipeline import _reduce
 from .report import ChannelReport, ReduceReport
 from .settings import (CHUNK_POINTS, DEFAULTS, DISCOVERY_ROUNDS, FD_STEP, FLOAT32_FLOOR, FLOAT32_LOSSLESS, FLOAT32_MAX,
@@ -297,7 +298,7 @@ def bake_cubic(clip: Clip, tolerance: float, fps: float | None = None, method: s
             if hi <= lo:
                 return np.array([lo]), None
             between = frames[(frames > lo) & (frames < hi)]
-            inside = np.union1d(between, track.times[(track.times > lo) & (track.times < hi)])
+            inside = _unique(np.concatenate((between, track.times[(track.times > lo) & (track.times < hi)])))
             return np.concatenate(([lo], inside, [hi])), between
 
     reference = {"squad": "squad", "slerp": "slerp", "auto": "auto"}[method]

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..curves.batch import sorted_unique as _unique  # noqa: F401  (np.unique without numpy.ma)
+
 
 def _dot(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Sum over the component axis 0 of ``p * q``."""
@@ -33,8 +35,18 @@ def _angle(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     With ``c = |p - s q|`` (``s = sign(p·q)``, the chord on the 3-sphere) the
     angle of ``p* q`` is ``4 asin(c / 2)``: twice the angle between the points.
     """
-    s = np.where(_dot(p, q) < 0, -1.0, 1.0)
-    return 4.0 * np.arcsin(np.minimum(0.5 * _norm(p - s * q), 1.0))
+    chord = np.multiply(q, np.where(_dot(p, q) < 0, -1.0, 1.0))
+    np.subtract(p, chord, out=chord)
+    np.multiply(chord, chord, out=chord)
+    length = chord[0]
+    for component in chord[1:]:                 # the same sums as _dot, in place
+        length += component
+    np.sqrt(length, out=length)
+    length *= 0.5
+    np.minimum(length, 1.0, out=length)
+    np.arcsin(length, out=length)
+    length *= 4.0
+    return length
 
 
 

@@ -13,6 +13,7 @@ import numpy as np
 from ..errors import InputError
 from ..track import Clip, Track
 from .chains import _chain_error, _chains
+from .error import _unique
 from .report import ChannelReport, ReduceReport
 from .search import _Refiner
 from .settings import (_CODES, _LINEAR, _OUTPUT_INTERPOLATION, _SQUAD, _STEP, DISCOVERY_ROUNDS,
@@ -87,7 +88,7 @@ def _run(jobs: list[_Job], storage: _Storage, samples: int, segment_samples: int
                 found.setdefault(pending[k], []).append(time)
             for k, i in enumerate(pending):
                 if i in found:
-                    knots[i] = np.union1d(knots[i], found[i])
+                    knots[i] = _unique(np.concatenate((knots[i], found[i])))
                     continue
                 c = scale[i]
                 tin, tout = result.in_tangents[k], result.out_tangents[k]
@@ -325,7 +326,7 @@ def _share_keys(jobs, results, storage, samples, segment_samples, loop, rounds: 
         for i, job in enumerate(jobs):
             key = (job.clip, job.track.target)
             times = results[i][0]
-            union[key] = times if key not in union else np.union1d(union[key], times)
+            union[key] = times if key not in union else _unique(np.concatenate((union[key], times)))
         required = {}
         for i, job in enumerate(jobs):
             wanted = union[(job.clip, job.track.target)]

@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import curves
 from ..track import Track
-from .error import _offsets, _segment_ids
+from .error import _offsets, _segment_ids, _unique
 from .settings import _CUBIC, _LINEAR, _STEP, FD_STEP
 
 
@@ -86,7 +86,7 @@ class Reference(Flat):
         offsets = np.concatenate(([0], self.stop)).astype(np.int64)
         values = np.ascontiguousarray(self.given.T)
         self.batches = {}
-        for code in np.unique(self.key_codes):
+        for code in _unique(self.key_codes):
             code = int(code)
             kind = _kind(code, rotation)
             tangents = {}

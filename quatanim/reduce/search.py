@@ -8,7 +8,7 @@ from typing import Callable
 
 import numpy as np
 
-from .error import _dot, _ranges, _segment_ids, _unit, error
+from .error import _dot, _ranges, _segment_ids, _unique, _unit, error
 from .played import Flat, Reference, candidate
 from .settings import CHUNK_POINTS, MIN_SPLIT, REFINE_BAND, SUBDIVISION_LIMIT
 from .storage import _Storage
@@ -67,6 +67,19 @@ class _Grid:
         at_next = times == reference.times[reference.next[self.j]]
         self.key = np.where(at_key, self.j, np.where(at_next, reference.next[self.j], -1))
 
+    def knots_only(self) -> "_Grid":
+        """The grid of the knots alone (``samples=1``): this grid's points at the knots, whose
+        values are the same (evaluated there once)."""
+        grid = object.__new__(_Grid)
+        at = np.flatnonzero(self.knot)
+        for name in ("track", "time", "knot", "primary", "j", "glob", "corner", "key"):
+            setattr(grid, name, getattr(self, name)[at])
+        grid.ref = np.ascontiguousarray(self.ref[:, at])
+        counts = np.bincount(grid.track, minlength=self.start.size)
+        grid.stop = np.cumsum(counts)
+        grid.start = grid.stop - counts
+        return grid
+
     def locate(self, track: np.ndarray, glob: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Index of the first point at or after each global time, and whether it is that time exactly."""
         pos = np.searchsorted(self.glob, glob, side="left")
@@ -85,8 +98,21 @@ class _Keys:
             setattr(self, name, arrays[name])
 
     def insert(self, at: np.ndarray, other: "_Keys") -> None:
+        """Insert ``other``'s keys before the keys at the sorted indices ``at`` (as ``np.insert``),
+        every field in one pass (the merged positions are computed once)."""
+        n, m = self.track.size, other.track.size
+        placed = at + np.arange(m)
+        kept = np.ones(n + m, dtype=bool)
+        kept[placed] = False
+        kept = np.flatnonzero(kept)
         for name in self.FIELDS:
-            setattr(self, name, np.insert(getattr(self, name), at, getattr(other, name), axis=0))
+            old, new = getattr(self, name), getattr(other, name)
+            if old is None:
+                continue
+            merged = np.empty((n + m,) + old.shape[1:], dtype=old.dtype)
+            merged[kept] = old
+            merged[placed] = new
+            setattr(self, name, merged)
 
     def last_of_track(self) -> np.ndarray:
         last = np.ones(self.track.size, dtype=bool)
@@ -121,11 +147,12 @@ class _Refiner:
             primary = np.concatenate([~np.isin(k, np.setdiff1d(sec, reference.times[a:b])) if sec is not None
                                       else np.ones(k.size, dtype=bool)
                                       for k, sec, a, b in zip(knots, secondary, reference.start, reference.stop)])
-        self.coarse = _Grid(reference, self.knots, 1, primary)
         if mode == "step":  # piecewise constant against piecewise constant: the knots are exact checks
+            self.coarse = _Grid(reference, self.knots, 1, primary)
             self.fine, self.segment_samples = self.coarse, 0
         else:
             self.fine = _Grid(reference, self.knots, max(int(samples), 1), primary)
+            self.coarse = self.fine.knots_only()
             self.segment_samples = max(int(segment_samples), 0)
 
     # -- keys --------------------------------------------------------------------------------
@@ -142,7 +169,7 @@ class _Refiner:
             raw[:, off] = self.ref.evaluate(j[off], time[off])
         if self.rotation:
             raw = _unit(raw)
-        tin = tout = np.zeros_like(raw)
+        tin = tout = None                  # tangents: cubic only
         if self.mode == "cubic":
             first = time <= self.ref.times[self.ref.start[track]]
             end = time >= self.ref.times[self.ref.stop[track] - 1]
@@ -156,7 +183,8 @@ class _Refiner:
                 tout = tout - raw * _dot(tout, raw)
             tin = self.storage.clamp(tin, self.rotation)
             tout = self.storage.clamp(tout, self.rotation)
-        raw, tin, tout = raw.T, tin.T, tout.T
+            tin, tout = tin.T, tout.T
+        raw = raw.T
         out = raw
         if self.mode != "cubic":  # a key at an original key is that key, exactly as the input stores it
             key = np.where(on, grid.key[src], -1)
@@ -169,7 +197,8 @@ class _Refiner:
         return _Keys(
             track=track, time=time, glob=glob, pos=pos, on_grid=at, raw=raw, out=out,
             stored=self.storage.values(out, self.rotation, self.mode == "cubic"), tin=tin, tout=tout,
-            sin=self.storage.tangents(tin, self.rotation), sout=self.storage.tangents(tout, self.rotation),
+            sin=None if tin is None else self.storage.tangents(tin, self.rotation),
+            sout=None if tout is None else self.storage.tangents(tout, self.rotation),
             done=np.zeros(n, dtype=bool), max=np.zeros(n), mean=np.zeros(n),
         )
 
@@ -198,14 +227,24 @@ class _Refiner:
         fine = self.fine
         required = list(required) if required is not None else [None] * ntracks
         free = np.array([r is None for r in required], dtype=bool)
-        # Constant channels: every check value within tolerance of the first one (as stored).
+        # Constant channels: every check value within tolerance of the first one (as stored). The knots
+        # are fine-grid points, so a track with a knot off its first value is not constant: only the
+        # others are checked on the whole fine grid.
         held = self.storage.values(fine.ref[:, fine.start].T, self.rotation, self.mode == "cubic").T
         if self.rotation:
             held = _unit(held)
-        e = self._error(fine.ref, held[:, fine.track])
-        const_max = np.maximum.reduceat(e, fine.start)
-        const_mean = np.add.reduceat(e, fine.start) / np.maximum(fine.stop - fine.start, 1)
-        constant = (const_max <= self.tol) & free
+        coarse = self.coarse
+        e = self._error(coarse.ref, held[:, coarse.track])
+        maybe = (np.maximum.reduceat(e, coarse.start) <= self.tol) & free
+        const_max = np.zeros(ntracks)
+        const_mean = np.zeros(ntracks)
+        if maybe.any():
+            points = _ranges(fine.start[maybe], (fine.stop - fine.start)[maybe])
+            e = self._error(fine.ref[:, points], held[:, fine.track[points]])
+            starts = np.cumsum((fine.stop - fine.start)[maybe]) - (fine.stop - fine.start)[maybe]
+            const_max[maybe] = np.maximum.reduceat(e, starts)
+            const_mean[maybe] = np.add.reduceat(e, starts) / np.maximum((fine.stop - fine.start)[maybe], 1)
+        constant = (const_max <= self.tol) & maybe
         starts = []
         for i in range(ntracks):  # initial key times per track: both ends, or the required ones
             if constant[i]:
@@ -213,7 +252,7 @@ class _Refiner:
             elif required[i] is not None:
                 starts.append(np.asarray(required[i], dtype=np.float64))
             else:
-                starts.append(np.unique(fine.time[[fine.start[i], fine.stop[i] - 1]]))
+                starts.append(_unique(fine.time[[fine.start[i], fine.stop[i] - 1]]))
         self.grid = fine
         keys = self._initial_keys(starts)
         iterations = 0
@@ -239,8 +278,10 @@ class _Refiner:
         size = np.maximum(keys.pos[b] - lo, 0) + (samples + 2 if fine else 0)
         ends = np.cumsum(size)
         cuts = np.searchsorted(ends, np.arange(CHUNK_POINTS, int(ends[-1]), CHUNK_POINTS), side="left") + 1
-        bounds = np.unique(np.concatenate(([0], cuts, [a.size])))
-        parts = [self._check(grid, samples, keys, a[i:j], fine) for i, j in zip(bounds[:-1], bounds[1:]) if j > i]
+        bounds = _unique(np.concatenate(([0], cuts, [a.size])))
+        check = self._check if fine or self.snap else lambda grid_, samples_, keys_, a_, fine_: \
+            self._check_knots(grid_, keys_, a_)
+        parts = [check(grid, samples, keys, a[i:j], fine) for i, j in zip(bounds[:-1], bounds[1:]) if j > i]
         worst, mean, violate, pick_t, pick_source, pick_knot = (np.concatenate(x) for x in zip(*parts))
         track = keys.track[a]
         if fine and self.discover and violate.any():
@@ -270,6 +311,38 @@ class _Refiner:
             after = b[violate]
             keys.done[after[~last[after]]] = False
         keys.insert(b[violate], new)
+
+    def _check_knots(self, grid: _Grid, keys: _Keys, a: np.ndarray):
+        """The coarse stage's :meth:`_check` when every check point is a primary knot (no bake):
+        the knots strictly inside each segment, split at the first worst one.
+
+        The same decisions as the general path (whose split score ranks primary knots over the
+        bound by their error), in contiguous runs: one gather of the reference values, one
+        evaluation of the candidate, and reductions per segment.
+        """
+        nseg = a.size
+        b = a + 1
+        ta, tb = keys.time[a], keys.time[b]
+        h = tb - ta
+        lo = keys.pos[a] + keys.on_grid[a]
+        counts = np.maximum(keys.pos[b] - lo, 0)
+        worst, mean = np.zeros(nseg), np.zeros(nseg)
+        violate = np.zeros(nseg, dtype=bool)
+        pick = np.zeros(nseg, dtype=np.int64)
+        some = counts > 0
+        if some.any():
+            inner = _ranges(lo, counts)
+            seg = _segment_ids(counts)
+            u = (grid.time[inner] - ta[seg]) / h[seg]
+            error = self._error(grid.ref[:, inner], self._pieces(keys, a)(seg, u))
+            starts = (np.cumsum(counts) - counts)[some]
+            worst[some] = np.maximum.reduceat(error, starts)
+            mean[some] = np.add.reduceat(error, starts) / counts[some]
+            first = np.where(error == worst[seg], np.arange(error.size), error.size)
+            pick[some] = inner[np.minimum.reduceat(first, starts)]
+            splittable = h > MIN_SPLIT * np.maximum(1.0, np.abs(tb))
+            violate = some & (worst > self.tol[keys.track[a]]) & splittable
+        return worst, mean, violate, grid.time[pick], np.where(violate, pick, -1), grid.knot[pick]
 
     def _check(self, grid: _Grid, samples: int, keys: _Keys, a: np.ndarray, fine: bool):
         """Errors of the segments ``a -> a + 1``: per segment the worst and mean error, whether to split, where.
@@ -457,7 +530,7 @@ class _Refiner:
                 value = fine.ref[:, s0]
                 if not cubic and fine.key[s0] >= 0:
                     value = self.ref.given[fine.key[s0]]
-                ends = np.unique(fine.time[[s0, s1]])
+                ends = _unique(fine.time[[s0, s1]])
                 times.append(ends)
                 values.append(np.tile(value, (ends.size, 1)))
                 tins.append(np.zeros_like(values[-1]) if cubic else None)
