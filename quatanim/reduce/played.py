@@ -136,16 +136,21 @@ _MODE_KINDS = {("step", True): "step", ("step", False): "step", ("slerp", True):
 
 
 def candidate(mode: str, rotation: bool, times: np.ndarray, track: np.ndarray, stored: np.ndarray,
-              in_tangents: np.ndarray, out_tangents: np.ndarray, segments: np.ndarray):
+              in_tangents: np.ndarray, out_tangents: np.ndarray, segments: np.ndarray,
+              order: np.ndarray | None = None):
     """The output curve of ``segments`` (index of each one's first key), as a viewer plays it.
 
     ``times`` ``(n,)``, ``track`` ``(n,)`` and ``stored`` ``(n, k)`` are all kept keys
     (sorted by track and time), with the values as the output decodes them;
-    ``in_tangents``/``out_tangents`` ``(n, k)`` (``cubic``). Returns
-    ``play(seg, u)``: values ``(k, P)`` of segments ``segments[seg]`` at parameters ``u``.
+    ``in_tangents``/``out_tangents`` ``(n, k)`` (``cubic``). With ``order``, the kept keys
+    are ``order`` (indices into those arrays, sorted) and ``segments`` are positions in it.
+    Returns ``play(seg, u)``: values ``(k, P)`` of segments ``segments[seg]`` at parameters ``u``.
     """
     kind = _MODE_KINDS[(mode, rotation)]
-    keys, windows, first = curves.segment_windows(_offsets(track), segments, curves.NEIGHBOURS[kind])
+    offsets = _offsets(track if order is None else track[order])
+    keys, windows, first = curves.segment_windows(offsets, segments, curves.NEIGHBOURS[kind])
+    if order is not None:
+        keys = order[keys]
     tangents = {}
     if kind.startswith("hermite"):
         tangents = {"in_tangents": np.ascontiguousarray(in_tangents[keys].T),

@@ -256,7 +256,14 @@ class _Refiner:
         self.grid = fine
         keys = self._initial_keys(starts)
         iterations = 0
-        for grid, samples in ((self.coarse, 0), (self.fine, self.segment_samples)):
+        stages = ((self.coarse, 0), (self.fine, self.segment_samples))
+        if self.coarse is not self.fine and not self.snap:
+            self.grid = self.coarse
+            pos, on = self.coarse.locate(keys.track, keys.glob)
+            if on.all():                 # every key on a knot: the coarse stage on a mask of the knots
+                keys, iterations = self._coarse_on_knots(keys, pos)
+                stages = stages[1:]
+        for grid, samples in stages:
             self.grid = grid
             keys.pos, keys.on_grid = grid.locate(keys.track, keys.glob)
             keys.done[:] = keys.last_of_track()
@@ -271,6 +278,93 @@ class _Refiner:
         logger.debug("refined %d tracks in %d iterations", ntracks, iterations)
         return self._collect(keys, constant, const_max, const_mean)
 
+    def _coarse_on_knots(self, keys: _Keys, pos: np.ndarray) -> tuple[_Keys, int]:
+        """The coarse stage when every key is a knot: the same decisions as :meth:`_iterate` on the
+        coarse grid, with the kept keys a mask of the knots (nothing is inserted: each key's fields
+        go to its knot's row) and the segments the runs between kept knots of a track."""
+        grid = self.coarse
+        size = grid.time.size
+        keep = np.zeros(size, dtype=bool)
+        done = np.zeros(size, dtype=bool)
+        worst_at, mean_at = np.zeros(size), np.zeros(size)
+        rows = {}
+        for name in ("raw", "out", "stored", "tin", "tout", "sin", "sout"):
+            value = getattr(keys, name)
+            if value is not None:
+                rows[name] = np.zeros((size,) + value.shape[1:])
+                rows[name][pos] = value
+        keep[pos] = True
+        iterations = 0
+        while True:
+            order = np.flatnonzero(keep)
+            track = grid.track[order]
+            same = track[1:] == track[:-1]               # consecutive kept knots of one track: a segment
+            where = np.flatnonzero(same & ~done[order[:-1]])
+            if where.size == 0:
+                break
+            iterations += 1
+            a, b = order[where], order[where + 1]
+            play = candidate(self.mode, self.rotation, grid.time, grid.track, rows["stored"], rows.get("sin"),
+                             rows.get("sout"), where, order)
+            worst, mean, violate, pick = self._check_runs(grid, a + 1, b - a - 1, grid.time[a], grid.time[b],
+                                                          grid.track[a], play)
+            passed = ~violate
+            done[a[passed]] = True
+            worst_at[a[passed]] = worst[passed]
+            mean_at[a[passed]] = mean[passed]
+            if self.on_settled is not None:
+                self.on_settled(float(np.sum(grid.time[b[passed]] - grid.time[a[passed]])))
+            if not violate.any():
+                continue
+            new = pick[violate]
+            added = self._new_keys(grid, grid.track[new], grid.time[new], new)
+            for name, array in rows.items():
+                array[new] = getattr(added, name)
+            keep[new] = True
+            if self.mode == "squad":  # the neighbours' inner control points change: check them again
+                before = where[violate] - 1
+                before = before[(before >= 0) & same[np.maximum(before, 0)]]
+                done[order[before]] = False
+                after = where[violate] + 1
+                after = after[(after < same.size) & same[np.minimum(after, same.size - 1)]]
+                done[order[after]] = False
+        order = np.flatnonzero(keep)
+        fields = {name: array[order] for name, array in rows.items()}
+        result = _Keys(track=grid.track[order], time=grid.time[order], glob=grid.glob[order],
+                       pos=order, on_grid=np.ones(order.size, dtype=bool), done=done[order],
+                       max=worst_at[order], mean=mean_at[order],
+                       **{name: fields.get(name) for name in ("raw", "out", "stored", "tin", "tout", "sin", "sout")})
+        return result, iterations
+
+    def _check_runs(self, grid: _Grid, lo: np.ndarray, counts: np.ndarray, ta: np.ndarray, tb: np.ndarray,
+                    track: np.ndarray, play):
+        """Segments from ``ta`` to ``tb`` checked at the grid points ``lo … lo + counts - 1`` (the knots
+        strictly inside): per segment the worst and mean error, whether to split, and where.
+
+        The same decisions as the general :meth:`_check` (whose split score ranks primary knots over
+        the bound by their error: the split goes at the first worst knot), in contiguous runs: one
+        gather of the reference values, one evaluation of the candidate ``play``, reductions per segment.
+        """
+        nseg = lo.size
+        worst, mean = np.zeros(nseg), np.zeros(nseg)
+        violate = np.zeros(nseg, dtype=bool)
+        pick = np.zeros(nseg, dtype=np.int64)
+        some = counts > 0
+        if some.any():
+            h = tb - ta
+            inner = _ranges(lo, counts)
+            seg = _segment_ids(counts)
+            u = (grid.time[inner] - ta[seg]) / h[seg]
+            error = self._error(grid.ref[:, inner], play(seg, u))
+            starts = (np.cumsum(counts) - counts)[some]
+            worst[some] = np.maximum.reduceat(error, starts)
+            mean[some] = np.add.reduceat(error, starts) / counts[some]
+            first = np.where(error == worst[seg], np.arange(error.size), error.size)
+            pick[some] = inner[np.minimum.reduceat(first, starts)]
+            splittable = h > MIN_SPLIT * np.maximum(1.0, np.abs(tb))
+            violate = some & (worst > self.tol[track]) & splittable
+        return worst, mean, violate, pick
+
     def _iterate(self, grid: _Grid, samples: int, keys: _Keys, a: np.ndarray, fine: bool) -> None:
         """Check the segments ``a -> a + 1`` (in chunks of about :data:`CHUNK_POINTS` points), split the bad ones."""
         b = a + 1
@@ -279,8 +373,14 @@ class _Refiner:
         ends = np.cumsum(size)
         cuts = np.searchsorted(ends, np.arange(CHUNK_POINTS, int(ends[-1]), CHUNK_POINTS), side="left") + 1
         bounds = _unique(np.concatenate(([0], cuts, [a.size])))
-        check = self._check if fine or self.snap else lambda grid_, samples_, keys_, a_, fine_: \
-            self._check_knots(grid_, keys_, a_)
+        if self.snap:
+            check = self._check
+        elif fine:
+            def check(grid_, samples_, keys_, a_, fine_):
+                return self._check_dense(grid_, samples_, keys_, a_)
+        else:
+            def check(grid_, samples_, keys_, a_, fine_):
+                return self._check_knots(grid_, keys_, a_)
         parts = [check(grid, samples, keys, a[i:j], fine) for i, j in zip(bounds[:-1], bounds[1:]) if j > i]
         worst, mean, violate, pick_t, pick_source, pick_knot = (np.concatenate(x) for x in zip(*parts))
         track = keys.track[a]
@@ -314,35 +414,135 @@ class _Refiner:
 
     def _check_knots(self, grid: _Grid, keys: _Keys, a: np.ndarray):
         """The coarse stage's :meth:`_check` when every check point is a primary knot (no bake):
-        the knots strictly inside each segment, split at the first worst one.
-
-        The same decisions as the general path (whose split score ranks primary knots over the
-        bound by their error), in contiguous runs: one gather of the reference values, one
-        evaluation of the candidate, and reductions per segment.
-        """
-        nseg = a.size
+        the knots strictly inside each segment ``a -> a + 1`` (see :meth:`_check_runs`)."""
         b = a + 1
-        ta, tb = keys.time[a], keys.time[b]
-        h = tb - ta
         lo = keys.pos[a] + keys.on_grid[a]
         counts = np.maximum(keys.pos[b] - lo, 0)
-        worst, mean = np.zeros(nseg), np.zeros(nseg)
-        violate = np.zeros(nseg, dtype=bool)
-        pick = np.zeros(nseg, dtype=np.int64)
-        some = counts > 0
-        if some.any():
-            inner = _ranges(lo, counts)
-            seg = _segment_ids(counts)
-            u = (grid.time[inner] - ta[seg]) / h[seg]
-            error = self._error(grid.ref[:, inner], self._pieces(keys, a)(seg, u))
-            starts = (np.cumsum(counts) - counts)[some]
-            worst[some] = np.maximum.reduceat(error, starts)
-            mean[some] = np.add.reduceat(error, starts) / counts[some]
-            first = np.where(error == worst[seg], np.arange(error.size), error.size)
-            pick[some] = inner[np.minimum.reduceat(first, starts)]
-            splittable = h > MIN_SPLIT * np.maximum(1.0, np.abs(tb))
-            violate = some & (worst > self.tol[keys.track[a]]) & splittable
+        worst, mean, violate, pick = self._check_runs(grid, lo, counts, keys.time[a], keys.time[b], keys.track[a],
+                                                      self._pieces(keys, a))
         return worst, mean, violate, grid.time[pick], np.where(violate, pick, -1), grid.knot[pick]
+
+    def _check_dense(self, grid: _Grid, samples: int, keys: _Keys, a: np.ndarray):
+        """The fine stage's :meth:`_check` (no bake): the same points, errors and decisions, computed
+        by group (keys, grid points, evenly spaced points) and merged into time order as 1-D arrays;
+        per-segment reductions run over contiguous runs (``reduceat``) instead of ``ufunc.at``."""
+        b = a + 1
+        nseg = a.size
+        ta, tb = keys.time[a], keys.time[b]
+        h = tb - ta
+        track = keys.track[a]
+        tol = self.tol[track]
+        lo = keys.pos[a] + keys.on_grid[a]
+        counts = np.maximum(keys.pos[b] - lo, 0)
+        inner = _ranges(lo, counts)
+        inner_seg = _segment_ids(counts)
+        m = samples
+        size = counts + m + 2
+        offset = np.cumsum(size) - size
+        total = int(offset[-1] + size[-1])
+        first, last = offset, offset + size - 1
+        play = self._pieces(keys, a)
+        segments = np.arange(nseg)
+        # time order inside a segment: key, then grid points and evenly spaced points merged, then key
+        rank = np.arange(inner.size) - np.repeat(np.cumsum(counts) - counts, counts)
+        u_inner = (grid.time[inner] - ta[inner_seg]) / h[inner_seg]
+        before = np.zeros(inner.size, dtype=np.int64)
+        if m:
+            # evenly spaced points strictly before each grid point, as the composite keys
+            # 2 s + u (segment, then time) of the general path order them
+            composite = 2.0 * inner_seg + u_inner
+            base = 2.0 * inner_seg
+            before = np.clip(np.ceil(u_inner * (m + 1)).astype(np.int64) - 1, 0, m)
+            for _ in range(2):
+                before += (before < m) & (base + (before + 1) / (m + 1) < composite)
+            for _ in range(2):
+                before -= (before > 0) & (base + before / (m + 1) >= composite)
+        at = offset[inner_seg] + 1 + rank + before
+        error = np.empty(total)
+        t = np.empty(total)
+        source = np.full(total, -1, dtype=np.int64)
+        error[first] = self._error(keys.raw[a].T, play(segments, np.zeros(nseg)))
+        error[last] = self._error(keys.raw[b].T, play(segments, (tb - ta) / h))
+        t[first], t[last] = ta, tb
+        source[first] = source[last] = -2                 # keys already: never inserted again
+        error[at] = self._error(grid.ref[:, inner], play(inner_seg, u_inner))
+        t[at] = grid.time[inner]
+        source[at] = inner
+        if m:
+            seg_u = np.repeat(segments, m)
+            k = np.tile(np.arange(1, m + 1), nseg)
+            # grid points before each evenly spaced point: those with fewer evenly spaced points before them
+            histogram = np.bincount(inner_seg * (m + 1) + before, minlength=nseg * (m + 1)).reshape(nseg, m + 1)
+            grid_before = np.cumsum(histogram, axis=1)[seg_u, k - 1]
+            t_u = ta[seg_u] + (k / (m + 1)) * h[seg_u]
+            at_u = offset[seg_u] + k + grid_before
+            t[at_u] = t_u
+            reference = self.ref.evaluate(self.ref.locate(track[seg_u], t_u), t_u)
+            error[at_u] = self._error(reference, play(seg_u, (t_u - ta[seg_u]) / h[seg_u]))
+        worst = np.maximum.reduceat(error, offset)
+        step = np.zeros(total)                             # time-weighted mean (trapezoids)
+        step[:-1] = 0.5 * (error[1:] + error[:-1]) * np.diff(t)
+        step[last] = 0.0
+        mean = np.add.reduceat(step, offset) / h
+        # parabolic refinement of every interior local maximum near the tolerance
+        tol_at = np.repeat(tol, size)
+        interior = np.ones(total, dtype=bool)
+        interior[first] = interior[last] = False
+        i = np.flatnonzero(interior)
+        i = i[(error[i] >= error[i - 1]) & (error[i] >= error[i + 1]) & (error[i] > (1.0 - REFINE_BAND) * tol_at[i])]
+        vs = np.repeat(segments, size)[i]
+        t0, t1, t2 = t[i - 1], t[i], t[i + 1]
+        e0, e1, e2 = error[i - 1], error[i], error[i + 1]
+        d1, d2 = t1 - t0, t1 - t2
+        denominator = d1 * (e1 - e2) - d2 * (e1 - e0)
+        safe = np.abs(denominator) > 0
+        vertex = t1 - 0.5 * (d1 * d1 * (e1 - e2) - d2 * d2 * (e1 - e0)) / np.where(safe, denominator, 1.0)
+        vertex = np.where(safe, np.clip(vertex, t0, t2), 0.5 * (t0 + t2))
+        extra = np.zeros(0)
+        if i.size:
+            reference = self.ref.evaluate(self.ref.locate(track[vs], vertex), vertex)
+            extra = self._error(reference, play(vs, (vertex - ta[vs]) / h[vs]))
+            np.maximum.at(worst, vs, extra)
+        # split point: the worst violating primary knot, then knot, then any other point (as _check)
+        largest = max(float(error.max()), float(extra.max()) if extra.size else 0.0)
+        ends = source == -2
+        on_grid = np.maximum(source, 0)
+        rank_of = np.where(source >= 0, 2.0 + grid.primary[on_grid], 1.0)   # knots are primary or not
+        rank_of = np.where((source >= 0) & ~grid.knot[on_grid], 1.0, rank_of)
+        score = np.where(error > tol_at, rank_of, 0.0) * (1.0 + largest) + error
+        score[ends] = -1.0
+        best = np.maximum.reduceat(score, offset)
+        extra_score = np.where(extra > tol[vs], 1.0, 0.0) * (1.0 + largest) + extra
+        if extra.size:
+            np.maximum.at(best, vs, extra_score)
+        hit = (score == np.repeat(best, size)) & (score >= 0)
+        pick = np.minimum.reduceat(np.where(hit, np.arange(total), total), offset)
+        chosen_t, chosen_source = np.zeros(nseg), np.full(nseg, -2, dtype=np.int64)
+        found = pick < total
+        chosen_t[found], chosen_source[found] = t[pick[found]], source[pick[found]]
+        if extra.size:                                     # no main point is the best: the first vertex that is
+            wanted = (extra_score == best[vs]) & (extra_score >= 0) & ~found[vs]
+            first_extra = np.full(nseg, extra.size)
+            np.minimum.at(first_extra, vs[wanted], np.flatnonzero(wanted))
+            use = first_extra < extra.size
+            chosen_t[use], chosen_source[use] = vertex[first_extra[use]], -1
+            found |= use
+        chosen_knot = (chosen_source >= 0) & grid.knot[np.maximum(chosen_source, 0)]
+        inside = np.maximum.reduceat(np.where(ends, 0.0, error), offset)
+        if extra.size:
+            np.maximum.at(inside, vs, extra)
+        violate = (inside > tol) & found & (chosen_source != -2) & (h > MIN_SPLIT * np.maximum(1.0, np.abs(tb)))
+        limited = np.flatnonzero(violate & ~chosen_knot)
+        if limited.size:  # between candidates, subdivide an original key interval at most SUBDIVISION_LIMIT times
+            interval = np.full(limited.size, np.inf)
+            lo_t = ta[limited]
+            for where in (ta[limited], tb[limited], chosen_t[limited]):  # the shortest original interval touched
+                for probe in (where, np.maximum(where - 1e-9 * np.maximum(1.0, np.abs(where)), lo_t)):
+                    inverse = self.ref.inverse_h[self.ref.locate(track[limited], probe)]
+                    interval = np.minimum(interval, np.where(inverse > 0, 1.0 / np.where(inverse > 0, inverse, 1.0),
+                                                             np.inf))
+            violate[limited] &= h[limited] * SUBDIVISION_LIMIT >= interval
+        return worst, mean, violate, chosen_t, chosen_source, chosen_knot
 
     def _check(self, grid: _Grid, samples: int, keys: _Keys, a: np.ndarray, fine: bool):
         """Errors of the segments ``a -> a + 1``: per segment the worst and mean error, whether to split, where.

@@ -33,10 +33,11 @@ end to end) run without ``OPENBLAS_CORETYPE`` / ``OPENBLAS_L2_SIZE``; when eithe
 script re-executes itself without them (``--keep-openblas-env`` to keep them).
 
 Usage: ``python tests/bench/bench.py [--json PATH] [--runs N] [--quick] [--workloads W1,W2]
-[--size full|tiny] [--skip-scale] [--skip-cli] [--skip-batch] [--skip-e2e] [--skip-meshopt] [--profile] [--strict]``; ``--profile`` prints
+[--size full|tiny] [--skip-scale] [--skip-cli] [--skip-batch] [--skip-e2e] [--skip-meshopt] [--skip-reduce] [--profile] [--strict]``; ``--profile`` prints
 the slowest lines of quatanim's code per row (``bench_profile.py``), the scale section
 (``bench_scale.py``) prints the README's "how cost grows" paragraph, and the GLB case
-(``bench_gltf.py``) also reports the reduction row of issue 7. Exit status 0 unless an agreement
+(``bench_gltf.py``) also reports the reduction row of issue 7; ``bench_reduce.py`` times ``quatanim reduce``
+against glTF-Transform's ``resample`` on a smooth 100-node rig (issue 15). Exit status 0 unless an agreement
 check fails (or, with ``--strict``, a target fails).
 """
 
@@ -78,6 +79,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_workloads as wl  # noqa: E402
 import bench_gltf as gltf_case  # noqa: E402
 import bench_scale as scale_mode  # noqa: E402
+import bench_reduce as reduce_case  # noqa: E402
 import bench_profile  # noqa: E402
 import bench_batch  # noqa: E402
 import bench_e2e  # noqa: E402
@@ -511,6 +513,7 @@ def main(argv=None) -> int:
                         help="skip the end-to-end rows against gltfpack (bench_e2e.py)")
     parser.add_argument("--skip-meshopt", action="store_true",
                         help="skip the meshopt codec rows: NumPy vs meshoptimizer's C++ (bench_meshopt.py)")
+    parser.add_argument("--skip-reduce", action="store_true", help="skip `quatanim reduce` vs glTF-Transform")
     parser.add_argument("--profile", action="store_true",
                         help="time each line of quatanim's code over one call per quatanim row; print the slowest")
     parser.add_argument("--strict", action="store_true", help="exit 1 when a target fails")
@@ -560,6 +563,12 @@ def main(argv=None) -> int:
         log("end to end vs gltfpack ...")
         e2e_result = bench_e2e.measure(args.size, max(args.runs, 7) if args.size == "full" else 1,
                                        quatanim_command(), clean_environment())
+    reduce_result = None
+    if not args.skip_cli and not args.skip_reduce:
+        log("reduce vs glTF-Transform ...")
+        tiny = args.size != "full"
+        reduce_result = reduce_case.measure(1 if tiny else max(args.runs, 5), quatanim_command(),
+                                            clean_environment(), *((5, 240) if tiny else ()))
     scale_result = None
     if not args.skip_scale and have_quatanim:
         log("scale ...")
@@ -568,6 +577,7 @@ def main(argv=None) -> int:
     env_info["load_average_after"] = list(load_after)
     targets = evaluate_targets(rows, workloads_by_name, startup_result, gltf_result)
     targets += e2e_result["targets"] if e2e_result else []
+    targets.append(reduce_case.target(reduce_result))
 
     print("quatanim benchmark", file=out)
     print(f"  python {env_info['python']}, numpy {env_info['numpy']}, scipy {env_info['scipy']}, "
@@ -622,6 +632,8 @@ def main(argv=None) -> int:
         print("\n".join(bench_e2e.describe(e2e_result)), file=out)
     if not args.skip_meshopt:
         print("\n".join(bench_meshopt.describe(bench_meshopt.measure(args.size, max(1, min(args.runs, 5))))), file=out)
+    if reduce_result:
+        print(f"Reduce vs glTF-Transform: {reduce_result.get('summary', reduce_result.get('note', ''))}", file=out)
     print("", file=out)
     print("Targets:", file=out)
     print_targets(targets, out)
@@ -652,7 +664,7 @@ def main(argv=None) -> int:
             runs=args.runs, warmup=args.warmup, size=args.size,
             given={f"{method}/{name}": given for method, peers in PEERS.items() for name, given, _ in peers},
             rows=[row.as_dict() for row in rows], agreement=checks, startup=startup_result,
-            gltf=gltf_result, batch=batch_result, e2e=e2e_result, targets=targets, scale=scale_result)
+            gltf=gltf_result, batch=batch_result, e2e=e2e_result, reduce=reduce_result, targets=targets, scale=scale_result)
         Path(args.json).write_text(json.dumps(document, indent=2, default=_json_default) + "\n")
         log(f"wrote {args.json}")
     if failed_agreement:

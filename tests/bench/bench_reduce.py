@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-WHAT = "`quatanim reduce --tolerance 0.1deg` rig GLB 100 nodes x 2,399 keys vs glTF-Transform resample"
+WHAT = "`quatanim reduce --tolerance 0.1deg` smooth rig GLB vs `gltf-transform resample --tolerance 0.0001`"
 TARGET = 1.0                       # reduce at most 1.0x glTF-Transform's time
 NODES, KEYS, FPS, SEED = 100, 2399, 60.0, 15
 FLOAT = 5126
@@ -213,6 +213,17 @@ def measure(runs: int = 5, command: list | None = None, env: dict | None = None,
         f"`gltf-transform resample --tolerance 0.0001` {theirs_median:.2f} s, {theirs_keys:,} keys kept; "
         f"ratio {ours_median / theirs_median:.2f}x (target <= {TARGET:g}x), median of {runs}, interleaved")
     return result
+
+
+def target(result: dict | None) -> dict:
+    """The reduction target row of ``make bench``: reduce at most :data:`TARGET` times glTF-Transform's time."""
+    result = result or {}
+    ratio = result.get("ratio")
+    status = "n/a" if ratio is None else ("PASS" if ratio <= TARGET else "FAIL")
+    note = result.get("note", "skipped")
+    if ratio is not None:
+        note += f"; keys {result['quatanim_keys']:,} vs {result['gltf_transform_keys']:,}"
+    return dict(what=WHAT, target=f"<= {TARGET:g}x", ratio=ratio, status=status, note=note)
 
 
 def profile(nodes: int = NODES, keys: int = KEYS, lines: int = 25) -> str:
