@@ -145,9 +145,12 @@ def test_bench_script_runs_end_to_end_at_tiny_sizes(tmp_path):
     assert {row["workload"] for row in document["rows"]} == {"W1", "W2", "W3"}
     import bench_e2e
 
-    assert len(document["targets"]) == 12 + len(bench_e2e.TARGETS)
+    # 12 + reduce vs glTF-Transform (bench_reduce.py) + the end-to-end rows
+    assert len(document["targets"]) == 13 + len(bench_e2e.TARGETS)
     for check in document["e2e"]["checks"]:  # the three-way playback check ran on quatanim's output
         assert check["quatanim"]["max_error_deg"] < 1e-3, check
+    assert any(t["what"].startswith("`quatanim reduce") for t in document["targets"])
+    assert document["reduce"] and (document["reduce"].get("quatanim_keys") or document["reduce"].get("note"))
     assert all(t["status"] in ("PASS", "FAIL", "n/a") for t in document["targets"])
     for row in document["rows"]:
         assert row["median_s"] is not None or row["note"]

@@ -49,11 +49,15 @@ class _Grid:
         self.knot = m == 0
         # Knots tried first when splitting: all but a bake's frames (which come second).
         self.primary = self.knot & (True if primary is None else primary[owner])
+        self.reference = reference
         if k.times.size == reference.times.size and np.array_equal(k.times, reference.times):
             # The knots are the keys (reduce): interval and parameter are known, no search.
-            last = k.last[owner]
-            self.j = np.where(last, np.maximum(owner - 1, reference.start[self.track]), owner)
-            self.ref = reference.evaluate_at(self.j, np.where(last, 1.0, m / samples), times)
+            ends = np.flatnonzero(k.last[owner])
+            self.j = owner.copy()
+            self.j[ends] = np.maximum(owner[ends] - 1, reference.start[self.track[ends]])
+            u = m / samples
+            u[ends] = 1.0
+            self.ref = reference.evaluate_at(self.j, u, times)
         else:
             self.j = reference.locate(self.track, times)
             self.ref = reference.evaluate(self.j, times)  # unit for rotations: every piece kind gives unit values
@@ -61,19 +65,27 @@ class _Grid:
         counts = np.bincount(self.track, minlength=k.count.size)
         self.stop = np.cumsum(counts)
         self.start = self.stop - counts
-        # At an interior original key the curve may have a corner: tangents are one-sided there.
-        at_key = times == reference.times[self.j]
-        self.corner = at_key & (self.j > reference.start[self.track])
-        at_next = times == reference.times[reference.next[self.j]]
-        self.key = np.where(at_key, self.j, np.where(at_next, reference.next[self.j], -1))
+
+    def corner_at(self, points: np.ndarray) -> np.ndarray:
+        """Whether each point is at an interior original key, where the curve may have a corner
+        (tangents are one-sided there)."""
+        j = self.j[points]
+        return (self.time[points] == self.reference.times[j]) & (j > self.reference.start[self.track[points]])
+
+    def key_at(self, points: np.ndarray) -> np.ndarray:
+        """The original key at each point (its global index), or -1."""
+        reference, j, time = self.reference, self.j[points], self.time[points]
+        at_next = time == reference.times[reference.next[j]]
+        return np.where(time == reference.times[j], j, np.where(at_next, reference.next[j], -1))
 
     def knots_only(self) -> "_Grid":
         """The grid of the knots alone (``samples=1``): this grid's points at the knots, whose
         values are the same (evaluated there once)."""
         grid = object.__new__(_Grid)
         at = np.flatnonzero(self.knot)
-        for name in ("track", "time", "knot", "primary", "j", "glob", "corner", "key"):
+        for name in ("track", "time", "knot", "primary", "j", "glob"):
             setattr(grid, name, getattr(self, name)[at])
+        grid.reference = self.reference
         grid.ref = np.ascontiguousarray(self.ref[:, at])
         counts = np.bincount(grid.track, minlength=self.start.size)
         grid.stop = np.cumsum(counts)
@@ -173,7 +185,7 @@ class _Refiner:
         if self.mode == "cubic":
             first = time <= self.ref.times[self.ref.start[track]]
             end = time >= self.ref.times[self.ref.stop[track] - 1]
-            corner = on & grid.corner[src] & ~first & ~end
+            corner = on & grid.corner_at(src) & ~first & ~end
             side_in = np.where(first, 1, np.where(end | corner, -1, 0))
             side_out = np.where(end, -1, np.where(first | corner, 1, 0))
             tin = self.ref.derivative(np.where(corner, j - 1, j), time, side_in)
@@ -187,7 +199,7 @@ class _Refiner:
         raw = raw.T
         out = raw
         if self.mode != "cubic":  # a key at an original key is that key, exactly as the input stores it
-            key = np.where(on, grid.key[src], -1)
+            key = np.where(on, grid.key_at(src), -1)
             same = key >= 0
             if same.any():
                 out = raw.copy()
@@ -728,8 +740,9 @@ class _Refiner:
             if constant[i]:
                 s0, s1 = fine.start[i], fine.stop[i] - 1
                 value = fine.ref[:, s0]
-                if not cubic and fine.key[s0] >= 0:
-                    value = self.ref.given[fine.key[s0]]
+                key = int(fine.key_at(np.array([s0]))[0])
+                if not cubic and key >= 0:
+                    value = self.ref.given[key]
                 ends = _unique(fine.time[[s0, s1]])
                 times.append(ends)
                 values.append(np.tile(value, (ends.size, 1)))
