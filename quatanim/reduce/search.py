@@ -99,6 +99,18 @@ class _Grid:
         return pos, (self.glob[at] == glob) & (self.track[at] == track)
 
 
+def _vertex(t: np.ndarray, error: np.ndarray, i: np.ndarray) -> np.ndarray:
+    """Time of the vertex of the parabola through the points ``i - 1``, ``i``, ``i + 1`` of ``(t, error)``,
+    within ``[t[i - 1], t[i + 1]]`` (their midpoint when the three are collinear)."""
+    t0, t1, t2 = t[i - 1], t[i], t[i + 1]
+    e0, e1, e2 = error[i - 1], error[i], error[i + 1]
+    d1, d2 = t1 - t0, t1 - t2
+    denominator = d1 * (e1 - e2) - d2 * (e1 - e0)
+    safe = np.abs(denominator) > 0
+    vertex = t1 - 0.5 * (d1 * d1 * (e1 - e2) - d2 * d2 * (e1 - e0)) / np.where(safe, denominator, 1.0)
+    return np.where(safe, np.clip(vertex, t0, t2), 0.5 * (t0 + t2))
+
+
 class _Keys:
     """The kept keys of all tracks of one refinement, flat, sorted by (track, time)."""
 
@@ -434,20 +446,21 @@ class _Refiner:
                                                       self._pieces(keys, a))
         return worst, mean, violate, grid.time[pick], np.where(violate, pick, -1), grid.knot[pick]
 
+    def _segments(self, keys: _Keys, a: np.ndarray):
+        """Segments ``a -> a + 1``: end index, count, start and end times, durations, tracks,
+        tolerances, and the grid points strictly inside (counts, flat indices, segment of each)."""
+        b = a + 1
+        ta, tb = keys.time[a], keys.time[b]
+        track = keys.track[a]
+        lo = keys.pos[a] + keys.on_grid[a]
+        counts = np.maximum(keys.pos[b] - lo, 0)
+        return b, a.size, ta, tb, tb - ta, track, self.tol[track], counts, _ranges(lo, counts), _segment_ids(counts)
+
     def _check_dense(self, grid: _Grid, samples: int, keys: _Keys, a: np.ndarray):
         """The fine stage's :meth:`_check` (no bake): the same points, errors and decisions, computed
         by group (keys, grid points, evenly spaced points) and merged into time order as 1-D arrays;
         per-segment reductions run over contiguous runs (``reduceat``) instead of ``ufunc.at``."""
-        b = a + 1
-        nseg = a.size
-        ta, tb = keys.time[a], keys.time[b]
-        h = tb - ta
-        track = keys.track[a]
-        tol = self.tol[track]
-        lo = keys.pos[a] + keys.on_grid[a]
-        counts = np.maximum(keys.pos[b] - lo, 0)
-        inner = _ranges(lo, counts)
-        inner_seg = _segment_ids(counts)
+        b, nseg, ta, tb, h, track, tol, counts, inner, inner_seg = self._segments(keys, a)
         m = samples
         size = counts + m + 2
         offset = np.cumsum(size) - size
@@ -503,13 +516,7 @@ class _Refiner:
         i = np.flatnonzero(interior)
         i = i[(error[i] >= error[i - 1]) & (error[i] >= error[i + 1]) & (error[i] > (1.0 - REFINE_BAND) * tol_at[i])]
         vs = np.repeat(segments, size)[i]
-        t0, t1, t2 = t[i - 1], t[i], t[i + 1]
-        e0, e1, e2 = error[i - 1], error[i], error[i + 1]
-        d1, d2 = t1 - t0, t1 - t2
-        denominator = d1 * (e1 - e2) - d2 * (e1 - e0)
-        safe = np.abs(denominator) > 0
-        vertex = t1 - 0.5 * (d1 * d1 * (e1 - e2) - d2 * d2 * (e1 - e0)) / np.where(safe, denominator, 1.0)
-        vertex = np.where(safe, np.clip(vertex, t0, t2), 0.5 * (t0 + t2))
+        vertex = _vertex(t, error, i)
         extra = np.zeros(0)
         if i.size:
             reference = self.ref.evaluate(self.ref.locate(track[vs], vertex), vertex)
@@ -566,16 +573,7 @@ class _Refiner:
         refined by evaluating the error again at the vertex of the parabola
         through it and its two neighbours.
         """
-        b = a + 1
-        nseg = a.size
-        ta, tb = keys.time[a], keys.time[b]
-        h = tb - ta
-        track = keys.track[a]
-        tol = self.tol[track]
-        lo = keys.pos[a] + keys.on_grid[a]
-        counts = np.maximum(keys.pos[b] - lo, 0)
-        inner = _ranges(lo, counts)
-        inner_seg = _segment_ids(counts)
+        b, nseg, ta, tb, h, track, tol, counts, inner, inner_seg = self._segments(keys, a)
         m = samples if fine else 0
         ends = 2 if fine else 0
         size = counts + m + ends
@@ -644,13 +642,7 @@ class _Refiner:
             peak = interior & (e1 >= e0) & (e1 >= e2) & (e1 > (1.0 - REFINE_BAND) * tol[seg[mid]])
             i = mid[peak]
             if i.size:
-                t0, t1, t2 = t[i - 1], t[i], t[i + 1]
-                e0, e1, e2 = error[i - 1], error[i], error[i + 1]
-                d1, d2 = t1 - t0, t1 - t2
-                denominator = d1 * (e1 - e2) - d2 * (e1 - e0)
-                safe = np.abs(denominator) > 0
-                vertex = t1 - 0.5 * (d1 * d1 * (e1 - e2) - d2 * d2 * (e1 - e0)) / np.where(safe, denominator, 1.0)
-                vertex = np.where(safe, np.clip(vertex, t0, t2), 0.5 * (t0 + t2))
+                vertex = _vertex(t, error, i)
                 vs = seg[i]
                 ref_v = self.ref.evaluate(self.ref.locate(track[vs], vertex), vertex)
                 extra_error = self._error(ref_v, pieces(vs, (vertex - ta[vs]) / h[vs]))
