@@ -361,18 +361,11 @@ def _sample_group(engine: str, tracks: list[Track], frames: np.ndarray, loop: bo
             message = curves.long_arc_message(times, offsets, long_arcs, lambda i: _label(tracks[i]))
             warnings.warn(prefix + message, LongArcWarning, stacklevel=3)
         return samples
-    if engine == "step":
-        batch = curves.step_batch(times, values, offsets)
-    elif engine == "linear":
-        batch = curves.linear_batch(times, values, offsets)
-    elif engine == "cubic":
-        batch = curves.cubic_batch(times, values, offsets, loop=loop)
-    else:
-        in_tangents = np.ascontiguousarray(np.concatenate([track.in_tangents for track in tracks]).T)
-        out_tangents = np.ascontiguousarray(np.concatenate([track.out_tangents for track in tracks]).T)
-        batch = curves.hermite_batch(times, values, out_tangents, in_tangents, offsets,
-                                     normalize=engine == "hermite-normalized")
-    return batch.sample(frames)
+    tangents = {}
+    if engine.startswith("hermite"):
+        tangents = {name: np.ascontiguousarray(np.concatenate([getattr(track, name) for track in tracks]).T)
+                    for name in ("in_tangents", "out_tangents")}
+    return curves.build_batch(engine, times, values, offsets, loop=loop, **tangents).sample(frames)
 
 
 def play_tracks(tracks, times, method: str = DEFAULTS["method"], loop: bool = DEFAULTS["loop"]) -> list[np.ndarray]:

@@ -8,6 +8,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..curves import threads as _threads
 from .error import _dot, _ranges, _segment_ids, _unique, _unit, error
 from .played import Flat, Reference, candidate
 from .settings import CHUNK_POINTS, MIN_SPLIT, REFINE_BAND, SUBDIVISION_LIMIT
@@ -330,8 +331,7 @@ class _Refiner:
             a, b = order[where], order[where + 1]
             play = candidate(self.mode, self.rotation, grid.time, grid.track, rows["stored"], rows.get("sin"),
                              rows.get("sout"), where, order)
-            worst, mean, violate, pick = self._check_runs(grid, a + 1, b - a - 1, grid.time[a], grid.time[b],
-                                                          grid.track[a], play)
+            worst, mean, violate, pick = self._check_runs_chunked(grid, a, b, play)
             passed = ~violate
             done[a[passed]] = True
             worst_at[a[passed]] = worst[passed]
@@ -359,6 +359,22 @@ class _Refiner:
                        max=worst_at[order], mean=mean_at[order],
                        **{name: fields.get(name) for name in ("raw", "out", "stored", "tin", "tout", "sin", "sout")})
         return result, iterations
+
+    def _check_runs_chunked(self, grid: _Grid, a: np.ndarray, b: np.ndarray, play):
+        """:meth:`_check_runs` of the segments between knots ``a`` and ``b``, in chunks of about
+        :data:`CHUNK_POINTS` points shared between threads (results as in one call)."""
+        ends = np.cumsum(b - a - 1)
+        cuts = np.searchsorted(ends, np.arange(CHUNK_POINTS, int(ends[-1]), CHUNK_POINTS), side="left") + 1 \
+            if ends.size and ends[-1] > CHUNK_POINTS else np.zeros(0, dtype=np.int64)
+        bounds = _unique(np.concatenate(([0], cuts, [a.size])))
+
+        def part(i, j):
+            return self._check_runs(grid, a[i:j] + 1, b[i:j] - a[i:j] - 1, grid.time[a[i:j]], grid.time[b[i:j]],
+                                    grid.track[a[i:j]], lambda seg, u: play(seg + i, u))
+
+        parts = _threads._run_chunks([lambda i=i, j=j: part(i, j) for i, j in zip(bounds[:-1], bounds[1:]) if j > i],
+                                     int(ends[-1]) if ends.size else 0)
+        return tuple(np.concatenate(x) for x in zip(*parts))
 
     def _check_runs(self, grid: _Grid, lo: np.ndarray, counts: np.ndarray, ta: np.ndarray, tb: np.ndarray,
                     track: np.ndarray, play):
@@ -405,7 +421,9 @@ class _Refiner:
         else:
             def check(grid_, samples_, keys_, a_, fine_):
                 return self._check_knots(grid_, keys_, a_)
-        parts = [check(grid, samples, keys, a[i:j], fine) for i, j in zip(bounds[:-1], bounds[1:]) if j > i]
+        # chunks are independent (NumPy releases the GIL in their array passes): shared between threads
+        parts = _threads._run_chunks([lambda i=i, j=j: check(grid, samples, keys, a[i:j], fine)
+                                      for i, j in zip(bounds[:-1], bounds[1:]) if j > i], int(ends[-1]))
         worst, mean, violate, pick_t, pick_source, pick_knot = (np.concatenate(x) for x in zip(*parts))
         track = keys.track[a]
         if fine and self.discover and violate.any():
