@@ -640,3 +640,21 @@ def test_vectors_near_the_float64_limits(method):
     json.dumps(report.to_dict(), allow_nan=False)
     with pytest.raises(InputError, match="values overflow float32"):
         R.reduce_clip(clip, TOL, method, position_tolerance=1e300, float32=True)
+
+
+@pytest.mark.parametrize("method", ["slerp", "squad", "cubic"])
+def test_chunks_and_threads_give_the_same_keys_bit_for_bit(method, monkeypatch):
+    from quatanim.curves import threads
+    from quatanim.reduce import search
+
+    rng = np.random.default_rng(31)
+    clip = Clip("c", [walk_track(rng, 150, 0.1, target=f"j{i}") for i in range(4)])
+    one, _ = R.reduce_clip(clip, TOL, method)
+    monkeypatch.setattr(search, "CHUNK_POINTS", 97)          # many chunks ...
+    monkeypatch.setattr(threads, "THREAD_MIN_WORK", 1)        # ... shared between two threads
+    monkeypatch.setenv("QUATANIM_THREADS", "2")
+    two, _ = R.reduce_clip(clip, TOL, method)
+    for a, b in zip(one.tracks, two.tracks):
+        assert np.array_equal(a.times, b.times) and np.array_equal(a.values, b.values)
+        if method == "cubic":
+            assert np.array_equal(a.in_tangents, b.in_tangents) and np.array_equal(a.out_tangents, b.out_tangents)
