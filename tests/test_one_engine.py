@@ -30,11 +30,9 @@ ENGINE = ("curves/", "quat.py")
 MAX_LINES = 850
 
 #: Modules still over the limit, each with the issue that splits it. TEMPORARY: remove an entry
-#: when its issue lands (the test fails if a listed module is already short enough).
-TOO_LONG_UNTIL = {
-    "io/gltf.py": "issue 14 splits it into io/gltf/",
-    "io/csv.py": "issue 13 splits it",
-}
+#: when its issue lands (the test fails if a listed module is short enough or gone). io/gltf.py
+#: (issue 14) and io/csv.py (issue 13) were listed here until their splits landed.
+TOO_LONG_UNTIL: dict[str, str] = {}
 
 #: Functions outside the engine whose names sound like a curve routine but that only play
 #: curves through it (each must call into ``quatanim.curves``).
@@ -162,6 +160,6 @@ def test_no_module_is_longer_than_about_800_lines():
         if name in TOO_LONG_UNTIL and lines <= MAX_LINES:
             fixed.append(f"{name} ({lines} lines; {TOO_LONG_UNTIL[name]}): remove it from TOO_LONG_UNTIL")
     assert not too_long, f"modules over {MAX_LINES} lines (split them by concern):\n" + "\n".join(too_long)
+    fixed += [f"{name} ({issue}) is gone: remove it from TOO_LONG_UNTIL" for name, issue in TOO_LONG_UNTIL.items()
+              if not (PACKAGE / name).exists()]
     assert not fixed, "\n".join(fixed)
-    for name in TOO_LONG_UNTIL:
-        assert (PACKAGE / name).exists() or not fixed, name
