@@ -183,6 +183,10 @@ def measure(size: str, runs: int, command: list, environment: dict) -> dict:
         results["ratios"]["per_file"] = times["jobs1_per_file"] / times["process_per_file"]
         results["ratios"]["jobs2"] = times["jobs1"] / times["jobs2"]
         results["ratios"]["second_run"] = times["second_run"] / times["jobs1"]
+        fastest = results["fastest"] = {}  # the same ratios from the fastest runs (less sensitive to load)
+        fastest["per_file"] = min(jobs1) / count / min(per_process)
+        fastest["jobs2"] = min(jobs1) / min(jobs2)
+        fastest["second_run"] = min(second) / min(jobs1)
 
         def rig_batch(out, *options) -> list:
             return command + ["resample", str(rigs), "--fps", "60", "--out-dir", str(out), "-q", "--force",
@@ -205,6 +209,7 @@ def measure(size: str, runs: int, command: list, environment: dict) -> dict:
                 times.update(rigs_jobs2=statistics.median(local), rigs_dask=statistics.median(remote),
                              import_distributed=statistics.median(imports))
                 results["ratios"]["dask"] = times["rigs_dask"] / times["rigs_jobs2"]
+                results["fastest"]["dask"] = min(remote) / min(local)
             except Exception as error:  # noqa: BLE001 - reported, the rest of the bench goes on
                 results["notes"]["dask"] = f"failed: {error}"
         results["files"] = dict(small=count, rigs=data["rig_files"], process_sample=len(sample), runs=runs)
@@ -218,6 +223,9 @@ def targets(results: dict | None) -> list:
     for key, what, target, ok in TARGETS:
         ratio = (results or {}).get("ratios", {}).get(key)
         note = (results or {}).get("notes", {}).get(key, "" if results else "skipped")
+        fastest = (results or {}).get("fastest", {}).get(key)
+        if fastest is not None:
+            note = f"from fastest runs {fastest:.2f}x" + (f"; {note}" if note else "")
         rows.append(dict(what=what, target=target, ratio=ratio,
                          status="n/a" if ratio is None else ("PASS" if ok(ratio) else "FAIL"), note=note))
     return rows
