@@ -371,6 +371,14 @@ def _skeleton(source):
     return names, resolved, offsets
 
 
+def _median(values: np.ndarray) -> float:
+    """``np.median`` of a 1-D array of finite numbers, written out: ``np.median`` imports
+    ``numpy.ma`` on first use (about 30 ms of start-up for one number)."""
+    ordered = np.sort(values)
+    middle = ordered.size // 2
+    return float(ordered[middle] if ordered.size % 2 else (ordered[middle - 1] + ordered[middle]) / 2.0)
+
+
 def build_new(asset: Asset, quantize: str | None, compress: str | None = None,
               stats: dict | None = None) -> tuple[dict, bytes]:
     from ... import __version__
@@ -404,7 +412,7 @@ def build_new(asset: Asset, quantize: str | None, compress: str | None = None,
             else:
                 nodes[parent].setdefault("children", []).append(i)
         lengths = np.linalg.norm(offsets, axis=1)
-        size = GIZMO_BONE_FRACTION * float(np.median(lengths[lengths > 0])) if np.any(lengths > 0) else GIZMO_SIZE
+        size = GIZMO_BONE_FRACTION * _median(lengths[lengths > 0]) if np.any(lengths > 0) else GIZMO_SIZE
     else:
         names = []
         size = GIZMO_SIZE
