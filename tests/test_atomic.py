@@ -216,7 +216,7 @@ def test_permission_denied_message(existing, monkeypatch):
     def denied(*args, **kwargs):
         raise PermissionError(errno.EACCES, os.strerror(errno.EACCES))
 
-    monkeypatch.setattr(atomic.tempfile, "mkstemp", denied)
+    monkeypatch.setattr(atomic, "_create_temporary", denied)
     with pytest.raises(OutputError) as caught:
         write_bytes(str(existing), b"new")
     assert str(caught.value) == (

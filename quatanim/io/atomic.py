@@ -33,7 +33,6 @@ import os
 import signal
 import stat
 import sys
-import tempfile
 import threading
 import time
 from typing import IO, Iterator, Sequence
@@ -260,6 +259,26 @@ def _write_directly(path: str, mode: str, binary: bool) -> Iterator[IO]:
             stream.close()
 
 
+#: How a temporary file is opened: created here, never an existing file or a link, not inherited.
+_TEMPORARY_FLAGS = (os.O_RDWR | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+                    | getattr(os, "O_BINARY", 0))
+
+
+def _create_temporary(directory: str, prefix: str) -> tuple[int, str]:
+    """``(descriptor, path)`` of a new file ``<prefix><random><TEMPORARY_SUFFIX>`` in ``directory``, mode 0600.
+
+    What ``tempfile.mkstemp`` does, without importing :mod:`tempfile` (with :mod:`random` and
+    :mod:`shutil`, about 15 ms of every command's start-up).
+    """
+    for _ in range(100):
+        path = os.path.join(directory, f"{prefix}{os.urandom(6).hex()}{TEMPORARY_SUFFIX}")
+        try:
+            return os.open(path, _TEMPORARY_FLAGS, 0o600), path
+        except FileExistsError:
+            continue
+    raise FileExistsError(errno.EEXIST, "no unused temporary file name", directory)
+
+
 def _write_replacing(path: str, binary: bool, target_stat: os.stat_result | None) -> Iterator[IO]:
     # Replace the file a symbolic link points to, not the link.
     real_path = os.path.realpath(path) if os.path.islink(path) else path
@@ -273,7 +292,7 @@ def _write_replacing(path: str, binary: bool, target_stat: os.stat_result | None
     temporary = None
     try:
         with _signals_deferred():
-            handle, temporary = tempfile.mkstemp(dir=directory, prefix=prefix, suffix=TEMPORARY_SUFFIX)
+            handle, temporary = _create_temporary(directory, prefix)
         raw = os.fdopen(handle, "wb")
         stream = raw if binary else io.TextIOWrapper(raw, encoding="utf-8", newline="\n")
         with stream:
