@@ -16,10 +16,30 @@ command needs when they run.
 
 from __future__ import annotations
 
-from .executors import SchedulerError, available_cpus
-from .inputs import BatchUsageError, Job
-from .manifest import MANIFEST_NAME, Manifest
-from .runner import BatchResult, FileResult, default_format, plan, run, write_report
+import importlib
+
+# public name -> submodule that defines it. Loaded on first use, so that a single-file command
+# (which runs quatanim.batch.tasks) does not pay for the manifest's hashlib and json.
+_EXPORTS = {
+    "SchedulerError": "executors", "available_cpus": "executors",
+    "BatchUsageError": "inputs", "Job": "inputs",
+    "MANIFEST_NAME": "manifest", "Manifest": "manifest",
+    "BatchResult": "runner", "FileResult": "runner", "default_format": "runner", "plan": "runner",
+    "run": "runner", "write_report": "runner",
+}
 
 __all__ = ["run", "plan", "BatchResult", "FileResult", "Job", "BatchUsageError", "SchedulerError", "Manifest",
            "MANIFEST_NAME", "available_cpus", "default_format", "write_report"]
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
