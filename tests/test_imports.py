@@ -38,7 +38,8 @@ try:
 except SystemExit as exit_:
     status = exit_.code
 with open(report, "w") as out:
-    json.dump({"status": status, "modules": sorted(sys.modules)}, out)
+    json.dump({"status": status, "modules": sorted(sys.modules),
+               "openblas": __import__("os").environ.get("OPENBLAS_NUM_THREADS")}, out)
 """
 
 #: Top-level packages that no command here may load, and those that only some may.
@@ -154,3 +155,18 @@ def test_constants_mirrored_for_the_command_line_equal_the_library():
             assert value == {key: actual[key] for key in value}, (module, name)
         else:
             assert tuple(value) == tuple(actual), (module, name)
+
+
+def test_blas_runs_one_thread_unless_the_user_says_otherwise(tmp_path):
+    """The CLI sets OPENBLAS_NUM_THREADS=1 before numpy is imported (OpenBLAS's thread pool costs start-up
+    and quatanim does not use it); a value the user set is kept."""
+    argv = [str(SAMPLES / "walk_cycle.csv"), "--fps", "30", "-o", "out.csv"]
+    for given, expected in ((None, "1"), ("3", "3")):
+        environment = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+        if given is not None:
+            environment["OPENBLAS_NUM_THREADS"] = given
+        report = tmp_path / "modules.json"
+        subprocess.run([sys.executable, "-c", RUNNER, str(report), "resample", *argv], cwd=tmp_path,
+                       env=environment, capture_output=True, timeout=120, check=True)
+        result = json.loads(report.read_text())
+        assert result["status"] == 0 and result["openblas"] == expected

@@ -313,6 +313,23 @@ def _run(argv) -> int:
         return 1
 
 
+#: Threads OpenBLAS starts when numpy is imported, unless the user says otherwise (see below).
+BLAS_THREADS = "1"
+
+
+def _single_threaded_blas() -> None:
+    """One OpenBLAS thread for this process, unless ``OPENBLAS_NUM_THREADS`` is already set.
+
+    quatanim's kernels are elementwise NumPy passes that run in its own threads
+    (``QUATANIM_THREADS``) and call BLAS only on tiny matrices, where OpenBLAS runs one thread
+    anyway; the thread pool OpenBLAS sets up when numpy is imported cost about 25 ms of CPU
+    (15% of ``import numpy``) on every command. Only before numpy is loaded (a test calling
+    :func:`main` in a process that has numpy already changes nothing).
+    """
+    if "numpy" not in sys.modules:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", BLAS_THREADS)
+
+
 def main(argv=None) -> None:
     """Entry point of the ``quatanim`` console script; always ends with ``SystemExit``.
 
@@ -325,6 +342,7 @@ def main(argv=None) -> None:
     """
     from ..errors import QuatanimWarning
 
+    _single_threaded_blas()
     state.reset()
     previous: dict = {}
     try:
