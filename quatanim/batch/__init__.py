@@ -16,7 +16,7 @@ command needs when they run.
 
 from __future__ import annotations
 
-import importlib
+from .._lazy import lazy_getattr
 
 # public name -> submodule that defines it. Loaded on first use, so that a single-file command
 # (which runs quatanim.batch.tasks) does not pay for the manifest's hashlib and json.
@@ -32,13 +32,7 @@ __all__ = ["run", "plan", "BatchResult", "FileResult", "Job", "BatchUsageError",
            "MANIFEST_NAME", "available_cpus", "default_format", "write_report"]
 
 
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_getattr(__name__, _EXPORTS, globals())
 
 
 def __dir__():
