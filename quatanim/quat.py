@@ -186,10 +186,14 @@ def log(q) -> np.ndarray:
     with np.errstate(over="ignore", invalid="ignore"):
         ratio = np.where(s > 0, angle / safe, 1.0 / length)
         vector = ratio[..., None] * v
-    # Near -1 with a subnormal vector part t / s overflows: scale the unit axis v / s instead.
+    # Near -1 with a subnormal vector part t / s overflows (and s itself has lost digits):
+    # scale the unit axis, normalised from v / max |v| at full precision, instead.
     overflowed = np.isinf(ratio)
     if np.any(overflowed):
-        vector = np.where(overflowed[..., None], angle[..., None] * (v / safe[..., None]), vector)
+        largest = np.max(np.abs(v), axis=-1, keepdims=True)
+        scaled = v / np.where(largest > 0, largest, 1.0)
+        axis = scaled / np.sqrt(np.sum(scaled * scaled, axis=-1, keepdims=True))
+        vector = np.where(overflowed[..., None], angle[..., None] * axis, vector)
     negative_real = (s == 0) & (w < 0)
     if np.any(negative_real):
         vector = np.where(negative_real[..., None], np.array([np.pi, 0.0, 0.0]), vector)

@@ -209,13 +209,18 @@ def test_power_closed_form(a, axis, t):
     assert np.allclose(power(q, t), expected, rtol=0, atol=1e-13)
 
 
-@pytest.mark.parametrize("tiny", [5e-324, 1e-310, -2e-320])
-def test_log_near_minus_one_with_subnormal_axis(tiny):
-    # Found by hypothesis: t / |v| overflowed to inf for q = (-1, 0, 0, 5e-324).
-    # By hand: q = (cos π, sin π n) with n = sign(tiny) z, so log q = (0, 0, 0, π sign(tiny)).
-    q = np.array([-1.0, 0.0, 0.0, tiny])
+@pytest.mark.parametrize("tiny", [5e-324, 1e-310, -2e-320, 2.22507386e-311])
+@pytest.mark.parametrize("axis", [(0.0, 0.0, 1.0), (0.0, 1.0, 1.0), (1.0, -1.0, 1.0)])
+def test_log_near_minus_one_with_subnormal_axis(tiny, axis):
+    # Found by hypothesis: t / |v| overflowed to inf for q = (-1, 0, 0, 5e-324), and v / |v| was
+    # not unit for q = (-1, 0, 5e-324, 5e-324) (|v| rounds to 5e-324 among subnormals).
+    # By hand: q = (cos π, sin π n) with n = sign(tiny) axis / |axis|, so log q = (0, π n).
+    axis = np.array(axis)
+    q = np.array([-1.0, *(tiny * axis)])
+    n = math.copysign(1.0, tiny) * axis / np.linalg.norm(axis)
     with np.errstate(over="raise", invalid="raise", divide="raise"):
-        assert np.allclose(log(q), [0.0, 0.0, 0.0, math.copysign(np.pi, tiny)], rtol=0, atol=1e-15)
+        assert np.allclose(log(q), [0.0, *(np.pi * n)], rtol=0, atol=1e-15)
+        assert np.linalg.norm(log(q)[1:]) <= np.pi + 1e-15
         assert np.allclose(power(q, 2), multiply(q, q), rtol=0, atol=1e-13)
 
 
