@@ -27,6 +27,7 @@ import warnings
 import numpy as np
 
 from . import curves
+from .choices import RESAMPLE_DEFAULTS, RESAMPLE_METHODS
 from .errors import ClampWarning, InputError, LongArcWarning, RenormalizedWarning
 from .quat import ZERO_NORM
 from .track import Clip, Track
@@ -35,13 +36,8 @@ logger = logging.getLogger(__name__)
 
 __all__ = ["METHODS", "DEFAULTS", "GRID_TOLERANCE", "frame_times", "sample_tracks", "play_tracks", "resample_clip"]
 
-#: ``auto``: each track's own interpolation (glTF's STEP, LINEAR, CUBICSPLINE;
-#: CSV keys are LINEAR, i.e. slerp); ``slerp``: slerp rotations, straight lines
-#: for vectors; ``squad``: squad rotations, C1 cubics for vectors; ``step``: hold.
-METHODS = ("auto", "slerp", "squad", "step")
-
-#: Defaults of :func:`resample_clip`, reused by the ``resample`` command.
-DEFAULTS = {"method": "auto", "loop": False}
+#: Method names and defaults (defined in :mod:`quatanim.choices`, which the CLI reads without numpy).
+METHODS, DEFAULTS = RESAMPLE_METHODS, RESAMPLE_DEFAULTS
 
 #: An end time further than this (seconds) from the last grid frame is appended as an extra frame.
 GRID_TOLERANCE = 1e-9

@@ -142,19 +142,16 @@ def test_the_runner_sees_a_module_that_is_loaded(tmp_path):
     assert "matplotlib" in modules
 
 
-def test_constants_mirrored_for_the_command_line_equal_the_library():
-    """``--help`` and option parsing read quatanim.resample / quatanim.reduce constants without importing them."""
-    import importlib
+def test_method_choices_and_defaults_are_the_library_own():
+    """The CLI reads ``--method`` choices and defaults from quatanim.choices, the very objects the library uses."""
+    import quatanim.reduce
+    import quatanim.resample
+    from quatanim.cli.options import library_constant
 
-    from quatanim.cli.options import MIRRORED
-
-    assert MIRRORED
-    for (module, name), value in MIRRORED.items():
-        actual = getattr(importlib.import_module(module), name)
-        if isinstance(value, dict):
-            assert value == {key: actual[key] for key in value}, (module, name)
-        else:
-            assert tuple(value) == tuple(actual), (module, name)
+    for module in (quatanim.resample, quatanim.reduce):
+        for name in ("METHODS", "DEFAULTS"):
+            assert library_constant(module.__name__, name) is getattr(module, name), (module.__name__, name)
+    assert library_constant("quatanim.resample", "GRID_TOLERANCE") == quatanim.resample.GRID_TOLERANCE
 
 
 def test_blas_runs_one_thread_unless_the_user_says_otherwise(tmp_path):

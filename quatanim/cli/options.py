@@ -221,23 +221,19 @@ ANGLE = AngleType()
 POSITIVE_ANGLE = AngleType(positive=True)
 
 
-#: The library constants that option parsing and ``--help`` read, as the library defines them:
-#: ``quatanim.resample`` and ``quatanim.reduce`` import numpy, which a usage error or ``--help``
-#: must not load (issue 13). tests/test_imports.py keeps these equal to the library's own.
-MIRRORED = {
-    ("quatanim.resample", "METHODS"): ("auto", "slerp", "squad", "step"),
-    ("quatanim.resample", "DEFAULTS"): {"method": "auto"},
-    ("quatanim.reduce", "METHODS"): ("slerp", "squad", "cubic"),
-    ("quatanim.reduce", "DEFAULTS"): {"method": "slerp"},
-}
-
-
 def library_constant(module: str, name: str):
-    """``<module>.<name>``: from :data:`MIRRORED` when it is there, else imported from the library."""
-    if (module, name) in MIRRORED:
-        return MIRRORED[module, name]
+    """``<module>.<name>`` (``quatanim.resample``, ``METHODS``), read without importing numpy.
+
+    Method names and defaults live in :mod:`quatanim.choices` (``RESAMPLE_METHODS``), which the
+    library modules re-export; anything else is imported from the library module itself.
+    """
     import importlib
 
+    from .. import choices
+
+    shared = f"{module.rsplit('.', 1)[-1].upper()}_{name}"
+    if hasattr(choices, shared):
+        return getattr(choices, shared)
     return getattr(importlib.import_module(module), name)
 
 

@@ -3,33 +3,18 @@
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
+from ..choices import REDUCE_DEFAULTS as DEFAULTS, REDUCE_METHODS as METHODS
 from ..errors import InputError, QuatanimWarning
 from .storage import quantization_error
 
-#: Output interpolations of :func:`reduce_clip`.
-METHODS = ("slerp", "squad", "cubic")
 #: Rotation storage of :func:`reduce_clip` with ``quantize``.
 QUANTIZE = ("int16", "int8")
 #: Reference curves: ``auto`` = each track's own interpolation.
 REFERENCES = ("auto", "slerp", "squad")
 
-#: Defaults, shared with the ``quatanim reduce`` command.
-DEFAULTS: dict[str, Any] = {
-    "method": "slerp",
-    # Check points per original key interval (including the key itself).
-    "samples": 8,
-    # Evenly spaced check points inside every kept segment.
-    "segment_samples": 8,
-    "reference": "auto",
-    "distance": None,
-    "position_tolerance": None,
-    "scale_tolerance": None,
-    "quantize": None,
-}
 
 
 #: Without ``position_tolerance`` / ``scale_tolerance``: error allowed relative to ``1 + max |value|``.
