@@ -221,6 +221,17 @@ ANGLE = AngleType()
 POSITIVE_ANGLE = AngleType(positive=True)
 
 
+def chosen_output_format(ctx, output: str, fmt: str | None) -> str:
+    """The output's format (``--format``, else the suffix of ``-o``); a bad one is a usage error on ``-o``."""
+    from ..errors import InputError
+    from ..io import output_format
+
+    try:
+        return output_format(output, fmt)
+    except InputError as error:
+        raise click.BadParameter(str(error), ctx=ctx, param_hint="'-o' / '--output'") from None
+
+
 def library_constant(module: str, name: str):
     """``<module>.<name>`` (``quatanim.resample``, ``METHODS``), read without importing numpy.
 

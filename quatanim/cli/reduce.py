@@ -13,8 +13,8 @@ import math
 import click
 
 from .batching import batch_options, check_single_output, inputs_argument
-from .options import (POSITIVE_ANGLE, LibraryChoice, LibraryDefault, check_compress, compress_option, global_options,
-                      input_format_option, output_option, overwrite_option, state)
+from .options import (POSITIVE_ANGLE, LibraryChoice, LibraryDefault, check_compress, chosen_output_format, compress_option,
+                      global_options, input_format_option, output_option, overwrite_option, state)
 
 EPILOG = """\b
 Examples:
@@ -83,9 +83,6 @@ def _check_format(ctx, chosen, method, quantize, tolerance):
 
 def _check_options(ctx, output, fmt, method, quantize, tolerance, report, compress=None):
     """Usage errors (exit 2) that need more than one option, before anything is read."""
-    from ..errors import InputError
-    from ..io import output_format
-
     floor = _library().quantization_error(quantize)
     if quantize and tolerance <= floor:
         raise click.BadParameter(
@@ -95,10 +92,7 @@ def _check_options(ctx, output, fmt, method, quantize, tolerance, report, compre
             ctx=ctx, param_hint="'--tolerance'")
     if output is None:
         return None
-    try:
-        chosen = output_format(output, fmt)
-    except InputError as error:
-        raise click.BadParameter(str(error), ctx=ctx, param_hint="'-o' / '--output'") from None
+    chosen = chosen_output_format(ctx, output, fmt)
     _check_format(ctx, chosen, method, quantize, tolerance)
     check_compress(ctx, chosen, compress, tolerance)
     if report == "-" and output == "-":

@@ -20,6 +20,7 @@ from .options import (
     end_option,
     fps_option,
     check_compress,
+    chosen_output_format,
     compress_option,
     global_options,
     input_format_option,
@@ -73,18 +74,12 @@ def _check_format(ctx, chosen, matrices):
 
 def _check_options(ctx, output, fmt, matrices, start, end):
     """Usage errors (exit 2) that need more than one option, before anything is read."""
-    from ..errors import InputError
-    from ..io import output_format
-
     if start is not None and end is not None and start > end:
         raise click.BadParameter(f"expected --start <= --end, got --start {start} and --end {end}",
                                  ctx=ctx, param_hint="'--start' / '--end'")
     if output is None:
         return None
-    try:
-        chosen = output_format(output, fmt)
-    except InputError as error:
-        raise click.BadParameter(str(error), ctx=ctx, param_hint="'-o' / '--output'") from None
+    chosen = chosen_output_format(ctx, output, fmt)
     _check_format(ctx, chosen, matrices)
     return chosen
 
