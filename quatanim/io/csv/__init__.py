@@ -12,7 +12,10 @@ with one :class:`~quatanim.track.Clip` named after the file's stem::
 
 ``time`` and ``w, x, y, z`` are required; ``node`` (several tracks in one
 file), ``tx, ty, tz`` (translation) and ``sx, sy, sz`` (scale) are optional,
-each group all or none. Rows of one node need not be contiguous: rows are
+each group all or none. In a file with ``node``, a row whose cells of one
+whole group are empty has no key for that channel (quatanim writes nodes
+without a channel so); a partly empty group, or a row with every group
+empty, is an error. Rows of one node need not be contiguous: rows are
 grouped by ``node`` in order of first appearance, and within a node the
 ``time`` cells must be strictly increasing in file order (quatanim never
 re-sorts keys silently). Node names are trimmed and must not be empty. A file

@@ -126,6 +126,9 @@ def _quat_plan(transform: bool, keys: bool):
                     for column in names:
                         spec.numeric[column] = index[column]
                         used.add(index[column])
+        if keys and spec.node is not None:  # several nodes: empty cells say a node lacks a channel
+            spec.optional = tuple(names for names in (QUAT_COLUMNS, TRANSLATION_COLUMNS, SCALE_COLUMNS)
+                                  if names[0] in spec.numeric)
         _warn_ignored(header, used, reads)
         return spec
 
@@ -231,7 +234,7 @@ def _unit_quats(columns: _Columns) -> tuple[np.ndarray, np.ndarray]:
     deviation = np.abs(norms - 1.0)
     off = deviation > RENORMALIZE_TOLERANCE
     if off.any():
-        worst = int(np.argmax(deviation))
+        worst = int(np.nanargmax(deviation))  # NaN: a row without a rotation key
         count = int(off.sum())
         warnings.warn(
             f"{columns.name}:{columns.lines[int(np.argmax(off))]}: {count} key{'s' if count > 1 else ''} with "

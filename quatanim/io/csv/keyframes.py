@@ -40,7 +40,10 @@ def read(path: str, **options) -> Asset:
     Asset
         ``format="csv"``, one clip named after the file's stem, with per node a
         ``rotation`` track (``LINEAR``, i.e. slerp) and ``translation`` /
-        ``scale`` tracks when the file has those columns; ``source`` is a
+        ``scale`` tracks when the file has those columns (in a file with
+        ``node``, a row whose cells of a whole group — ``w, x, y, z``,
+        ``tx, ty, tz`` or ``sx, sy, sz`` — are all empty has no key for that
+        channel, and a node without any has no such track); ``source`` is a
         :class:`CsvLayout`. Each track's ``meta`` holds ``lines`` (first and
         last file line of the node's keys) and ``rows`` (int array, shape
         ``(n,)``: the 1-based file line of each key, as the BVH reader
@@ -90,17 +93,21 @@ def read(path: str, **options) -> Asset:
             f"{name}:{lines[row]}",
         )
     bounds = np.flatnonzero(~same_node) + 1
+    channels = [(kind, values, None if values is None or not np.isnan(values[:, 0]).any() else ~np.isnan(values[:, 0]))
+                for kind, values in (("rotation", quats), ("translation", translation), ("scale", scale))]
     tracks = []
-    for code, rows in enumerate(np.split(order, bounds)):
+    for code, node_rows in enumerate(np.split(order, bounds)):
         target = targets[code]
-        meta = {"lines": (int(lines[rows[0]]), int(lines[rows[-1]])), "rows": lines[rows]}
-        key_times = times[rows]
-        tracks.append(Track(target, "rotation", key_times, quats[rows], "LINEAR", where=name,
-                            meta={**meta, "norms": norms[rows]}))
-        if translation is not None:
-            tracks.append(Track(target, "translation", key_times, translation[rows], "LINEAR", where=name, meta=dict(meta)))
-        if scale is not None:
-            tracks.append(Track(target, "scale", key_times, scale[rows], "LINEAR", where=name, meta=dict(meta)))
+        for kind, values, present in channels:
+            if values is None:
+                continue
+            rows = node_rows if present is None else node_rows[present[node_rows]]  # rows with a key for kind
+            if not rows.size:
+                continue
+            meta = {"lines": (int(lines[rows[0]]), int(lines[rows[-1]])), "rows": lines[rows]}
+            if kind == "rotation":
+                meta["norms"] = norms[rows]
+            tracks.append(Track(target, kind, times[rows], values[rows], "LINEAR", where=name, meta=meta))
     layout = CsvLayout(
         header=tuple(columns.header.cells),
         node=columns.nodes is not None,

@@ -106,6 +106,9 @@ class _Spec:
     text: dict[str, int] = field(default_factory=dict)
     node: int | None = None
     strip_nodes: bool = True
+    #: Groups of ``numeric`` keys (e.g. ``tx, ty, tz``) whose cells may all be empty on a
+    #: row (the row has no key for that channel; read as NaN); partly empty is an error.
+    optional: tuple[tuple[str, ...], ...] = ()
 
 
 @dataclass
@@ -244,20 +247,32 @@ def _not_a_number(cell: str, column: str, where: str) -> InputError:
     return InputError(f"column {_quote(column)} is not a number ({_quote(shown)}); expected a decimal number", where)
 
 
-def _numbers(cells: list[str], column: str, lines: list[int], name: str) -> np.ndarray:
-    """Parse one column of one chunk to float64, locating the first bad cell on failure."""
+def _numbers(cells: list[str], column: str, lines: list[int], name: str, empty_ok: bool = False) -> np.ndarray:
+    """Parse one column of one chunk to float64, locating the first bad cell on failure.
+
+    With ``empty_ok``, empty cells are read as NaN (a literal ``nan`` cell is still an error).
+    """
+    empty = None
     try:
         values = np.array(cells, dtype=np.float64)
     except ValueError:
-        for cell, line in zip(cells, lines):
+        if empty_ok:
+            empty = np.char.strip(np.array(cells, dtype=str)) == ""
+        for index, (cell, line) in enumerate(zip(cells, lines)):
+            if empty is not None and empty[index]:
+                continue
             try:
                 float(cell)
             except ValueError:
                 raise _not_a_number(cell, column, f"{name}:{line}") from None
-        values = np.array([float(cell) for cell in cells], dtype=np.float64)
+        values = np.full(len(cells), np.nan)
+        keep = range(len(cells)) if empty is None else np.flatnonzero(~empty)
+        values[keep] = [float(cells[index]) for index in keep]
     if values.ndim != 1:  # pragma: no cover - defensive
         raise InputError(f"column {_quote(column)} could not be read as numbers; expected one number per cell", name)
     finite = np.isfinite(values)
+    if empty is not None:
+        finite |= empty
     if not finite.all():
         index = int(np.argmin(finite))
         raise InputError(
@@ -265,6 +280,31 @@ def _numbers(cells: list[str], column: str, lines: list[int], name: str) -> np.n
             f"{name}:{lines[index]}",
         )
     return values
+
+
+def _check_groups(spec: _Spec, chunk: dict[str, np.ndarray], header: _Header, lines: np.ndarray, name: str) -> None:
+    """Refuse rows where an optional group is partly empty, or every optional group is empty."""
+    if not spec.optional:
+        return
+    empties = []
+    for group in spec.optional:
+        masks = np.stack([np.isnan(chunk[key]) for key in group])
+        empty = masks.all(axis=0)
+        partial = masks.any(axis=0) & ~empty
+        if partial.any():
+            row = int(np.argmax(partial))
+            shown = [header.cells[spec.numeric[key]] for key in group]
+            blank = next(c for c, m in zip(shown, masks[:, row]) if m)
+            filled = next(c for c, m in zip(shown, masks[:, row]) if not m)
+            raise InputError(f"column {_quote(blank)} is empty but {_quote(filled)} is not; "
+                             f"expected all of {','.join(shown)} or none", f"{name}:{lines[row]}")
+        empties.append(empty)
+    none = np.logical_and.reduce(empties)
+    if none.any():
+        row = int(np.argmax(none))
+        groups = " or all of ".join(",".join(header.cells[spec.numeric[key]] for key in group) for group in spec.optional)
+        raise InputError(f"row has no values (all its value cells are empty); expected all of {groups}",
+                         f"{name}:{lines[row]}")
 
 
 @dataclass
@@ -327,8 +367,11 @@ def _scan(path: str, plan: Callable[[_Header, list[str]], _Spec]) -> _Columns:
                     "expected one cell per column",
                     f"{name}:{lines[index]}",
                 )
+            optional = {key for group in spec.optional for key in group}
             for key, column in spec.numeric.items():
-                numeric[key].append(_numbers([row[column] for row in rows], header.cells[column], lines, name))
+                numeric[key].append(_numbers([row[column] for row in rows], header.cells[column], lines, name,
+                                             empty_ok=key in optional))
+            _check_groups(spec, {key: parts[-1] for key, parts in numeric.items()}, header, lines, name)
             for key, column in spec.text.items():
                 values = [row[column] for row in rows]
                 _check_column_text(values, header.cells[column], lines, name)
