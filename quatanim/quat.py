@@ -209,6 +209,31 @@ def power(q, t) -> np.ndarray:
     return exp(t[..., None] * log(q))
 
 
+def angle_planes(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """:func:`angle` of unit quaternions stored component-major, shape ``(4, P)``, for large batches.
+
+    With ``c = |p - s q|`` (``s = sign(p·q)``, the chord on the 3-sphere) the angle of
+    ``p* q`` is ``4 asin(c / 2)``: accurate near 0, ``q ≡ -q``. The inputs must already be
+    unit (no normalisation); the work is done in place on one ``(4, P)`` temporary, which is
+    what keeps the reduction's error measure over millions of points cheap.
+    """
+    flip = p[0] * q[0]
+    for k in range(1, 4):
+        flip += p[k] * q[k]
+    chord = np.multiply(q, np.where(flip < 0, -1.0, 1.0))
+    np.subtract(p, chord, out=chord)
+    np.multiply(chord, chord, out=chord)
+    length = chord[0]
+    for component in chord[1:]:
+        length += component
+    np.sqrt(length, out=length)
+    length *= 0.5
+    np.minimum(length, 1.0, out=length)
+    np.arcsin(length, out=length)
+    length *= 4.0
+    return length
+
+
 def angle(p, q) -> np.ndarray:
     """Rotation angle (radians, in ``[0, π]``) of ``p⁻¹ q``: the geodesic distance.
 

@@ -352,3 +352,19 @@ def test_as_quats_validation():
     with pytest.raises(InputError, match=r"^walk.csv:3: expected `quats` to be numeric"):
         as_quats([["a", 0, 0, 0]], where="walk.csv:3")
     assert quat.ZERO_NORM == 1e-12 and quat.SMALL_ANGLE == 1e-4
+
+
+def test_angle_planes_is_the_geodesic_distance_for_component_major_batches():
+    rng = np.random.default_rng(20261221)
+    p = rng.normal(size=(500, 4))
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    # Pairs from far apart down to 1e-9 rad, with half of q stored in the other hemisphere.
+    turns = _from_scipy(Rotation.from_rotvec(rng.normal(size=(500, 3)) * np.logspace(-9, 0.5, 500)[:, None]).as_quat())
+    q = multiply(p, turns)
+    q[::2] *= -1.0
+    reference = (Rotation.from_quat(_to_scipy(p)).inv() * Rotation.from_quat(_to_scipy(q))).magnitude()
+    planes = quat.angle_planes(np.ascontiguousarray(p.T), np.ascontiguousarray(q.T))
+    assert planes.shape == (500,)
+    assert np.allclose(planes, reference, rtol=1e-7, atol=1e-15)
+    assert np.allclose(planes, angle(p, q), rtol=0, atol=2e-15)
+    assert np.all(quat.angle_planes(p.T.copy(), -p.T) == 0.0)

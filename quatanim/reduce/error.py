@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..curves.batch import sorted_unique as _unique  # noqa: F401  (np.unique without numpy.ma)
+from ..quat import angle_planes
 
 
 def _dot(p: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -29,31 +30,10 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.where(n > 0, n, 1.0)
 
 
-def _angle(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Rotation angle between unit quaternions ``p`` and ``q`` ``(4, P)`` (q ≡ -q), accurate near 0.
-
-    With ``c = |p - s q|`` (``s = sign(p·q)``, the chord on the 3-sphere) the
-    angle of ``p* q`` is ``4 asin(c / 2)``: twice the angle between the points.
-    """
-    chord = np.multiply(q, np.where(_dot(p, q) < 0, -1.0, 1.0))
-    np.subtract(p, chord, out=chord)
-    np.multiply(chord, chord, out=chord)
-    length = chord[0]
-    for component in chord[1:]:                 # the same sums as _dot, in place
-        length += component
-    np.sqrt(length, out=length)
-    length *= 0.5
-    np.minimum(length, 1.0, out=length)
-    np.arcsin(length, out=length)
-    length *= 4.0
-    return length
-
-
-
 def error(reference: np.ndarray, output: np.ndarray, rotation: bool) -> np.ndarray:
-    """Per point: the angle between rotations (:func:`_angle`), else the Euclidean distance."""
+    """Per point: the angle between rotations (:func:`quatanim.quat.angle_planes`), else the Euclidean distance."""
     if rotation:
-        return _angle(reference, output)
+        return angle_planes(reference, output)
     return _norm(reference - output)
 
 
