@@ -402,6 +402,11 @@ def play_tracks(tracks, times, method: str = DEFAULTS["method"], loop: bool = DE
     return sampled
 
 
+def _played_as(track: Track, method: str) -> str:
+    """The interpolation of a resampled track: STEP for ``step``, and for ``auto`` when the track holds its keys."""
+    return "STEP" if method == "step" or (method == "auto" and track.interpolation == "STEP") else "LINEAR"
+
+
 def resample_clip(clip: Clip, fps: float, method: str = DEFAULTS["method"], start: float | None = None,
                   end: float | None = None, loop: bool = DEFAULTS["loop"]) -> Clip:
     """Resample every track of ``clip`` on one frame grid.
@@ -433,7 +438,8 @@ def resample_clip(clip: Clip, fps: float, method: str = DEFAULTS["method"], star
         Same name; ``meta`` is the input's plus ``resampled=True`` and
         ``fps``. Each track keeps its target, path, ``where`` and ``meta``, has
         the frame times as keys and interpolation ``"LINEAR"`` (``"STEP"`` for
-        method ``step``). Tracks of the same kind are sampled together through
+        method ``step``, and for ``auto`` where the input track was STEP: a held value
+        stays held between frames, not ramped). Tracks of the same kind are sampled together through
         the batched curves.
 
     Examples
@@ -453,7 +459,7 @@ def resample_clip(clip: Clip, fps: float, method: str = DEFAULTS["method"], star
         warnings.warn(f"clip {clip.name!r}: the range [{lo:g}, {hi:g}] s reaches outside the keys "
                       f"[{first:g}, {last:g}] s; the first/last key is held there", ClampWarning, stacklevel=2)
     sampled = play_tracks(clip.tracks, frames, method, loop)
-    interpolation = "STEP" if method == "step" else "LINEAR"
-    tracks = [Track(track.target, track.path, frames, values, interpolation, where=track.where, meta=track.meta)
+    tracks = [Track(track.target, track.path, frames, values, _played_as(track, method), where=track.where,
+                    meta=track.meta)
               for track, values in zip(clip.tracks, sampled)]
     return Clip(clip.name, tracks, {**clip.meta, "resampled": True, "fps": float(fps)})

@@ -60,7 +60,8 @@ def check_against_reference(source: str, output: str, fps: float, animations=Non
         frames = expected_frames(start, end, fps)
         assert len(outputs) == len(inputs)
         for before, after in zip(inputs, outputs):
-            assert after.interpolation == "LINEAR" and after.node == before.node and after.path == before.path
+            held = "STEP" if before.interpolation == "STEP" else "LINEAR"
+            assert after.interpolation == held and after.node == before.node and after.path == before.path
             assert_plays_like(before, after, frames, (index, before.node))
         # One frame grid per animation, stored once.
         samplers = (split_glb(output)[0] if output.endswith(".glb") else json.load(open(output)))["animations"][index]["samplers"]
@@ -418,7 +419,7 @@ def test_start_and_end_set_every_animations_frame_grid(tmp_path, run_cli):
     document = split_glb(out)[0]
     for index in range(len(document["animations"])):
         for before, after in zip(ref.samplers(source, index), ref.samplers(out, index), strict=True):
-            assert after.interpolation == "LINEAR"
+            assert after.interpolation == ("STEP" if before.interpolation == "STEP" else "LINEAR")
             assert_plays_like(before, after, frames, (index, before.node))
         inputs = {s["input"] for s in document["animations"][index]["samplers"]}
         assert len(inputs) == 1  # one grid per animation, stored once

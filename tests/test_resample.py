@@ -357,7 +357,8 @@ def test_resample_clip_auto_follows_each_tracks_interpolation():
     assert [(t.target, t.path, t.where, t.meta) for t in out.tracks] == \
         [(t.target, t.path, t.where, t.meta) for t in clip.tracks]
     for new, old in zip(out.tracks, clip.tracks):
-        assert new.interpolation == "LINEAR"
+        # A held (STEP) track stays held between the frames; everything else is LINEAR at the frames.
+        assert new.interpolation == ("STEP" if old.interpolation == "STEP" else "LINEAR")
         np.testing.assert_array_equal(new.times, frames)
         if old.interpolation == "CUBICSPLINE":
             expected = np.array([spec_cubic_spline(old.times, old.values, old.in_tangents, old.out_tangents, t,
