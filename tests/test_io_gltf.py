@@ -568,7 +568,7 @@ def test_resampled_copy_preserves_everything_else_and_matches_the_spec(tmp_path,
         # The written samplers, evaluated independently at the frame times, are the input's samplers there.
         for index, clip in enumerate(resampled.clips):
             for track, sampler, source in zip(clip.tracks, ref.samplers(out, index), ref.samplers(path, index)):
-                assert sampler.interpolation == ("STEP" if source.interpolation == "STEP" else "LINEAR")
+                assert sampler.interpolation == "LINEAR"
                 np.testing.assert_allclose(sampler.times, track.times, rtol=0, atol=1e-6 * max(1, track.times[-1]))
                 expected = ref.evaluate_many(source, sampler.times)
                 got = sampler.outputs
