@@ -8,6 +8,10 @@ STAMP  := $(VENV)/.installed
 VALIDATOR_DIR := tests/validator
 VALIDATOR := $(VALIDATOR_DIR)/node_modules/.installed
 NODE_BIN := $(VALIDATOR_DIR)/node_modules/.bin
+# The editable install is a plain path entry (setuptools' compat mode), as a user's site-packages is:
+# the default editable mode adds an import hook that costs ~25 ms at every interpreter start-up,
+# which the start-up tests and make bench would otherwise time as quatanim's.
+EDITABLE := --config-settings editable_mode=compat -e
 
 .DEFAULT_GOAL := help
 .PHONY: help install demo test bench clean samples
@@ -18,7 +22,7 @@ help: ## List the targets
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev,plot,dask]'
+	$(BIN)/python -m pip install --quiet $(EDITABLE) '.[dev,plot,dask]'
 	@touch $(STAMP)
 
 $(VALIDATOR): $(VALIDATOR_DIR)/package.json $(VALIDATOR_DIR)/package-lock.json
@@ -34,7 +38,7 @@ test: $(STAMP) $(VALIDATOR) ## Install if needed (Python deps, the Khronos glTF 
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP) $(VALIDATOR) ## Benchmarks against scipy, numpy-quaternion, gltfpack and glTF-Transform (prints ratios, writes bench-results.json)
-	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
+	$(BIN)/python -m pip install --quiet $(EDITABLE) '.[dev,bench]'
 	$(BIN)/python tests/bench/bench.py --json bench-results.json
 
 samples: $(STAMP) ## Regenerate the bundled samples (CSV, glTF/GLB) from their scripts

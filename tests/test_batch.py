@@ -11,6 +11,7 @@ import hashlib
 import json
 import os
 import shutil
+import time
 import warnings
 from pathlib import Path
 
@@ -18,7 +19,7 @@ import pytest
 
 from quatanim import batch
 from quatanim.batch import inputs as discovery
-from quatanim.batch.manifest import MANIFEST_NAME, ManifestWarning
+from quatanim.batch.manifest import HASHES_NAME, MANIFEST_NAME, ManifestWarning
 from quatanim.errors import InputError
 
 SAMPLES = Path(__file__).resolve().parent.parent / "samples"
@@ -48,7 +49,9 @@ def sha256(path) -> str:
 
 
 def snapshot(directory: Path) -> dict:
-    return {str(p.relative_to(directory)): p.read_bytes() for p in sorted(directory.rglob("*")) if p.is_file()}
+    """Every file's bytes, but the hash cache (its file times and absolute paths differ from run to run)."""
+    return {str(p.relative_to(directory)): p.read_bytes() for p in sorted(directory.rglob("*"))
+            if p.is_file() and p.name != HASHES_NAME}
 
 
 def records(result) -> list:
@@ -254,6 +257,104 @@ def test_second_run_skips_up_to_date_outputs_and_redoes_changed_ones(tmp_path, m
     monkeypatch.setattr("quatanim.batch.runner.__version__", "999.0")
     assert set(statuses(options={"fps": 24}).values()) == {"written"}
     assert set(statuses(options={"fps": 24}, force=True).values()) == {"written"}
+
+
+def _hash_cache(out: Path) -> dict:
+    return json.loads((out / HASHES_NAME).read_text())["files"]
+
+
+def _count_hashing(monkeypatch) -> list:
+    """Paths quatanim reads to hash, from now on."""
+    from quatanim.batch import manifest
+
+    hashed, real = [], manifest.fingerprint
+    monkeypatch.setattr(manifest, "fingerprint", lambda path: (hashed.append(Path(path).name), real(path))[1])
+    return hashed
+
+
+def _age_the_cache(out: Path) -> None:
+    """Move the cache file's time past every file's (as when the next run comes a clock tick or more later)."""
+    later = time.time() + 10
+    os.utime(out / HASHES_NAME, (later, later))
+
+
+def test_hash_cache_holds_each_files_sha256_and_stat(tmp_path):
+    assets = make_tree(tmp_path)
+    out = tmp_path / "out"
+    batch.run([assets], "resample", {"fps": 30}, out_dir=out, jobs=1)
+    cache = _hash_cache(out)
+    named = [path for entry in _manifest(out)["outputs"].values() for path in [entry["input"], *entry["resources"]]]
+    named += [str(out / key) for key in _manifest(out)["outputs"]]
+    assert sorted(cache) == sorted(os.path.abspath(path) for path in named)
+    for path, (size, mtime_ns, digest) in cache.items():
+        status = os.stat(path)
+        assert (size, mtime_ns, digest) == (status.st_size, status.st_mtime_ns, sha256(Path(path)))
+
+
+def test_second_run_reads_no_file_whose_size_and_time_are_unchanged(tmp_path, monkeypatch):
+    assets = make_tree(tmp_path)
+    out = tmp_path / "out"
+
+    def statuses():
+        return {Path(r.input).name: r.status for r in batch.run([assets], "resample", {"fps": 30}, out_dir=out,
+                                                                  jobs=1).results}
+
+    statuses()
+    _age_the_cache(out)
+    hashed = _count_hashing(monkeypatch)
+    assert set(statuses().values()) == {"up-to-date"}
+    assert hashed == []
+
+    # same size, new time, other bytes: read, found changed, redone
+    cycle = assets / "walk" / "cycle.csv"
+    text = cycle.read_text()
+    cycle.write_text(text.replace("0.5", "0.6", 1))
+    assert len(cycle.read_text()) == len(text) and cycle.read_text() != text
+    changed = statuses()
+    assert changed.pop("cycle.csv") == "written" and set(changed.values()) == {"up-to-date"}
+    assert "cycle.csv" in hashed
+
+    # touched only: read once, still up to date, and its new time is cached
+    _age_the_cache(out)
+    later = time.time() + 5
+    os.utime(assets / "walk" / "rig.glb", (later, later))
+    hashed.clear()
+    assert set(statuses().values()) == {"up-to-date"}
+    assert hashed == ["rig.glb"]
+    _age_the_cache(out)
+    hashed.clear()
+    assert set(statuses().values()) == {"up-to-date"} and hashed == []
+
+
+def test_a_file_as_new_as_the_cache_is_read_again(tmp_path, monkeypatch):
+    """git's racy case: an edit in the clock tick the cache was written keeps size and time, so time is not trusted."""
+    source = tmp_path / "walk.csv"
+    shutil.copy(SAMPLES / "walk_cycle.csv", source)
+    out = tmp_path / "out"
+    batch.run([source], "resample", {"fps": 30}, out_dir=out)
+    status = os.stat(source)
+    text = source.read_text()
+    source.write_text(text.replace("0.5", "0.6", 1))  # same size; then its time is put back as it was
+    os.utime(source, ns=(status.st_atime_ns, status.st_mtime_ns))
+    cache_time = status.st_mtime_ns  # the cache written in the same tick as the file
+    os.utime(out / HASHES_NAME, ns=(cache_time, cache_time))
+    assert batch.run([source], "resample", {"fps": 30}, out_dir=out).results[0].status == "written"
+
+
+@pytest.mark.parametrize("content", [None, b"{not json", b'{"format": "quatanim-hashes", "version": 7}'])
+def test_missing_or_unusable_hash_cache_only_costs_the_hashing(tmp_path, monkeypatch, content):
+    out = tmp_path / "out"
+    batch.run([SAMPLES / "rig.csv"], "resample", {"fps": 30}, out_dir=out)
+    if content is None:
+        (out / HASHES_NAME).unlink()
+    else:
+        (out / HASHES_NAME).write_bytes(content)
+    hashed = _count_hashing(monkeypatch)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert batch.run([SAMPLES / "rig.csv"], "resample", {"fps": 30}, out_dir=out).results[0].status == "up-to-date"
+    assert sorted(hashed) == ["rig.csv", "rig.csv"]  # the input and the output (both named rig.csv)
+    assert len(_hash_cache(out)) == 2
 
 
 def test_up_to_date_records_keep_their_counts(tmp_path):

@@ -20,7 +20,7 @@ distributed = pytest.importorskip("distributed")
 
 from quatanim import batch  # noqa: E402
 from quatanim.batch import tasks  # noqa: E402
-from quatanim.batch.manifest import MANIFEST_NAME  # noqa: E402
+from quatanim.batch.manifest import HASHES_NAME, MANIFEST_NAME  # noqa: E402
 
 SAMPLES = Path(__file__).resolve().parent.parent / "samples"
 BAD = Path(__file__).resolve().parent / "bad_inputs"
@@ -62,7 +62,9 @@ def assets(tmp_path) -> Path:
 
 
 def outputs(directory: Path) -> dict:
-    return {str(p.relative_to(directory)): p.read_bytes() for p in sorted(directory.rglob("*")) if p.is_file()}
+    """Every file's bytes, but the hash cache (its file times and absolute paths differ from run to run)."""
+    return {str(p.relative_to(directory)): p.read_bytes() for p in sorted(directory.rglob("*"))
+            if p.is_file() and p.name != HASHES_NAME}
 
 
 def comparable(report_path: Path, out: Path) -> dict:

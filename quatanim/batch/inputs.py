@@ -66,14 +66,33 @@ def _inside(path: str, directory: str | None) -> bool:
 
 
 def _walk(top: str, skip: str | None) -> list[str]:
-    """Relative paths of the readable files under ``top``, sorted by their components."""
+    """Relative paths of the readable files under ``top``, sorted by their components.
+
+    As ``os.walk`` (symbolic links to directories are not followed, unreadable
+    directories are passed over), with one ``scandir`` per directory.
+    """
     found = []
-    for root, directories, files in os.walk(top):
-        directories[:] = [name for name in directories
-                          if not name.startswith(".") and not _inside(os.path.join(root, name), skip)]
-        for name in files:
-            if not name.startswith(".") and os.path.splitext(name)[1].lower() in READ_SUFFIXES:
-                found.append(os.path.relpath(os.path.join(root, name), top))
+    pending = [("", top)]
+    while pending:
+        relative, directory = pending.pop()
+        try:
+            with os.scandir(directory) as entries:
+                entries = list(entries)
+        except OSError:
+            continue
+        for entry in entries:
+            name = entry.name
+            if name.startswith("."):
+                continue
+            try:
+                is_directory = entry.is_dir()
+            except OSError:
+                continue
+            if is_directory:
+                if not entry.is_symlink() and not _inside(entry.path, skip):
+                    pending.append((relative + name + os.sep, entry.path))
+            elif os.path.splitext(name)[1].lower() in READ_SUFFIXES:
+                found.append(relative + name)
     return sorted(found, key=lambda relative: relative.split(os.sep))
 
 
@@ -119,19 +138,24 @@ def plan(jobs: list[Job], out_dir: str, formats, overwrite: bool = False) -> lis
         raise BatchUsageError(f"{out_dir}: --out-dir is an existing file; expected a directory (it is created "
                               "when missing)")
     taken: dict[str, Job] = {}
+    cwd = os.getcwd()
+
+    def absolute(path: str) -> str:  # os.path.abspath without a getcwd per call
+        return os.path.normcase(os.path.normpath(os.path.join(cwd, path)))
+
     for job in jobs:
         if job.input == "-":
             raise BatchUsageError("'-' (stdin) cannot be one of the inputs of --out-dir; expected files or "
                                   "directories")
         job.format = formats(job)
         job.output = output_path(out_dir, job.relative, job.format)
-        key = os.path.normcase(os.path.abspath(job.output))
+        key = absolute(job.output)
         if key in taken:
             raise BatchUsageError(f"{taken[key].input} and {job.input} would both write {job.output}; expected "
                                   "inputs whose outputs differ (rename one, or run them into different --out-dir)")
         taken[key] = job
     if not overwrite:
-        inputs = {os.path.normcase(os.path.abspath(job.input)): job for job in jobs}
+        inputs = {absolute(job.input): job for job in jobs}
         identities = {}
         for job in jobs:
             identity = _identity(job.input)

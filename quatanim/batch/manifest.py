@@ -14,24 +14,31 @@ options (those that change the result), the same quatanim version, and the
 output file still has the recorded SHA-256 (so a removed or edited output is
 redone).
 
-The file is replaced atomically each time it is saved, and an entry is added
-only after its output was renamed into place, so an interrupted run leaves a
-manifest that is right about every output it names. A manifest that cannot be
-read, or is not quatanim's, gives a warning and is rebuilt.
+Beside it, :data:`HASHES_NAME` caches the SHA-256 of each file it hashed with
+that file's size and modification time (ns), so that a later run does not read a
+file whose size and time are both unchanged (as make, ninja and git decide). A
+file is hashed again when either differs (a ``touch`` alone does not redo an
+output: the new time is cached), and when its time is not older than the cache
+file itself (written in the same clock tick, an edit in that tick would leave
+the time unchanged: git's "racy" case). The cache holds nothing the manifest
+needs: removing it only costs the hashing. The manifest itself records only
+what the run produced, so it is the same whichever executor produced it.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import warnings
 
-from ..errors import QuatanimWarning
+from ..errors import QuatanimError, QuatanimWarning
 
 MANIFEST_NAME = ".quatanim-manifest.json"
 MANIFEST_FORMAT = "quatanim-manifest"
 MANIFEST_VERSION = 1
+HASHES_NAME = ".quatanim-hashes.json"
+HASHES_FORMAT = "quatanim-hashes"
+HASHES_VERSION = 1
 #: bytes read at a time when hashing
 HASH_BLOCK = 1 << 20
 
@@ -40,34 +47,120 @@ class ManifestWarning(QuatanimWarning):
     """The manifest of an output directory was unreadable or foreign and is being rebuilt."""
 
 
-def file_hash(path: str) -> str | None:
-    """SHA-256 (hex) of the bytes of ``path``; None when it cannot be read."""
+def fingerprint(path: str) -> tuple[str | None, list | None]:
+    """SHA-256 (hex) of the bytes of ``path`` and its ``[size, mtime_ns]``; ``(None, None)`` when unreadable.
+
+    The stat is taken from the open file before it is read, so a later write changes it.
+    """
+    import hashlib  # loads OpenSSL: only when a file is hashed, not in a run where everything is up to date
+
     digest = hashlib.sha256()
     try:
         with open(path, "rb") as stream:
+            status = os.fstat(stream.fileno())
             while True:
                 block = stream.read(HASH_BLOCK)
                 if not block:
                     break
                 digest.update(block)
     except OSError:
+        return None, None
+    return digest.hexdigest(), [status.st_size, status.st_mtime_ns]
+
+
+def file_hash(path: str) -> str | None:
+    """SHA-256 (hex) of the bytes of ``path``; None when it cannot be read."""
+    return fingerprint(path)[0]
+
+
+def _stat(path: str) -> list | None:
+    try:
+        status = os.stat(path)
+    except (OSError, ValueError):
         return None
-    return digest.hexdigest()
+    return [status.st_size, status.st_mtime_ns]
+
+
+class HashCache:
+    """SHA-256 of files by absolute path, with the ``[size, mtime_ns]`` each was hashed at (see the module)."""
+
+    def __init__(self, path: str):
+        self.path = path
+        self.files: dict[str, list] = {}
+        self.dirty = False
+        #: modification time (ns) of the cache file when read: a file's stat at or after it is not trusted
+        self.saved_ns: int | None = None
+        self._cwd = os.getcwd()
+
+    @classmethod
+    def load(cls, path: str) -> "HashCache":
+        """Read the cache (empty when missing or unusable: it is only a cache, so without a warning)."""
+        cache = cls(path)
+        try:
+            with open(path, "rb") as stream:
+                saved_ns = os.fstat(stream.fileno()).st_mtime_ns
+                document = json.loads(stream.read().decode("utf-8"))
+        except (OSError, UnicodeDecodeError, ValueError):
+            return cache
+        if (isinstance(document, dict) and document.get("format") == HASHES_FORMAT
+                and document.get("version") == HASHES_VERSION and isinstance(document.get("files"), dict)):
+            cache.files = document["files"]
+            cache.saved_ns = saved_ns
+        return cache
+
+    def absolute(self, path: str) -> str:
+        return os.path.normpath(os.path.join(self._cwd, path))
+
+    def digest(self, path: str) -> str | None:
+        """SHA-256 of ``path`` (None when unreadable): the cached one when its stat is unchanged and trusted."""
+        key = self.absolute(path)
+        known = self.files.get(key)
+        if isinstance(known, list) and len(known) == 3 and self.saved_ns is not None:
+            current = _stat(path)
+            if current is not None and current == known[:2] and current[1] < self.saved_ns:
+                return known[2]
+        digest, stat = fingerprint(path)
+        self.add(path, digest, stat)
+        return digest
+
+    def add(self, path: str, digest: str | None, stat: list | None) -> None:
+        """Remember that ``path`` had ``digest`` when its stat was ``stat``."""
+        key = self.absolute(path)
+        if digest is None or stat is None:
+            if self.files.pop(key, None) is not None:
+                self.dirty = True
+            return
+        value = [*stat, digest]
+        if self.files.get(key) != value:
+            self.files[key] = value
+            self.dirty = True
+
+    def save(self) -> None:
+        if not self.dirty:
+            return
+        from ..io.atomic import open_output
+
+        document = {"format": HASHES_FORMAT, "version": HASHES_VERSION, "files": dict(sorted(self.files.items()))}
+        with open_output(self.path, "w") as stream:
+            stream.write(json.dumps(document, separators=(",", ":"), allow_nan=False) + "\n")
+        self.dirty = False
 
 
 class Manifest:
     """The entries of one output directory; :meth:`save` writes them (atomically) when changed."""
 
     def __init__(self, directory: str, entries: dict | None = None):
-        self.directory = directory
-        self.path = os.path.join(directory, MANIFEST_NAME)
+        self.directory = os.fspath(directory)
+        self.path = os.path.join(self.directory, MANIFEST_NAME)
         self.entries: dict[str, dict] = entries or {}
         self.dirty = False
+        self.hashes = HashCache(os.path.join(self.directory, HASHES_NAME))
 
     @classmethod
     def load(cls, directory: str) -> "Manifest":
         """Read the manifest of ``directory`` (empty when there is none; a warning when it is unusable)."""
         manifest = cls(directory)
+        manifest.hashes = HashCache.load(manifest.hashes.path)
         try:
             with open(manifest.path, "rb") as stream:
                 data = stream.read()
@@ -96,7 +189,11 @@ class Manifest:
         self.dirty = True
 
     def key(self, output: str) -> str:
-        return os.path.relpath(output, self.directory).replace(os.sep, "/")
+        prefix = self.directory.rstrip(os.sep) + os.sep
+        relative = output[len(prefix):] if output.startswith(prefix) else ""
+        if not relative or any(part in ("", ".", "..") for part in relative.split(os.sep)):
+            relative = os.path.relpath(output, self.directory)  # the usual case, planned under it, skips this
+        return relative.replace(os.sep, "/")
 
     def up_to_date(self, output: str, input: str, options: dict, version: str) -> dict | None:
         """The entry of ``output`` when it is up to date for ``input`` with ``options``, else None."""
@@ -105,29 +202,39 @@ class Manifest:
                 or not isinstance(entry.get("input_sha256"), str) or not isinstance(entry.get("output_sha256"), str)
                 or not isinstance(entry.get("record", {}), dict)):
             return None
-        if file_hash(input) != entry["input_sha256"] or file_hash(output) != entry["output_sha256"]:
+        digest = self.hashes.digest
+        if digest(input) != entry["input_sha256"] or digest(output) != entry["output_sha256"]:
             return None
         resources = entry.get("resources") or {}
-        if not isinstance(resources, dict) or any(file_hash(path) != digest for path, digest in resources.items()):
+        if not isinstance(resources, dict) or any(digest(path) != value for path, value in resources.items()):
             return None
         return entry
 
-    def record(self, output: str, entry: dict) -> None:
+    def record(self, output: str, entry: dict, stats: dict | None = None) -> None:
+        """Add ``entry``; ``stats`` maps each file hashed for it to its stat then (for :data:`HASHES_NAME`)."""
         self.entries[self.key(output)] = entry
         self.dirty = True
+        hashed = {entry.get("input"): entry.get("input_sha256"), output: entry.get("output_sha256"),
+                  **(entry.get("resources") or {})}
+        for path, stat in (stats or {}).items():
+            if path in hashed:
+                self.hashes.add(path, hashed[path], stat)
 
     def forget(self, output: str) -> None:
         if self.entries.pop(self.key(output), None) is not None:
             self.dirty = True
 
     def save(self) -> None:
-        """Write the manifest (only when changed) through a temporary file and a rename."""
-        if not self.dirty:
-            return
-        from ..io.atomic import open_output
+        """Write the manifest (only when changed) through a temporary file and a rename; then the hash cache."""
+        if self.dirty:
+            from ..io.atomic import open_output
 
-        document = {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION,
-                    "outputs": dict(sorted(self.entries.items()))}
-        with open_output(self.path, "w") as stream:
-            stream.write(json.dumps(document, indent=1, sort_keys=False, allow_nan=False) + "\n")
-        self.dirty = False
+            document = {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION,
+                        "outputs": dict(sorted(self.entries.items()))}
+            with open_output(self.path, "w") as stream:
+                stream.write(json.dumps(document, indent=1, sort_keys=False, allow_nan=False) + "\n")
+            self.dirty = False
+        try:
+            self.hashes.save()
+        except (OSError, QuatanimError):
+            pass  # only a cache: the next run hashes what it cannot find there

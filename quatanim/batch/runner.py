@@ -10,7 +10,7 @@ from .. import __version__
 from . import inputs as discovery
 from .executors import Dask, Inline, Processes, available_cpus, connect
 from .inputs import BatchUsageError, Job
-from .manifest import Manifest, file_hash
+from .manifest import Manifest
 
 #: commands :func:`run` knows, and whether each writes an output per input
 COMMANDS = {"resample": True, "reduce": True, "convert": True, "check": False, "inspect": False}
@@ -64,7 +64,8 @@ class FileResult:
         self.warnings = list(record.get("warnings", ()))
         self.data = {key: value for key, value in record.items()
                      if key not in self.COUNTS and key not in ("ok", "error", "seconds", "warnings",
-                                                               "input_sha256", "output_sha256", "resources")}
+                                                               "input_sha256", "output_sha256", "resources",
+                                                               "input_stat", "output_stat", "resource_stats")}
 
     @property
     def ok(self) -> bool:
@@ -302,7 +303,9 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
                     stop = stop or fail_fast
                 results[index] = FileResult(job, status, record)
                 if manifest is not None and status == WRITTEN and record.get("output_sha256"):
-                    manifest.record(job.output, _entry(job, record, _identity(command, options, job.format, strict)))
+                    manifest.record(job.output, _entry(job, record, _identity(command, options, job.format, strict)),
+                                    {job.input: record.get("input_stat"), job.output: record.get("output_stat"),
+                                     **(record.get("resource_stats") or {})})
                 elif manifest is not None and status == FAILED:
                     manifest.forget(job.output)
             if manifest is not None and manifest.dirty and time.monotonic() - last_save >= SAVE_INTERVAL:
@@ -335,11 +338,13 @@ def _skip_up_to_date(planned, manifest, command, options, strict, force):
     """Results of the jobs the manifest says are up to date, and the jobs left to do."""
     results: dict[int, FileResult] = {}
     todo: list[Job] = []
+    identities: dict = {}  # per output format
     for job in planned:
         entry = None
         if manifest is not None and not force:
-            entry = manifest.up_to_date(job.output, job.input, _identity(command, options, job.format, strict),
-                                        __version__)
+            if job.format not in identities:
+                identities[job.format] = _identity(command, options, job.format, strict)
+            entry = manifest.up_to_date(job.output, job.input, identities[job.format], __version__)
         if entry is not None:
             results[job.index] = FileResult(job, UP_TO_DATE, {**entry.get("record", {}), "seconds": 0.0})
         else:

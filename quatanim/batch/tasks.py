@@ -266,9 +266,9 @@ def run_one(command: str, input: str, output: str | None, options: dict, strict:
             warnings.simplefilter("error", QuatanimWarning)
         try:
             if output is not None and output != "-":
-                from .manifest import file_hash
+                from .manifest import fingerprint
 
-                record["input_sha256"] = file_hash(input)
+                record["input_sha256"], record["input_stat"] = fingerprint(input)
                 directory = os.path.dirname(output)
                 if directory:
                     os.makedirs(directory, exist_ok=True)
@@ -284,10 +284,12 @@ def run_one(command: str, input: str, output: str | None, options: dict, strict:
             record.update(ok=False, error=f"internal error ({type(error).__name__}: {_one_line(error)}); rerun "
                                           "with --debug or QUATANIM_DEBUG=1 and report the traceback")
     if record["ok"] and output is not None and output != "-":
-        from .manifest import file_hash
+        from .manifest import fingerprint
 
-        record["output_sha256"] = file_hash(output)
-        record["resources"] = {path: file_hash(path) for path in record.get("resources", ())}
+        record["output_sha256"], record["output_stat"] = fingerprint(output)
+        resources = {path: fingerprint(path) for path in record.get("resources", ())}
+        record["resources"] = {path: digest for path, (digest, _) in resources.items()}
+        record["resource_stats"] = {path: stat for path, (_, stat) in resources.items()}
     record["warnings"] = [_describe_warning(item) for item in caught]
     record["seconds"] = time.perf_counter() - started
     return record
