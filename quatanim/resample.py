@@ -21,18 +21,18 @@ array([0.        , 0.03333333, 0.06666667, 0.1       ])
 
 from __future__ import annotations
 
-import logging
 import warnings
 
 import numpy as np
 
+from ._log import get_logger
 from . import curves
 from .choices import RESAMPLE_DEFAULTS, RESAMPLE_METHODS
 from .errors import ClampWarning, InputError, LongArcWarning, RenormalizedWarning
 from .quat import ZERO_NORM
 from .track import Clip, Track
 
-logger = logging.getLogger(__name__)
+logger = get_logger(__name__)
 
 __all__ = ["METHODS", "DEFAULTS", "GRID_TOLERANCE", "frame_times", "sample_tracks", "play_tracks", "resample_clip"]
 

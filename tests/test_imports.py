@@ -167,3 +167,47 @@ def test_blas_runs_one_thread_unless_the_user_says_otherwise(tmp_path):
                        env=environment, capture_output=True, timeout=120, check=True)
         result = json.loads(report.read_text())
         assert result["status"] == 0 and result["openblas"] == expected
+
+
+# -- the standard library too: what a GLB resample does not need ----------------------------------
+
+#: Modules a resample of a small GLB (no data URIs, too little work for threads) does not need:
+#: logging (quatanim logs through quatanim._log until something else loaded it), and URI handling.
+GLB_UNUSED_STDLIB = ("logging", "urllib", "base64", "ipaddress", "concurrent")
+
+
+def test_small_glb_resample_loads_no_logging_and_no_uri_handling(tmp_path):
+    modules = loaded(tmp_path, "resample", str(SAMPLES / "multi_animation.glb"), "--fps", "30", "-o", "out.glb")
+    assert "numpy" in modules and (tmp_path / "out.glb").exists()
+    assert_not_loaded(modules, GLB_UNUSED_STDLIB)
+
+
+def test_the_verbose_flag_still_logs(tmp_path):
+    """-v loads logging and shows INFO lines; -vv also DEBUG (both go through quatanim._log)."""
+    argv = [sys.executable, "-m", "quatanim"]
+    sample = str(SAMPLES / "rig.csv")
+    once = subprocess.run([*argv, "-v", "resample", sample, "--fps", "30", "-o", "out.csv"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    twice = subprocess.run([*argv, "-vv", "resample", sample, "--fps", "30", "-o", "out.csv"], cwd=tmp_path,
+                           capture_output=True, text=True, timeout=120)
+    assert once.returncode == twice.returncode == 0
+    assert f"INFO: {sample}: 24 keys, 4 node(s)" in once.stderr.splitlines()
+    assert "DEBUG:" not in once.stderr
+    assert "DEBUG: sampling 4 slerp track(s) of width 4 at 61 times" in twice.stderr.splitlines()
+
+
+def test_lazy_logger_records_name_the_caller(caplog):
+    """Once logging is in use, a record names quatanim's module, function and line (not quatanim._log's)."""
+    import logging
+
+    from quatanim._log import get_logger
+
+    logger = get_logger("quatanim.example")
+    with caplog.at_level(logging.DEBUG, logger="quatanim.example"):
+        logger.info("%d keys", 3); line = sys._getframe().f_lineno  # noqa: E702 - the line of the call
+        logger.debug("detail")
+    first, second = caplog.records
+    assert (first.name, first.levelname, first.getMessage()) == ("quatanim.example", "INFO", "3 keys")
+    assert (first.funcName, first.lineno, Path(first.pathname).name) == (
+        "test_lazy_logger_records_name_the_caller", line, "test_imports.py")
+    assert (second.levelname, second.getMessage()) == ("DEBUG", "detail")

@@ -1022,3 +1022,24 @@ def test_values_beyond_float32_are_a_clean_error(tmp_path, times, translation, e
             gltf.write(Asset([clip], "take.csv", "csv"), str(out))
     assert str(caught.value) == f"take.csv: {expected}"
     assert not out.exists()
+
+
+def test_copy_json_is_a_deep_copy_sharing_no_container():
+    from quatanim.io.gltf.container import copy_json
+
+    document = json.loads(json.dumps({"asset": {"version": "2.0"}, "nodes": [{"name": "a", "rotation": [0, 0, 0, 1]}],
+                                      "animations": [{"channels": [], "samplers": [{"input": 0}]}], "n": None,
+                                      "f": 1.5, "b": True}))
+    copied = copy_json(document)
+    assert copied == copy.deepcopy(document) and json.dumps(copied) == json.dumps(document)
+
+    def containers(value, found):
+        if isinstance(value, (dict, list)):
+            found.append(id(value))
+            for item in value.values() if isinstance(value, dict) else value:
+                containers(item, found)
+        return found
+
+    assert not set(containers(document, [])) & set(containers(copied, []))
+    copied["nodes"][0]["rotation"][3] = 0.5
+    assert document["nodes"][0]["rotation"][3] == 1

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import logging
 import math
 import warnings
 from dataclasses import dataclass, replace
@@ -10,6 +9,7 @@ from typing import Callable
 
 import numpy as np
 
+from .._log import get_logger
 from ..errors import InputError
 from ..track import Clip, Track
 from .chains import _chain_error, _chains
@@ -22,7 +22,7 @@ from .settings import (_CODES, _LINEAR, _OUTPUT_INTERPOLATION, _SQUAD, _STEP, DI
 from .storage import _Storage, quantization_error
 from .played import Reference
 
-logger = logging.getLogger(__name__)
+logger = get_logger(__name__)
 
 
 @dataclass

@@ -2,19 +2,19 @@
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
+from .._log import get_logger
 from ..curves import threads as _threads
 from .error import _dot, _ranges, _segment_ids, _unique, _unit, error
 from .played import Flat, Reference, candidate
 from .settings import CHUNK_POINTS, MIN_SPLIT, REFINE_BAND, SUBDIVISION_LIMIT
 from .storage import _Storage
 
-logger = logging.getLogger(__name__)
+logger = get_logger(__name__)
 
 
 @dataclass

@@ -6,7 +6,6 @@ import contextlib
 import csv
 import io
 import itertools
-import logging
 import os
 import re
 import sys
@@ -15,11 +14,12 @@ from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
+from ..._log import get_logger
 from ...errors import InputError
 from .. import open_input
 
 
-logger = logging.getLogger(__package__)
+logger = get_logger(__package__)
 
 #: Rows parsed to arrays at a time; bounds the text held in memory while reading.
 CHUNK_ROWS = 65536

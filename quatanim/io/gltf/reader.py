@@ -11,7 +11,6 @@ import copy
 import json
 import os
 import re
-import urllib.parse
 import warnings
 from dataclasses import dataclass, field
 from typing import Any
@@ -258,6 +257,8 @@ class _Loader:
 
     def resolve(self, uri: str, where: str) -> str:
         """The local file a relative URI refers to."""
+        import urllib.parse  # only for files with external resources
+
         parsed = urllib.parse.urlsplit(uri)
         if parsed.scheme or uri.startswith("/") or parsed.netloc:
             self.fail(where, f"{uri!r} is not a relative path; expected a file path relative to the glTF file "

@@ -10,19 +10,17 @@ case nothing is dropped and new data is appended.
 
 from __future__ import annotations
 
-import copy
-import logging
 import os
-import urllib.parse
 
+from ..._log import get_logger
 from ...errors import InputError
 from ...track import Asset, Clip, Track
-from .container import PLACEHOLDER, Blob, Placeholder
+from .container import PLACEHOLDER, Blob, Placeholder, copy_json
 from .reader import POINTER_EXTENSION, GltfSource
 from .spec import COMPRESSION_EXTENSIONS, as_dict, is_index, items
 from .writer import AnimationData
 
-logger = logging.getLogger(__name__)
+logger = get_logger(__name__)
 
 #: Extensions known not to reference accessors, buffer views or buffers (so
 #: renumbering those is safe). Names starting with ``KHR_materials_`` are also safe.
@@ -153,7 +151,7 @@ class Rewriter:
     def __init__(self, asset: Asset, source: GltfSource, quantize: str | None, compress: str | None = None):
         self.asset = asset
         self.source = source
-        self.doc = copy.deepcopy(source.json)
+        self.doc = copy_json(source.json)
         self.data = AnimationData(self.doc, quantize, compress)
         used = _used_extensions(self.doc, set())
         for key in ("extensionsUsed", "extensionsRequired"):
@@ -293,7 +291,7 @@ class Rewriter:
             fallback.name = name or fallback.name
         new_views = []
         for v in kept_views:
-            view = copy.deepcopy(old_views[v])
+            view = copy_json(old_views[v])
             if not isinstance(view, dict):
                 new_views.append(view)
                 continue
@@ -375,6 +373,8 @@ def relocate_uris(document: dict, base_dir: str, output: str) -> dict:
             uri = item.get("uri")
             if not isinstance(uri, str) or uri.startswith("data:"):
                 continue
+            import urllib.parse  # only for files with external resources
+
             parsed = urllib.parse.urlsplit(uri)
             if parsed.scheme or parsed.netloc or uri.startswith("/"):
                 continue

@@ -8,11 +8,11 @@ other asset is built anew with gizmo nodes (:func:`build_new`). See
 
 from __future__ import annotations
 
-import logging
 import warnings
 
 import numpy as np
 
+from ..._log import get_logger
 from ...errors import IgnoredDataWarning, InputError, RenormalizedWarning
 from ... import quantize as _quantize
 from ...track import Asset, Track
@@ -23,7 +23,7 @@ from .reader import GltfSource
 from .spec import (COMPONENT_DTYPES, FLOAT, FLOAT32_MAX, NORMALIZED_DIVISORS, PATH_TYPES, SIGNED_TYPES, WXYZ_TO_XYZW,
                    XYZW_TO_WXYZ)
 
-logger = logging.getLogger(__name__)
+logger = get_logger(__name__)
 
 #: ``compress`` values :func:`write` accepts.
 COMPRESSIONS = ("meshopt",)
