@@ -212,14 +212,17 @@ def _squared_norms(quats: np.ndarray) -> np.ndarray:
 
 
 def _check_norms(quats: np.ndarray, offsets: np.ndarray, name: str, where: str | None = None,
-                 finite: bool = True) -> np.ndarray:
+                 finite: bool = True, tolerance=None) -> np.ndarray:
     """Norms ``(N,)`` of component-major ``(4, N)`` quaternions; zero ones raise, non-unit ones warn
     (the batched curves normalise).
 
     ``finite=False``: the quaternions are not yet known to be finite. ``Σ q²`` is finite exactly
     when all four components are and their squares do not overflow, so one pass over the
     ``(N,)`` sums replaces a pass over the ``(4, N)`` components; only when it fails are the
-    components checked (raising for NaN or infinity)."""
+    components checked (raising for NaN or infinity).
+
+    ``tolerance``: the warning's bound on ``|norm - 1|``, one value or one per key (default
+    :data:`curves.UNIT_TOLERANCE`)."""
     if not finite:
         with np.errstate(over="ignore"):
             squares = _squared_norms(quats)
@@ -237,7 +240,7 @@ def _check_norms(quats: np.ndarray, offsets: np.ndarray, name: str, where: str |
     if np.any(norms < ZERO_NORM):
         track, key = _flat_location(offsets, int(np.argmax(norms < ZERO_NORM)))
         raise InputError(f"{prefix}expected `{name}[{track}]` to have non-zero norms, got a zero quaternion at key {key}")
-    off = np.abs(norms - 1.0) > curves.UNIT_TOLERANCE
+    off = np.abs(norms - 1.0) > (curves.UNIT_TOLERANCE if tolerance is None else tolerance)
     if np.any(off):
         first = int(np.argmax(off))
         track, key = _flat_location(offsets, first)
@@ -343,13 +346,25 @@ def _label(track: Track) -> str:
     return f"{track.target!r} {track.path}: " if track.target else f"{track.path}: "
 
 
+def _unit_tolerances(tracks: list[Track], offsets: np.ndarray):
+    """Per key, how far from unit length a rotation may be before the warning: the curves' bound,
+    or the coarser one of keys stored as normalized integers (``meta["unit_tolerance"]``: the glTF
+    reader's, for the rounding of the storage). None when every track has the curves' bound."""
+    stored = [track.meta.get("unit_tolerance") for track in tracks]
+    if not any(isinstance(value, float) for value in stored):
+        return None
+    bounds = np.array([max(curves.UNIT_TOLERANCE, value) if isinstance(value, float) else curves.UNIT_TOLERANCE
+                       for value in stored])
+    return np.repeat(bounds, np.diff(offsets))
+
+
 def _sample_group(engine: str, tracks: list[Track], frames: np.ndarray, loop: bool) -> np.ndarray:
     """Sample tracks of one engine and one width together: ``(m, len(tracks), k)``."""
     times, offsets = _flatten_times([track.times for track in tracks], "times")
     values = np.ascontiguousarray(np.concatenate([track.values for track in tracks]).T)
     if engine in ("slerp", "squad"):
         where = tracks[0].where if len({track.where for track in tracks}) == 1 else None
-        norms = _check_norms(values, offsets, "rotation values", where)
+        norms = _check_norms(values, offsets, "rotation values", where, tolerance=_unit_tolerances(tracks, offsets))
         samples, long_arcs = curves.sample_keys(engine, times, values, offsets, frames, norms=norms, loop=loop)
         if long_arcs.size:
             track = tracks[int(np.searchsorted(offsets, long_arcs[0], side="right")) - 1]

@@ -1043,3 +1043,30 @@ def test_copy_json_is_a_deep_copy_sharing_no_container():
     assert not set(containers(document, [])) & set(containers(copied, []))
     copied["nodes"][0]["rotation"][3] = 0.5
     assert document["nodes"][0]["rotation"][3] == 1
+
+
+@pytest.mark.parametrize("component,divisor,short", [(5122, 32767, 0.9), (5120, 127, 0.0)])
+def test_normalized_rotations_warn_only_beyond_their_storage_rounding(tmp_path, component, divisor, short):
+    """Keys of a normalized BYTE/SHORT accessor may be 1/D off unit length as stored (D = 127, 32767);
+    resampling normalises those silently, and still warns for a key further off."""
+    from quatanim.errors import RenormalizedWarning
+    from quatanim.resample import resample_clip
+
+    angle = np.linspace(0, 1.2, 3)
+    unit = np.stack([np.zeros(3), np.sin(angle / 2), np.zeros(3), np.cos(angle / 2)], 1)
+    within = np.round(unit * divisor * (1 - short / divisor))  # rounded (SHORT: also 0.9/D short): <= 1/D off
+    beyond = within.copy()
+    beyond[1] = np.round(unit[1] * divisor * (1 - 3.0 / divisor))  # 3/D short: not the storage's doing
+    for ints, warns in ((within, False), (beyond, True)):
+        document, blob = minimal(outputs=ints, component=component, normalized=True)
+        track = gltf.read(save_glb(tmp_path, document, blob, f"n{component}{warns}.glb")).clips[0].tracks[0]
+        norms = np.linalg.norm(track.values, axis=1)
+        assert track.meta["unit_tolerance"] == 1 / divisor
+        assert (np.abs(norms - 1).max() > 1 / divisor) == warns and np.abs(norms - 1).max() > 1e-5
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            out = resample_clip(Clip("take", [track]), fps=10)
+        assert any(issubclass(w.category, RenormalizedWarning) for w in caught) == warns
+        np.testing.assert_allclose(np.linalg.norm(out.tracks[0].values, axis=1), 1, atol=1e-15)
+    float_track = gltf.read(save_glb(tmp_path, *minimal(), "float.glb")).clips[0].tracks[0]
+    assert "unit_tolerance" not in float_track.meta

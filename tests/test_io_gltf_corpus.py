@@ -236,3 +236,18 @@ def test_reduce_with_compression_keeps_the_tolerance(tmp_path, run_cli):
     usage = run_cli(["resample", corpus("rig_c.glb"), "--fps", "10", "--compress", "meshopt", "-o",
                      str(tmp_path / "out.csv")])
     assert usage.status == 2 and "--compress meshopt" in usage.stderr
+
+
+@pytest.mark.parametrize("name", ["rig_c.glb", "rig_cc.glb", "multi_cc.glb"])
+def test_gltfpack_int16_rotations_resample_without_a_unit_warning(name, run_cli, tmp_path):
+    """gltfpack's normalized SHORT rotations are 1 ± 2e-5 long as stored (finer than the curves' 1e-5
+    warning, within the 1/32767 that rounding four components can move a norm): no warning."""
+    asset = gltf.read(corpus(name))
+    rotations = [track for clip in asset.clips for track in clip.tracks if track.path == "rotation"]
+    deviation = max(float(np.abs(np.linalg.norm(track.values, axis=1) - 1).max()) for track in rotations)
+    assert 1e-5 < deviation <= 1 / 32767  # the case this is about
+    assert {track.meta["unit_tolerance"] for track in rotations} == {1 / 32767}
+    result = run_cli(["resample", corpus(name), "--fps", "30", "-o", str(tmp_path / "out.glb")])
+    assert result.status == 0 and "Warning" not in result.stderr, result.stderr
+    result = run_cli(["diff", corpus(name), corpus(name)])
+    assert result.status == 0 and "Warning" not in result.stderr, result.stderr

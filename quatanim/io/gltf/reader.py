@@ -533,11 +533,13 @@ class _Loader:
                 interpolation, times, values, in_tangents, out_tangents = decoded[key]
                 if node not in rests:
                     rests[node] = self.rest_pose(node)
+                stored = self.unit_tolerance(samplers[sampler]) if path == "rotation" else None
                 tracks.append(Track(
                     target=names[node], path=path, times=times, values=values, interpolation=interpolation,
                     in_tangents=in_tangents, out_tangents=out_tangents, where=cat,
                     meta={"node": node, "channel": c, "sampler": sampler, "rest": rests[node],
-                          **({"pointer": pointer} if pointer is not None else {})},
+                          **({"pointer": pointer} if pointer is not None else {}),
+                          **({"unit_tolerance": stored} if stored is not None else {})},
                 ))
             name = animation.get("name")
             meta = {"index": a}
@@ -552,6 +554,25 @@ class _Loader:
                 f"extension-defined path): {', '.join(ignored)}", IgnoredDataWarning, stacklevel=4,
             )
         return clips, names, clip_tracks, untouched
+
+    def unit_tolerance(self, sampler: dict) -> float | None:
+        """How far from unit length rotation keys stored in this sampler's output may be, as stored:
+        ``1/D`` for a normalized BYTE (D = 127) or SHORT (D = 32767) accessor, else None.
+
+        Rounding the four components to steps of ``1/D`` moves a unit quaternion's norm by at
+        most ``|e| <= 1/D``: such keys (quantised ones, or those meshopt's QUATERNION filter
+        rebuilt, as gltfpack writes them: norms 1 ± 2e-5) are unit quaternions as stored, and
+        resampling normalises them without a warning (``meta["unit_tolerance"]``).
+        """
+        accessors = self.array("accessors")
+        index = sampler.get("output")
+        if not is_index(index) or index >= len(accessors) or not isinstance(accessors[index], dict):
+            return None
+        accessor = accessors[index]
+        component = accessor.get("componentType")
+        if accessor.get("normalized") is not True or component not in SIGNED_TYPES:
+            return None
+        return 1.0 / NORMALIZED_DIVISORS[component]
 
     def pointer(self, target: dict) -> str | None:
         """The JSON pointer of a ``KHR_animation_pointer`` target, or None."""
