@@ -182,16 +182,17 @@ def test_report_records(tmp_path):
 
 
 def test_warnings_are_recorded_per_file_and_strict_fails_the_file(tmp_path):
-    shutil.copy(SAMPLES / "quantized.gltf", tmp_path / "quantized.gltf")
+    source = tmp_path / "off_unit.csv"  # key 0 is 0.2% longer than unit: renormalised with a warning
+    source.write_text("time,w,x,y,z\n0,1.002,0,0,0\n1,0.7071068,0.7071068,0,0\n")
     out = tmp_path / "out"
-    result = batch.run([tmp_path / "quantized.gltf", SAMPLES / "rig.csv"], "resample", {"fps": 10}, out_dir=out)
+    result = batch.run([source, SAMPLES / "rig.csv"], "resample", {"fps": 10}, out_dir=out)
     warned = result.results[0]
     assert warned.status == "written" and len(warned.warnings) == 1
-    assert warned.warnings[0].startswith(f"{tmp_path / 'quantized.gltf'}: animations[0].channels[0]")
-    strict = batch.run([tmp_path / "quantized.gltf"], "resample", {"fps": 10}, out_dir=tmp_path / "strict",
-                       strict=True)
-    assert strict.results[0].status == "failed" and "not unit quaternions" in strict.results[0].error
-    assert not (tmp_path / "strict" / "quantized.gltf").exists()
+    assert warned.warnings[0].startswith(f"{source}:2: 1 key with |q| off 1")
+    assert result.results[1].warnings == []
+    strict = batch.run([source], "resample", {"fps": 10}, out_dir=tmp_path / "strict", strict=True)
+    assert strict.results[0].status == "failed" and "expected unit quaternions" in strict.results[0].error
+    assert not (tmp_path / "strict" / "off_unit.csv").exists()
 
 
 def test_fail_fast_starts_nothing_after_the_first_failure(tmp_path):
@@ -289,6 +290,19 @@ def test_hash_cache_holds_each_files_sha256_and_stat(tmp_path):
     for path, (size, mtime_ns, digest) in cache.items():
         status = os.stat(path)
         assert (size, mtime_ns, digest) == (status.st_size, status.st_mtime_ns, sha256(Path(path)))
+
+
+def test_hash_cache_forgets_files_the_manifest_no_longer_names(tmp_path):
+    assets = make_tree(tmp_path)
+    out = tmp_path / "out"
+    batch.run([assets], "resample", {"fps": 30}, out_dir=out, jobs=1)
+    assert str(assets / "walk" / "cycle.csv") in _hash_cache(out)
+    shutil.copy(BAD / "csv_nan_in_w.csv", assets / "walk" / "cycle.csv")  # fails now: its entry is forgotten
+    batch.run([assets], "resample", {"fps": 30}, out_dir=out, jobs=1)
+    cache, entries = _hash_cache(out), _manifest(out)["outputs"]
+    assert "walk/cycle.csv" not in entries and str(assets / "walk" / "cycle.csv") not in cache
+    named = {os.path.abspath(p) for key, e in entries.items() for p in (e["input"], out / key, *e["resources"])}
+    assert set(cache) == named
 
 
 def test_second_run_reads_no_file_whose_size_and_time_are_unchanged(tmp_path, monkeypatch):

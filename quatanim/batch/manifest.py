@@ -135,6 +135,12 @@ class HashCache:
             self.files[key] = value
             self.dirty = True
 
+    def keep(self, paths: set) -> None:
+        """Forget every file but ``paths`` (absolute)."""
+        if any(key not in paths for key in self.files):
+            self.files = {key: value for key, value in self.files.items() if key in paths}
+            self.dirty = True
+
     def save(self) -> None:
         if not self.dirty:
             return
@@ -235,6 +241,12 @@ class Manifest:
                 stream.write(json.dumps(document, indent=1, sort_keys=False, allow_nan=False) + "\n")
             self.dirty = False
         try:
+            if self.hashes.dirty:  # keep only the files the manifest names (removed outputs, old inputs go)
+                named = set()
+                for key, entry in self.entries.items():
+                    named.update((entry.get("input"), os.path.join(self.directory, key), *(entry.get("resources") or ())))
+                named.discard(None)
+                self.hashes.keep({self.hashes.absolute(path) for path in named if isinstance(path, str)})
             self.hashes.save()
         except (OSError, QuatanimError):
             pass  # only a cache: the next run hashes what it cannot find there
