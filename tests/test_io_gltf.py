@@ -1070,3 +1070,11 @@ def test_normalized_rotations_warn_only_beyond_their_storage_rounding(tmp_path, 
         np.testing.assert_allclose(np.linalg.norm(out.tracks[0].values, axis=1), 1, atol=1e-15)
     float_track = gltf.read(save_glb(tmp_path, *minimal(), "float.glb")).clips[0].tracks[0]
     assert "unit_tolerance" not in float_track.meta
+
+
+def test_source_resources_name_the_external_buffers_read(tmp_path):
+    document, blob = minimal()
+    path = save_gltf(tmp_path, document, blob)
+    asset = gltf.read(path)
+    assert asset.source.resources == (os.path.join(str(tmp_path), "case.bin"),)
+    assert gltf.read(save_glb(tmp_path, document, blob)).source.resources == ()

@@ -90,10 +90,7 @@ def _compression(options: dict, written, echo, bound: float | None = None) -> di
 
 def _resources(asset) -> list:
     """Other files the reader used (a ``.gltf``'s external buffers), which the output depends on too."""
-    source = asset.source
-    # GltfSource.resources is declared but left empty by the reader; its loader has the list.
-    paths = getattr(source, "resources", ()) or getattr(getattr(source, "_loader", None), "resources", ()) or ()
-    return [os.path.abspath(path) for path in paths]
+    return [os.path.abspath(path) for path in getattr(asset.source, "resources", ())]
 
 
 def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:

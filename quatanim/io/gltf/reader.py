@@ -62,7 +62,8 @@ class GltfSource:
     base_dir : str
         Directory that relative URIs resolve against.
     resources : tuple of str
-        External files that were read (``.bin``), never to be overwritten.
+        External files read so far (``.bin`` buffers: those of the animations once read, every
+        one once the file was written out), never to be overwritten.
     node_names : list of str
         The track target used for each node (its name, or ``node<i>``).
     clip_tracks : dict of int -> list of Track
@@ -74,12 +75,15 @@ class GltfSource:
     json: dict
     path: str | None
     base_dir: str
-    resources: tuple[str, ...] = ()
     node_names: list[str] = field(default_factory=list)
     clip_tracks: dict[int, list[Track]] = field(default_factory=dict)
     untouched: dict[int, list[int]] = field(default_factory=dict)
     _loader: Any = None
     _document: Any = None
+
+    @property
+    def resources(self) -> tuple[str, ...]:
+        return tuple(self._loader.resources) if self._loader is not None else ()
 
     @property
     def has_bin_chunk(self) -> bool:
