@@ -39,8 +39,12 @@ written into component planes ``(k, tracks, m)``; the ``(m, tracks, k)`` result
 is a view of those planes (``out[..., 0]`` is contiguous, ``out`` is not
 C-contiguous: writing interleaved components cost about a tenth of the time
 on a 100-track rig). Sines and cosines come
-from one ``tan`` of the half angle (``s = 2τ/(1+τ²)``, ``c = (1-τ²)/(1+τ²)``),
-which is SIMD-accelerated in NumPy where ``sin``/``cos`` often are not. The same
+from one ``tan`` of the half angle (``s = 2τ/(1+τ²)``, ``c = (1-τ²)/(1+τ²)``):
+one call instead of a ``sin`` and a ``cos``. Without AVX-512, NumPy's float64
+``tan``, ``sin``, ``cos`` and ``arctan`` call the C library element by element
+(measured with NumPy 2.4 on the 2-core AVX2 development VM: about 11-17, 10, 10
+and 14 ns per element, against about 0.4 ns for a multiply), so squad's three
+``tan`` and one ``arctan`` per sample are about half of its sampling time. The same
 machinery (:class:`Batch`) samples many tracks with different key times in one
 pass. :func:`quatanim.resample.sample_tracks` (and ``resample``) use :func:`sample_keys`,
 which never builds the whole table: it builds and samples groups of whole
