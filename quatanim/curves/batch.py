@@ -7,8 +7,10 @@ import numpy as np
 from . import threads as _threads
 from .threads import _scratch
 
-#: Samples evaluated per block: the block's working set (a few dozen rows of
-#: this many float64) stays in the L2 cache.
+#: Samples evaluated per block. The tile size was chosen by measurement (tiles
+#: of 2,048 to 65,536 samples were timed; this one was fastest with one and with
+#: two threads), not by cache size: a squad block's 20 rows of 8,192 float64 are
+#: 1.3 MB, more than this machine's 512 KB L2, so it streams through L3.
 BLOCK_SAMPLES = 8192
 
 #: Points :meth:`Batch.evaluate` gathers and evaluates at a time (bounds its working set).
