@@ -456,3 +456,21 @@ def test_check_and_inspect_batches_write_nothing(tmp_path):
     inspected = batch.run([SAMPLES / "rig.glb", SAMPLES / "walk.bvh"], "inspect", {"unit_tolerance": 1e-3}, jobs=2,
                           executor="processes")
     assert [r.data["summary"]["format"] for r in inspected.results] == ["glb", "bvh"]
+
+
+def test_worker_processes_fork_from_frozen_objects_and_the_freeze_is_undone(tmp_path):
+    """Before forking, objects are frozen (so the workers' garbage collections do not copy the shared
+    pages); after the run the caller's garbage collector is as it was."""
+    import gc
+    import multiprocessing
+
+    if "fork" not in multiprocessing.get_all_start_methods():
+        pytest.skip("no fork on this platform")
+    assets = make_tree(tmp_path)
+    assert gc.get_freeze_count() == 0
+    during = []
+    result = batch.run([assets], "resample", {"fps": 30}, out_dir=tmp_path / "out", jobs=2, executor="processes",
+                       on_result=lambda r: during.append(gc.get_freeze_count()))
+    assert result.summary() == "6 written, 0 up to date, 0 failed"
+    assert during and min(during) > 0
+    assert gc.get_freeze_count() == 0

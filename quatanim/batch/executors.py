@@ -9,6 +9,7 @@ and a ``--fail-fast`` stop starts nothing new.
 
 from __future__ import annotations
 
+import gc
 import os
 import time
 
@@ -92,6 +93,13 @@ class Processes:
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None
         context = multiprocessing.get_context(method)
         tasks.preload(command, *preload)
+        # Forked workers share this process's memory copy-on-write; their garbage collections
+        # would write to (and so copy) every page of objects made here (the modules just
+        # imported) unless those are frozen first, as the gc module's documentation advises.
+        # Undone in close() unless something else had frozen objects already.
+        self._froze = method == "fork" and gc.get_freeze_count() == 0
+        if self._froze:
+            gc.freeze()
         self.command, self.options, self.strict = command, options, strict
         self.workers = jobs
         self.slots = 2 * jobs
@@ -131,6 +139,9 @@ class Processes:
                     process.join(timeout=STOP_SECONDS)
         else:
             self._pool.shutdown(wait=True)
+        if self._froze:
+            gc.unfreeze()
+            self._froze = False
 
 
 def connect(scheduler):
