@@ -38,11 +38,13 @@ def load(path: str) -> pygltflib.GLTF2:
 def _view_bytes(gltf: pygltflib.GLTF2, index: int, base_dir: str) -> tuple[bytes, int]:
     """``(bytes holding bufferViews[index], offset of the view in them)``.
 
-    A view compressed with EXT_meshopt_compression is decoded by the ``meshopt`` PyPI binding of
-    meshoptimizer itself (the C++ decoder), an oracle independent of quatanim's NumPy decoder.
+    A view compressed with EXT_meshopt_compression or KHR_meshopt_compression is decoded by the
+    ``meshopt`` PyPI binding of meshoptimizer itself (the C++ decoder), an oracle independent of
+    quatanim's NumPy decoder.
     """
     view = gltf.bufferViews[index]
-    extension = (view.extensions or {}).get("EXT_meshopt_compression")
+    extensions = view.extensions or {}
+    extension = extensions.get("EXT_meshopt_compression") or extensions.get("KHR_meshopt_compression")
     if extension is None:
         return _buffer_bytes(gltf, view.buffer, base_dir), view.byteOffset or 0
     import meshopt

@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
 
 import numpy as np
 import pytest
 
 import gltf_reference as ref
 from gltf_validator import assert_valid, validate, warning_codes
+from node_tools import node_tool
 from quatanim.errors import InputError
 from quatanim.io import gltf
 from test_cli_resample_gltf import check_against_reference
@@ -62,7 +64,8 @@ def mesh_data(path: str) -> list[tuple]:
                     continue
                 accessor = dict(document["accessors"][index])
                 view = document["bufferViews"][accessor.pop("bufferView")]
-                extension = view.get("extensions", {}).get("EXT_meshopt_compression")
+                extensions = view.get("extensions", {})
+                extension = extensions.get("EXT_meshopt_compression") or extensions.get("KHR_meshopt_compression")
                 part = extension if extension is not None else view
                 data = buffer_bytes(path, document, blob, part["buffer"])
                 start = part.get("byteOffset", 0)
@@ -134,8 +137,9 @@ def test_meshopt_decoding_matches_the_uncompressed_twin():
 
 
 def test_filtered_meshopt_data_reads_as_meshoptimizer_decodes_it():
-    """-cc's filters are lossy: the reference is meshoptimizer's decoder (through tests/gltf_reference.py)."""
-    for name in ("rig_cc.glb", "multi_cc.glb"):
+    """-cc's filters are lossy: the reference is meshoptimizer's decoder (through tests/gltf_reference.py);
+    rig_khr.glb is -cc as KHR_meshopt_compression (bitstream version 1)."""
+    for name in ("rig_cc.glb", "multi_cc.glb", "rig_khr.glb"):
         asset = gltf.read(corpus(name))
         for index, clip in enumerate(asset.clips):
             for track, sampler in zip(clip.tracks, ref.samplers(corpus(name), index), strict=True):
@@ -169,12 +173,97 @@ def test_pointer_channels_resample_component_wise(tmp_path, run_cli):
     assert outputs[3].outputs[5, 0] == pytest.approx(hermite, abs=1e-5)
 
 
-def test_undecodable_compression_is_a_clear_error():
+def test_khr_meshopt_compression_resamples_and_keeps_the_mesh(tmp_path, run_cli):
+    out = str(tmp_path / "out.glb")
+    result = run_cli(["resample", corpus("rig_khr.glb"), "--fps", "24", "-o", out])
+    assert result.status == 0, result.stderr
+    assert_valid(out, baseline={out: warning_codes(validate(corpus("rig_khr.glb"))[0])})
+    check_against_reference(corpus("rig_khr.glb"), out, 24.0)
+    assert mesh_data(out) == mesh_data(corpus("rig_khr.glb"))
+    assert "KHR_meshopt_compression" in document_of(out)[0]["extensionsRequired"]
+
+
+def test_undecodable_compression_is_a_clear_error(tmp_path):
+    """A corrupt version-1 stream: one InputError naming the file, the view and what is wrong."""
+    document, _ = split_glb(corpus("rig_khr.glb"))
+    view = next(v for v in document["bufferViews"] if v.get("extensions", {}).get("KHR_meshopt_compression", {})
+                .get("filter") == "QUATERNION")
+    extension = view["extensions"]["KHR_meshopt_compression"]
+    broken = bytearray(open(corpus("rig_khr.glb"), "rb").read())
+    start = 20 + int.from_bytes(broken[12:16], "little") + 8 + extension.get("byteOffset", 0)  # in the BIN chunk
+    assert broken[start] == 0xA1
+    broken[start + 1:start + extension["byteLength"] - 24] = bytes(extension["byteLength"] - 25)  # zero deltas
+    path = tmp_path / "broken.glb"
+    path.write_bytes(bytes(broken))
     with pytest.raises(InputError) as caught:
-        gltf.read(corpus("rig_khr.glb"))
+        gltf.read(str(path))
     message = str(caught.value)
-    assert "rig_khr.glb" in message and "bufferViews[" in message and "KHR_meshopt_compression" in message
-    assert "0xa1" in message and "expected" in message
+    assert "broken.glb" in message and "bufferViews[" in message and "KHR_meshopt_compression" in message
+    assert "cannot be decoded" in message and "expected" in message and "\n" not in message.strip()
+
+
+SAMPLES = os.path.join(os.path.dirname(CORPUS), os.pardir, "samples")
+#: gltfpack flags -> the largest change from the plain (uncompressed) twin: rotation angle (rad), and
+#: translation/scale relative to the track's size. -ce khr is -c (lossless, but gltfpack rounds its
+#: rotations a hair differently from the plain file's); -cz adds the QUATERNION and EXPONENTIAL filters.
+KHR_FLAGS = {("-ce", "khr"): (1e-7, 0.0), ("-cz",): (1e-3, 1e-4)}
+
+
+@pytest.fixture(scope="module")
+def khr_packed(tmp_path_factory):
+    """gltfpack (pinned) of the animated samples: {(sample, flags): path}, flags () for the plain twin."""
+    gltfpack = node_tool("gltfpack")
+    root = tmp_path_factory.mktemp("khr")
+    files = {}
+    for sample in ("rig.glb", "multi_animation.glb"):
+        for flags in [(), *KHR_FLAGS]:
+            out = str(root / f"{sample[:-4]}{''.join(flags)}.glb")
+            done = subprocess.run([gltfpack, "-i", os.path.join(SAMPLES, sample), "-o", out, *flags],
+                                  capture_output=True, text=True, timeout=120)
+            assert done.returncode == 0, done.stderr
+            files[sample, flags] = out
+    return files
+
+
+def attribute_stream_headers(path: str) -> set[int]:
+    document, blob = split_glb(path)
+    return {blob[extension.get("byteOffset", 0)] for view in document["bufferViews"]
+            for extension in [view.get("extensions", {}).get("KHR_meshopt_compression")]
+            if extension and extension["mode"] == "ATTRIBUTES"}
+
+
+def test_gltfpack_khr_files_read_as_meshoptimizer_decodes_them(khr_packed):
+    """Every animation view of gltfpack's KHR_meshopt_compression output (bitstream version 1) reads as
+    meshoptimizer's own decoder decodes it, bit for bit."""
+    for (sample, flags), path in khr_packed.items():
+        if not flags:
+            continue
+        assert attribute_stream_headers(path) == {0xA1}, (sample, flags)
+        for index, clip in enumerate(gltf.read(path).clips):
+            for track, sampler in zip(clip.tracks, ref.samplers(path, index), strict=True):
+                np.testing.assert_array_equal(track.times, sampler.times)
+                outputs = ref.xyzw_to_wxyz(sampler.outputs) if track.path == "rotation" else sampler.outputs
+                np.testing.assert_array_equal(track.values, outputs)
+
+
+def test_resampled_gltfpack_khr_files_play_as_the_uncompressed_twin(khr_packed, tmp_path, run_cli):
+    for sample in ("rig.glb", "multi_animation.glb"):
+        played = {}
+        for flags in [(), *KHR_FLAGS]:
+            out = str(tmp_path / f"{sample[:-4]}{''.join(flags)}.glb")
+            result = run_cli(["resample", khr_packed[sample, flags], "--fps", "30", "-o", out])
+            assert result.status == 0 and "Error" not in result.stderr, result.stderr
+            played[flags] = gltf.read(out)
+        for flags, (angle, relative) in KHR_FLAGS.items():
+            for clip_a, clip_b in zip(played[()].clips, played[flags].clips, strict=True):
+                for track_a, track_b in zip(clip_a.tracks, clip_b.tracks, strict=True):
+                    assert (track_a.target, track_a.path) == (track_b.target, track_b.path)
+                    np.testing.assert_array_equal(track_a.times, track_b.times)
+                    if track_a.path == "rotation":
+                        assert angles_between(track_a.values, track_b.values).max() <= angle, (sample, flags)
+                    else:
+                        size = max(1.0, float(np.abs(track_a.values).max()))
+                        np.testing.assert_allclose(track_b.values, track_a.values, rtol=0, atol=relative * size)
 
 
 def angles_between(p: np.ndarray, q: np.ndarray) -> np.ndarray:

@@ -16,7 +16,7 @@ rig_c.glb                  ``gltfpack -c``: the same, EXT_meshopt_compression AT
                            TRIANGLES views without filters, data-less fallback buffer
 rig_cc.glb                 ``gltfpack -cc``: plus the OCTAHEDRAL, QUATERNION and EXPONENTIAL filters
 rig_khr.glb                ``gltfpack -cc -ce khr``: KHR_meshopt_compression (bitstream version 1,
-                           which quatanim does not decode: a clear error)
+                           and its filters), read as meshoptimizer decodes it
 multi_plain.glb            ``gltfpack`` of samples/multi_animation.glb (four animations)
 multi_c.glb, multi_cc.glb  ``-c`` and ``-cc`` of it
 pointer.gltf               KHR_animation_pointer channels: a node rotation, a material colour

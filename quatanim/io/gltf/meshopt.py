@@ -1,46 +1,56 @@
-"""EXT_meshopt_compression's attribute codec and filters, in NumPy.
+"""EXT_meshopt_compression's and KHR_meshopt_compression's attribute codec and filters, in NumPy.
 
-:func:`decode_attributes` undoes mode 0 (``ATTRIBUTES``, bitstream version 0,
-header ``0xa0``) and :func:`unfilter` the ``NONE``, ``OCTAHEDRAL``,
-``QUATERNION`` and ``EXPONENTIAL`` filters, as the extension's specification
-(Appendix A and B) defines them; :func:`encode_attributes` and
-:func:`filter_quaternions` are the reverse, for ``--compress meshopt``.
+:func:`decode_attributes` undoes mode 0 (``ATTRIBUTES``) in both bitstream versions: 0 (header
+``0xa0``, EXT_meshopt_compression's, which KHR_meshopt_compression also allows) and 1 (header
+``0xa1``, KHR_meshopt_compression's); :func:`unfilter` the ``NONE``, ``OCTAHEDRAL``, ``QUATERNION``,
+``EXPONENTIAL`` and ``COLOR`` filters, as the KHR extension's specification (Appendix A and B)
+defines them; :func:`encode_attributes` and :func:`filter_quaternions` are the reverse (version 0),
+for ``--compress meshopt``.
 
 The bitstream, in short: a header byte, then blocks of up to
-``min((8192 / stride) & ~15, 256)`` elements; in each block, for every byte
-position of the element, 2-bit modes for each group of 16 elements (all zero,
-2-bit or 4-bit deltas with a sentinel for a full byte that follows, or 16 full
-bytes), then the groups; a delta is the zigzag-coded difference to the same
-byte of the previous element, starting from the baseline element stored at
-the end of the stream.
+``min((8192 / stride) & ~15, 256)`` elements; in each block (version 1: after 2-bit control
+modes for every byte position of the element), for every byte position, a data block: 2-bit modes
+for each group of 16 elements, then the groups, each stored with a bit width the mode and the
+control choose (version 0: 0, 2, 4 or 8; version 1 control 0: 0, 1, 2 or 4, control 1: 1, 2, 4
+or 8); 1-, 2- and 4-bit deltas have a sentinel (all bits set) for a full byte that follows.
+Version 1 controls 2 and 3 store a data block as all zeros or as literal bytes. The bytes are
+deltas to the previous element, starting from the baseline element stored in the tail: byte-wise
+zigzag differences (version 0, and version 1's channel mode 0), or, per 4-byte channel as the
+tail's channel mode bytes say, 16-bit zigzag differences (mode 1) or rotated 32-bit XORs (mode 2).
 
-Decoding is vectorised: only finding where each group starts is sequential
-(a group's length depends on its content); that walk follows data blocks on
-a table of where a data block starting at each byte would end, computed for
-every position at once, and everything else (unpacking, unzigzagging, the
-running sums, the filters) is array code over every byte. Encoding needs no
-walk at all. ``tests/bench/bench_meshopt.py`` measures both against
+Decoding is vectorised: only finding where each data block starts is sequential (a group's
+length depends on its content); that walk follows data blocks on a table of where a data block
+starting at each byte would end, computed for every position at once, and everything else
+(unpacking, unzigzagging, the running sums and XORs, the filters) is array code over every byte.
+Encoding needs no walk at all. ``tests/bench/bench_meshopt.py`` measures both against
 meshoptimizer's C++ codec.
 
-Errors are :class:`ValueError` with what was wrong; the reader names the
-buffer view.
+Errors are :class:`ValueError` with what was wrong; the reader names the buffer view.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-#: Header byte of attribute bitstream version 0 (EXT_meshopt_compression).
+#: Header byte of attribute bitstream version 0 (EXT_meshopt_compression); version v is ``0xa0 | v``.
 ATTRIBUTES_HEADER = 0xA0
-#: Elements per group, and the largest tail (baseline element padded to this).
+#: Elements per group, and the smallest tail (baseline element, and version 1's channel modes, padded to it).
 GROUP = 16
 TAIL = 32
-FILTERS = ("NONE", "OCTAHEDRAL", "QUATERNION", "EXPONENTIAL")
+TAIL_V1 = 24
+#: The filters of EXT_meshopt_compression, and of KHR_meshopt_compression (which adds COLOR).
+EXT_FILTERS = ("NONE", "OCTAHEDRAL", "QUATERNION", "EXPONENTIAL")
+FILTERS = (*EXT_FILTERS, "COLOR")
 
-_SHIFTS2 = np.array([6, 4, 2, 0], dtype=np.uint8)  # 2-bit deltas, most significant first
-_SHIFTS4 = np.array([4, 0], dtype=np.uint8)
+#: Bit width of a group for each 2-bit group mode: version 0, and version 1 by control mode (0 and 1).
+_WIDTHS_V0 = (0, 2, 4, 8)
+_WIDTHS_V1 = ((0, 1, 2, 4), (1, 2, 4, 8))
+#: Where 1-bit (least significant first), 2-bit and 4-bit (most significant first) deltas sit in their bytes.
+_SHIFTS = {1: np.arange(8, dtype=np.uint8), 2: np.array([6, 4, 2, 0], dtype=np.uint8),
+           4: np.array([4, 0], dtype=np.uint8)}
 #: Zero bytes appended for lookups past the end of a stream while walking speculatively.
 _PAD = 512
+_LANES = np.arange(GROUP)
 
 
 def block_elements(stride: int) -> int:
@@ -55,33 +65,34 @@ def _sentinel_table(bits: int) -> np.ndarray:
     return sum(((values >> shift) & mask) == mask for shift in range(0, 8, bits)).astype(np.int32)
 
 
-_SENTINELS = {2: _sentinel_table(2), 4: _sentinel_table(4)}
+_SENTINELS = {bits: _sentinel_table(bits) for bits in (1, 2, 4)}
 
 
-def _group_lengths(buf: np.ndarray) -> np.ndarray:
-    """``(4 * (n + pad),)``: the length of a group of mode m starting at byte p, at ``m * (n + pad) + p``.
+def _group_lengths(buf: np.ndarray, widths) -> dict[int, np.ndarray]:
+    """For each of ``widths`` (bits), ``(n + pad,)``: the length of a group of that width starting at byte p.
 
-    Modes 1 and 2 store 4 (8) bytes of packed 2-bit (4-bit) deltas, then one
-    byte for each delta equal to the sentinel (all bits set) among them; mode 0
-    stores nothing and mode 3 sixteen bytes. Zero-padded past the end.
+    A 1-, 2- or 4-bit group stores 2, 4 or 8 bytes of packed deltas, then one byte for each delta
+    equal to the sentinel (all bits set) among them; width 0 stores nothing and width 8 sixteen
+    bytes. Zero-padded past the end.
     """
     width = buf.size + _PAD
-    lengths = np.zeros((4, width), dtype=np.int32)
-    for mode, bits, packed in ((1, 2, 4), (2, 4, 8)):
+    lengths = {0: np.zeros(width, dtype=np.int32), 8: np.full(width, GROUP, dtype=np.int32)}
+    for bits in {1, 2, 4} & set(widths):
+        packed = 2 * bits
         run = np.zeros(width + packed + 1, dtype=np.int32)
         np.cumsum(_SENTINELS[bits][buf], out=run[1:buf.size + 1])
         run[buf.size + 1:] = run[buf.size]
-        lengths[mode] = packed + run[packed:packed + width] - run[:width]
-    lengths[3] = 16
-    return lengths.ravel()
+        lengths[bits] = packed + run[packed:packed + width] - run[:width]
+    return lengths
 
 
 def _walk(buf: np.ndarray, lengths: np.ndarray, starts: np.ndarray, groups: int, record: bool = True):
     """Walk data blocks of ``groups`` groups starting at each of ``starts`` (vectorised over them).
 
-    Returns ``(group starts (n, groups), modes (n, groups), ends (n,))``, the
-    first two None unless ``record``. A data block reaches at most
-    ``4 + 16 * 24`` bytes past its start, inside the padding of ``lengths``.
+    ``lengths`` is ``(4 * (n + pad),)``: the length of a group of mode m at byte p at
+    ``m * (n + pad) + p``. Returns ``(group starts (n, groups), modes (n, groups), ends (n,))``,
+    the first two None unless ``record``. A data block reaches at most ``4 + 16 * 24`` bytes past
+    its start, inside the padding of ``lengths``.
     """
     width = buf.size + _PAD
     padded = np.concatenate((buf, np.zeros(_PAD, dtype=np.uint8)))
@@ -105,11 +116,39 @@ def _walk(buf: np.ndarray, lengths: np.ndarray, starts: np.ndarray, groups: int,
 
 
 def _unzigzag(codes: np.ndarray) -> np.ndarray:
-    """``(v & 1) ? ~(v >> 1) : (v >> 1)`` on uint8."""
-    return (codes >> 1) ^ (np.uint8(0) - (codes & 1))
+    """``(v & 1) ? ~(v >> 1) : (v >> 1)``, in the codes' unsigned type."""
+    return (codes >> 1) ^ (codes.dtype.type(0) - (codes & 1))
 
 
-def decode_attributes(data, count: int, stride: int) -> np.ndarray:
+def _header(buf: np.ndarray, versions: tuple[int, ...]) -> int:
+    """The bitstream version of an ``ATTRIBUTES`` stream, if one of ``versions``."""
+    header = int(buf[0]) if buf.size else None
+    version = header & 0x0F if header is not None and header & 0xF0 == ATTRIBUTES_HEADER else None
+    if version in versions:
+        return version
+    allowed = " or ".join(f"0x{ATTRIBUTES_HEADER | v:02x}" for v in versions)
+    found = "no data" if header is None else f"0x{header:02x}"
+    if version == 1:
+        found += " (version 1, KHR_meshopt_compression's codec)"
+    elif version is not None:
+        found += f" (version {version})"
+    which = "bitstream version 0" if versions == (0,) else "bitstream version 0 or 1"
+    raise ValueError(f"attribute stream header is {found}; expected {allowed} ({which})")
+
+
+def _channel_modes(tail: np.ndarray) -> np.ndarray:
+    """Version 1's channel mode bytes, checked: 0 (bytes), 1 (16-bit) or 2 with a rotation in the high bits."""
+    mode = tail & 0x0F
+    bad = np.flatnonzero((mode > 2) | ((mode < 2) & (tail >> 4 != 0)))
+    if bad.size:
+        channel = int(bad[0])
+        raise ValueError(f"channel mode byte 0x{int(tail[channel]):02x} for bytes {4 * channel}..{4 * channel + 3}; "
+                         "expected 0x00 (byte deltas), 0x01 (2-byte deltas) or 0xR2 (4-byte XOR deltas "
+                         "rotated by R)")
+    return tail
+
+
+def decode_attributes(data, count: int, stride: int, versions: tuple[int, ...] = (0, 1)) -> np.ndarray:
     """Decode an ``ATTRIBUTES`` stream to ``count`` elements of ``stride`` bytes.
 
     Parameters
@@ -118,6 +157,9 @@ def decode_attributes(data, count: int, stride: int) -> np.ndarray:
         The compressed bytes (``byteLength`` of the extension object).
     count, stride : int
         The extension's ``count`` and ``byteStride`` (a multiple of 4, at most 256).
+    versions : tuple of int
+        The bitstream versions to accept: ``(0,)`` for EXT_meshopt_compression, ``(0, 1)`` for
+        KHR_meshopt_compression.
 
     Returns
     -------
@@ -126,97 +168,176 @@ def decode_attributes(data, count: int, stride: int) -> np.ndarray:
     Raises
     ------
     ValueError
-        Not a version-0 stream, or truncated / overlong data.
+        Not a stream of an accepted version, invalid channel modes, or truncated / overlong data.
     """
     buf = np.frombuffer(data, dtype=np.uint8)
     if stride <= 0 or stride > 256 or stride % 4:
         raise ValueError(f"byteStride {stride}; expected a multiple of 4 up to 256 for ATTRIBUTES")
-    if buf.size < 1 or buf[0] != ATTRIBUTES_HEADER:
-        found = f"0x{int(buf[0]):02x}" if buf.size else "no data"
-        more = " (version 1, KHR_meshopt_compression's codec)" if buf.size and buf[0] == 0xA1 else ""
-        raise ValueError(f"attribute stream header is {found}{more}; expected 0xa0 (EXT_meshopt_compression "
-                         "bitstream version 0)")
-    tail = max(stride, TAIL)
+    version = _header(buf, versions)
+    channels = stride // 4
+    tail_size = stride + (channels if version else 0)
+    tail = max(tail_size, TAIL_V1 if version else TAIL)
     if buf.size < 1 + tail:
         raise ValueError(f"{buf.size} bytes; expected at least {1 + tail} (header and tail)")
     if count == 0:
         return np.zeros((0, stride), dtype=np.uint8)
-    baseline = buf[buf.size - stride:]
-    end = buf.size - tail  # groups and headers live in [1, end)
+    baseline = buf[buf.size - tail_size:buf.size - tail_size + stride]
+    modes = _channel_modes(buf[buf.size - channels:]) if version else np.zeros(channels, dtype=np.uint8)
+    end = buf.size - tail  # control bytes, headers and groups live in [1, end)
 
-    # Where each group starts: a group's length depends on its content, so the
-    # walk is sequential. It is done per data block (one byte of every element
-    # of a block): the end of a data block that would start at position p is
-    # computed for every p at once, then the chain of data blocks is followed.
-    lengths = _group_lengths(buf)
     per_block = block_elements(stride)
     full_blocks, rest = divmod(count, per_block)
-    full_groups = per_block // GROUP
-    chain = []
-    position = 1
-    if full_blocks:
-        ends = _walk(buf, lengths, np.arange(end), full_groups, record=False)[2]
-        for _ in range(full_blocks * stride):
-            if position >= end:
-                raise ValueError("stream ends inside a block; expected more data (truncated?)")
-            chain.append(position)
-            position = int(ends[position])
-    starts_parts, modes_parts = [], []
-    if chain:
-        group_starts, group_modes, _ = _walk(buf, lengths, np.array(chain), full_groups)
-        starts_parts.append(group_starts.ravel())
-        modes_parts.append(group_modes.ravel())
+    blocks = full_blocks + (1 if rest else 0)
+    least = blocks * (channels if version else stride)  # control bytes (version 1), header bytes (version 0)
+    if least > end - 1:
+        raise ValueError(f"{end - 1} bytes of blocks cannot hold {count} elements (at least {least}); "
+                         "expected more data (truncated?)")
+    rows = _WIDTHS_V1 if version else (_WIDTHS_V0,)
+    lengths = _group_lengths(buf, {bits for row in rows for bits in row})
+    tables = [np.concatenate([lengths[bits] for bits in row]) for row in rows]
+    starts, controls = _walk_data_blocks(buf, tables, end, version, stride, full_blocks, rest)
+    codes = _data_block_codes(buf, tables, starts, controls, version, stride, full_blocks, rest)
+
+    # Data blocks are ordered (block, byte): a block's codes are (byte, element).
+    full = full_blocks * stride * per_block
+    parts = [codes[:full].reshape(full_blocks, stride, per_block).transpose(0, 2, 1).reshape(-1, stride)]
     if rest:
-        groups = (rest + GROUP - 1) // GROUP
-        for _ in range(stride):
+        parts.append(codes[full:].reshape(stride, -1)[:, :rest].T)
+    codes = np.concatenate(parts) if rest else parts[0].copy()
+    return _undelta(codes, baseline, modes)
+
+
+def _walk_data_blocks(buf: np.ndarray, tables: list, end: int, version: int, stride: int, full_blocks: int, rest: int):
+    """``(start, control)`` of every data block, in stream order: the sequential part of decoding.
+
+    The end of a full-block data block that would start at position p is computed for every p at
+    once (per control mode met), then the chain of data blocks is followed; the last, partial
+    block's data blocks are walked one by one. Version 0 has control 0 throughout. ``tables``
+    holds, per control mode, the group lengths :func:`_walk` takes.
+    """
+    per_block = block_elements(stride)
+    full_groups = per_block // GROUP
+    control_bytes = stride // 4 if version else 0
+    full_ends: dict[int, np.ndarray] = {}
+    shifts = np.array([0, 2, 4, 6], dtype=np.uint8)
+    blocks = full_blocks + (1 if rest else 0)
+    starts = np.empty(blocks * stride, dtype=np.int64)
+    controls = np.zeros(blocks * stride, dtype=np.int8)
+    position = 1
+    for block in range(blocks):
+        size = per_block if block < full_blocks else rest
+        if version:
+            if position + control_bytes > end:
+                raise ValueError("stream ends inside a block; expected more data (truncated?)")
+            packed = buf[position:position + control_bytes]
+            controls[block * stride:(block + 1) * stride] = ((packed[:, None] >> shifts) & 3).ravel()
+            position += control_bytes
+        for k, control in enumerate(controls[block * stride:(block + 1) * stride].tolist()):
+            starts[block * stride + k] = position
+            if control == 2:  # all zero: nothing stored
+                continue
+            if control == 3:  # literal: a byte each element
+                position += size
+                if position > end:
+                    raise ValueError("stream ends inside a literal data block; expected more data (truncated?)")
+                continue
             if position >= end:
                 raise ValueError("stream ends inside a block; expected more data (truncated?)")
-            group_starts, group_modes, ends = _walk(buf, lengths, np.array([position]), groups)
-            starts_parts.append(group_starts.ravel())
-            modes_parts.append(group_modes.ravel())
-            position = int(ends[0])
+            if size == per_block:
+                if control not in full_ends:
+                    full_ends[control] = _walk(buf, tables[control], np.arange(end), full_groups, record=False)[2]
+                position = int(full_ends[control][position])
+            else:
+                position = int(_walk(buf, tables[control], np.array([position]), -(-size // GROUP), False)[2][0])
     if position != end:
         problem = "stream ends inside a block" if position > end else f"{end - position} bytes are left over"
         raise ValueError(f"{problem} before the tail; expected the blocks to fill the stream up to it")
-    starts = np.concatenate(starts_parts)
-    modes = np.concatenate(modes_parts)
+    return starts, controls
 
-    start = starts
-    mode = modes
-    codes = np.zeros((start.size, GROUP), dtype=np.uint8)
-    lanes = np.arange(GROUP)
-    for which, width, shifts, sentinel, packed in ((1, 2, _SHIFTS2, 3, 4), (2, 4, _SHIFTS4, 15, 8)):
-        chosen = np.flatnonzero(mode == which)
-        if not chosen.size:
+
+def _data_block_codes(buf, tables, starts, controls, version, stride, full_blocks, rest) -> np.ndarray:
+    """The delta codes of every data block, concatenated (each padded to whole groups)."""
+    per_block = block_elements(stride)
+    rest_padded = -(-rest // GROUP) * GROUP
+    sizes = np.where(np.arange(starts.size) < full_blocks * stride, per_block, rest)
+    padded = np.where(sizes == per_block, per_block, rest_padded)
+    offsets = np.concatenate(([0], np.cumsum(padded)[:-1]))
+    codes = np.zeros(int(padded.sum()), dtype=np.uint8)
+    rows = codes.reshape(-1, GROUP)  # every data block is whole groups: a group is a row
+    widths = _WIDTHS_V1 if version else (_WIDTHS_V0,)
+    group_starts, group_bits, group_dests = [], [], []
+    for control, row in enumerate(widths):
+        for size in {per_block, rest} - {0}:
+            chosen = np.flatnonzero((controls == control) & (sizes == size))
+            if not chosen.size:
+                continue
+            groups = -(-size // GROUP)
+            at, mode, _ = _walk(buf, tables[control], starts[chosen], groups)
+            group_starts.append(at.ravel())
+            group_bits.append(np.array(row)[mode].ravel())
+            group_dests.append((offsets[chosen, None] // GROUP + np.arange(groups)).ravel())
+    if group_starts:
+        at, bits, dest = (np.concatenate(parts) for parts in (group_starts, group_bits, group_dests))
+        for width in (1, 2, 4):
+            chosen = np.flatnonzero(bits == width)
+            if not chosen.size:
+                continue
+            where, packed, sentinel = at[chosen], 2 * width, (1 << width) - 1
+            values = ((buf[where[:, None] + np.arange(packed)][:, :, None] >> _SHIFTS[width]) & sentinel)
+            values = values.reshape(-1, GROUP)
+            escaped = values == sentinel
+            rank = np.cumsum(escaped, axis=1) - 1
+            extra = buf[np.minimum(where[:, None] + packed + np.maximum(rank, 0), buf.size - 1)]
+            rows[dest[chosen]] = np.where(escaped, extra, values)
+        verbatim = np.flatnonzero(bits == 8)
+        if verbatim.size:
+            rows[dest[verbatim]] = buf[at[verbatim, None] + _LANES]
+    for size in {per_block, rest} - {0}:
+        literal = np.flatnonzero((controls == 3) & (sizes == size))
+        if literal.size:
+            lanes = np.arange(size)
+            codes[offsets[literal, None] + lanes] = buf[starts[literal, None] + lanes]
+    return codes
+
+
+def _undelta(codes: np.ndarray, baseline: np.ndarray, modes: np.ndarray) -> np.ndarray:
+    """Elements from ``(count, stride)`` delta codes, the baseline and each 4-byte channel's mode.
+
+    Mode 0: a running sum of unzigzagged bytes; mode 1: of unzigzagged little-endian 16-bit
+    values; mode 2 (high 4 bits r): a running XOR of the 32-bit codes rotated left by ``32 - r``.
+    """
+    if not modes.any():
+        codes = _unzigzag(codes)
+        codes[0] += baseline
+        return np.cumsum(codes, axis=0, dtype=np.uint8, out=np.empty(codes.shape, dtype=np.uint8))
+    count, stride = codes.shape
+    out = np.empty((count, stride), dtype=np.uint8)
+    for mode, dtype in ((0, np.uint8), (1, np.dtype("<u2")), (2, np.dtype("<u4"))):
+        channels = np.flatnonzero((modes & 0x0F) == mode)
+        if not channels.size:
             continue
-        at = start[chosen]
-        bytes_ = buf[at[:, None] + np.arange(packed)]  # (n, packed)
-        values = ((bytes_[:, :, None] >> shifts) & sentinel).reshape(-1, GROUP)
-        escaped = values == sentinel
-        rank = np.cumsum(escaped, axis=1) - 1
-        extra = buf[np.minimum(at[:, None] + packed + np.maximum(rank, 0), buf.size - 1)]
-        codes[chosen] = np.where(escaped, extra, values)
-    verbatim = np.flatnonzero(mode == 3)
-    if verbatim.size:
-        codes[verbatim] = buf[start[verbatim, None] + lanes]
-    deltas = _unzigzag(codes)
-
-    # Groups are ordered (block, byte, group): a block's deltas are (byte, element).
-    full = full_blocks * stride * full_groups
-    parts = [deltas[:full].reshape(full_blocks, stride, per_block).transpose(0, 2, 1).reshape(-1, stride)]
-    if rest:
-        parts.append(deltas[full:].reshape(stride, -1)[:, :rest].T)
-    out = np.concatenate(parts) if rest else parts[0].copy()
-    out[0] += baseline
-    return np.cumsum(out, axis=0, dtype=np.uint8)
+        columns = (4 * channels[:, None] + np.arange(4)).ravel()
+        values = np.ascontiguousarray(codes[:, columns]).view(dtype)
+        first = np.ascontiguousarray(baseline[columns]).view(dtype)
+        if mode < 2:
+            values = _unzigzag(values)
+            values[0] += first
+            values = np.cumsum(values, axis=0, dtype=dtype)
+        else:
+            turn = ((32 - (modes[channels].astype(np.uint32) >> 4)) & 31).astype(np.uint32)
+            values = (values << turn) | (values >> ((32 - turn) & 31))
+            values[0] ^= first
+            values = np.bitwise_xor.accumulate(values, axis=0)
+        out[:, columns] = values.view(np.uint8).reshape(count, -1)
+    return out
 
 
 def unfilter(data: np.ndarray, filter_name: str) -> np.ndarray:
     """Apply a decoding filter to ``(count, stride)`` decoded bytes; returns bytes of the same shape.
 
-    ``OCTAHEDRAL`` (stride 4 or 8), ``QUATERNION`` (stride 8) and
-    ``EXPONENTIAL`` (stride a multiple of 4) as in Appendix B, computed in
-    float32; results are rounded half away from zero.
+    ``OCTAHEDRAL`` (stride 4 or 8), ``QUATERNION`` (stride 8), ``EXPONENTIAL``
+    (stride a multiple of 4) and ``COLOR`` (stride 4 or 8) as in Appendix B,
+    computed in float32; results are rounded half away from zero.
     """
     if filter_name in (None, "NONE"):
         return data
@@ -263,7 +384,34 @@ def unfilter(data: np.ndarray, filter_name: str) -> np.ndarray:
         mantissa = (words << 8) >> 8
         floats = np.ldexp(mantissa.astype(np.float32), exponent.astype(np.int32)).astype("<f4")
         return floats.view(np.uint8).reshape(count, stride)
+    if filter_name == "COLOR":
+        return _unfilter_color(data)
     raise ValueError(f"unknown filter {filter_name!r}; expected one of {', '.join(FILTERS)}")
+
+
+def _unfilter_color(data: np.ndarray) -> np.ndarray:
+    """The ``COLOR`` filter: K-bit YCoCg and a (K-1)-bit alpha to 8- or 16-bit unsigned normalized RGBA.
+
+    The alpha component's highest set bit is bit K-1, so ``as = (1 << K) - 1`` is its bits smeared
+    down; ``r = y + co - cg``, ``g = y + cg``, ``b = y - co - cg`` (co, cg signed), alpha extended by
+    one bit (``((a << 1) & as) | (a & 1)``), each scaled by ``INTN_MAX / as``.
+    """
+    count, stride = data.shape
+    if stride not in (4, 8):
+        raise ValueError(f"COLOR filter with byteStride {stride}; expected 4 or 8")
+    unsigned, signed, top = (np.uint8, np.int8, 255) if stride == 4 else (np.dtype("<u2"), np.dtype("<i2"), 65535)
+    values = data.view(unsigned).reshape(count, 4).astype(np.int64)
+    chroma = data.view(signed).reshape(count, 4)[:, 1:3].astype(np.int64)
+    y, co, cg, alpha = values[:, 0], chroma[:, 0], chroma[:, 1], values[:, 3]
+    scale = alpha.copy()
+    for shift in (1, 2, 4, 8):
+        scale |= scale >> shift
+    alpha = ((alpha << 1) & scale) | (alpha & 1)
+    rgba = np.stack((y + co - cg, y + cg, y - co - cg, alpha), axis=1).astype(np.float32)
+    with np.errstate(divide="ignore"):
+        factor = np.where(scale > 0, np.float32(top) / scale.astype(np.float32), np.float32(0.0))
+    out = _round(rgba * factor[:, None].astype(np.float32)) & top  # stored modulo 2^N, as C's cast does
+    return out.astype(unsigned).view(np.uint8).reshape(count, stride)
 
 
 def _round(values: np.ndarray) -> np.ndarray:

@@ -308,8 +308,11 @@ class _Loader:
         if mode != "ATTRIBUTES":
             self.fail(f"{at}.mode", f"is {describe(mode)}; expected 'ATTRIBUTES' for animation data (TRIANGLES and "
                                     "INDICES compress mesh indices)")
-        if not isinstance(filter_name, str) or filter_name not in meshopt.FILTERS:
-            self.fail(f"{at}.filter", f"is {describe(filter_name)}; expected one of {', '.join(meshopt.FILTERS)}")
+        # EXT_meshopt_compression is KHR_meshopt_compression without bitstream version 1 and the COLOR filter.
+        khr = name == "KHR_meshopt_compression"
+        filters = meshopt.FILTERS if khr else meshopt.EXT_FILTERS
+        if not isinstance(filter_name, str) or filter_name not in filters:
+            self.fail(f"{at}.filter", f"is {describe(filter_name)}; expected one of {', '.join(filters)}")
         if stride is not None and stride != element:
             self.fail(at, f"byteStride {element} differs from the bufferView's byteStride {stride}; expected them "
                           "to match")
@@ -321,7 +324,8 @@ class _Loader:
             self.fail(at, f"byteOffset {offset} + byteLength {compressed_length} reaches past the end of "
                           f"buffers[{buffer_index}] ({len(data)} bytes); expected the data inside its buffer")
         try:
-            elements = meshopt.decode_attributes(memoryview(data)[offset:offset + compressed_length], count, element)
+            elements = meshopt.decode_attributes(memoryview(data)[offset:offset + compressed_length], count, element,
+                                                 versions=(0, 1) if khr else (0,))
             elements = meshopt.unfilter(elements, filter_name)
         except ValueError as error:
             self.fail(at, f"cannot be decoded: {error}")
