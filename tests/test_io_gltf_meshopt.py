@@ -71,6 +71,21 @@ def test_quaternion_filter_matches_meshoptimizer():
         assert error.max() <= 2.0 ** (1 - bits) * 1.5
 
 
+@pytest.mark.parametrize("version", [0, 1])
+@pytest.mark.parametrize("count", [257, 40])
+def test_filters_take_what_the_decoder_returns(version, count):
+    """Decoded elements are C-contiguous rows, which the filters view as wider integers (257 keys: a block
+    and one element, once a layout the filters could not view)."""
+    quats = np.random.default_rng(count).normal(size=(count, 4))
+    quats /= np.linalg.norm(quats, axis=1, keepdims=True)
+    stored = np.ascontiguousarray(meshopt.encode_filter_quat(quats, 8, 16)).view(np.uint8).reshape(-1, 8)
+    encoded = meshopt.encode_vertex_buffer_level(stored, 2, version=version)
+    decoded = codec.decode_attributes(encoded, count, 8)
+    assert decoded.flags.c_contiguous
+    expected = reference_decode(encoded, count, 8, "QUATERNION").view("<i2").astype(int)
+    assert np.abs(codec.unfilter(decoded, "QUATERNION").view("<i2").astype(int) - expected).max() <= 1
+
+
 def test_quaternion_filter_encoding_roundtrips_through_meshoptimizer():
     rng = np.random.default_rng(4)
     quats = rng.normal(size=(300, 4))
