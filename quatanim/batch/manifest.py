@@ -68,11 +68,6 @@ def fingerprint(path: str) -> tuple[str | None, list | None]:
     return digest.hexdigest(), [status.st_size, status.st_mtime_ns]
 
 
-def file_hash(path: str) -> str | None:
-    """SHA-256 (hex) of the bytes of ``path``; None when it cannot be read."""
-    return fingerprint(path)[0]
-
-
 def _stat(path: str) -> list | None:
     try:
         status = os.stat(path)
