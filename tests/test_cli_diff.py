@@ -249,3 +249,20 @@ def test_animation_pointer_channels_are_compared(run_cli, tmp_path):
     pointers = [c for c in json.loads(result.stdout)["channels"] if c["path"] == "pointer"]
     assert {c["node"] for c in pointers} >= {"/cameras/0/perspective/yfov"}
     assert all(c["unit"] == "value" and c["max"] == 0 for c in pointers)
+
+
+def test_input_format_reads_inputs_whose_suffix_does_not_say(run_cli, tmp_path):
+    """A CSV saved as .txt: refused by its suffix, read with --input-format csv (both inputs)."""
+    a, b = tmp_path / "a" / "walk_cycle.txt", tmp_path / "b" / "walk_cycle.txt"  # same stem: same clip name
+    a.parent.mkdir()
+    b.parent.mkdir()
+    shutil.copy(SAMPLES / "walk_cycle.csv", a)
+    shutil.copy(SAMPLES / "walk_cycle.csv", b)
+    refused = run_cli(["diff", str(a), str(b)])
+    assert refused.status == 1 and "cannot tell the format from the suffix '.txt'" in refused.stderr
+    read = run_cli(["diff", str(a), str(b), "--input-format", "csv", "--tolerance", "1e-9deg", "--json"])
+    assert read.status == 0, read.stderr
+    same = run_cli(["diff", str(SAMPLES / "walk_cycle.csv"), str(SAMPLES / "walk_cycle.csv"), "--json"])
+    assert json.loads(read.stdout)["channels"] == json.loads(same.stdout)["channels"]
+    wrong = run_cli(["diff", str(a), str(b), "--input-format", "glb"])
+    assert wrong.status == 1 and wrong.stderr.startswith("Error: ")

@@ -449,3 +449,16 @@ def test_diff_plot_of_vector_channels(tmp_path, resample):
     (channel,) = plot_diff(report, str(output), tolerance_distance=0.1)
     assert channel.path == "translation" and channel.max == pytest.approx(0.25)
     assert png_size(output.read_bytes()) == (DEFAULTS["width"], 400)
+
+
+def test_cli_plot_input_format_reads_a_csv_saved_as_txt(tmp_path, run_cli):
+    pytest.importorskip("matplotlib")
+    source = tmp_path / "walk.txt"
+    shutil.copy(os.path.join(SAMPLES, "walk_cycle.csv"), source)
+    out = tmp_path / "curves.png"
+    refused = run_cli(["plot", str(source), "-o", str(out)])
+    assert refused.status == 1 and "cannot tell the format from the suffix '.txt'" in refused.stderr
+    assert not out.exists()
+    done = run_cli(["plot", str(source), "--input-format", "csv", "-o", str(out)])
+    assert done.status == 0, done.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .options import POSITIVE_ANGLE, _finite_positive, global_options, overwrite_option, state
+from .options import POSITIVE_ANGLE, _finite_positive, global_options, input_format_option, overwrite_option, state
 
 EPILOG = """\b
 Examples:
@@ -43,9 +43,11 @@ def _image_output(ctx, param, value):
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), callback=_image_output, default=None,
               metavar="FILE", help="Also draw the channels that differ most: both files' values and their "
                                    "difference over time (.png or .svg).")
+@input_format_option
 @overwrite_option
 @global_options
-def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, as_json, plot_path, overwrite):
+def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, as_json, plot_path, input_format,
+         overwrite):
     """Compare A and B (CSV, glTF/GLB, BVH) channel by channel, each played
     with its own interpolation: per channel the largest and mean rotation
     angle between them (degrees), or the largest difference of translation,
@@ -61,7 +63,7 @@ def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, as_j
     from .. import io
     from ..diff import diff_assets
 
-    report = diff_assets(io.load(a), io.load(b), fps=fps, distance=distance)
+    report = diff_assets(io.load(a, input_format), io.load(b, input_format), fps=fps, distance=distance)
     failures = report.failures(tolerance, tolerance_distance, allow_missing)
     if plot_path:
         from ..plot import plot_diff
