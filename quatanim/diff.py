@@ -389,7 +389,7 @@ def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
         ``fps`` or ``distance`` not finite and positive; a channel whose values
         have a different number of components in the two files (morph weights).
     """
-    from .reduce import chain_levers, displacement, skeleton_of
+    from .skeleton import chain_levers, displacement, skeleton_of
 
     for name, value in (("fps", fps), ("distance", distance)):
         if value is not None and not (math.isfinite(value) and value > 0):

@@ -421,6 +421,8 @@ def test_chain_end_moves_less_than_the_displacement_bound():
 
 
 def test_skeleton_of_a_bvh_like_source():
+    from quatanim.skeleton import chains as chains_of
+
     class Source:
         names = ["hips", "spine", "head"]
         parents = [-1, 0, 1]
@@ -430,7 +432,7 @@ def test_skeleton_of_a_bvh_like_source():
     skeleton = R.skeleton_of(Asset([], "x.bvh", "bvh", Source()))
     assert skeleton.parents == [-1, 0, 1] and skeleton.ends == {2: pytest.approx(0.2)}
     tracks = [Track(name, "rotation", [0.0, 1.0], [[1, 0, 0, 0], [1, 0, 0, 0]]) for name in Source.names]
-    chains, counts, budget = R._chains(Clip("c", tracks), 0.01, 1.0, skeleton)
+    chains, counts, budget = chains_of(Clip("c", tracks), 0.01, 1.0, skeleton)
     assert counts == [3]
     # hips reach: D + end site + head + spine offsets
     assert chains["hips"][1] == pytest.approx(1.0 + 0.2 + 0.5 + 1.0)

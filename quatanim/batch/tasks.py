@@ -103,18 +103,19 @@ def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=N
     fmt = io.output_format(output, options.get("format"))
     gltf = fmt in ("gltf", "glb")
     asset = io.load(input, options.get("input_format"))
-    tolerance, quantize = options["tolerance"], options.get("quantize")
+    tolerance, quantize, storage_error = options["tolerance"], options.get("quantize"), 0.0
     if options.get("compress") and quantize != "int8":
         # The QUATERNION filter stores the keys (as normalized SHORT) and may move each by up to
-        # MESHOPT_ROTATION_ERROR: the reduction keeps that much of the tolerance free for it.
+        # MESHOPT_ROTATION_ERROR: the reduction keeps that much of every joint's bound free for it
+        # (with --distance, of each joint's share of its chains' budget).
         from ..io.gltf.writer import MESHOPT_ROTATION_ERROR
 
-        tolerance, quantize = tolerance - MESHOPT_ROTATION_ERROR, None
+        quantize, storage_error = None, MESHOPT_ROTATION_ERROR
     reduced, summary = reduce_asset(
         asset, tolerance, options.get("method", "slerp"), animations=options.get("animations") or (),
         distance=options.get("distance"), position_tolerance=options.get("position_tolerance"),
         scale_tolerance=options.get("scale_tolerance"), quantize=quantize, float32=gltf,
-        shared_keys=not gltf, progress=progress,
+        shared_keys=not gltf, progress=progress, storage_error=storage_error,
     )
     if not gltf:  # a CSV / JSON output holds the reduced clips only
         reduced = replace(reduced, clips=[clip for clip in reduced.clips if clip.meta.get("reduced")])

@@ -113,7 +113,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..track import Asset, Clip, Track, select_clips
-from .chains import Skeleton, _chains, chain_levers, displacement, skeleton_of
+from ..skeleton import Skeleton, chain_levers, displacement, skeleton_of
 from .error import _unique
 from .pipeline import _reduce
 from .report import ChannelReport, ReduceReport
@@ -218,7 +218,7 @@ def reduce_asset(asset: Asset, tolerance: float, method: str = DEFAULTS["method"
                  scale_tolerance: float | None = None, quantize: str | None = None, float32: bool = False,
                  reference: str = DEFAULTS["reference"], shared_keys: bool = False,
                  samples: int = DEFAULTS["samples"], segment_samples: int = DEFAULTS["segment_samples"],
-                 never_larger: bool = True,
+                 never_larger: bool = True, storage_error: float = 0.0,
                  progress: Callable[[int, int], None] | None = None) -> tuple[Asset, ReduceReport]:
     """Reduce the clips of ``asset`` chosen by ``animations`` (names or indices; all when empty).
 
@@ -228,7 +228,11 @@ def reduce_asset(asset: Asset, tolerance: float, method: str = DEFAULTS["method"
     played with squad (a CSV does not say how it is played; quatanim plays
     both with the method asked for). Clips not chosen are kept as they are.
     ``progress(done, total)``, if given, is called as the work advances (a
-    progress bar); the other parameters are those of :func:`reduce_clip`.
+    progress bar). ``storage_error`` (radians) is how far the output's storage may
+    move each rotation key after the reduction (meshopt's QUATERNION filter): every
+    joint's bound, its share of a chain's budget with ``distance``, is reduced by it,
+    so the chain ends keep the bound in world space. The other parameters are those
+    of :func:`reduce_clip`.
 
     Returns
     -------
@@ -247,7 +251,8 @@ def reduce_asset(asset: Asset, tolerance: float, method: str = DEFAULTS["method"
     clips = list(asset.clips)
     reduced, report = _reduce([clips[i] for i in chosen], tolerance, method, distance, position_tolerance,
                               scale_tolerance, quantize, float32, reference, skeleton, shared_keys, samples,
-                              segment_samples, keep_smaller=never_larger, progress=progress)
+                              segment_samples, keep_smaller=never_larger, progress=progress,
+                              storage_error=storage_error)
     for i, clip in zip(chosen, reduced):
         clips[i] = replace(clip, meta={**clip.meta, "index": clip.meta.get("index", i)})
     return replace(asset, clips=clips), report

@@ -12,7 +12,7 @@ import numpy as np
 from .._log import get_logger
 from ..errors import InputError
 from ..track import Clip, Track
-from .chains import _chain_error, _chains
+from ..skeleton import chain_error as _chain_error, chains as _chains
 from .error import _unique
 from .report import ChannelReport, ReduceReport
 from .search import _Refiner
@@ -133,7 +133,7 @@ def _scaled(track: Track, scale: float) -> Track:
 
 def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, scale_tolerance, quantize,
             float32, reference, skeleton, shared_keys, samples, segment_samples, loop=False, knots=None,
-            clip_names=None, keep_smaller=True, progress=None):
+            clip_names=None, keep_smaller=True, progress=None, storage_error=0.0):
     """Shared body of :func:`reduce_clip`, :func:`reduce_asset` and :func:`bake_cubic`."""
     import time as _time
 
@@ -168,6 +168,13 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
                 tol, lever = tolerance, None
                 if chains is not None:
                     tol, lever, _ = chains[track.target]
+                if storage_error:  # the storage moves every key by up to this, in every joint's share
+                    if tol <= storage_error:
+                        raise InputError(
+                            f"{track.where or track.target}: the rotation bound for joint {track.target!r} is "
+                            f"{math.degrees(tol):.3g}°, within what the storage may move a key "
+                            f"({math.degrees(storage_error):.3g}°); expected a larger tolerance or distance")
+                    tol -= storage_error
                 if tol <= quantization_error(quantize):
                     raise InputError(
                         f"{track.where or track.target}: the share of the chain budget for joint {track.target!r} "
@@ -260,7 +267,7 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
         out_clips.append(replace(clip, tracks=built, meta={**clip.meta, "reduced": True}))
     chain_error = displacement = None
     if distance is not None:
-        chain_error = max((_chain_error(chains, {ch.target: ch.max_error for ch in channels
+        chain_error = max((_chain_error(chains, {ch.target: ch.max_error + storage_error for ch in channels
                                                  if ch.clip == (clip_names[c] if clip_names else clips[c].name)
                                                  and ch.path == "rotation"}, counts)
                            for c, (chains, counts, _) in enumerate(chain_data)), default=0.0)

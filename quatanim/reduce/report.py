@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .chains import displacement
+from ..skeleton import displacement
 
 
 @dataclass

@@ -1,0 +1,531 @@
+"""Node hierarchies: world transforms as played, and world-space (shell) error.
+
+Viewers show world-space motion: a joint's rotation error moves every point of
+every descendant, by more the farther the point is. This module is the one
+place where a node hierarchy is composed (forward kinematics) and where the
+difference of two world transforms is measured; ``quatanim compress``,
+``diff --shell`` and ``reduce --distance`` all use it.
+
+- :func:`skeleton_of` reads the hierarchy of an asset: glTF nodes (rest TRS or
+  ``matrix``, children) or a BVH skeleton (``OFFSET``\\ s, ``End Site``\\ s as
+  leaf points); CSV has none.
+- :func:`local_pose` plays a clip's tracks at any times through
+  :func:`quatanim.resample.play_tracks` (each with its own interpolation, as
+  glTF plays it); nodes without a track keep their rest value.
+- :func:`world_transforms` composes ``world = parent_world · T · R · S`` (glTF's
+  order; column vectors) into a :class:`World`: per time and point, the linear
+  part ``(3, 3)`` and the origin ``(3,)``. The points are the skeleton's nodes
+  followed by its End Sites (a site moves with its joint, offset by the site's
+  ``OFFSET``).
+- :func:`shell_error` is ACL's precise metric taken over the whole sphere: for
+  each point, the largest distance between the images under the two transforms
+  of a point at distance ``D`` from it (see its docstring: exact, closed form
+  for rigid transforms).
+
+The chain levers of ``reduce --distance`` (:func:`chain_levers`) are
+computed here too, from the same skeleton.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+from .track import Asset, Clip
+
+__all__ = ["Skeleton", "World", "skeleton_of", "local_pose", "world_transforms", "shell_error",
+           "shell_error_bound", "chain_levers", "displacement", "descendants", "RIGID_TOLERANCE"]
+
+#: Linear parts whose columns are orthonormal within this (max |LᵀL - I|) are treated as rigid
+#: (rotations), for which :func:`shell_error` has a closed form.
+RIGID_TOLERANCE = 1e-9
+#: Bisection steps of the general (non-rigid) shell error: the multiplier is found to the last bit.
+_BISECTIONS = 80
+
+
+@dataclass
+class Skeleton:
+    """A node hierarchy at rest.
+
+    Parameters
+    ----------
+    names : list of str
+        Node names (glTF: the name, or ``node<i>`` when unnamed; BVH: joint names).
+    parents : list of int
+        Parent index of each node, -1 for a root.
+    offsets : ndarray, shape (J, 3)
+        Rest translation of each node in its parent's frame (glTF ``translation``,
+        the 4th column of a ``matrix``; BVH ``OFFSET``).
+    ends : dict of int -> float
+        Length of a segment beyond a node that ends a chain (a BVH ``End Site``).
+    rotations : ndarray, shape (J, 4), optional
+        Rest rotations ``(w, x, y, z)`` (identity by default).
+    scales : ndarray, shape (J, 3), optional
+        Rest scales (ones by default).
+    matrices : dict of int -> ndarray, shape (4, 4)
+        Nodes given by a glTF ``matrix`` (never animated: glTF forbids it): their local transform.
+    sites : list of (int, ndarray shape (3,), str)
+        Leaf points that are not nodes (BVH ``End Site``\\ s): parent node, offset, name
+        (``<joint>_end``, as Blender names them).
+    """
+
+    names: list[str]
+    parents: list[int]
+    offsets: np.ndarray
+    ends: dict[int, float] = field(default_factory=dict)
+    rotations: np.ndarray | None = None
+    scales: np.ndarray | None = None
+    matrices: dict[int, np.ndarray] = field(default_factory=dict)
+    sites: list[tuple[int, np.ndarray, str]] = field(default_factory=list)
+
+    def __post_init__(self):
+        n = len(self.names)
+        self.parents = [int(p) if 0 <= int(p) < n and int(p) != i else -1 for i, p in enumerate(self.parents)]
+        self.offsets = np.asarray(self.offsets, dtype=np.float64).reshape(n, 3)
+        if self.rotations is None:
+            self.rotations = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+        if self.scales is None:
+            self.scales = np.ones((n, 3))
+        self.rotations = np.asarray(self.rotations, dtype=np.float64).reshape(n, 4)
+        self.scales = np.asarray(self.scales, dtype=np.float64).reshape(n, 3)
+        if self.sites and not self.ends:
+            self.ends = {int(p): float(np.linalg.norm(o)) for p, o, _ in self.sites}
+
+    @property
+    def point_names(self) -> list[str]:
+        """The names of :class:`World`'s points: the nodes, then the sites."""
+        return list(self.names) + [name for _, _, name in self.sites]
+
+    @property
+    def point_parents(self) -> np.ndarray:
+        """Parent of every point (nodes, then sites), -1 for roots."""
+        return np.array(list(self.parents) + [p for p, _, _ in self.sites], dtype=np.int64)
+
+    def levels(self) -> list[np.ndarray]:
+        """Node indices grouped by depth (roots first); a cycle in ``parents`` is an InputError."""
+        n = len(self.names)
+        depth = np.full(n, -1)
+        for start in range(n):
+            path, k = [], start
+            while k >= 0 and depth[k] < 0:
+                if k in path:
+                    raise InputError(f"the node hierarchy has a cycle through {self.names[k]!r}; expected a tree")
+                path.append(k)
+                k = self.parents[k]
+            base = depth[k] if k >= 0 else -1
+            for offset, node in enumerate(reversed(path)):
+                depth[node] = base + 1 + offset
+        return [np.flatnonzero(depth == d) for d in range(int(depth.max()) + 1)] if n else []
+
+
+@dataclass
+class World:
+    """World transforms of a skeleton's points at some times.
+
+    Attributes
+    ----------
+    names : list of str
+        Point names: the nodes, then the End Sites.
+    times : ndarray, shape (T,)
+    linear : ndarray, shape (T, P, 3, 3)
+        Rotation times scale of each point's frame in world space (column vectors).
+    origin : ndarray, shape (T, P, 3)
+        Each point's position.
+    """
+
+    names: list[str]
+    times: np.ndarray
+    linear: np.ndarray
+    origin: np.ndarray
+
+
+def skeleton_of(asset: Asset) -> Skeleton | None:
+    """The node hierarchy of ``asset`` (glTF nodes, a BVH skeleton), or None (CSV: no hierarchy)."""
+    source = asset.source
+    if source is None:
+        return None
+    document = getattr(source, "json", None)
+    if isinstance(document, dict):
+        return _gltf_skeleton(document, getattr(source, "node_names", None))
+    names = getattr(source, "names", None)
+    parents = getattr(source, "parents", None)
+    offsets = getattr(source, "offsets", None)
+    if names is None or parents is None or offsets is None:
+        return None
+    offsets = np.asarray(offsets, dtype=np.float64).reshape(-1, 3)
+    sites = [(int(k), np.asarray(v, dtype=np.float64).reshape(3), f"{names[int(k)]}_end")
+             for k, v in sorted((getattr(source, "end_sites", None) or {}).items())]
+    return Skeleton(list(names), [int(p) for p in parents], offsets, sites=sites)
+
+
+def _gltf_skeleton(document: dict, node_names) -> Skeleton:
+    nodes = document.get("nodes") if isinstance(document.get("nodes"), list) else []
+    names = list(node_names or [f"node{i}" for i in range(len(nodes))])
+    n = len(nodes)
+    parents = [-1] * n
+    offsets, rotations, scales = np.zeros((n, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)), np.ones((n, 3))
+    matrices = {}
+    for i, node in enumerate(nodes):
+        if not isinstance(node, dict):
+            continue
+        for child in node.get("children") or []:
+            if isinstance(child, int) and 0 <= child < n and child != i:
+                parents[child] = i
+        matrix = node.get("matrix")
+        if _numbers(matrix, 16):
+            m = np.asarray(matrix, dtype=np.float64).reshape(4, 4).T  # column-major in glTF
+            matrices[i] = m
+            offsets[i] = m[:3, 3]
+            continue
+        if _numbers(node.get("translation"), 3):
+            offsets[i] = node["translation"]
+        if _numbers(node.get("rotation"), 4):
+            x, y, z, w = node["rotation"]
+            rotations[i] = (w, x, y, z)
+        if _numbers(node.get("scale"), 3):
+            scales[i] = node["scale"]
+    return Skeleton(names, parents, offsets, rotations=rotations, scales=scales, matrices=matrices)
+
+
+def _numbers(value, count: int) -> bool:
+    return (isinstance(value, list) and len(value) == count
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value))
+
+
+def descendants(skeleton: Skeleton) -> list[np.ndarray]:
+    """Per node, the points it moves (itself, the nodes below it and their sites), as indices of :class:`World`."""
+    n = len(skeleton.names)
+    below: list[list[int]] = [[] for _ in range(n)]
+    for point, parent in enumerate(skeleton.point_parents):
+        k, guard = (point if point < n else int(parent)), 0
+        while k >= 0 and guard <= n:
+            below[k].append(point)
+            k, guard = skeleton.parents[k], guard + 1
+    return [np.array(sorted(points), dtype=np.int64) for points in below]
+
+
+# ---------------------------------------------------------------------------
+# Playing and composing
+
+
+def local_pose(skeleton: Skeleton, clip: Clip | None, times, overrides: dict | None = None):
+    """Each node's local translation, rotation and scale at ``times``, as the clip plays them.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    clip : Clip or None
+        Its rotation, translation and scale tracks whose target is a node name
+        are played with their own interpolation (:func:`quatanim.resample.play_tracks`,
+        holding the end keys outside their range); other tracks are ignored.
+    times : array_like, shape (T,)
+    overrides : dict of (str, str) -> ndarray, optional
+        ``(node, path) -> values (T, k)`` used instead of playing that track
+        (a candidate encoding, already played at ``times``).
+
+    Returns
+    -------
+    (translation (T, J, 3), rotation (T, J, 4), scale (T, J, 3))
+        Rest values where no track animates a node.
+    """
+    from .resample import play_tracks
+
+    times = np.asarray(times, dtype=np.float64).reshape(-1)
+    index = {name: i for i, name in enumerate(skeleton.names)}
+    count = times.size
+    translation = np.broadcast_to(skeleton.offsets, (count, *skeleton.offsets.shape)).copy()
+    rotation = np.broadcast_to(skeleton.rotations, (count, *skeleton.rotations.shape)).copy()
+    scale = np.broadcast_to(skeleton.scales, (count, *skeleton.scales.shape)).copy()
+    arrays = {"translation": translation, "rotation": rotation, "scale": scale}
+    overrides = overrides or {}
+    tracks = []
+    if clip is not None:
+        for track in clip.tracks:
+            if track.path in arrays and track.target in index and (track.target, track.path) not in overrides:
+                tracks.append(track)
+    for track, values in zip(tracks, play_tracks(tracks, times) if tracks else []):
+        arrays[track.path][:, index[track.target]] = values
+    for (target, path), values in overrides.items():
+        if target in index and path in arrays:
+            arrays[path][:, index[target]] = values
+    norms = np.linalg.norm(rotation, axis=-1, keepdims=True)
+    rotation /= np.where(norms > 0, norms, 1.0)
+    return translation, rotation, scale
+
+
+def _rotation_matrices(quats: np.ndarray) -> np.ndarray:
+    """``(..., 4)`` unit quaternions -> ``(..., 3, 3)`` rotation matrices (active, column vectors)."""
+    from .convert import to_matrix
+
+    return to_matrix(quats)
+
+
+def world_transforms(skeleton: Skeleton, clip: Clip | None = None, times=None, *, pose=None,
+                     overrides: dict | None = None) -> World:
+    """Every point's world transform at ``times``: ``world = parent_world · T · R · S``.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    clip : Clip, optional
+        Played with :func:`local_pose` (nodes without a track keep their rest values).
+    times : array_like, shape (T,)
+    pose : tuple, optional
+        ``(translation, rotation, scale)`` as :func:`local_pose` returns, instead of ``clip``.
+    overrides : dict, optional
+        Passed to :func:`local_pose`.
+
+    Returns
+    -------
+    World
+        Nodes in the skeleton's order, then its End Sites (each at its ``OFFSET`` in its
+        joint's frame, with the joint's linear part).
+
+    Examples
+    --------
+    >>> skeleton = Skeleton(["hip", "knee"], [-1, 0], [[0, 1, 0], [0, -0.5, 0]])
+    >>> world = world_transforms(skeleton, None, [0.0])
+    >>> world.origin[0, 1].tolist()
+    [0.0, 0.5, 0.0]
+    """
+    times = np.zeros(1) if times is None else np.asarray(times, dtype=np.float64).reshape(-1)
+    if pose is None:
+        pose = local_pose(skeleton, clip, times, overrides)
+    translation, rotation, scale = pose
+    count, n = times.size, len(skeleton.names)
+    local = _rotation_matrices(rotation) * scale[..., None, :]  # R · diag(S): scale the columns
+    offsets = translation
+    for node, matrix in skeleton.matrices.items():
+        local[:, node] = matrix[:3, :3]
+        offsets[:, node] = matrix[:3, 3]
+    sites = skeleton.sites
+    linear = np.empty((count, n + len(sites), 3, 3))
+    origin = np.empty((count, n + len(sites), 3))
+    parents = np.asarray(skeleton.parents, dtype=np.int64)
+    for level in skeleton.levels():
+        roots = level[parents[level] < 0]
+        inner = level[parents[level] >= 0]
+        linear[:, roots] = local[:, roots]
+        origin[:, roots] = offsets[:, roots]
+        if inner.size:
+            above = parents[inner]
+            linear[:, inner] = np.matmul(linear[:, above], local[:, inner])
+            origin[:, inner] = origin[:, above] + np.einsum("tnij,tnj->tni", linear[:, above], offsets[:, inner])
+    if sites:
+        joints = np.array([p for p, _, _ in sites], dtype=np.int64)
+        site_offsets = np.array([o for _, o, _ in sites])
+        linear[:, n:] = linear[:, joints]
+        origin[:, n:] = origin[:, joints] + np.einsum("tnij,nj->tni", linear[:, joints], site_offsets)
+    return World(skeleton.point_names, times, linear, origin)
+
+
+# ---------------------------------------------------------------------------
+# Shell error
+
+
+def _vee(m: np.ndarray) -> np.ndarray:
+    """The axial vector of the skew part of ``(..., 3, 3)`` matrices: ``sin θ · axis`` for a rotation."""
+    return 0.5 * np.stack((m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]),
+                          axis=-1)
+
+
+def shell_error(a_linear, a_origin, b_linear, b_origin, shell: float) -> np.ndarray:
+    """The largest distance between the images under two transforms of a point at ``shell`` from the origin.
+
+    For transforms ``A(p) = L_A p + o_A`` and ``B(p) = L_B p + o_B`` (a joint's
+    frame in world space, as played by two files) this is
+    ``max_{|u| = 1} |(L_A - L_B) D u + (o_A - o_B)|``: the worst displacement of any
+    point of the sphere of radius ``D`` around the joint, ACL's shell metric taken
+    over the whole sphere rather than at a few vertices. It is **exact**:
+
+    - rigid transforms (``L_A``, ``L_B`` rotations; :data:`RIGID_TOLERANCE`): with
+      ``R = L_Aᵀ L_B`` a rotation by ``θ`` about ``n`` and ``δ = L_Aᵀ (o_A - o_B)``
+      split into ``δ∥`` (along ``n``) and ``δ⊥``, ``I - R`` maps the unit sphere onto
+      the disk of radius ``c = 2 sin(θ/2)`` perpendicular to ``n``, so the maximum is
+      ``sqrt((c D + |δ⊥|)² + |δ∥|²)`` (``|δ|`` when ``θ = 0``; ``c D`` when ``δ = 0``);
+    - otherwise the maximum of the quadratic ``|M u + b|²`` on the unit sphere
+      (``M = D (L_A - L_B)``, ``b = o_A - o_B``), from the stationarity condition
+      ``(MᵀM - λ I) u = -Mᵀ b`` in the eigenbasis of ``MᵀM``, with the multiplier
+      ``λ ≥`` the largest eigenvalue found by bisection to machine precision
+      (including the degenerate case where ``Mᵀ b`` has no component along the top
+      eigenvector).
+
+    Parameters
+    ----------
+    a_linear, b_linear : array_like, shape (..., 3, 3)
+    a_origin, b_origin : array_like, shape (..., 3)
+    shell : float
+        The radius ``D`` (file units); 0 gives the distance of the origins.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        In file units.
+
+    Examples
+    --------
+    >>> turn = np.array([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]])   # 90° about z
+    >>> float(shell_error(np.eye(3), np.zeros(3), turn, np.zeros(3), 2.0))   # 2 · 2 sin(45°)
+    2.8284271247461903
+    """
+    la, lb = np.asarray(a_linear, dtype=np.float64), np.asarray(b_linear, dtype=np.float64)
+    delta = np.asarray(a_origin, dtype=np.float64) - np.asarray(b_origin, dtype=np.float64)
+    la, lb = np.broadcast_arrays(la, lb)
+    delta = np.broadcast_to(delta, la.shape[:-1])
+    shape = la.shape[:-2]
+    la, lb, delta = la.reshape(-1, 3, 3), lb.reshape(-1, 3, 3), delta.reshape(-1, 3)
+    out = np.empty(la.shape[0])
+    eye = np.eye(3)
+    rigid = ((np.abs(np.einsum("nji,njk->nik", la, la) - eye).reshape(-1, 9).max(axis=1) <= RIGID_TOLERANCE)
+             & (np.abs(np.einsum("nji,njk->nik", lb, lb) - eye).reshape(-1, 9).max(axis=1) <= RIGID_TOLERANCE))
+    if rigid.any():
+        out[rigid] = _rigid_shell(la[rigid], lb[rigid], delta[rigid], float(shell))
+    if not rigid.all():
+        general = ~rigid
+        out[general] = _general_shell(float(shell) * (la[general] - lb[general]), delta[general])
+    return out.reshape(shape)
+
+
+def _rigid_shell(la: np.ndarray, lb: np.ndarray, delta: np.ndarray, shell: float) -> np.ndarray:
+    relative = np.einsum("nji,njk->nik", la, lb)  # R = L_Aᵀ L_B
+    sine_axis = _vee(relative)
+    sine = np.linalg.norm(sine_axis, axis=-1)
+    cosine = 0.5 * (np.trace(relative, axis1=-2, axis2=-1) - 1.0)
+    theta = np.arctan2(sine, cosine)
+    chord = 2.0 * np.sin(0.5 * theta)
+    local = np.einsum("nji,nj->ni", la, delta)  # L_Aᵀ δ
+    # The axis: from the skew part, or for θ near π (sin θ ≈ 0, cos θ ≈ -1) from R + I = 2 n nᵀ.
+    axis = np.zeros_like(local)
+    small = sine > 1e-8
+    axis[small] = sine_axis[small] / sine[small, None]
+    flipped = ~small & (cosine < 0)
+    if flipped.any():
+        sym = relative[flipped] + np.eye(3)
+        column = np.argmax(np.einsum("nii->ni", sym), axis=1)
+        picked = sym[np.arange(sym.shape[0]), :, column]
+        axis[flipped] = picked / np.linalg.norm(picked, axis=1, keepdims=True)
+    along = np.einsum("ni,ni->n", local, axis)
+    across = np.sqrt(np.maximum(np.einsum("ni,ni->n", local, local) - along**2, 0.0))
+    return np.hypot(chord * shell + across, along)
+
+
+def _general_shell(m: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``max_{|u|=1} |M u + b|`` for ``(n, 3, 3)`` matrices ``M`` and ``(n, 3)`` vectors ``b``."""
+    h, q = np.linalg.eigh(np.einsum("nji,njk->nik", m, m))  # ascending eigenvalues of MᵀM
+    g = np.einsum("nji,nj->ni", q, np.einsum("nji,nj->ni", m, b))  # Qᵀ Mᵀ b
+    top = h[:, 2]
+    lo, hi = top.copy(), top + np.linalg.norm(g, axis=1) + 1e-300
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for _ in range(_BISECTIONS):  # Σ g_i² / (λ - h_i)² = 1, decreasing in λ > h_max
+            mid = 0.5 * (lo + hi)
+            gap = mid[:, None] - h
+            ratio = np.where(gap > 0, g**2 / gap**2, np.inf)
+            inside = np.sum(np.where(np.isnan(ratio), np.inf, ratio), axis=1) > 1.0
+            lo, hi = np.where(inside, mid, lo), np.where(inside, hi, mid)
+        gap = hi[:, None] - h
+        y = np.where(gap > 0, g / gap, 0.0)
+        y = np.where(np.isfinite(y), y, 0.0)
+    # |y| = 1 at the root; where g has no component along the top eigenvector (the degenerate case,
+    # λ = h_max) the top coordinate takes what the others leave of the unit length.
+    rest = 1.0 - np.sum(y[:, :2] ** 2, axis=1)
+    y[:, 2] = np.where(y[:, 2] < 0, -1.0, 1.0) * np.sqrt(np.maximum(rest, 0.0))
+    y /= np.maximum(np.linalg.norm(y, axis=1, keepdims=True), 1e-300)
+    value = np.sum(h * y**2, axis=1) + 2.0 * np.sum(g * y, axis=1)
+    value = np.maximum(value, h[:, 2] + 2.0 * np.abs(g[:, 2]))  # the top eigenvector, either sign
+    return np.sqrt(np.maximum(value + np.einsum("ni,ni->n", b, b), 0.0))
+
+
+def shell_error_bound(angle, offset, lever, shell: float) -> np.ndarray:
+    """``2 sin(angle/2) (lever + shell) + |offset|``: how far a local rotation error ``angle`` and
+    translation error ``offset`` of one joint can move a point ``lever`` away from it, at ``shell``.
+
+    The triangle inequality through a rigid hierarchy: perturbing joint ``k``'s local
+    transform moves the shell around a descendant ``j`` by at most this, with ``lever`` the
+    distance from ``k`` to ``j``; perturbations of several joints add up at most.
+    """
+    angle = np.asarray(angle, dtype=np.float64)
+    return 2.0 * np.sin(0.5 * angle) * (np.asarray(lever, dtype=np.float64) + shell) + np.asarray(offset)
+
+
+# ---------------------------------------------------------------------------
+# Chains: the static-offset levers of ``reduce --distance``
+
+
+def chains(clip: Clip, tolerance: float, distance: float, skeleton: Skeleton | None):
+    """Per rotation target: (angle tolerance, lever, [(chain id, r_iC)]), the chain counts and the budget.
+
+    ``reduce --distance`` (see :mod:`quatanim.reduce`, "Distance and hierarchies"):
+    the displacement budget ``T = 2 D sin(θ/2)`` of every chain end is split evenly over
+    the chain's animated rotation joints, each joint taking the smallest angle its chains
+    allow. Bone lengths are the rest offsets (the longest key where a translation track
+    animates one).
+    """
+    budget = 2.0 * distance * math.sin(tolerance / 2.0)
+    rotated = {t.target for t in clip.tracks if t.path == "rotation"}
+    joints: dict[str, list[tuple[int, float]]] = {name: [] for name in rotated}
+    counts: list[int] = []
+    index = {name: i for i, name in enumerate(skeleton.names)} if skeleton is not None else {}
+    if skeleton is not None:
+        n = len(skeleton.names)
+        lengths = np.linalg.norm(skeleton.offsets, axis=1)
+        for track in clip.tracks:  # animated bone lengths: the longest key
+            if track.path == "translation" and track.target in index:
+                lengths[index[track.target]] = max(lengths[index[track.target]],
+                                                   float(np.max(np.linalg.norm(track.values, axis=1))))
+        has_child = [False] * n
+        for i, p in enumerate(skeleton.parents):
+            if 0 <= p < n:
+                has_child[p] = True
+        for leaf in (i for i in range(n) if not has_child[i]):
+            path = []
+            k, guard = leaf, 0
+            while 0 <= k < n and guard <= n:
+                path.append(k)
+                k, guard = skeleton.parents[k], guard + 1
+            animated = [k for k in path if skeleton.names[k] in rotated]
+            if not animated:
+                continue
+            chain = len(counts)
+            counts.append(len(animated))
+            reach = distance + skeleton.ends.get(leaf, 0.0)  # from joint path[i] to the chain end
+            for k in path:  # leaf first, going up
+                if skeleton.names[k] in rotated:
+                    joints[skeleton.names[k]].append((chain, reach))
+                reach += lengths[k]
+    for name in rotated:  # not in the hierarchy: a chain of its own
+        if not joints[name]:
+            joints[name].append((len(counts), distance))
+            counts.append(1)
+    result = {}
+    for name, links in joints.items():
+        angles = [2.0 * math.asin(min(1.0, budget / (2.0 * counts[c] * r))) for c, r in links]
+        result[name] = (min(angles), max(r for _, r in links), links)
+    return result, counts, budget
+
+
+def chain_levers(clip: Clip, distance: float, skeleton: Skeleton | None) -> dict[str, float]:
+    """Per rotation target of ``clip``: its lever at ``distance``, as ``reduce(..., distance=D)`` uses it.
+
+    The lever is ``D`` plus the bone lengths from the joint to the farthest end of
+    its chains (``D`` alone without a hierarchy). :func:`displacement` turns an
+    angle into the displacement of that chain end.
+    """
+    found, _, _ = chains(clip, 0.0, float(distance), skeleton)
+    return {name: lever for name, (_, lever, _) in found.items()}
+
+
+def displacement(angle, lever):
+    """``2 lever sin(angle / 2)``: how far a rotation error ``angle`` (radians) moves a point ``lever`` away."""
+    return 2.0 * np.asarray(lever, dtype=np.float64) * np.sin(np.asarray(angle, dtype=np.float64) / 2.0)
+
+
+def chain_error(found, errors: dict[str, float], counts) -> float:
+    """The largest chain-end displacement the per-joint angle ``errors`` can add up to (see :func:`chains`)."""
+    total = [0.0] * len(counts)
+    for name, (_, _, links) in found.items():
+        for chain, reach in links:
+            total[chain] += 2.0 * reach * math.sin(errors.get(name, 0.0) / 2.0)
+    return max(total, default=0.0)
