@@ -55,10 +55,10 @@ import numpy as np
 from .errors import InputError
 from .track import Asset, Clip, Track
 
-__all__ = ["DEFAULTS", "TIME_TOLERANCE", "UNITS", "ChannelDiff", "Missing", "DiffReport", "diff_assets", "compare", "grid"]
+__all__ = ["DEFAULTS", "TIME_TOLERANCE", "UNITS", "ChannelDiff", "WorldDiff", "Missing", "DiffReport", "diff_assets", "compare", "grid"]
 
 #: Defaults of :func:`diff_assets` and of the picture of the worst channels, reused by ``quatanim diff``.
-DEFAULTS = {"fps": None, "distance": None, "plot_channels": 3}
+DEFAULTS = {"fps": None, "distance": None, "shell": None, "plot_channels": 3}
 
 #: First/last key times closer than this (seconds, times ``max(1, |t|)``) are the same: float32
 #: storage moves a time by at most 6e-8 of it.
@@ -115,6 +115,29 @@ class ChannelDiff:
 
 
 @dataclass
+class WorldDiff:
+    """The world-space shell error of one node (or End Site) of a pair of animations.
+
+    ``max`` and ``p99`` (the 99th percentile over the grid) in file units; ``at``
+    is the time (s) of the largest. ``times`` and ``errors`` are the grid and the
+    error at each grid time.
+    """
+
+    animation: str
+    node: str
+    max: float
+    p99: float
+    at: float
+    times: np.ndarray = field(repr=False)
+    errors: np.ndarray = field(repr=False)
+    unit: str = "file units"
+
+    def to_dict(self) -> dict:
+        return {"animation": self.animation, "node": self.node, "max": float(self.max), "p99": float(self.p99),
+                "at": float(self.at), "unit": self.unit}
+
+
+@dataclass
 class Missing:
     """An animation (``node`` and ``path`` None) or a channel found in one file only."""
 
@@ -140,10 +163,21 @@ class DiffReport:
     a: str = "A"
     b: str = "B"
     distance: float | None = None
+    world: list[WorldDiff] | None = None
+    shell: float | None = None
+
+    @property
+    def world_max(self) -> float | None:
+        """The largest world-space shell error over every node (None without ``shell``)."""
+        if self.world is None:
+            return None
+        return max((w.max for w in self.world), default=0.0)
 
     def to_dict(self) -> dict:
-        """The ``--json`` document: ``channels``, ``only_in_a``, ``only_in_b``, ``ranges_differ``."""
-        return {
+        """The ``--json`` document: ``channels``, ``only_in_a``, ``only_in_b``, ``ranges_differ``; with a
+        shell also ``world`` (per node: ``animation``, ``node``, ``max``, ``p99``, ``at``, ``unit``) and
+        ``world_max``."""
+        document = {
             "channels": [channel.to_dict() for channel in self.channels],
             "only_in_a": [missing.to_dict() for missing in self.only_in_a],
             "only_in_b": [missing.to_dict() for missing in self.only_in_b],
@@ -151,6 +185,11 @@ class DiffReport:
                                "a": list(c.ranges[0]), "b": list(c.ranges[1])}
                               for c in self.channels if c.ranges_differ],
         }
+        if self.world is not None:
+            document["world"] = [w.to_dict() for w in self.world]
+            document["world_max"] = float(self.world_max)
+            document["shell"] = float(self.shell)
+        return document
 
     def bound(self, channel: ChannelDiff, tolerance: float | None = None,
               tolerance_distance: float | None = None) -> float | None:
@@ -178,6 +217,10 @@ class DiffReport:
         if tolerance is None and tolerance_distance is None:
             return []
         reasons = []
+        if self.world is not None and tolerance_distance is not None and self.world_max > tolerance_distance:
+            worst = max(self.world, key=lambda w: w.max)
+            reasons.append(f"world {worst.animation} {worst.node}: shell error {worst.max:.7g} at {worst.at:.6g} s "
+                           f"exceeds {tolerance_distance:.7g} (shell {self.shell:g})")
         for channel in self.channels:
             bound = self.bound(channel, tolerance, tolerance_distance)
             if bound is not None and channel.max > bound:
@@ -217,6 +260,14 @@ class DiffReport:
             lines.extend(line(row) for row in rows)
         else:
             lines.append("no channel is in both files")
+        if self.world is not None:
+            lines.append(f"world space, shell {self.shell:g} (file units):")
+            rows = [(w.animation, w.node, f"{w.max:.4g}", f"{w.p99:.4g}", f"{w.at:.6g}") for w in self.world]
+            headers = ("animation", "node", "max", "p99", "at (s)")
+            widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(headers)]
+            for cells in (headers, *rows):
+                lines.append("  ".join(cell.rjust(w) if i >= 2 else cell.ljust(w)
+                                       for i, (cell, w) in enumerate(zip(cells, widths))).rstrip())
         lines += [f"only in {self.a}: {missing.label}" for missing in self.only_in_a]
         lines += [f"only in {self.b}: {missing.label}" for missing in self.only_in_b]
         groups: dict[tuple, list[ChannelDiff]] = {}  # one line for an animation whose channels all moved alike
@@ -239,6 +290,10 @@ class DiffReport:
             worst = max(rotations, key=lambda c: c.max)
             text += (f"; largest rotation difference {_amount(worst.max, worst.unit)} "
                      f"({worst.animation} {worst.node} at {worst.at:.6g} s)")
+        if self.world:
+            worst = max(self.world, key=lambda w: w.max)
+            text += (f"; world shell error max {worst.max:.4g} ({worst.animation} {worst.node} at {worst.at:.6g} s), "
+                     f"p99 {max(w.p99 for w in self.world):.4g} at shell {self.shell:g}")
         missing = len(self.only_in_a) + len(self.only_in_b)
         if missing:
             text += f"; {missing} in one file only"
@@ -363,7 +418,7 @@ def compare(tracks_a, tracks_b, times) -> list[np.ndarray]:
 
 
 def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
-                distance: float | None = DEFAULTS["distance"]) -> DiffReport:
+                distance: float | None = DEFAULTS["distance"], shell: float | None = DEFAULTS["shell"]) -> DiffReport:
     """Compare two assets channel by channel, as they are played.
 
     Parameters
@@ -376,6 +431,13 @@ def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
     distance : float, optional
         Measure rotations as the displacement of a point ``distance`` beyond the
         end of each joint's chain (file units), as ``reduce --distance`` does.
+    shell : float, optional
+        Also measure every node's world transform (and every BVH End Site) in both
+        files: the largest displacement of a point at ``shell`` from the joint
+        (:func:`quatanim.skeleton.shell_error`, exact over the whole sphere), at every
+        key time of either file, the midpoints between them and, with ``fps``, the
+        frames (:attr:`DiffReport.world`). Each file is composed on its own hierarchy
+        (a file without one, CSV, on the other's); nodes are matched by name.
 
     Returns
     -------
@@ -391,7 +453,7 @@ def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
     """
     from .skeleton import chain_levers, displacement, skeleton_of
 
-    for name, value in (("fps", fps), ("distance", distance)):
+    for name, value in (("fps", fps), ("distance", distance), ("shell", shell)):
         if value is not None and not (math.isfinite(value) and value > 0):
             raise InputError(f"expected `{name}` to be finite and positive, got {value!r}")
     name_a, name_b = display_name(a.path, "A"), display_name(b.path, "B")
@@ -441,4 +503,32 @@ def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
             channels.append(ChannelDiff(clip_a.name, node, path, float(errors[worst]), float(np.mean(errors)),
                                         float(times[worst]), unit, tracks_a[key], tracks_b[key], times, errors,
                                         lever))
-    return DiffReport(channels, only_a, only_b, name_a, name_b, distance)
+    world = None if shell is None else _world(a, b, pairs, fps, float(shell))
+    return DiffReport(channels, only_a, only_b, name_a, name_b, distance, world, shell)
+
+
+def _world(a: Asset, b: Asset, pairs, fps: float | None, shell: float) -> list[WorldDiff]:
+    """Per paired animation and shared node: the shell error over the world grid (see :func:`diff_assets`)."""
+    from .skeleton import skeleton_of, world_errors
+
+    skeleton_a, skeleton_b = skeleton_of(a), skeleton_of(b)
+    if skeleton_a is None and skeleton_b is None:
+        raise InputError("a world-space comparison (shell) needs a node hierarchy (glTF nodes, a BVH skeleton); "
+                         f"neither {a.path or 'A'} nor {b.path or 'B'} has one (CSV)")
+    skeleton_a, skeleton_b = skeleton_a or skeleton_b, skeleton_b or skeleton_a
+    found = []
+    for i, j in pairs:
+        clip_a, clip_b = a.clips[i], b.clips[j]
+        animated = [t for t in (*clip_a.tracks, *clip_b.tracks) if t.path in ("rotation", "translation", "scale")]
+        if not animated:
+            continue
+        times = grid(animated)
+        if fps is not None:
+            times = np.union1d(times, grid(animated, fps))
+        names, errors = world_errors(skeleton_a, clip_a, skeleton_b, clip_b, times, shell)
+        for column, node in enumerate(names):
+            series = errors[:, column]
+            worst = int(np.argmax(series))
+            found.append(WorldDiff(clip_a.name, node, float(series[worst]), float(np.percentile(series, 99)),
+                                   float(times[worst]), times, series))
+    return found

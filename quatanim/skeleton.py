@@ -29,7 +29,7 @@ computed here too, from the same skeleton.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -37,7 +37,7 @@ from .errors import InputError
 from .track import Asset, Clip
 
 __all__ = ["Skeleton", "World", "skeleton_of", "local_pose", "world_transforms", "shell_error",
-           "shell_error_bound", "chain_levers", "displacement", "descendants", "RIGID_TOLERANCE"]
+           "shell_error_bound", "world_errors", "chain_levers", "displacement", "descendants", "RIGID_TOLERANCE"]
 
 #: Linear parts whose columns are orthonormal within this (max |LᵀL - I|) are treated as rigid
 #: (rotations), for which :func:`shell_error` has a closed form.
@@ -529,3 +529,50 @@ def chain_error(found, errors: dict[str, float], counts) -> float:
         for chain, reach in links:
             total[chain] += 2.0 * reach * math.sin(errors.get(name, 0.0) / 2.0)
     return max(total, default=0.0)
+
+
+# ---------------------------------------------------------------------------
+# Two animations compared in world space
+
+#: World transforms are composed for at most this many (time, point) pairs at once (bounded memory).
+CHUNK_POINTS = 400_000
+
+
+def world_errors(skeleton_a: Skeleton, clip_a: Clip | None, skeleton_b: Skeleton, clip_b: Clip | None, times,
+                 shell: float, overrides_b: dict | None = None) -> tuple[list[str], np.ndarray]:
+    """The shell error (:func:`shell_error`) of every point the two skeletons share, at ``times``.
+
+    Each clip is played on its own skeleton (:func:`world_transforms`); points are
+    matched by name (nodes, then End Sites, in ``skeleton_a``'s order). An End Site
+    of ``skeleton_a`` whose joint is in ``skeleton_b`` but which ``skeleton_b`` lacks
+    (a glTF converted from the BVH has no End Site nodes) is placed on ``skeleton_b``'s
+    joint at the same offset.
+
+    Returns
+    -------
+    (names, errors)
+        ``errors`` has shape ``(T, len(names))``, in file units.
+    """
+    times = np.asarray(times, dtype=np.float64).reshape(-1)
+    have = set(skeleton_b.point_names)
+    joints_b = {name: i for i, name in enumerate(skeleton_b.names)}
+    extra = [(joints_b[skeleton_a.names[p]], offset, name) for p, offset, name in skeleton_a.sites
+             if name not in have and skeleton_a.names[p] in joints_b]
+    if extra:
+        skeleton_b = replace(skeleton_b, sites=[*skeleton_b.sites, *extra], ends={})
+    names_b = {name: i for i, name in enumerate(skeleton_b.point_names)}
+    shared = [(i, names_b[name]) for i, name in enumerate(skeleton_a.point_names) if name in names_b]
+    ia = np.array([i for i, _ in shared], dtype=np.int64)
+    ib = np.array([j for _, j in shared], dtype=np.int64)
+    errors = np.empty((times.size, len(shared)))
+    points = max(len(skeleton_a.point_names), len(skeleton_b.point_names), 1)
+    step = max(1, CHUNK_POINTS // points)
+    for first in range(0, times.size, step):
+        part = times[first:first + step]
+        world_a = world_transforms(skeleton_a, clip_a, part)
+        chunk = None if overrides_b is None else {key: np.asarray(values)[first:first + step]
+                                                  for key, values in overrides_b.items()}
+        world_b = world_transforms(skeleton_b, clip_b, part, overrides=chunk)
+        errors[first:first + step] = shell_error(world_a.linear[:, ia], world_a.origin[:, ia],
+                                                 world_b.linear[:, ib], world_b.origin[:, ib], shell)
+    return [skeleton_a.point_names[i] for i in ia], errors

@@ -13,7 +13,7 @@ from .inputs import BatchUsageError, Job
 from .manifest import Manifest
 
 #: commands :func:`run` knows, and whether each writes an output per input
-COMMANDS = {"resample": True, "reduce": True, "convert": True, "check": False, "inspect": False}
+COMMANDS = {"resample": True, "reduce": True, "convert": True, "check": False, "inspect": False, "compress": True}
 #: statuses of a file in the report
 WRITTEN, UP_TO_DATE, FAILED = "written", "up-to-date", "failed"
 #: status of a file of a command that writes nothing (check, inspect) when it was read
@@ -82,6 +82,8 @@ class FileResult:
         record["warnings"] = self.warnings
         if "reduce" in self.data:
             record["reduce"] = self.data["reduce"]
+        if "compress" in self.data:  # quatanim compress: its measured sizes and errors in the record itself
+            record.update(self.data["compress"])
         return record
 
     def __repr__(self) -> str:
@@ -126,6 +128,8 @@ def default_format(command: str, input: str) -> str:
     """The output format of ``input`` when none is asked for: its own (CSV for BVH, and for ``convert``)."""
     if command == "convert":
         return "csv"
+    if command == "compress":
+        return "gltf" if input.lower().endswith(".gltf") else "glb"
     return DEFAULT_FORMATS.get(os.path.splitext(input)[1].lower(), "csv")
 
 

@@ -194,9 +194,30 @@ def inspect_file(input: str, output, options: dict, *, progress=None, echo=None)
     return {"summary": summary, "table": library.format_table(summary), "tracks": tracks}
 
 
+def compress_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:
+    """``quatanim compress`` of one file: the record carries the measured sizes and errors (``compress``)."""
+    from .. import io
+    from ..compress import compress_asset
+    from ..io.atomic import open_output
+
+    fmt = io.output_format(output, options.get("format"))
+    asset = io.load(input, options.get("input_format"))
+    data, report = compress_asset(asset, options["error"], options.get("shell"),
+                                  animations=options.get("animations") or (), use_meshopt=options.get("meshopt", True),
+                                  fmt=fmt, path=output)
+    protected = [input, *getattr(asset.source, "resources", ())]
+    with open_output(output, "wb", inputs=protected, overwrite=options.get("overwrite", False)) as stream:
+        stream.write(data)
+    if echo is not None:
+        echo(report.summary())
+    record = report.to_dict()
+    tracks = sum(1 for node in record["nodes"] for key in ("rotation", "translation", "scale") if key in node)
+    return {"tracks": tracks, "keys_in": None, "compress": record, "resources": _resources(asset)}
+
+
 #: command name (as given to :func:`quatanim.batch.run`) -> function
 TASKS = {"resample": resample_file, "reduce": reduce_file, "convert": convert_file, "check": check_file,
-         "inspect": inspect_file}
+         "inspect": inspect_file, "compress": compress_file}
 
 
 #: modules each command's task imports whatever the input (the readers are added by suffix)
@@ -206,6 +227,7 @@ _COMMAND_MODULES = {
     "convert": ("quatanim.convert", "quatanim.io.csv", "quatanim.io.table"),
     "check": ("quatanim.check",),
     "inspect": ("quatanim.inspect",),
+    "compress": ("quatanim.compress", "quatanim.skeleton", "quatanim.resample"),
 }
 _READER_MODULES = {".csv": "quatanim.io.csv", ".gltf": "quatanim.io.gltf", ".glb": "quatanim.io.gltf",
                    ".bvh": "quatanim.io.bvh"}

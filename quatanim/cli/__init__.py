@@ -48,6 +48,7 @@ COMMANDS = {
     "check": ("check", "Lint keyframes for problems; exit 1 when any are found."),
     "plot": ("plot", "Draw a track's quaternion, Euler and angular-speed curves."),
     "diff": ("diff", "Compare two files channel by channel as played; a gate with --tolerance."),
+    "compress": ("compress", "Write the smallest glTF animation within a world-space error bound."),
 }
 
 EPILOG = """\b

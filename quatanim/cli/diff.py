@@ -12,6 +12,7 @@ Examples:
   quatanim diff rig60.glb rig_small.glb --tolerance 0.1deg --tolerance-distance 1e-4
   quatanim diff mocap.bvh mocap.glb --distance 0.1 --tolerance-distance 0.002 --json
   quatanim diff rig60.glb rig_packed.glb --tolerance 0.1deg --plot diff.png
+  quatanim diff base.glb small.glb --shell 0.03 --tolerance-distance 0.0001 --allow-missing
 """
 
 _file = click.Path(dir_okay=False, allow_dash=True)
@@ -39,6 +40,9 @@ def _image_output(ctx, param, value):
 @click.option("--distance", type=float, callback=_finite_positive, default=None, metavar="D",
               help="Measure rotations as the displacement of a point D beyond the end of each joint's chain, "
                    "as reduce --distance does (file units).")
+@click.option("--shell", type=float, callback=_finite_positive, default=None, metavar="D",
+              help="Also compare every node in world space: the largest displacement of a point D (file units) "
+                   "from the joint, per node (max, p99, when); with --tolerance-distance a gate on the largest.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of the table.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), callback=_image_output, default=None,
               metavar="FILE", help="Also draw the channels that differ most: both files' values and their "
@@ -46,7 +50,7 @@ def _image_output(ctx, param, value):
 @input_format_option
 @overwrite_option
 @global_options
-def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, as_json, plot_path, input_format,
+def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, shell, as_json, plot_path, input_format,
          overwrite):
     """Compare A and B (CSV, glTF/GLB, BVH) channel by channel, each played
     with its own interpolation: per channel the largest and mean rotation
@@ -54,16 +58,22 @@ def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, as_j
     scale and weights, and when it is largest; channels and animations in one
     file only; time ranges that differ.
 
+    With --shell D, also every node's world transform (composed through the
+    hierarchy, BVH End Sites included): the largest displacement of a point D
+    from the joint, per node.
+
     With --tolerance (and --tolerance-distance) it is a gate: exit status 1
-    when a channel differs by more, or a channel is in one file only (unless
-    --allow-missing); 0 otherwise.
+    when a channel differs by more (with --shell: when the largest world
+    error exceeds --tolerance-distance), or a channel is in one file only
+    (unless --allow-missing); 0 otherwise.
     """
     import json
 
     from .. import io
     from ..diff import diff_assets
 
-    report = diff_assets(io.load(a, input_format), io.load(b, input_format), fps=fps, distance=distance)
+    report = diff_assets(io.load(a, input_format), io.load(b, input_format), fps=fps, distance=distance,
+                         shell=shell)
     failures = report.failures(tolerance, tolerance_distance, allow_missing)
     if plot_path:
         from ..plot import plot_diff

@@ -510,3 +510,37 @@ def filter_quaternions(quats: np.ndarray, bits: int = 16) -> np.ndarray:
         out[:, k] = np.clip(np.round(component * top), -top, top).astype(np.int16)
     out[:, 3] = ((top & ~3) | largest).astype(np.int16)
     return out
+
+
+def exponential_words(values: np.ndarray, exponents) -> tuple[np.ndarray, np.ndarray]:
+    """Encode ``(n, k)`` values for the ``EXPONENTIAL`` filter with a given exponent per component.
+
+    The filter stores each component as a 32-bit word, a signed 8-bit exponent ``e``
+    above a signed 24-bit mantissa ``m``, and decodes it to ``m · 2^e`` (exactly, in
+    float32). With the exponent of each component fixed over all elements (as
+    meshoptimizer's encoder does in its shared-component mode), ``m = round(v / 2^e)``
+    is off by at most ``2^(e-1)`` per component, and equal mantissas in a row leave the
+    attribute codec nothing to store.
+
+    Parameters
+    ----------
+    values : array_like, shape (n, k)
+    exponents : array_like of int, shape (k,) or scalar
+        Each at least what keeps ``|m| < 2^23``.
+
+    Returns
+    -------
+    (words, decoded)
+        ``words`` int32 ``(n, k)`` (little-endian when stored), ``decoded`` float64 ``(n, k)``: what a
+        decoder gives.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    exponents = np.broadcast_to(np.asarray(exponents, dtype=np.int64), values.shape[1:])
+    if np.any(exponents < -128) or np.any(exponents > 127):
+        raise ValueError("exponents must be within -128..127")
+    mantissas = np.rint(np.ldexp(values, -exponents)).astype(np.int64)
+    if np.any(np.abs(mantissas) >= 1 << 23):
+        raise ValueError("a mantissa does not fit in 24 bits; expected a larger exponent")
+    words = ((exponents << 24) | (mantissas & 0xFFFFFF)).astype(np.int64)
+    words = ((words + (1 << 31)) % (1 << 32) - (1 << 31)).astype(np.int32)
+    return words, np.ldexp(mantissas.astype(np.float64), exponents)

@@ -134,9 +134,9 @@ def _renumber(sites, keep: list[int]) -> None:
 
 
 def rewrite(asset: Asset, source: GltfSource, quantize: str | None, output: str, compress: str | None = None,
-            stats: dict | None = None) -> tuple[dict, bytes]:
+            stats: dict | None = None, group_views: bool = False) -> tuple[dict, bytes]:
     """The output document and buffer 0 for ``asset`` read from glTF, to be written at ``output``."""
-    rewriter = Rewriter(asset, source, quantize, compress)
+    rewriter = Rewriter(asset, source, quantize, compress, group_views)
     document, binary = rewriter.run()
     if stats is not None:
         stats["encoder_error"] = rewriter.data.encoder_error
@@ -148,11 +148,12 @@ def rewrite(asset: Asset, source: GltfSource, quantize: str | None, output: str,
 class Rewriter:
     """Builds the output document and buffer for an asset read from glTF."""
 
-    def __init__(self, asset: Asset, source: GltfSource, quantize: str | None, compress: str | None = None):
+    def __init__(self, asset: Asset, source: GltfSource, quantize: str | None, compress: str | None = None,
+                 group_views: bool = False):
         self.asset = asset
         self.source = source
         self.doc = copy_json(source.json)
-        self.data = AnimationData(self.doc, quantize, compress)
+        self.data = AnimationData(self.doc, quantize, compress, group_views)
         used = _used_extensions(self.doc, set())
         for key in ("extensionsUsed", "extensionsRequired"):
             if isinstance(self.doc.get(key), list):

@@ -62,3 +62,36 @@ def as_dict(value) -> dict:
 def is_index(value) -> bool:
     """True for a JSON integer (not a boolean)."""
     return isinstance(value, int) and not isinstance(value, bool)
+
+
+def animation_bytes(document: dict) -> int:
+    """Bytes of animation data as stored: the buffer views the animation samplers' accessors use.
+
+    Each view counted once, at its stored length: a view compressed with
+    EXT_/KHR_meshopt_compression at the length of its compressed stream (its
+    fallback bytes are not stored data), sparse accessors' index and value views
+    included. JSON is not counted.
+    """
+    accessors = document.get("accessors") if isinstance(document.get("accessors"), list) else []
+    views = document.get("bufferViews") if isinstance(document.get("bufferViews"), list) else []
+    used: set[int] = set()
+    for animation in items(document, "animations"):
+        for sampler in items(animation, "samplers"):
+            for key in ("input", "output"):
+                index = sampler.get(key)
+                if not (is_index(index) and 0 <= index < len(accessors)) or not isinstance(accessors[index], dict):
+                    continue
+                accessor = accessors[index]
+                sparse = as_dict(accessor.get("sparse"))
+                for view in (accessor.get("bufferView"), as_dict(sparse.get("indices")).get("bufferView"),
+                             as_dict(sparse.get("values")).get("bufferView")):
+                    if is_index(view) and 0 <= view < len(views):
+                        used.add(view)
+    total = 0
+    for index in used:
+        view = as_dict(views[index])
+        extensions = as_dict(view.get("extensions"))
+        compressed = next((as_dict(extensions[name]) for name in COMPRESSION_EXTENSIONS if name in extensions), None)
+        length = (compressed or view).get("byteLength", 0)
+        total += length if is_index(length) else 0
+    return total

@@ -129,21 +129,30 @@ def write(asset: Asset, path: str, fmt: str | None = None, matrices: bool = Fals
         fmt = "gltf" if path.lower().endswith(".gltf") else "glb"
     if fmt not in ("gltf", "glb"):
         raise InputError(f"unknown glTF format {fmt!r}; expected 'gltf' or 'glb'", path)
+    data, stats = encode(asset, path, fmt, quantize, compress)
     source = asset.source
-    if isinstance(source, GltfSource):
-        from .rewriter import rewrite  # it builds on AnimationData below
-
-        stats: dict = {}
-        document, binary = rewrite(asset, source, quantize, path, compress, stats)
-        protected = (source.path, *source.resources)
-    else:
-        stats = {}
-        document, binary = build_new(asset, quantize, compress, stats)
-        protected = (asset.path,) if asset.path else ()
-    data = serialise(document, binary, fmt)
+    protected = (source.path, *source.resources) if isinstance(source, GltfSource) else (
+        (asset.path,) if asset.path else ())
     with open_output(path, "wb", inputs=tuple(inputs) + tuple(p for p in protected if p), overwrite=overwrite) as stream:
         stream.write(data)
     return {"encoder_error": float(stats.get("encoder_error", 0.0))}
+
+
+def encode(asset: Asset, path: str, fmt: str, quantize: str | None = None, compress: str | None = None,
+           group_views: bool = False) -> tuple[bytes, dict]:
+    """The bytes :func:`write` writes at ``path`` (``fmt`` ``"gltf"`` or ``"glb"``), and its stats
+    (``encoder_error``, ``document``: the JSON written). ``group_views`` puts each animation's
+    compressed accessors of one filter and stride into one buffer view."""
+    source = asset.source
+    stats: dict = {}
+    if isinstance(source, GltfSource):
+        from .rewriter import rewrite  # it builds on AnimationData below
+
+        document, binary = rewrite(asset, source, quantize, path, compress, stats, group_views=group_views)
+    else:
+        document, binary = build_new(asset, quantize, compress, stats, group_views=group_views)
+    stats["document"] = document
+    return serialise(document, binary, fmt), stats
 
 
 def output_type(track: Track) -> str:
@@ -160,10 +169,14 @@ class AnimationData:
     4-byte aligned); :meth:`finish` places that view in the output buffer.
     """
 
-    def __init__(self, document: dict, quantize: str | None, compress: str | None = None):
+    def __init__(self, document: dict, quantize: str | None, compress: str | None = None, group_views: bool = False):
         self.doc = document
         self.quantize = quantize
         self.compress = compress
+        #: With ``compress``: one view per animation and (filter, stride) instead of one per accessor,
+        #: so that the meshopt stream of similar tracks runs on (``quatanim compress``).
+        self.group_views = group_views
+        self.calls = 0
         self.pending: list[tuple[list[dict], bytes]] = []  # (new accessor objects, bytes) per animation
         self.compressed: list[tuple[dict, np.ndarray, str]] = []  # (accessor, (count, stride) bytes, filter)
         #: Largest rotation angle (radians) by which meshopt encoding moved a key (0 without ``compress``).
@@ -176,6 +189,7 @@ class AnimationData:
         inputs: dict[bytes, int] = {}
         converted: dict[int, tuple] = {}  # id(track.times) -> (float32 times, key): resampled tracks share one array
         samplers = []
+        self.calls += 1
         for track in tracks:
             cached = converted.get(id(track.times))
             if cached is not None and cached[0] is track.times:
@@ -204,8 +218,9 @@ class AnimationData:
                      normalized: bool, bounds=None, filter_name: str = "NONE") -> int:
         stored = np.ascontiguousarray(data, dtype=COMPONENT_DTYPES[component])
         accessor = {"bufferView": None, "componentType": component, "count": int(data.shape[0]), "type": kind}
-        if self.compress:  # a view of its own, compressed by finish()
-            self.compressed.append((accessor, stored.reshape(stored.shape[0], -1).view(np.uint8), filter_name))
+        if self.compress:  # a view of its own (or of its group), compressed by finish()
+            self.compressed.append((accessor, stored.reshape(stored.shape[0], -1).view(np.uint8), filter_name,
+                                    self.calls if self.group_views else None))
         else:
             accessor["byteOffset"] = block.add(stored.tobytes())
         if normalized:
@@ -221,8 +236,13 @@ class AnimationData:
         """The output accessor data ``(elements, width)``, componentType, normalized flag and meshopt filter.
 
         With ``compress="meshopt"``, LINEAR/STEP rotations (not ``quantize="int8"``) are stored for
-        the QUATERNION filter (16 bits): normalized SHORT once decoded.
+        the QUATERNION filter (16 bits): normalized SHORT once decoded. A track whose
+        ``meta["stored"]`` holds its encoding (``data``, ``component``, ``normalized``, ``filter``:
+        :mod:`quatanim.compress` chose it) is written as it says.
         """
+        stored = track.meta.get("stored")
+        if stored is not None:
+            return stored["data"], stored["component"], stored["normalized"], stored["filter"]
         if (self.compress and track.path == "rotation" and track.interpolation != "CUBICSPLINE"
                 and self.quantize != "int8"):
             xyzw = _unit_rotations(track.values, track)[:, WXYZ_TO_XYZW]
@@ -280,7 +300,18 @@ class AnimationData:
         ``blob``, the uncompressed layout in ``fallback`` (a buffer without data).
         """
         views = self.doc.setdefault("bufferViews", [])
-        for accessor, data, filter_name in self.compressed:
+        groups: dict[tuple, list] = {}
+        for accessor, data, filter_name, group in self.compressed:
+            key = (group, filter_name, data.shape[1]) if group is not None else (id(accessor),)
+            groups.setdefault(key, []).append((accessor, data, filter_name))
+        for members in groups.values():
+            data = members[0][1] if len(members) == 1 else np.concatenate([m[1] for m in members])
+            filter_name = members[0][2]
+            first = 0
+            for accessor, part, _ in members:
+                if len(members) > 1:
+                    accessor["byteOffset"] = first * int(part.shape[1])
+                first += int(part.shape[0])
             encoded = meshopt.encode_attributes(data)
             extension = {"buffer": 0, "byteOffset": blob.add(encoded, alignment=4), "byteLength": len(encoded),
                          "byteStride": int(data.shape[1]), "mode": "ATTRIBUTES", "count": int(data.shape[0])}
@@ -288,7 +319,8 @@ class AnimationData:
                 extension["filter"] = filter_name
             views.append({"buffer": PLACEHOLDER, "byteOffset": fallback.add(data.nbytes), "byteLength": int(data.nbytes),
                           "extensions": {fallback.name: extension}})
-            accessor["bufferView"] = len(views) - 1
+            for accessor, _, _ in members:
+                accessor["bufferView"] = len(views) - 1
         self.compressed = []
         for accessors, data in self.pending:
             offset = blob.add(data, alignment=4)
@@ -380,7 +412,7 @@ def _median(values: np.ndarray) -> float:
 
 
 def build_new(asset: Asset, quantize: str | None, compress: str | None = None,
-              stats: dict | None = None) -> tuple[dict, bytes]:
+              stats: dict | None = None, group_views: bool = False) -> tuple[dict, bytes]:
     from ... import __version__
     from ..gizmo import axis_gizmo
 
@@ -468,7 +500,7 @@ def build_new(asset: Asset, quantize: str | None, compress: str | None = None,
     document["meshes"].append({"name": "axis gizmo", "primitives": [
         {"attributes": attributes, "indices": indices, "material": 0, "mode": 4}]})
 
-    writer = AnimationData(document, quantize, compress)
+    writer = AnimationData(document, quantize, compress, group_views)
     animations = []
     for clip in asset.clips:
         clip_tracks = [t for t in clip.tracks if t.path not in ("weights", "pointer")]

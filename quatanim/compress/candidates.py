@@ -1,0 +1,155 @@
+"""The ways one track can be stored, each with its measured size and its error as played.
+
+For a track resampled at the clip's shared frames, :func:`candidates` lists every
+storage ``quatanim compress`` may choose, from the most exact to the cheapest:
+
+- rotations: float32 (16 bytes a key); with meshopt, the ``QUATERNION`` filter at
+  16 down to 4 bits; without, normalized SHORT and BYTE;
+- translations and scales: float32; with meshopt, the ``EXPONENTIAL`` filter with one
+  exponent per component, from float32's precision up to steps of the error bound;
+- one key holding a constant value (the middle of the track's range);
+- no track at all: the node's rest value, or (when the file allows it) the constant
+  written into the node as its rest value.
+
+Each candidate carries the values a viewer decodes from it at the frames, its size in
+bytes (meshopt-encoded when compressed: measured with the encoder the file is written
+with, not estimated) and its local error at the dense grid: for rotations the chord
+``2 sin(θ/2)`` of the angle to the input's curve (a point ``r`` away moves by ``chord · r``),
+for vectors the Euclidean distance (scale: the largest component difference).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..io.gltf import meshopt
+from ..io.gltf.spec import FLOAT, WXYZ_TO_XYZW, XYZW_TO_WXYZ
+from ..io.gltf.writer import dequantize, quantize_rotations
+from ..track import Track
+
+#: QUATERNION filter bit depths tried, most exact first.
+QUATERNION_BITS = tuple(range(16, 3, -1))
+#: EXPONENTIAL filter: steps tried above float32's precision, at most this many.
+EXPONENT_STEPS = 40
+
+
+@dataclass
+class Candidate:
+    """One way to store a track (see the module docstring)."""
+
+    kind: str  # float, quaternion, exponential, int16, int8, constant, rest, rest-write
+    bits: int | None
+    bytes: int
+    values: np.ndarray | None  # decoded at the frames (constant: one row); None for rest
+    stored: dict | None = field(default=None, repr=False)  # what the writer stores (data, component, ...)
+    error: np.ndarray | None = field(default=None, repr=False)  # local error at the dense grid
+    constant: np.ndarray | None = None  # the value held (constant, rest, rest-write)
+
+    @property
+    def keeps_track(self) -> bool:
+        return self.kind not in ("rest", "rest-write")
+
+    def describe(self) -> dict:
+        """The report's entry: storage, bits, keys."""
+        keys = 0 if self.values is None or not self.keeps_track else int(self.values.shape[0])
+        return {"storage": self.kind, "bits": self.bits, "keys": keys}
+
+
+def _encoded_size(data: np.ndarray, use_meshopt: bool) -> int:
+    raw = np.ascontiguousarray(data).reshape(data.shape[0], -1).view(np.uint8)
+    return len(meshopt.encode_attributes(raw)) if use_meshopt else int(raw.nbytes)
+
+
+def _rotation_candidates(frames: np.ndarray, use_meshopt: bool) -> list[Candidate]:
+    xyzw = frames[:, WXYZ_TO_XYZW]
+    stored32 = xyzw.astype(np.float32)
+    found = [Candidate("float", 32, _encoded_size(stored32, use_meshopt), _unit(stored32[:, XYZW_TO_WXYZ]),
+                       {"data": stored32, "component": FLOAT, "normalized": False, "filter": "NONE"})]
+    if use_meshopt:
+        # between float32 and 16 bits: the components as floats with a shared exponent (EXPONENTIAL)
+        for exponents in range(-22, -15):
+            words, decoded = meshopt.exponential_words(xyzw, exponents)
+            found.append(Candidate("exponential", exponents, _encoded_size(words, True), _unit(decoded[:, XYZW_TO_WXYZ]),
+                                   {"data": words.view("<f4"), "component": FLOAT, "normalized": False,
+                                    "filter": "EXPONENTIAL"}))
+        for bits in QUATERNION_BITS:
+            ints = meshopt.filter_quaternions(xyzw, bits)
+            decoded = meshopt.unfilter(ints.view(np.uint8).reshape(-1, 8), "QUATERNION").view("<i2").reshape(-1, 4)
+            values = _unit(dequantize(decoded, 5122)[:, XYZW_TO_WXYZ])
+            found.append(Candidate("quaternion", bits, _encoded_size(ints, True), values,
+                                   {"data": ints, "component": 5122, "normalized": True, "filter": "QUATERNION"}))
+    else:
+        for name, component in (("int16", 5122), ("int8", 5120)):
+            ints = quantize_rotations(xyzw, name)
+            found.append(Candidate(name, 16 if name == "int16" else 8, _encoded_size(ints, False),
+                                   _unit(dequantize(ints, component)[:, XYZW_TO_WXYZ]),
+                                   {"data": ints, "component": component, "normalized": True, "filter": "NONE"}))
+    return found
+
+
+def _vector_candidates(frames: np.ndarray, use_meshopt: bool, coarsest: float) -> list[Candidate]:
+    stored32 = frames.astype(np.float32)
+    found = [Candidate("float", 32, _encoded_size(stored32, use_meshopt), stored32.astype(np.float64),
+                       {"data": stored32, "component": FLOAT, "normalized": False, "filter": "NONE"})]
+    if not use_meshopt:
+        return found
+    largest = np.max(np.abs(frames), axis=0)
+    finest = np.array([math.frexp(v)[1] - 23 if v > 0 else -126 for v in largest], dtype=np.int64)
+    finest = np.maximum(finest, -126)
+    for step in range(EXPONENT_STEPS):
+        exponents = np.minimum(finest + step, 127)
+        if step and math.ldexp(1.0, int(exponents.min()) - 1) > coarsest:
+            break
+        words, decoded = meshopt.exponential_words(frames, exponents)
+        found.append(Candidate("exponential", int(exponents.max()), _encoded_size(words, True), decoded,
+                               {"data": words.view("<f4"), "component": FLOAT, "normalized": False,
+                                "filter": "EXPONENTIAL"}))
+    return found
+
+
+def _unit(quats: np.ndarray) -> np.ndarray:
+    quats = np.asarray(quats, dtype=np.float64)
+    return quats / np.linalg.norm(quats, axis=-1, keepdims=True)
+
+
+def constant_value(track: Track, frames_values: np.ndarray) -> np.ndarray:
+    """The value a one-key track holds: the middle of the range (rotations: the normalised mean of the keys
+    turned into one hemisphere)."""
+    if track.path == "rotation":
+        from ..quat import unflip
+
+        return _unit(np.mean(unflip(frames_values, axis=0), axis=0))
+    return 0.5 * (frames_values.min(axis=0) + frames_values.max(axis=0))
+
+
+def candidates(track: Track, frames_values: np.ndarray, rest: np.ndarray, use_meshopt: bool, coarsest: float,
+               rest_write: bool) -> list[Candidate]:
+    """Every storage of ``track`` (see the module docstring); ``frames_values`` is the track played at the frames.
+
+    ``coarsest`` (file units) bounds the steps of vector quantisation worth trying; ``rest_write`` allows
+    writing a constant into the node.
+    """
+    if track.path == "rotation":
+        from ..quat import unflip
+
+        found = _rotation_candidates(unflip(frames_values, axis=0), use_meshopt)
+    elif track.path == "translation":
+        found = _vector_candidates(frames_values, use_meshopt, coarsest)
+    else:  # scale: exact storage, or held
+        found = _vector_candidates(frames_values, False, coarsest)
+    value = constant_value(track, frames_values)
+    width = value.size
+    held = value.astype(np.float32).astype(np.float64)
+    if track.path == "rotation":
+        held = _unit(held)
+    stored_held = (held[WXYZ_TO_XYZW] if track.path == "rotation" else held).astype(np.float32)[None, :]
+    found.append(Candidate("constant", 32, 4 * width, held[None, :],
+                           {"data": stored_held, "component": FLOAT, "normalized": False, "filter": "NONE"},
+                           constant=held))
+    if rest_write:
+        found.append(Candidate("rest-write", None, 0, None, constant=held))
+    found.append(Candidate("rest", None, 0, None, constant=np.asarray(rest, dtype=np.float64)))
+    return found
