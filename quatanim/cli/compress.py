@@ -40,14 +40,15 @@ def _check_output(ctx, chosen) -> None:
 
 
 def _check_shell(ctx, inputs, shell, input_format) -> None:
-    """``--shell`` is required for BVH and CSV (their units are unknown): a usage error before anything is read."""
+    """``--shell`` is required for BVH (its units are unknown): a usage error before anything is read. (A CSV
+    without it is refused by the library, exit 1: it has no hierarchy either.)"""
     if shell is not None:
         return
     import os
 
     for path in inputs:
         kind = (input_format or os.path.splitext(path)[1].lower().lstrip(".")) if path != "-" else input_format
-        if kind in ("bvh", "csv"):
+        if kind == "bvh":
             raise click.UsageError(f"{path}: a {kind.upper()} file's length units are unknown; --shell D is "
                                    "required (the shell radius in the file's units; glTF defaults to 0.03 m)", ctx=ctx)
 

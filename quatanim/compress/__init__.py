@@ -427,6 +427,9 @@ def compress_asset(asset: Asset, error: float, shell: float | None = None, *, an
 
     began = time.perf_counter()
     if shell is None:
+        if asset.format == "csv":
+            raise InputError("a CSV has no node hierarchy and no length units; expected --shell D (the shell "
+                             "radius in the file's units: each node is then a root of its own)", asset.path)
         if asset.format not in ("gltf", "glb"):
             raise InputError(f"a {asset.format.upper()} file's length units are unknown; expected --shell D (the "
                              "shell radius in the file's units)", asset.path)
