@@ -49,6 +49,10 @@ DEFAULTS = {"shell": 0.03, "subdivisions": 3, "meshopt": True}
 INFLATE_GROWTH = 2.0
 INFLATE_MAX = 1024.0
 INFLATE_STEPS = 4
+#: Passes of the exact, track-by-track coarsening after the budget split (:func:`_refine`).
+REFINE_PASSES = 2
+#: Keep every n-th frame of a track, for these n, as candidates too.
+DECIMATION = (2, 3)
 #: The exact error may use this fraction of the bound (room for float32 rounding between
 #: quatanim's evaluation and a viewer's).
 SAFETY = 0.999
@@ -164,7 +168,7 @@ def compress_clip(skeleton, reference: Clip, template: Clip, error: float, shell
     """
     from ..resample import play_tracks
     from ..skeleton import descendants, world_errors, world_transforms
-    from .candidates import Candidate, candidates
+    from .candidates import FRAME_KINDS, Candidate, _encoded_size, candidates
     from .plan import allocate
 
     index = {name: i for i, name in enumerate(skeleton.names)}
@@ -191,13 +195,23 @@ def compress_clip(skeleton, reference: Clip, template: Clip, error: float, shell
         node = index[track.target]
         rest = {"rotation": skeleton.rotations[node], "translation": skeleton.offsets[node],
                 "scale": skeleton.scales[node]}[track.path]
-        lists.append(candidates(track, values, rest, use_meshopt, coarse, rest_write))
+        options = candidates(track, values, rest, use_meshopt, coarse, rest_write)
+        if track.interpolation != "STEP" and track.path != "scale" and frames.size >= 4 * max(DECIMATION, default=1):
+            for step in DECIMATION:  # every n-th frame (and the last): fewer keys where the budget allows
+                pick = np.unique(np.append(np.arange(0, frames.size, step), frames.size - 1))
+                keys = _encoded_size(frames[pick].astype(np.float32)[:, None], use_meshopt)
+                for option in candidates(track, values[pick], rest, use_meshopt, coarse, False):
+                    if option.kind in FRAME_KINDS:
+                        option.times, option.bytes = frames[pick], option.bytes + keys
+                        options.append(option)
+        lists.append(options)
     played_tracks, owners = [], []
     for k, (track, options) in enumerate(zip(chosen_tracks, lists)):
         interpolation = "STEP" if track.interpolation == "STEP" else "LINEAR"
         for s, option in enumerate(options):
-            if option.kind in ("float", "quaternion", "exponential", "int16", "int8"):
-                played_tracks.append(Track(track.target, track.path, frames, option.values, interpolation))
+            if option.kind in FRAME_KINDS:
+                played_tracks.append(Track(track.target, track.path, frames if option.times is None else option.times,
+                                           option.values, interpolation))
                 owners.append((k, s))
         if track.times.size != frames.size or track.interpolation == "CUBICSPLINE":
             # the track as it is (its own keys, interpolation and tangents, float32)
@@ -246,7 +260,7 @@ def compress_clip(skeleton, reference: Clip, template: Clip, error: float, shell
 
     def exact(choice) -> np.ndarray:
         overrides = {(chosen_tracks[k].target, chosen_tracks[k].path): played[k, int(s)] for k, s in enumerate(choice)}
-        return world_errors(skeleton, reference, skeleton, None, grid, shell, overrides_b=overrides)[1]
+        return world_errors(skeleton, reference, skeleton, None, grid, shell, overrides_b=overrides, world_a=world)[1]
 
     def size(choice) -> float:
         return float(sum(sizes[k, int(s)] for k, s in enumerate(choice)))
@@ -293,6 +307,7 @@ def compress_clip(skeleton, reference: Clip, template: Clip, error: float, shell
                          f"by {worst:.4g} at shell {shell:g}, more than the bound {error:g}; expected a larger "
                          "--error (the input's own curves between keys cannot be kept closer at its frames)")
     _, choice, errors, factor = best
+    choice, errors = _refine(skeleton, chosen_tracks, lists, played, sizes, choice, world, grid, shell, limit, index)
 
     tracks, rest_writes, choices = [], {}, {}
     for k, s in enumerate(choice):
@@ -307,7 +322,7 @@ def compress_clip(skeleton, reference: Clip, template: Clip, error: float, shell
         if option.kind == "input":
             tracks.append(base)
             continue
-        times = frames[:1] if option.kind == "constant" else frames
+        times = frames[:1] if option.kind == "constant" else frames if option.times is None else option.times
         interpolation = "STEP" if track.interpolation == "STEP" and option.kind != "constant" else "LINEAR"
         meta = {key: value for key, value in base.meta.items() if key in ("node", "channel", "sampler", "pointer")}
         meta["stored"] = option.stored
@@ -317,6 +332,41 @@ def compress_clip(skeleton, reference: Clip, template: Clip, error: float, shell
     animated = len({t.target for t in chosen_tracks})
     return ClipResult(reference.name, tracks, rest_writes, choices, frames, grid, int(frames.size), animated,
                       world.names, errors, factor)
+
+
+def _refine(skeleton, tracks, lists, played, sizes, choice, world, grid, shell, limit, index):
+    """Coarsen tracks one at a time while the exact world error stays within ``limit``.
+
+    For each track, largest first, the cheapest of its cheaper candidates that keeps the bound is found
+    by bisection over them ordered by bytes (each trial recomposes only the node's subtree:
+    :class:`quatanim.skeleton.WorldCache`); :data:`REFINE_PASSES` passes.
+    """
+    from ..skeleton import WorldCache, local_pose
+
+    choice = np.array(choice, dtype=np.int64)
+    overrides = {(t.target, t.path): played[k, int(choice[k])] for k, t in enumerate(tracks)}
+    cache = WorldCache(skeleton, local_pose(skeleton, None, grid, overrides), world, shell)
+    for _ in range(REFINE_PASSES):
+        changed = False
+        for k in sorted(range(len(tracks)), key=lambda k: -sizes[k, choice[k]]):
+            node, path = index[tracks[k].target], tracks[k].path
+            cheaper = sorted((s for s in range(len(lists[k])) if sizes[k, s] <= sizes[k, choice[k]] - 1),
+                             key=lambda s: (sizes[k, s], s))
+            low, high = 0, len(cheaper)
+            while low < high:
+                middle = (low + high) // 2
+                if cache.trial(node, path, played[k, cheaper[middle]]) <= limit:
+                    high = middle
+                else:
+                    low = middle + 1
+            if high < len(cheaper):
+                cache.trial(node, path, played[k, cheaper[high]])
+                cache.commit()
+                choice[k] = cheaper[high]
+                changed = True
+        if not changed:
+            break
+    return choice, cache.errors
 
 
 def _frames(skeleton, reference: Clip, tracks: list[Track], error: float, shell: float, subdivisions: int):

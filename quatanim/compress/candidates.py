@@ -30,6 +30,8 @@ from ..io.gltf.spec import FLOAT, WXYZ_TO_XYZW, XYZW_TO_WXYZ
 from ..io.gltf.writer import dequantize, quantize_rotations
 from ..track import Track
 
+#: Storages that keep one key per frame (and can keep one per n-th frame).
+FRAME_KINDS = ("float", "quaternion", "exponential", "int16", "int8")
 #: QUATERNION filter bit depths tried, most exact first.
 QUATERNION_BITS = tuple(range(16, 3, -1))
 #: EXPONENTIAL filter: steps tried above float32's precision, at most this many.
@@ -47,6 +49,7 @@ class Candidate:
     stored: dict | None = field(default=None, repr=False)  # what the writer stores (data, component, ...)
     error: np.ndarray | None = field(default=None, repr=False)  # local error at the dense grid
     constant: np.ndarray | None = None  # the value held (constant, rest, rest-write)
+    times: np.ndarray | None = None  # key times when not the clip's frames (every n-th frame)
 
     @property
     def keeps_track(self) -> bool:
