@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-# npm tools, pinned in tests/validator/package.json: the Khronos glTF validator (tests), gltfpack and
+# npm tools, pinned in tests/validator/package.json: the Khronos glTF validator and meshoptimizer (tests), gltfpack and
 # glTF-Transform (test fixtures and make bench peers). NODE_BIN holds their commands.
 VALIDATOR_DIR := tests/validator
 VALIDATOR := $(VALIDATOR_DIR)/node_modules/.installed
