@@ -247,7 +247,7 @@ def test_corrupted_version_1_streams_fail_as_meshoptimizer_fails():
     (lambda data: data[:10], "expected at least"),
     (lambda data: data[:1] + b"\0" * 5 + data[1:], "left over"),
     (lambda data: data[:-2] + b"\x03\x00", "channel mode byte 0x03 for bytes 0..3"),
-    (lambda data: data[:-2] + b"\x00\x10", "channel mode byte 0x10 for bytes 4..7"),
+    (lambda data: data[:-2] + b"\x00\x13", "channel mode byte 0x13 for bytes 4..7"),  # low bits 3
 ])
 def test_bad_version_1_streams_are_refused(mutation, message):
     encoded = meshopt.encode_vertex_buffer_level(sample_data(300, 8, seed=9), 2, version=1)

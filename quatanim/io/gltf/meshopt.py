@@ -2,10 +2,12 @@
 
 :func:`decode_attributes` undoes mode 0 (``ATTRIBUTES``) in both bitstream versions: 0 (header
 ``0xa0``, EXT_meshopt_compression's, which KHR_meshopt_compression also allows) and 1 (header
-``0xa1``, KHR_meshopt_compression's); :func:`unfilter` the ``NONE``, ``OCTAHEDRAL``, ``QUATERNION``,
-``EXPONENTIAL`` and ``COLOR`` filters, as the KHR extension's specification (Appendix A and B)
-defines them; :func:`encode_attributes` and :func:`filter_quaternions` are the reverse (version 0),
-for ``--compress meshopt``.
+``0xa1``, KHR_meshopt_compression's), accepting and refusing exactly the streams meshoptimizer's
+decoder accepts and refuses; :func:`encode_attributes` is the reverse (version 0), for
+``--compress meshopt``. The filters (:func:`unfilter`, and the encoders :func:`filter_quaternions`
+and :func:`filter_exponential`) live in :mod:`.meshopt_filters` and are re-exported here. Both
+decode byte for byte as the ``meshoptimizer`` npm package (1.3) does; ``tests/test_meshopt_reference.py``
+checks that against it.
 
 The bitstream, in short: a header byte, then blocks of up to
 ``min((8192 / stride) & ~15, 256)`` elements; in each block (version 1: after 2-bit control
@@ -32,15 +34,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from .meshopt_filters import (EXP_MODES, EXT_FILTERS, FILTERS, filter_exponential, filter_quaternions,  # noqa: F401
+                              unfilter)
+
 #: Header byte of attribute bitstream version 0 (EXT_meshopt_compression); version v is ``0xa0 | v``.
 ATTRIBUTES_HEADER = 0xA0
 #: Elements per group, and the smallest tail (baseline element, and version 1's channel modes, padded to it).
 GROUP = 16
 TAIL = 32
 TAIL_V1 = 24
-#: The filters of EXT_meshopt_compression, and of KHR_meshopt_compression (which adds COLOR).
-EXT_FILTERS = ("NONE", "OCTAHEDRAL", "QUATERNION", "EXPONENTIAL")
-FILTERS = (*EXT_FILTERS, "COLOR")
 
 #: Bit width of a group for each 2-bit group mode: version 0, and version 1 by control mode (0 and 1).
 _WIDTHS_V0 = (0, 2, 4, 8)
@@ -137,15 +139,18 @@ def _header(buf: np.ndarray, versions: tuple[int, ...]) -> int:
 
 
 def _channel_modes(tail: np.ndarray) -> np.ndarray:
-    """Version 1's channel mode bytes, checked: 0 (bytes), 1 (16-bit) or 2 with a rotation in the high bits."""
-    mode = tail & 0x0F
-    bad = np.flatnonzero((mode > 2) | ((mode < 2) & (tail >> 4 != 0)))
+    """Version 1's channel mode bytes, checked: low 2 bits 0 (bytes), 1 (16-bit) or 2 (XOR, rotation in the high 4 bits).
+
+    Bits 2 and 3 (and the high bits of modes 0 and 1) are ignored, as meshoptimizer's decoder ignores
+    them; mode 3 is refused. Returns the bytes with bits 2 and 3 cleared.
+    """
+    bad = np.flatnonzero(tail & 3 == 3)
     if bad.size:
         channel = int(bad[0])
         raise ValueError(f"channel mode byte 0x{int(tail[channel]):02x} for bytes {4 * channel}..{4 * channel + 3}; "
-                         "expected 0x00 (byte deltas), 0x01 (2-byte deltas) or 0xR2 (4-byte XOR deltas "
-                         "rotated by R)")
-    return tail
+                         "expected low bits 0 (byte deltas), 1 (2-byte deltas) or 2 (4-byte XOR deltas, "
+                         "rotated by the high 4 bits)")
+    return tail & 0xF3
 
 
 def decode_attributes(data, count: int, stride: int, versions: tuple[int, ...] = (0, 1)) -> np.ndarray:
@@ -180,6 +185,9 @@ def decode_attributes(data, count: int, stride: int, versions: tuple[int, ...] =
     if buf.size < 1 + tail:
         raise ValueError(f"{buf.size} bytes; expected at least {1 + tail} (header and tail)")
     if count == 0:
+        if buf.size != 1 + tail:
+            raise ValueError(f"{buf.size - 1 - tail} bytes are left over before the tail of a stream of no "
+                             "elements; expected only the header and the tail")
         return np.zeros((0, stride), dtype=np.uint8)
     baseline = buf[buf.size - tail_size:buf.size - tail_size + stride]
     modes = _channel_modes(buf[buf.size - channels:]) if version else np.zeros(channels, dtype=np.uint8)
@@ -313,7 +321,7 @@ def _undelta(codes: np.ndarray, baseline: np.ndarray, modes: np.ndarray) -> np.n
     count, stride = codes.shape
     out = np.empty((count, stride), dtype=np.uint8)
     for mode, dtype in ((0, np.uint8), (1, np.dtype("<u2")), (2, np.dtype("<u4"))):
-        channels = np.flatnonzero((modes & 0x0F) == mode)
+        channels = np.flatnonzero((modes & 3) == mode)
         if not channels.size:
             continue
         columns = (4 * channels[:, None] + np.arange(4)).ravel()
@@ -330,93 +338,6 @@ def _undelta(codes: np.ndarray, baseline: np.ndarray, modes: np.ndarray) -> np.n
             values = np.bitwise_xor.accumulate(values, axis=0)
         out[:, columns] = values.view(np.uint8).reshape(count, -1)
     return out
-
-
-def unfilter(data: np.ndarray, filter_name: str) -> np.ndarray:
-    """Apply a decoding filter to ``(count, stride)`` decoded bytes; returns bytes of the same shape.
-
-    ``OCTAHEDRAL`` (stride 4 or 8), ``QUATERNION`` (stride 8), ``EXPONENTIAL``
-    (stride a multiple of 4) and ``COLOR`` (stride 4 or 8) as in Appendix B,
-    computed in float32; results are rounded half away from zero.
-    """
-    if filter_name in (None, "NONE"):
-        return data
-    count, stride = data.shape
-    if filter_name == "OCTAHEDRAL":
-        if stride not in (4, 8):
-            raise ValueError(f"OCTAHEDRAL filter with byteStride {stride}; expected 4 or 8")
-        dtype, top = (np.int8, 127.0) if stride == 4 else (np.dtype("<i2"), 32767.0)
-        values = data.view(dtype).reshape(count, 4)
-        one = values[:, 2].astype(np.float32)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x = values[:, 0] / one
-            y = values[:, 1] / one
-        z = np.float32(1.0) - np.abs(x) - np.abs(y)
-        t = np.minimum(z, np.float32(0.0))
-        x = x - np.copysign(t, x)
-        y = y - np.copysign(t, y)
-        length = np.sqrt(x * x + y * y + z * z)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            xyz = np.stack((x, y, z), axis=1) / length[:, None]
-        out = values.copy()
-        out[:, :3] = _round(np.nan_to_num(xyz) * np.float32(top))
-        return out.view(np.uint8).reshape(count, stride)
-    if filter_name == "QUATERNION":
-        if stride != 8:
-            raise ValueError(f"QUATERNION filter with byteStride {stride}; expected 8")
-        values = data.view("<i2").reshape(count, 4).astype(np.int32)
-        one = (values[:, 3] | 3).astype(np.float32)
-        scale = np.float32(1.0 / np.sqrt(2.0)) / one
-        xyz = values[:, :3].astype(np.float32) * scale[:, None]
-        w = np.sqrt(np.maximum(np.float32(0.0), np.float32(1.0) - np.sum(xyz * xyz, axis=1, dtype=np.float32)))
-        largest = values[:, 3] & 3
-        out = np.empty((count, 4), dtype="<i2")
-        rows = np.arange(count)
-        for k in range(3):
-            out[rows, (largest + k + 1) % 4] = _round(xyz[:, k] * np.float32(32767.0))
-        out[rows, largest] = _round(w * np.float32(32767.0))
-        return out.view(np.uint8).reshape(count, stride)
-    if filter_name == "EXPONENTIAL":
-        if stride % 4:
-            raise ValueError(f"EXPONENTIAL filter with byteStride {stride}; expected a multiple of 4")
-        words = data.view("<i4").reshape(count, stride // 4)
-        exponent = words >> 24
-        mantissa = (words << 8) >> 8
-        floats = np.ldexp(mantissa.astype(np.float32), exponent.astype(np.int32)).astype("<f4")
-        return floats.view(np.uint8).reshape(count, stride)
-    if filter_name == "COLOR":
-        return _unfilter_color(data)
-    raise ValueError(f"unknown filter {filter_name!r}; expected one of {', '.join(FILTERS)}")
-
-
-def _unfilter_color(data: np.ndarray) -> np.ndarray:
-    """The ``COLOR`` filter: K-bit YCoCg and a (K-1)-bit alpha to 8- or 16-bit unsigned normalized RGBA.
-
-    The alpha component's highest set bit is bit K-1, so ``as = (1 << K) - 1`` is its bits smeared
-    down; ``r = y + co - cg``, ``g = y + cg``, ``b = y - co - cg`` (co, cg signed), alpha extended by
-    one bit (``((a << 1) & as) | (a & 1)``), each scaled by ``INTN_MAX / as``.
-    """
-    count, stride = data.shape
-    if stride not in (4, 8):
-        raise ValueError(f"COLOR filter with byteStride {stride}; expected 4 or 8")
-    unsigned, signed, top = (np.uint8, np.int8, 255) if stride == 4 else (np.dtype("<u2"), np.dtype("<i2"), 65535)
-    values = data.view(unsigned).reshape(count, 4).astype(np.int64)
-    chroma = data.view(signed).reshape(count, 4)[:, 1:3].astype(np.int64)
-    y, co, cg, alpha = values[:, 0], chroma[:, 0], chroma[:, 1], values[:, 3]
-    scale = alpha.copy()
-    for shift in (1, 2, 4, 8):
-        scale |= scale >> shift
-    alpha = ((alpha << 1) & scale) | (alpha & 1)
-    rgba = np.stack((y + co - cg, y + cg, y - co - cg, alpha), axis=1).astype(np.float32)
-    with np.errstate(divide="ignore"):
-        factor = np.where(scale > 0, np.float32(top) / scale.astype(np.float32), np.float32(0.0))
-    out = _round(rgba * factor[:, None].astype(np.float32)) & top  # stored modulo 2^N, as C's cast does
-    return out.astype(unsigned).view(np.uint8).reshape(count, stride)
-
-
-def _round(values: np.ndarray) -> np.ndarray:
-    """Round half away from zero (as meshoptimizer's decoders do)."""
-    return np.trunc(values + np.copysign(np.float32(0.5), values)).astype(np.int32)
 
 
 # --------------------------------------------------------------------------- encoding
@@ -487,26 +408,3 @@ def encode_attributes(data: np.ndarray) -> bytes:
         rows, cols = np.nonzero(escaped)
         out[start[rows] + packed + rank[rows, cols]] = values[rows, cols]
     return bytes([ATTRIBUTES_HEADER]) + out.tobytes() + tail
-
-
-def filter_quaternions(quats: np.ndarray, bits: int = 16) -> np.ndarray:
-    """Encode unit quaternions ``(n, 4)`` in glTF order ``(x, y, z, w)`` for the ``QUATERNION`` filter.
-
-    The largest component is dropped (made positive by the double cover), the
-    other three stored as ``bits``-bit signed integers scaled by ``sqrt(2)``,
-    and the fourth integer holds ``(1 << (bits - 1)) - 1`` with the dropped
-    index in its two low bits. Returns int16 ``(n, 4)``.
-    """
-    quats = np.asarray(quats, dtype=np.float64)
-    if not 4 <= bits <= 16:
-        raise ValueError(f"bits {bits}; expected 4 to 16")
-    largest = np.argmax(np.abs(quats), axis=1)
-    rows = np.arange(quats.shape[0])
-    sign = np.where(quats[rows, largest] < 0, -1.0, 1.0)
-    top = (1 << (bits - 1)) - 1
-    out = np.empty((quats.shape[0], 4), dtype=np.int16)
-    for k in range(3):
-        component = quats[rows, (largest + k + 1) % 4] * sign * np.sqrt(2.0)
-        out[:, k] = np.clip(np.round(component * top), -top, top).astype(np.int16)
-    out[:, 3] = ((top & ~3) | largest).astype(np.int16)
-    return out
