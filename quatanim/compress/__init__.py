@@ -535,9 +535,15 @@ def compress_asset(asset: Asset, error: float, shell: float | None = None, *, an
     written_clips = {clip.name: clip for clip in written.clips}
     all_errors, nodes = [], {}
     raw = 0
+    import warnings
+
+    from ..errors import RenormalizedWarning
+
     for i, reference, result in results:
-        names, errors = world_errors(skeleton, reference, written_skeleton, written_clips.get(result.name),
-                                     result.grid, shell)
+        with warnings.catch_warnings():  # quantised keys are a few 1e-5 off unit length: viewers normalise
+            warnings.simplefilter("ignore", RenormalizedWarning)
+            names, errors = world_errors(skeleton, reference, written_skeleton, written_clips.get(result.name),
+                                         result.grid, shell)
         all_errors.append(errors.ravel())
         raw += 40 * result.animated * result.frames
         for column, name in enumerate(names):

@@ -20,7 +20,6 @@ for vectors the Euclidean distance (scale: the largest component difference).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,8 +33,9 @@ from ..track import Track
 FRAME_KINDS = ("float", "quaternion", "exponential", "int16", "int8")
 #: QUATERNION filter bit depths tried, most exact first.
 QUATERNION_BITS = tuple(range(16, 3, -1))
-#: EXPONENTIAL filter: steps tried above float32's precision, at most this many.
-EXPONENT_STEPS = 40
+#: EXPONENTIAL filter mantissa bits tried for rotations (between float32 and the 16-bit QUATERNION filter);
+#: translations try 24 bits down until a step exceeds twice the bound.
+ROTATION_EXPONENT_BITS = tuple(range(22, 15, -1))
 
 
 @dataclass
@@ -72,10 +72,10 @@ def _rotation_candidates(frames: np.ndarray, use_meshopt: bool) -> list[Candidat
     found = [Candidate("float", 32, _encoded_size(stored32, use_meshopt), _unit(stored32[:, XYZW_TO_WXYZ]),
                        {"data": stored32, "component": FLOAT, "normalized": False, "filter": "NONE"})]
     if use_meshopt:
-        # between float32 and 16 bits: the components as floats with a shared exponent (EXPONENTIAL)
-        for exponents in range(-22, -15):
-            words, decoded = meshopt.exponential_words(xyzw, exponents)
-            found.append(Candidate("exponential", exponents, _encoded_size(words, True), _unit(decoded[:, XYZW_TO_WXYZ]),
+        # between float32 and 16 bits: the components as floats with one exponent per column (EXPONENTIAL)
+        for bits in ROTATION_EXPONENT_BITS:
+            words, decoded = _exponential(xyzw, bits)
+            found.append(Candidate("exponential", bits, _encoded_size(words, True), _unit(decoded[:, XYZW_TO_WXYZ]),
                                    {"data": words.view("<f4"), "component": FLOAT, "normalized": False,
                                     "filter": "EXPONENTIAL"}))
         for bits in QUATERNION_BITS:
@@ -99,18 +99,21 @@ def _vector_candidates(frames: np.ndarray, use_meshopt: bool, coarsest: float) -
                        {"data": stored32, "component": FLOAT, "normalized": False, "filter": "NONE"})]
     if not use_meshopt:
         return found
-    largest = np.max(np.abs(frames), axis=0)
-    finest = np.array([math.frexp(v)[1] - 23 if v > 0 else -126 for v in largest], dtype=np.int64)
-    finest = np.maximum(finest, -126)
-    for step in range(EXPONENT_STEPS):
-        exponents = np.minimum(finest + step, 127)
-        if step and math.ldexp(1.0, int(exponents.min()) - 1) > coarsest:
-            break
-        words, decoded = meshopt.exponential_words(frames, exponents)
-        found.append(Candidate("exponential", int(exponents.max()), _encoded_size(words, True), decoded,
+    for bits in range(24, 0, -1):
+        words, decoded = _exponential(frames, bits)
+        found.append(Candidate("exponential", bits, _encoded_size(words, True), decoded,
                                {"data": words.view("<f4"), "component": FLOAT, "normalized": False,
                                 "filter": "EXPONENTIAL"}))
+        if np.max(np.abs(decoded - frames)) > coarsest:
+            break
     return found
+
+
+def _exponential(values: np.ndarray, bits: int) -> tuple[np.ndarray, np.ndarray]:
+    """meshoptimizer's EXPONENTIAL words for ``values`` (one exponent per column) and what a decoder gives."""
+    words = meshopt.filter_exponential(values, bits, "shared-component")
+    decoded = meshopt.unfilter(words.view(np.uint8).reshape(words.shape[0], -1), "EXPONENTIAL")
+    return words, decoded.view("<f4").reshape(words.shape).astype(np.float64)
 
 
 def _unit(quats: np.ndarray) -> np.ndarray:
