@@ -251,3 +251,15 @@ def test_samples_and_corpus_stay_valid_and_within_the_bound(tmp_path):
         assert report.max_error <= 0.0001
         outputs.append(str(out))
     assert all(r.num_errors == 0 for r in validate(*outputs))
+
+
+def test_the_output_reads_and_resamples_without_warnings(mocap_glb, tmp_path, run_cli):
+    """Quantised rotations (QUATERNION, EXPONENTIAL) are as unit as their storage allows: no spurious warning."""
+    out = tmp_path / "small.glb"
+    assert run_cli(["compress", str(mocap_glb), "-o", str(out), "--error", "0.01", "--shell", "3", "-q"]).status == 0
+    result = run_cli(["resample", str(out), "--fps", "30", "-o", str(tmp_path / "again.glb")])
+    assert result.status == 0 and result.stderr == ""
+    document = io.load(str(out)).source.json
+    filters = {view.get("extensions", {}).get("EXT_meshopt_compression", {}).get("filter") for view in
+               document["bufferViews"]}
+    assert "EXPONENTIAL" in filters or "QUATERNION" in filters

@@ -578,9 +578,21 @@ class _Loader:
             return None
         accessor = accessors[index]
         component = accessor.get("componentType")
+        if component == FLOAT and self.exponential_view(accessor.get("bufferView")):
+            # meshopt's EXPONENTIAL filter rounds float components to a power-of-two step:
+            # steps as fine as a SHORT's keep norms within 1/32767, as a SHORT's rounding does
+            return 1.0 / NORMALIZED_DIVISORS[5122]
         if accessor.get("normalized") is not True or component not in SIGNED_TYPES:
             return None
         return 1.0 / NORMALIZED_DIVISORS[component]
+
+    def exponential_view(self, view) -> bool:
+        """True when buffer view ``view`` is meshopt-compressed with the EXPONENTIAL filter."""
+        views = self.array("bufferViews")
+        if not is_index(view) or view >= len(views) or not isinstance(views[view], dict):
+            return False
+        extensions = as_dict(views[view].get("extensions"))
+        return any(as_dict(extensions.get(name)).get("filter") == "EXPONENTIAL" for name in COMPRESSION_EXTENSIONS)
 
     def pointer(self, target: dict) -> str | None:
         """The JSON pointer of a ``KHR_animation_pointer`` target, or None."""
