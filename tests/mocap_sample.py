@@ -1,13 +1,72 @@
-"""A dense, capture-like BVH for the plot and diff tests: 19 joints, 455 frames at 30 fps.
+"""Motion capture for the tests and ``make bench``: a synthetic capture-like BVH, and real CMU clips.
 
-Deterministic (seeded). Each joint turns by a few slow sines plus smoothed noise, as captured
-motion does; the wrists add quick flicks (steep rises of the angular speed), the kind of data on
-which a plot made for a handful of keys turns into a black band.
+* :func:`mocap_bvh`: a dense, capture-like BVH for the plot and diff tests: 19 joints, 455 frames at
+  30 fps. Deterministic (seeded). Each joint turns by a few slow sines plus smoothed noise, as
+  captured motion does; the wrists add quick flicks (steep rises of the angular speed), the kind of
+  data on which a plot made for a handful of keys turns into a black band.
+* :func:`cmu_clip_names`, :func:`cmu_clip_text`, :func:`write_cmu_clip`: 24 real clips of the CMU
+  Graphics Lab motion capture database (gzip-compressed BVH, 3 s each at 120 fps; where they come
+  from, their licence, units and how they are made: ``tests/mocap/README.md``). They are data
+  fetched from a public repository, so they are not committed here: :func:`mocap_dir` finds them in
+  ``$QUATANIM_MOCAP_DIR`` or in a ``shared/mocap`` folder beside or above the repository (the
+  steering repository's ``shared/``, which CI lays beside the clone). Their file unit is the metre
+  (:data:`CMU_CLIP_METRES_PER_UNIT`), so ACL's 0.01 cm error at a 3 cm shell is
+  :data:`CMU_CLIP_ERROR` at :data:`CMU_CLIP_SHELL` in file units.
 """
 
 from __future__ import annotations
 
+import gzip
+import os
+from pathlib import Path
+
 import numpy as np
+
+#: The repository root.
+ROOT = Path(__file__).resolve().parents[1]
+#: Metres per file unit of the CMU clips (see tests/mocap/README.md: the source scaled them to metres).
+CMU_CLIP_METRES_PER_UNIT = 1.0
+#: ACL's default precision, 0.01 cm, and shell distance, 3 cm, in the clips' file units.
+CMU_CLIP_ERROR = 0.0001 / CMU_CLIP_METRES_PER_UNIT
+CMU_CLIP_SHELL = 0.03 / CMU_CLIP_METRES_PER_UNIT
+#: Metres per unit of the CMU MotionBuilder-friendly BVH conversion (Hahne, cgspeed), which keeps the
+#: ASF's lengths: the CMU FAQ's (1 / 0.45) * 2.54 / 100. Not the unit of the clips used here (see README).
+CMU_ASF_METRES_PER_UNIT = (1.0 / 0.45) * 2.54 / 100.0
+#: Where to find the clips when they are elsewhere.
+MOCAP_DIR_VARIABLE = "QUATANIM_MOCAP_DIR"
+#: How to get them, for skip messages.
+MOCAP_HOW = ("the CMU clips are not here: set QUATANIM_MOCAP_DIR to a folder of cmu_*.bvh.gz or lay them in "
+             "shared/mocap (tests/mocap/README.md says how to make them with tests/mocap/trim_clips.py)")
+
+
+def mocap_dir() -> Path | None:
+    """The folder holding ``cmu_*.bvh.gz``: ``$QUATANIM_MOCAP_DIR``, else the first ``shared/mocap`` beside
+    the repository or above it that has them; None when there is none."""
+    candidates = [Path(os.environ[MOCAP_DIR_VARIABLE])] if os.environ.get(MOCAP_DIR_VARIABLE) else []
+    candidates += [parent / "shared" / "mocap" for parent in ROOT.parents]
+    for folder in candidates:
+        if any(folder.glob("cmu_*.bvh.gz")):
+            return folder
+    return None
+
+
+def cmu_clip_names() -> list[str]:
+    """The clips' names (``"cmu_60_01"``, ...), sorted; empty when :func:`mocap_dir` finds none."""
+    folder = mocap_dir()
+    return sorted(path.name[: -len(".bvh.gz")] for path in folder.glob("cmu_*.bvh.gz")) if folder else []
+
+
+def cmu_clip_text(name: str) -> str:
+    """The BVH text of clip ``name``."""
+    return gzip.decompress((mocap_dir() / f"{name}.bvh.gz").read_bytes()).decode("ascii")
+
+
+def write_cmu_clip(name: str, folder) -> Path:
+    """Write clip ``name`` as ``folder/<name>.bvh``; returns its path."""
+    path = Path(folder) / f"{name}.bvh"
+    path.write_text(cmu_clip_text(name))
+    return path
+
 
 #: name, parent, offset
 JOINTS = [
