@@ -143,10 +143,17 @@ def test_bench_script_runs_end_to_end_at_tiny_sizes(tmp_path):
     document = json.loads(out.read_text())
     assert status == 0, [c for c in document["agreement"] if c["ok"] is False]
     assert {row["workload"] for row in document["rows"]} == {"W1", "W2", "W3"}
+    import bench_compress
     import bench_e2e
 
-    # 12 + reduce vs glTF-Transform (bench_reduce.py) + the end-to-end rows
-    assert len(document["targets"]) == 13 + len(bench_e2e.TARGETS)
+    # 12 + reduce vs glTF-Transform (bench_reduce.py) + the end-to-end rows + compress (bench_compress.py)
+    compress = document["compress"]
+    assert len(document["targets"]) == 13 + len(bench_e2e.TARGETS) + len(compress["targets"]) == 16 + len(
+        bench_e2e.TARGETS)
+    for tool in ("gltfpack", "gltf-transform"):      # the peers were measured by the independent player
+        rig = compress["tools"][tool]["rig"]
+        assert rig["files"] == 1 and rig["total_ratio"] > 1 and 0 <= rig["worst_error"] < bench_compress.ERROR_M
+    assert "quatanim" in compress["tools"]
     for check in document["e2e"]["checks"]:  # the three-way playback check ran on quatanim's output
         assert check["quatanim"]["max_error_deg"] < 1e-3, check
     assert any(t["what"].startswith("`quatanim reduce") for t in document["targets"])
@@ -154,3 +161,43 @@ def test_bench_script_runs_end_to_end_at_tiny_sizes(tmp_path):
     assert all(t["status"] in ("PASS", "FAIL", "n/a") for t in document["targets"])
     for row in document["rows"]:
         assert row["median_s"] is not None or row["note"]
+
+
+def test_compress_bench_counts_the_stored_animation_views_once(tmp_path):
+    """bench_compress.animation_bytes: the views of the samplers' accessors (sparse ones included), each
+    once; a meshopt-compressed view counts its compressed byteLength; mesh views do not count."""
+    import bench_compress
+
+    meshopt = {"EXT_meshopt_compression": {"buffer": 0, "byteOffset": 0, "byteLength": 37, "byteStride": 8,
+                                           "count": 10, "mode": "ATTRIBUTES"}}
+    document = {
+        "asset": {"version": "2.0"}, "buffers": [{"byteLength": 1000}],
+        "bufferViews": [{"buffer": 0, "byteLength": 400},                       # mesh: not counted
+                        {"buffer": 0, "byteLength": 40},                        # times, shared by two samplers
+                        {"buffer": 0, "byteLength": 80, "extensions": meshopt},  # meshopt: 37 stored
+                        {"buffer": 0, "byteLength": 6}, {"buffer": 0, "byteLength": 24}],  # sparse indices, values
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 10, "type": "VEC3"},
+                      {"bufferView": 1, "componentType": 5126, "count": 10, "type": "SCALAR"},
+                      {"bufferView": 2, "componentType": 5122, "count": 10, "type": "VEC4", "normalized": True},
+                      {"componentType": 5126, "count": 10, "type": "VEC3",
+                       "sparse": {"count": 2, "indices": {"bufferView": 3, "componentType": 5123},
+                                  "values": {"bufferView": 4}}}],
+        "nodes": [{"name": "a"}, {"name": "b"}],
+        "animations": [{"samplers": [{"input": 1, "output": 2}, {"input": 1, "output": 3}],
+                        "channels": [{"sampler": 0, "target": {"node": 0, "path": "rotation"}},
+                                     {"sampler": 1, "target": {"node": 1, "path": "translation"}}]}]}
+    path = tmp_path / "a.gltf"
+    path.write_text(json.dumps(document))
+    assert bench_compress.animation_bytes(path) == 40 + 37 + 6 + 24
+
+
+def test_compress_bench_raw_bytes_are_40_per_animated_node_per_frame(tmp_path):
+    import bench_compress
+    import world_player
+
+    player = world_player.Player("x", ["a", "b", "c"], np.array([-1, 0, 0]), np.zeros((3, 3)),
+                                 np.tile([0.0, 0, 0, 1], (3, 1)), np.ones((3, 3)), {}, [[
+                                     world_player.Channel(0, "rotation", np.arange(5.0), np.tile([0.0, 0, 0, 1], (5, 1))),
+                                     world_player.Channel(0, "translation", np.arange(5.0), np.zeros((5, 3))),
+                                     world_player.Channel(2, "scale", np.arange(5.0), np.ones((5, 3)))]], ["x"])
+    assert bench_compress.raw_bytes(player) == 40 * 2 * 5

@@ -143,7 +143,12 @@ def test_normalized_integers_strides_and_sparse(tmp_path):
     doc.animate([(1, "scale", [0.0], np.zeros((1, 3)), "LINEAR")])
     doc.document["animations"][1]["samplers"][0]["output"] = doc.add(np.array([[255, 51, 0]], np.uint8), "<u1",
                                                                       normalized=True)
+    # BYTE normalised translation: -128 clamps to -1, 127 is 1 (not normalised afterwards, unlike rotations)
+    doc.animate([(2, "translation", [0.0], np.zeros((1, 3)), "LINEAR")])
+    doc.document["animations"][2]["samplers"][0]["output"] = doc.add(np.array([[-128, 127, 64]], np.int8), "<i1",
+                                                                      normalized=True)
     player = wp.load_player(doc.write(tmp_path / "ints.gltf"))
+    np.testing.assert_array_equal(player.local([0.0], 2)["translation"][0, 2], [-1.0, 1.0, 64 / 127])
     rotation = player.local([0.0, 1.0])["rotation"][:, 0]
     np.testing.assert_allclose(rotation, [[0, 0, 1, 0], [0, 0, -1, 0]], atol=1e-12)
     np.testing.assert_allclose(player.local([0.0], 1)["scale"][0, 1], [1.0, 0.2, 0.0], atol=1e-12)

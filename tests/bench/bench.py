@@ -33,11 +33,14 @@ end to end) run without ``OPENBLAS_CORETYPE`` / ``OPENBLAS_L2_SIZE``; when eithe
 script re-executes itself without them (``--keep-openblas-env`` to keep them).
 
 Usage: ``python tests/bench/bench.py [--json PATH] [--runs N] [--quick] [--workloads W1,W2]
-[--size full|tiny] [--skip-scale] [--skip-cli] [--skip-batch] [--skip-e2e] [--skip-meshopt] [--skip-reduce] [--profile] [--strict]``; ``--profile`` prints
+[--size full|tiny] [--skip-scale] [--skip-cli] [--skip-batch] [--skip-e2e] [--skip-meshopt] [--skip-reduce]
+[--skip-compress] [--profile] [--strict]``; ``--profile`` prints
 the slowest lines of quatanim's code per row (``bench_profile.py``), the scale section
 (``bench_scale.py``) prints the README's "how cost grows" paragraph, and the GLB case
 (``bench_gltf.py``) also reports the reduction row of issue 7; ``bench_reduce.py`` times ``quatanim reduce``
-against glTF-Transform's ``resample`` on a smooth 100-node rig (issue 15). Exit status 0 unless an agreement
+against glTF-Transform's ``resample`` on a smooth 100-node rig (issue 15); ``bench_compress.py`` measures
+``quatanim compress``, ``gltfpack -c`` and ``gltf-transform optimize --compress meshopt`` on real CMU
+motion capture and the rig: ratio to raw, world error by an independent player, time (issue 20). Exit status 0 unless an agreement
 check fails (or, with ``--strict``, a target fails).
 """
 
@@ -84,6 +87,7 @@ import bench_profile  # noqa: E402
 import bench_batch  # noqa: E402
 import bench_e2e  # noqa: E402
 import bench_meshopt  # noqa: E402
+import bench_compress  # noqa: E402
 
 #: Agreement expected between quatanim slerp and scipy Slerp (radians).
 SLERP_AGREEMENT = 1e-12
@@ -514,6 +518,8 @@ def main(argv=None) -> int:
     parser.add_argument("--skip-meshopt", action="store_true",
                         help="skip the meshopt codec rows: NumPy vs meshoptimizer's C++ (bench_meshopt.py)")
     parser.add_argument("--skip-reduce", action="store_true", help="skip `quatanim reduce` vs glTF-Transform")
+    parser.add_argument("--skip-compress", action="store_true",
+                        help="skip `quatanim compress` vs gltfpack -c and gltf-transform optimize (bench_compress.py)")
     parser.add_argument("--profile", action="store_true",
                         help="time each line of quatanim's code over one call per quatanim row; print the slowest")
     parser.add_argument("--strict", action="store_true", help="exit 1 when a target fails")
@@ -569,6 +575,11 @@ def main(argv=None) -> int:
         tiny = args.size != "full"
         reduce_result = reduce_case.measure(1 if tiny else max(args.runs, 5), quatanim_command(),
                                             clean_environment(), *((5, 240) if tiny else ()))
+    compress_result = None
+    if not args.skip_cli and not args.skip_compress:
+        log("world-space compression vs gltfpack and glTF-Transform ...")
+        compress_result = bench_compress.measure(args.size, 1 if args.size != "full" else None, quatanim_command(),
+                                                 clean_environment())
     scale_result = None
     if not args.skip_scale and have_quatanim:
         log("scale ...")
@@ -578,6 +589,7 @@ def main(argv=None) -> int:
     targets = evaluate_targets(rows, workloads_by_name, startup_result, gltf_result)
     targets += e2e_result["targets"] if e2e_result else []
     targets.append(reduce_case.target(reduce_result))
+    targets += compress_result["targets"] if compress_result else []
 
     print("quatanim benchmark", file=out)
     print(f"  python {env_info['python']}, numpy {env_info['numpy']}, scipy {env_info['scipy']}, "
@@ -634,6 +646,8 @@ def main(argv=None) -> int:
         print("\n".join(bench_meshopt.describe(bench_meshopt.measure(args.size, max(1, min(args.runs, 5))))), file=out)
     if reduce_result:
         print(f"Reduce vs glTF-Transform: {reduce_result.get('summary', reduce_result.get('note', ''))}", file=out)
+    if compress_result:
+        print("\n".join(bench_compress.describe(compress_result)), file=out)
     print("", file=out)
     print("Targets:", file=out)
     print_targets(targets, out)
@@ -664,7 +678,8 @@ def main(argv=None) -> int:
             runs=args.runs, warmup=args.warmup, size=args.size,
             given={f"{method}/{name}": given for method, peers in PEERS.items() for name, given, _ in peers},
             rows=[row.as_dict() for row in rows], agreement=checks, startup=startup_result,
-            gltf=gltf_result, batch=batch_result, e2e=e2e_result, reduce=reduce_result, targets=targets, scale=scale_result)
+            gltf=gltf_result, batch=batch_result, e2e=e2e_result, reduce=reduce_result, compress=compress_result,
+            targets=targets, scale=scale_result)
         Path(args.json).write_text(json.dumps(document, indent=2, default=_json_default) + "\n")
         log(f"wrote {args.json}")
     if failed_agreement:

@@ -23,8 +23,9 @@ SOURCE_REPOSITORY = "beemsoft/webxr-handtracking-playground"
 SOURCE_COMMIT = "c75be0627feb6cd30ed1e269a7b4a32f26e99404"
 #: 0-based motion row to start at (row 0 of the Daz-friendly release is its added T-pose; 1 s in at 120 fps).
 FIRST_FRAME = 120
-#: rows kept per clip: 3 s at the native 120 fps.
-FRAMES = 360
+#: rows kept per clip: 3 s at the native 120 fps, both ends included (so that the clip ends on, or within
+#: 1 ms of, a 30 fps frame: the 30 fps baseline then has no short last interval).
+FRAMES = 361
 #: CMU subject 60 (salsa, lead) and 61 (salsa, follow), trials 1-13 but 8 (over 4 MiB: not in the fetched
 #: copy): 24 clips.
 CLIPS = [f"{subject}_{trial:02d}" for subject in (60, 61) for trial in range(1, 14) if trial != 8]
