@@ -37,7 +37,7 @@ from .errors import InputError
 from .track import Asset, Clip
 
 __all__ = ["Skeleton", "World", "skeleton_of", "local_pose", "world_transforms", "shell_error",
-           "shell_error_bound", "world_errors", "WorldCache", "chain_levers", "displacement", "descendants", "RIGID_TOLERANCE"]
+           "shell_error_bound", "world_errors", "WorldCache", "rigid_hierarchy", "chain_levers", "displacement", "descendants", "RIGID_TOLERANCE"]
 
 #: Linear parts whose columns are orthonormal within this (max |LᵀL - I|) are treated as rigid
 #: (rotations), for which :func:`shell_error` has a closed form.
@@ -332,7 +332,7 @@ def _vee(m: np.ndarray) -> np.ndarray:
                           axis=-1)
 
 
-def shell_error(a_linear, a_origin, b_linear, b_origin, shell: float) -> np.ndarray:
+def shell_error(a_linear, a_origin, b_linear, b_origin, shell: float, rigid: bool | None = None) -> np.ndarray:
     """The largest distance between the images under two transforms of a point at ``shell`` from the origin.
 
     For transforms ``A(p) = L_A p + o_A`` and ``B(p) = L_B p + o_B`` (a joint's
@@ -359,6 +359,9 @@ def shell_error(a_linear, a_origin, b_linear, b_origin, shell: float) -> np.ndar
     a_origin, b_origin : array_like, shape (..., 3)
     shell : float
         The radius ``D`` (file units); 0 gives the distance of the origins.
+    rigid : bool, optional
+        True when the caller knows every linear part is a rotation (a hierarchy without scale):
+        the check is skipped. By default each pair is checked.
 
     Returns
     -------
@@ -378,7 +381,7 @@ def shell_error(a_linear, a_origin, b_linear, b_origin, shell: float) -> np.ndar
     shape = la.shape[:-2]
     la, lb, delta = la.reshape(-1, 3, 3), lb.reshape(-1, 3, 3), delta.reshape(-1, 3)
     out = np.empty(la.shape[0])
-    rigid = _rigid(la) & _rigid(lb)
+    rigid = np.full(la.shape[0], True) if rigid else _rigid(la) & _rigid(lb)
     if rigid.any():
         out[rigid] = _rigid_shell(la[rigid], lb[rigid], delta[rigid], float(shell))
     if not rigid.all():
@@ -550,7 +553,7 @@ CHUNK_POINTS = 400_000
 
 def world_errors(skeleton_a: Skeleton, clip_a: Clip | None, skeleton_b: Skeleton, clip_b: Clip | None, times,
                  shell: float, overrides_b: dict | None = None,
-                 world_a: World | None = None) -> tuple[list[str], np.ndarray]:
+                 world_a: World | None = None, rigid: bool | None = None) -> tuple[list[str], np.ndarray]:
     """The shell error (:func:`shell_error`) of every point the two skeletons share, at ``times``.
 
     Each clip is played on its own skeleton (:func:`world_transforms`); points are
@@ -590,7 +593,7 @@ def world_errors(skeleton_a: Skeleton, clip_a: Clip | None, skeleton_b: Skeleton
                                                   for key, values in overrides_b.items()}
         world_b = world_transforms(skeleton_b, clip_b, part, overrides=chunk)
         errors[first:first + step] = shell_error(world_part.linear[:, ia], world_part.origin[:, ia],
-                                                 world_b.linear[:, ib], world_b.origin[:, ib], shell)
+                                                 world_b.linear[:, ib], world_b.origin[:, ib], shell, rigid)
     return [skeleton_a.point_names[i] for i in ia], errors
 
 
@@ -603,14 +606,16 @@ class WorldCache:
     largest error anywhere with that change; :meth:`commit` keeps it.
     """
 
-    def __init__(self, skeleton: Skeleton, pose, reference: World, shell: float):
+    def __init__(self, skeleton: Skeleton, pose, reference: World, shell: float, rigid: bool | None = None):
         self.skeleton = skeleton
         self.translation, self.rotation, self.scale = (np.array(a, dtype=np.float64) for a in pose)
         self.reference = reference
         self.shell = float(shell)
+        self.rigid = rigid
         self.world = world_transforms(skeleton, None, reference.times,
                                       pose=(self.translation.copy(), self.rotation, self.scale))
-        self.errors = shell_error(reference.linear, reference.origin, self.world.linear, self.world.origin, shell)
+        self.errors = shell_error(reference.linear, reference.origin, self.world.linear, self.world.origin, shell,
+                                  rigid)
         self.below = descendants(skeleton)
         order = [node for level in skeleton.levels() for node in level]
         self.rank = np.empty(len(order), dtype=np.int64)
@@ -674,7 +679,7 @@ class WorldCache:
                 all_linear[:, index[point]] = joint_linear
                 all_origin[:, index[point]] = origin[:, slot[joint]] + joint_linear @ offset
         errors = shell_error(self.reference.linear[:, points], self.reference.origin[:, points], all_linear,
-                             all_origin, self.shell)
+                             all_origin, self.shell, self.rigid)
         rest = np.delete(self.errors, points, axis=1)
         self._pending = (node, path, values, points, all_linear, all_origin, errors)
         return float(max(errors.max(initial=0.0), rest.max(initial=0.0)))
@@ -687,3 +692,15 @@ class WorldCache:
         self.world.origin[:, points] = origin
         self.errors[:, points] = errors
         self._pending = None
+
+
+def rigid_hierarchy(skeleton: Skeleton, *clips) -> bool:
+    """True when every world transform of ``skeleton`` playing ``clips`` is a rotation: unit rest scales,
+    rotation-only ``matrix`` nodes, and no scale track (so :func:`shell_error` may skip its check)."""
+    if not np.allclose(skeleton.scales, 1.0, rtol=0, atol=RIGID_TOLERANCE):
+        return False
+    for matrix in skeleton.matrices.values():
+        gram = matrix[:3, :3].T @ matrix[:3, :3]
+        if np.abs(gram - np.eye(3)).max() > RIGID_TOLERANCE:
+            return False
+    return not any(t.path == "scale" for clip in clips if clip is not None for t in clip.tracks)

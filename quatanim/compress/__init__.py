@@ -51,8 +51,14 @@ INFLATE_MAX = 1024.0
 INFLATE_STEPS = 4
 #: Passes of the exact, track-by-track coarsening after the budget split (:func:`_refine`).
 REFINE_PASSES = 2
-#: Keep every n-th frame of a track, for these n, as candidates too.
-DECIMATION = (2, 3)
+#: Keep every n-th frame of a rotation track, for these n, as candidates too, at QUATERNION bit depths
+#: up to DECIMATION_BITS: a budget loose enough for fewer keys is one that coarse storage also fits. (Measured
+#: on the 24 CMU clips at 0.01 cm: never chosen; on smooth synthetic curves it is.)
+DECIMATION = (2,)
+DECIMATION_BITS = 12
+#: A track whose held value keeps every point it moves within this share of the bound is only held
+#: (no encoding of its other storages is measured).
+STATIC_SHARE = 1e-3
 #: The exact error may use this fraction of the bound (room for float32 rounding between
 #: quatanim's evaluation and a viewer's).
 SAFETY = 0.999
@@ -167,8 +173,9 @@ def compress_clip(skeleton, reference: Clip, template: Clip, error: float, shell
     ClipResult
     """
     from ..resample import play_tracks
-    from ..skeleton import descendants, world_errors, world_transforms
-    from .candidates import FRAME_KINDS, Candidate, _encoded_size, candidates
+    from ..skeleton import descendants, rigid_hierarchy, world_errors, world_transforms
+    from .candidates import (FRAME_KINDS, Candidate, _encoded_size, candidates, held_candidates,
+                             quaternion_candidates)
     from .plan import allocate
 
     index = {name: i for i, name in enumerate(skeleton.names)}
@@ -184,6 +191,7 @@ def compress_clip(skeleton, reference: Clip, template: Clip, error: float, shell
     at_frames = play_tracks(chosen_tracks, frames)
     at_grid = play_tracks(chosen_tracks, grid)
     world = world_transforms(skeleton, reference, grid)
+    rigid = rigid_hierarchy(skeleton, reference) or None
     below = descendants(skeleton)
     point_count = len(world.names)
     parents = np.asarray(skeleton.parents)
@@ -191,19 +199,27 @@ def compress_clip(skeleton, reference: Clip, template: Clip, error: float, shell
     # every candidate of every track, played at the grid
     lists = []
     coarse = 2.0 * error
-    for track, values in zip(chosen_tracks, at_frames):
+    reach = np.array([np.linalg.norm(world.origin[:, below[n]] - world.origin[:, n][:, None], axis=-1).max()
+                      for n in range(len(skeleton.names))]) + shell  # farthest point each node moves
+    for k, (track, values) in enumerate(zip(chosen_tracks, at_frames)):
         node = index[track.target]
         rest = {"rotation": skeleton.rotations[node], "translation": skeleton.offsets[node],
                 "scale": skeleton.scales[node]}[track.path]
+        held = held_candidates(track, values, rest, rest_write)
+        lever = reach[node] if track.path != "translation" else 1.0
+        if float(_local_error(track.path, at_grid[k], np.broadcast_to(held[0].constant, at_grid[k].shape)).max()
+                 * lever) <= STATIC_SHARE * error:
+            lists.append(held)  # a track that does not move as far as the bound can see: held, never encoded
+            continue
         options = candidates(track, values, rest, use_meshopt, coarse, rest_write)
-        if track.interpolation != "STEP" and track.path != "scale" and frames.size >= 4 * max(DECIMATION, default=1):
+        if (use_meshopt and track.path == "rotation" and track.interpolation != "STEP"
+                and frames.size >= 4 * max(DECIMATION, default=1)):
             for step in DECIMATION:  # every n-th frame (and the last): fewer keys where the budget allows
                 pick = np.unique(np.append(np.arange(0, frames.size, step), frames.size - 1))
                 keys = _encoded_size(frames[pick].astype(np.float32)[:, None], use_meshopt)
-                for option in candidates(track, values[pick], rest, use_meshopt, coarse, False):
-                    if option.kind in FRAME_KINDS:
-                        option.times, option.bytes = frames[pick], option.bytes + keys
-                        options.append(option)
+                for option in quaternion_candidates(values[pick], range(DECIMATION_BITS, 3, -1)):
+                    option.times, option.bytes = frames[pick], option.bytes + keys
+                    options.append(option)
         lists.append(options)
     played_tracks, owners = [], []
     for k, (track, options) in enumerate(zip(chosen_tracks, lists)):
@@ -260,7 +276,8 @@ def compress_clip(skeleton, reference: Clip, template: Clip, error: float, shell
 
     def exact(choice) -> np.ndarray:
         overrides = {(chosen_tracks[k].target, chosen_tracks[k].path): played[k, int(s)] for k, s in enumerate(choice)}
-        return world_errors(skeleton, reference, skeleton, None, grid, shell, overrides_b=overrides, world_a=world)[1]
+        return world_errors(skeleton, reference, skeleton, None, grid, shell, overrides_b=overrides, world_a=world,
+                            rigid=rigid)[1]
 
     def size(choice) -> float:
         return float(sum(sizes[k, int(s)] for k, s in enumerate(choice)))
@@ -307,7 +324,8 @@ def compress_clip(skeleton, reference: Clip, template: Clip, error: float, shell
                          f"by {worst:.4g} at shell {shell:g}, more than the bound {error:g}; expected a larger "
                          "--error (the input's own curves between keys cannot be kept closer at its frames)")
     _, choice, errors, factor = best
-    choice, errors = _refine(skeleton, chosen_tracks, lists, played, sizes, choice, world, grid, shell, limit, index)
+    choice, errors = _refine(skeleton, chosen_tracks, lists, played, sizes, choice, world, grid, shell, limit, index,
+                             rigid)
 
     tracks, rest_writes, choices = [], {}, {}
     for k, s in enumerate(choice):
@@ -334,7 +352,7 @@ def compress_clip(skeleton, reference: Clip, template: Clip, error: float, shell
                       world.names, errors, factor)
 
 
-def _refine(skeleton, tracks, lists, played, sizes, choice, world, grid, shell, limit, index):
+def _refine(skeleton, tracks, lists, played, sizes, choice, world, grid, shell, limit, index, rigid=None):
     """Coarsen tracks one at a time while the exact world error stays within ``limit``.
 
     For each track, largest first, the cheapest of its cheaper candidates that keeps the bound is found
@@ -345,7 +363,7 @@ def _refine(skeleton, tracks, lists, played, sizes, choice, world, grid, shell, 
 
     choice = np.array(choice, dtype=np.int64)
     overrides = {(t.target, t.path): played[k, int(choice[k])] for k, t in enumerate(tracks)}
-    cache = WorldCache(skeleton, local_pose(skeleton, None, grid, overrides), world, shell)
+    cache = WorldCache(skeleton, local_pose(skeleton, None, grid, overrides), world, shell, rigid)
     for _ in range(REFINE_PASSES):
         changed = False
         for k in sorted(range(len(tracks)), key=lambda k: -sizes[k, choice[k]]):

@@ -78,12 +78,7 @@ def _rotation_candidates(frames: np.ndarray, use_meshopt: bool) -> list[Candidat
             found.append(Candidate("exponential", bits, _encoded_size(words, True), _unit(decoded[:, XYZW_TO_WXYZ]),
                                    {"data": words.view("<f4"), "component": FLOAT, "normalized": False,
                                     "filter": "EXPONENTIAL"}))
-        for bits in QUATERNION_BITS:
-            ints = meshopt.filter_quaternions(xyzw, bits)
-            decoded = meshopt.unfilter(ints.view(np.uint8).reshape(-1, 8), "QUATERNION").view("<i2").reshape(-1, 4)
-            values = _unit(dequantize(decoded, 5122)[:, XYZW_TO_WXYZ])
-            found.append(Candidate("quaternion", bits, _encoded_size(ints, True), values,
-                                   {"data": ints, "component": 5122, "normalized": True, "filter": "QUATERNION"}))
+        found += quaternion_candidates(frames, QUATERNION_BITS)
     else:
         for name, component in (("int16", 5122), ("int8", 5120)):
             ints = quantize_rotations(xyzw, name)
@@ -131,6 +126,38 @@ def constant_value(track: Track, frames_values: np.ndarray) -> np.ndarray:
     return 0.5 * (frames_values.min(axis=0) + frames_values.max(axis=0))
 
 
+def quaternion_candidates(frames_values: np.ndarray, bits) -> list[Candidate]:
+    """The ``QUATERNION`` filter storages of rotation keys ``(n, 4)`` (w, x, y, z) at the given bit depths."""
+    from ..quat import unflip
+
+    xyzw = unflip(frames_values, axis=0)[:, WXYZ_TO_XYZW]
+    found = []
+    for depth in bits:
+        ints = meshopt.filter_quaternions(xyzw, depth)
+        decoded = meshopt.unfilter(ints.view(np.uint8).reshape(-1, 8), "QUATERNION").view("<i2").reshape(-1, 4)
+        values = _unit(dequantize(decoded, 5122)[:, XYZW_TO_WXYZ])
+        found.append(Candidate("quaternion", depth, _encoded_size(ints, True), values,
+                               {"data": ints, "component": 5122, "normalized": True, "filter": "QUATERNION"}))
+    return found
+
+
+def held_candidates(track: Track, frames_values: np.ndarray, rest: np.ndarray, rest_write: bool) -> list[Candidate]:
+    """One held key, the value written into the node (``rest_write``), and the node's rest value."""
+    value = constant_value(track, frames_values)
+    width = value.size
+    held = value.astype(np.float32).astype(np.float64)
+    if track.path == "rotation":
+        held = _unit(held)
+    stored_held = (held[WXYZ_TO_XYZW] if track.path == "rotation" else held).astype(np.float32)[None, :]
+    found = [Candidate("constant", 32, 4 * width, held[None, :],
+                       {"data": stored_held, "component": FLOAT, "normalized": False, "filter": "NONE"},
+                       constant=held)]
+    if rest_write:
+        found.append(Candidate("rest-write", None, 0, None, constant=held))
+    found.append(Candidate("rest", None, 0, None, constant=np.asarray(rest, dtype=np.float64)))
+    return found
+
+
 def candidates(track: Track, frames_values: np.ndarray, rest: np.ndarray, use_meshopt: bool, coarsest: float,
                rest_write: bool) -> list[Candidate]:
     """Every storage of ``track`` (see the module docstring); ``frames_values`` is the track played at the frames.
@@ -146,16 +173,4 @@ def candidates(track: Track, frames_values: np.ndarray, rest: np.ndarray, use_me
         found = _vector_candidates(frames_values, use_meshopt, coarsest)
     else:  # scale: exact storage, or held
         found = _vector_candidates(frames_values, False, coarsest)
-    value = constant_value(track, frames_values)
-    width = value.size
-    held = value.astype(np.float32).astype(np.float64)
-    if track.path == "rotation":
-        held = _unit(held)
-    stored_held = (held[WXYZ_TO_XYZW] if track.path == "rotation" else held).astype(np.float32)[None, :]
-    found.append(Candidate("constant", 32, 4 * width, held[None, :],
-                           {"data": stored_held, "component": FLOAT, "normalized": False, "filter": "NONE"},
-                           constant=held))
-    if rest_write:
-        found.append(Candidate("rest-write", None, 0, None, constant=held))
-    found.append(Candidate("rest", None, 0, None, constant=np.asarray(rest, dtype=np.float64)))
-    return found
+    return found + held_candidates(track, frames_values, rest, rest_write)

@@ -57,19 +57,41 @@ def allocate(contributions: np.ndarray, sizes: np.ndarray, budget: float, points
     total = contributions[rows, chosen].sum(axis=0)  # (P,)
     if np.any(total > budget):
         return chosen
-    finite = np.isfinite(contributions).all(axis=2) & np.isfinite(sizes)
-    for _ in range(count * options + 1):
-        current = contributions[rows, chosen]  # (K, P)
-        after = total[None, None, :] - current[:, None, :] + contributions  # (K, S, P)
+    # each track's own points (where it adds anything), and which tracks share a point with it
+    own = [np.flatnonzero(np.any((contributions[k] != 0) & np.isfinite(contributions[k]), axis=0))
+           for k in range(count)]
+    moves = np.zeros((count, total.size), dtype=bool)
+    for k, points in enumerate(own):
+        moves[k, points] = True
+    finite = np.isfinite(sizes)
+    best_score = np.full(count, -np.inf)
+    best_option = np.zeros(count, dtype=np.int64)
+
+    def evaluate(k: int) -> None:
+        points = own[k]
+        options_k = contributions[k][:, points]  # (S, p)
+        current = options_k[chosen[k]]
         with np.errstate(invalid="ignore"):
-            feasible = finite & np.all(after <= budget, axis=2)
-        saved = sizes[rows, chosen][:, None] - sizes
+            feasible = finite[k] & np.all(total[points] - current + options_k <= budget, axis=1)
+        saved = sizes[k, chosen[k]] - sizes[k]
         feasible &= saved >= MIN_SAVING
         if not feasible.any():
-            break
-        used = np.max(np.where(np.isfinite(contributions), contributions - current[:, None, :], 0.0), axis=2)
+            best_score[k] = -np.inf
+            return
+        used = np.max(np.where(np.isfinite(options_k), options_k - current, 0.0), axis=1, initial=0.0)
         score = np.where(feasible, saved / np.maximum(used / budget, 1e-12), -np.inf)
-        k, s = np.unravel_index(int(np.argmax(score)), score.shape)
-        total = total - current[k] + contributions[k, s]
+        best_option[k] = int(np.argmax(score))
+        best_score[k] = score[best_option[k]]
+
+    for k in range(count):
+        evaluate(k)
+    for _ in range(count * options + 1):
+        k = int(np.argmax(best_score))
+        if not np.isfinite(best_score[k]):
+            break
+        s = best_option[k]
+        total = total - contributions[k, chosen[k]] + contributions[k, s]
         chosen[k] = s
+        for other in {k, *np.flatnonzero(moves[:, own[k]].any(axis=1)).tolist()}:  # it, and tracks sharing a point
+            evaluate(int(other))
     return chosen
