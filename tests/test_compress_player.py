@@ -1,0 +1,94 @@
+"""quatanim compress against the independent player (tests/world_player.py: written from the glTF spec,
+meshoptimizer's own decoder for the compressed views): the bound holds at and between keys on every clip,
+and diff --shell agrees with the player.
+
+The CMU clips (tests/mocap/README.md) are used when present (QUATANIM_MOCAP_DIR or shared/mocap);
+the capture-like generated clip always runs.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quatanim import io
+from quatanim.compress import compress_asset
+from quatanim.diff import diff_assets
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import mocap_sample  # noqa: E402
+import world_player  # noqa: E402
+
+SAMPLES = Path(__file__).resolve().parent.parent / "samples"
+
+
+def base_of(bvh: Path, folder: Path, run_cli) -> Path:
+    base = folder / (bvh.name.split(".")[0] + "_base.glb")
+    assert run_cli(["resample", str(bvh), "--fps", "30", "-o", str(base), "-q"]).status == 0
+    return base
+
+
+def check_with_player(base: Path, out: Path, error: float, shell: float, reported: float) -> float:
+    a, b = world_player.load_player(base), world_player.load_player(out)
+    times = world_player.dense_times(a.key_times(0), inner=3)
+    errors = world_player.shell_error(a, b, times, shell)
+    worst = world_player.max_error(errors)[1]
+    assert worst <= error, f"{out.name}: the player sees {worst:.6g} > bound {error:g}"
+    assert worst <= reported * (1 + 1e-5) + 1e-12, "the command reported less than a viewer sees"
+    return worst
+
+
+def clips():
+    names = [("generated", None)]
+    if mocap_sample.mocap_dir() is not None:
+        names += [(name, name) for name in mocap_sample.cmu_clip_names()]
+    return names
+
+
+@pytest.mark.parametrize("label, clip", clips())
+def test_bound_holds_for_the_independent_player(tmp_path, run_cli, label, clip):
+    if clip is None:
+        bvh = tmp_path / "generated.bvh"
+        bvh.write_text(mocap_sample.mocap_bvh(frames=120))
+        error, shell = 0.01, 3.0  # centimetres
+    else:
+        bvh = mocap_sample.write_cmu_clip(clip, tmp_path)
+        error, shell = mocap_sample.CMU_CLIP_ERROR, mocap_sample.CMU_CLIP_SHELL
+    base = base_of(bvh, tmp_path, run_cli)
+    data, report = compress_asset(io.load(str(base)), error, shell)
+    out = tmp_path / "out.glb"
+    out.write_bytes(data)
+    check_with_player(base, out, error, shell, report.max_error)
+    assert report.bytes_out < report.bytes_in
+
+
+def test_no_meshopt_and_samples_for_the_independent_player(tmp_path):
+    for name, kwargs in (("rig.glb", {}), ("rig.glb", {"use_meshopt": False}), ("multi_animation.glb", {})):
+        data, report = compress_asset(io.load(str(SAMPLES / name)), 0.0001, **kwargs)
+        out = tmp_path / f"out_{len(kwargs)}.glb"
+        out.write_bytes(data)
+        a, b = world_player.load_player(SAMPLES / name), world_player.load_player(out)
+        for animation in range(len(a.animations)):
+            times = world_player.dense_times(a.key_times(animation), inner=3)
+            errors = world_player.shell_error(a, b, times, 0.03, animation, animation)
+            assert world_player.max_error(errors)[1] <= 0.0001
+
+
+def test_diff_shell_agrees_with_the_player(tmp_path, run_cli):
+    bvh = tmp_path / "g.bvh"
+    bvh.write_text(mocap_sample.mocap_bvh(frames=90))
+    base = base_of(bvh, tmp_path, run_cli)
+    out = tmp_path / "coarse.glb"
+    # a coarse bound, so that the differences are far above rounding
+    data, _ = compress_asset(io.load(str(base)), 0.5, 3.0)
+    out.write_bytes(data)
+    report = diff_assets(io.load(str(base)), io.load(str(out)), shell=3.0)
+    a, b = world_player.load_player(base), world_player.load_player(out)
+    for entry in report.world:
+        errors = world_player.shell_error(a, b, entry.times, 3.0)
+        assert entry.node in errors
+        assert np.allclose(entry.errors, errors[entry.node], rtol=1e-3, atol=1e-8), entry.node  # between keys the two players round differently (seen: 1e-4 relative)
+    assert report.world_max > 0.1
