@@ -33,10 +33,9 @@ JOINTS = [
 ]
 
 
-def mocap_bvh(frames: int = 455, frame_time: float = 1.0 / 30.0, seed: int = 16) -> str:
-    """The text of the BVH file (channels ``Zrotation Xrotation Yrotation``; the root also translates)."""
-    rng = np.random.default_rng(seed)
-    time = np.arange(frames) * frame_time
+def hierarchy_lines() -> list[str]:
+    """The ``HIERARCHY`` section of :data:`JOINTS` (channels ``Zrotation Xrotation Yrotation``; the root also
+    translates), joints depth first in the order of :data:`JOINTS`."""
     lines = ["HIERARCHY"]
 
     def emit(index: int, depth: int) -> None:
@@ -55,6 +54,14 @@ def mocap_bvh(frames: int = 455, frame_time: float = 1.0 / 30.0, seed: int = 16)
         lines.append(pad + "}")
 
     emit(0, 0)
+    return lines
+
+
+def mocap_bvh(frames: int = 455, frame_time: float = 1.0 / 30.0, seed: int = 16) -> str:
+    """The text of the BVH file (channels ``Zrotation Xrotation Yrotation``; the root also translates)."""
+    rng = np.random.default_rng(seed)
+    time = np.arange(frames) * frame_time
+    lines = hierarchy_lines()
     columns = [np.zeros(frames), 95.0 + 2.0 * np.sin(2 * np.pi * time), 110.0 * time]
     kernel = np.hanning(9) / np.hanning(9).sum()
     for name, _, _ in JOINTS:
@@ -72,6 +79,24 @@ def mocap_bvh(frames: int = 455, frame_time: float = 1.0 / 30.0, seed: int = 16)
     lines += ["MOTION", f"Frames: {frames}", f"Frame Time: {frame_time:.7f}"]
     table = np.column_stack(columns)
     lines += [" ".join(f"{value:.4f}" for value in row) for row in table]
+    return "\n".join(lines) + "\n"
+
+
+def one_joint_bvh(moving: str = "LeftForeArm", speed: float = 45.0, frames: int = 51, frame_time: float = 0.04, bend: tuple[str, int, float] | None = None) -> str:
+    """The 19 joints of :data:`JOINTS`, all still except ``moving``, which turns about its x axis at
+    ``speed`` °/s (its ``Xrotation`` channel is ``speed * t``). ``bend = (joint, frame, degrees)`` adds
+    ``degrees`` to that joint's ``Xrotation`` at that frame: a rotation by exactly that angle.
+    """
+    time = np.arange(frames) * frame_time
+    columns = [np.zeros(frames), np.full(frames, 95.0), np.zeros(frames)]
+    for name, _, _ in JOINTS:
+        x = speed * time if name == moving else np.zeros(frames)
+        if bend is not None and bend[0] == name:
+            x = x.copy()
+            x[bend[1]] += bend[2]
+        columns += [np.zeros(frames), x, np.zeros(frames)]
+    lines = hierarchy_lines() + ["MOTION", f"Frames: {frames}", f"Frame Time: {frame_time:.7f}"]
+    lines += [" ".join(f"{value:.6f}" for value in row) for row in np.column_stack(columns)]
     return "\n".join(lines) + "\n"
 
 

@@ -390,6 +390,37 @@ def test_pictures_of_the_issue_cases(tmp_path, resample, case):
     assert marker == ("o" if case == "five" else 2)  # dots for 5 keys, ticks (TICKUP) for 455
 
 
+def test_cli_draws_an_overview_unless_one_node_is_asked_for(tmp_path, monkeypatch, run_cli):
+    """Several rotation tracks and no --node: the overview; --node, one track, or two files: one node."""
+    drawn = []
+    monkeypatch.setattr(plot_module, "plot_overview", lambda clip, output, asset, *a, **k: drawn.append(
+        ("overview", len(clip.tracks), k["start"], k["end"])))
+    monkeypatch.setattr(plot_module, "plot_track", lambda track, output, *a, **k: drawn.append(
+        ("track", track.target, k["start"], k["end"])))
+    monkeypatch.setattr(plot_module, "plot_overlay", lambda a, b, output, *args, **k: drawn.append(
+        ("overlay", a.target, b.target)))
+    walk = os.path.join(SAMPLES, "walk.bvh")
+    out = str(tmp_path / "c.png")
+    for args in (["plot", walk, "-o", out, "--start", "0.2", "--end", "0.8"],
+                 ["plot", walk, "--node", "Spine", "-o", out, "--start", "0.2"],
+                 ["plot", os.path.join(SAMPLES, "walk_cycle.csv"), "-o", out],
+                 ["plot", walk, walk, "-o", out]):
+        result = run_cli(args)
+        assert result.status == 0, result.stderr
+    assert drawn[0] == ("overview", 8, 0.2, 0.8)  # 7 rotations and the root's translation
+    assert drawn[1] == ("track", "Spine", 0.2, None)
+    assert drawn[2] == ("track", "walk_cycle", None, None)
+    # Two files without --node: the node of A that turns most. A slerp's path is the sum of its key-to-key
+    # angles; the legs swing most, LeftLeg and RightLeg alike (mirrored), and LeftLeg comes first.
+    from quatanim.io import load
+
+    tracks = [t for t in load(walk).clips[0].tracks if t.path == "rotation"]
+    totals = {t.target: np.sum(relative_angle_deg(t.values[:-1], t.values[1:])) for t in tracks}
+    assert max(totals, key=totals.get) in ("LeftLeg", "RightLeg")
+    assert totals["LeftLeg"] == pytest.approx(totals["RightLeg"], rel=1e-9)
+    assert drawn[3] == ("overlay", "LeftLeg", "LeftLeg")
+
+
 def test_cli_title_names_the_file_not_its_path(tmp_path, monkeypatch, run_cli):
     seen = {}
 
@@ -434,7 +465,15 @@ def test_cli_diff_plot(tmp_path, run_cli, resample):
     output = tmp_path / "diff.png"
     result = run_cli(["diff", source, reduced, "--tolerance", "0.1deg", "--plot", output, "-q"])
     assert result.status == 1  # 0.2° reduction against a 0.1° gate
-    assert png_size(output.read_bytes()) == (DEFAULTS["width"], 3 * 300 + 100)
+    # Seven rotation channels: the difference overview (tests/test_plot_overview.py), as tall as its layout.
+    from quatanim.diff import diff_assets
+    from quatanim.io import load
+    from quatanim.plot import diff_overview
+
+    assets = load(source), load(str(reduced))
+    expected = diff_overview(diff_assets(*assets), np.radians(0.1), assets=assets)
+    assert len(expected.strips.names) == 7
+    assert png_size(output.read_bytes()) == (DEFAULTS["width"], expected.layout.height)
     result = run_cli(["diff", source, reduced, "--plot", tmp_path / "diff.jpg"])
     assert result.status == 2 and "expected a file name ending in .png or .svg" in result.stderr
 

@@ -41,8 +41,9 @@ def _image_output(ctx, param, value):
                    "as reduce --distance does (file units).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of the table.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), callback=_image_output, default=None,
-              metavar="FILE", help="Also draw the channels that differ most: both files' values and their "
-                                   "difference over time (.png or .svg).")
+              metavar="FILE", help="Also draw the difference of every node over time, one row per node in "
+                                   "hierarchy order, and under it the node that differs most: both files' values "
+                                   "and their difference (.png or .svg).")
 @input_format_option
 @overwrite_option
 @global_options
@@ -63,13 +64,14 @@ def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, as_j
     from .. import io
     from ..diff import diff_assets
 
-    report = diff_assets(io.load(a, input_format), io.load(b, input_format), fps=fps, distance=distance)
+    assets = io.load(a, input_format), io.load(b, input_format)
+    report = diff_assets(*assets, fps=fps, distance=distance)
     failures = report.failures(tolerance, tolerance_distance, allow_missing)
     if plot_path:
-        from ..plot import plot_diff
+        from ..plot import plot_diff_overview
 
-        plot_diff(report, plot_path, tolerance=tolerance, tolerance_distance=tolerance_distance, inputs=[a, b],
-                  overwrite=overwrite)
+        plot_diff_overview(report, plot_path, tolerance=tolerance, tolerance_distance=tolerance_distance,
+                           assets=assets, inputs=[a, b], overwrite=overwrite)
     click.echo(json.dumps(report.to_dict(), indent=2, allow_nan=False) if as_json else report.format_table())
     if not state.quiet:
         click.echo(report.summary(), err=True)

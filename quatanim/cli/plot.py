@@ -1,4 +1,4 @@
-"""``quatanim plot``: draw a rotation track's quaternion, Euler and angular-speed curves."""
+"""``quatanim plot``: an overview of every node's angular speed, or one rotation track's curves."""
 
 from __future__ import annotations
 
@@ -43,7 +43,9 @@ def _image_output(ctx, param, value):
 @click.option("--method", "methods", default=METHODS_DEFAULT, show_default=True, callback=_methods, metavar="LIST",
               help="Interpolations to draw, comma-separated: auto (the track's own), slerp, squad, step. "
                    "With two inputs: one method for both [default: auto, each as its file plays it].")
-@click.option("--node", default=None, metavar="NAME", help="Node whose rotation to plot [default: the first].")
+@click.option("--node", default=None, metavar="NAME",
+              help="Node whose rotation to plot [default: with several rotation tracks an overview of all, "
+                   "above the panels of the node that turns most; with one file B, that node].")
 @click.option("--animation", default=None, metavar="NAME|INDEX", help="Animation to plot from [default: the first].")
 @click.option("--order", default=ORDER_DEFAULT, show_default=True, callback=_order, metavar="SEQ",
               help="Euler order of the middle panel (uppercase intrinsic, lowercase extrinsic; ZYX = yaw, pitch, roll).")
@@ -58,10 +60,15 @@ def _image_output(ctx, param, value):
 @click.pass_context
 def plot(ctx, input, other, output, methods, node, animation, order, start, end, tolerance, loop, input_format,
          overwrite):
-    """Draw a rotation track of INPUT: quaternion components, Euler angles
-    (unwrapped) and angular speed over time, one colour per component, one
-    line style per method, keys marked (ticks when there are many in view).
-    Slerp's speed steps at keys; squad's is smooth.
+    """Draw the rotations of INPUT. With more than one rotation track and no
+    --node, an overview: one row per node in hierarchy order (indented by
+    depth), its angular speed over time as a colour strip (°/s, one scale),
+    and under it the panels of the node that turns most.
+
+    The panels of one node (--node, or a file with one track): quaternion
+    components, Euler angles (unwrapped) and angular speed over time, one
+    colour per component, one line style per method, keys marked (ticks when
+    there are many in view). Slerp's speed steps at keys; squad's is smooth.
 
     With a second file B, draws the same track of both (A solid, B dashed),
     each played as its file defines it, and a panel of the angle between
@@ -71,6 +78,7 @@ def plot(ctx, input, other, output, methods, node, animation, order, start, end,
 
     \b
     Examples:
+      quatanim plot samples/walk.bvh -o overview.png
       quatanim plot samples/walk_cycle.csv --method slerp,squad -o curves.png
       quatanim plot mocap.bvh --node LeftWrist --start 2 --end 4 -o wrist.png
       quatanim plot rig60.glb rig_small.glb --node chest --tolerance 0.1deg -o chest.png
@@ -88,11 +96,16 @@ def plot(ctx, input, other, output, methods, node, animation, order, start, end,
 
     from .. import io
     from ..diff import node_names
-    from ..plot import plot_overlay, plot_track, select_track
+    from ..plot import plot_overlay, plot_overview, plot_track, select_clip, select_track
 
     asset = io.load(input, input_format)
-    clip, track = select_track(asset, node=node, animation=animation)
     name = os.path.basename(input) if input != "-" else "stdin"
+    clip, rotations = select_clip(asset, animation)
+    if other is None and node is None and len(rotations) > 1:
+        plot_overview(clip, output, asset, methods, order, loop=loop, start=start, end=end, inputs=[input],
+                      overwrite=overwrite, name=name)
+        return
+    clip, track = select_track(asset, node=node, animation=animation, start=start, end=end)
     if other is None:
         title = f"{track.target} rotation — {clip.name}, {track.interpolation} keys — {name}"
         plot_track(track, output, methods, order, title=title, loop=loop, start=start, end=end, inputs=[input],

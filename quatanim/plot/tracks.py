@@ -1,4 +1,4 @@
-"""Pictures of rotation tracks: what ``quatanim plot`` and ``quatanim diff --plot`` draw.
+"""Pictures of one rotation track (or the same track of two files): the single-node picture.
 
 One track (:func:`plot_track`): three panels over time, sharing the time axis,
 
@@ -19,8 +19,6 @@ Two tracks (:func:`plot_overlay`, ``quatanim plot A B``): the same track from tw
 files, each played as its file defines it (method ``auto``), A solid and B
 dashed, plus a fourth panel with the angle between them over time
 (:func:`quatanim.diff.compare`) and the tolerance as a line when one is given.
-:func:`plot_diff` draws, for the worst channels of a
-:class:`~quatanim.diff.DiffReport`, the values of both files and their difference.
 
 The curves are exactly what ``quatanim resample`` plays: each is sampled with
 :func:`quatanim.resample.play_tracks` on a grid that subdivides every key
@@ -39,48 +37,19 @@ window, no global backend switch, safe in servers and threads.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import InputError, QuatanimError
-from .quat import angle
-from .track import Asset, Clip, Track, select_clips
+from ..errors import InputError
+from ..quat import angle
+from ..track import Asset, Clip, Track, select_clips
+from .common import (COLOURS, COMPONENT_COLOURS, CYCLE, DEFAULTS, DIFFERENCE_COLOUR, KEY_COLOUR, OUTSIDE,
+                     SERIES_COLOURS, STYLES, _figure, _finish, _matplotlib, _save, output_format)
+from .motion import angular_speed, most_moving, sample_times, window_of
 
-#: Defaults of :func:`plot_track`, reused by ``quatanim plot``.
-DEFAULTS = {
-    "methods": ("slerp", "squad"),
-    "order": "ZYX",
-    "width": 1200,  # pixels of a PNG (SVG: the same size in points at 72/in: 864 x 648 pt at dpi 100)
-    "height": 900,
-    "dpi": 100,
-    "samples": 1200,  # samples in view per curve (at least)
-}
-
-#: Samples per key interval at least, so that dense keys (mocap) are still drawn between keys.
-SAMPLES_PER_INTERVAL = 16
-#: Upper bound of the samples drawn per curve (10,000 keys x 16 = 160,000 fits).
-MAX_SAMPLES = 200_000
 #: Keys in view up to which they are drawn as dots on the curves; beyond, as ticks on the bottom edge.
 KEY_MARKERS = 100
-
-#: Output suffix -> matplotlib format.
-FORMATS = {".png": "png", ".svg": "svg"}
-
-#: One colour per quaternion component; Euler angles take the colour of their axis.
-COMPONENT_COLOURS = {"w": "#7f3fbf", "x": "#d62728", "y": "#2ca02c", "z": "#1f77b4"}
-#: Colours of further vector components (morph weights), in turn.
-CYCLE = ("#d62728", "#2ca02c", "#1f77b4", "#7f3fbf", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
-#: Speed lines, one colour per method (or per file: A then B), distinct from the component colours.
-COLOURS = {"auto": "#8c564b", "slerp": "#ff7f0e", "squad": "#222222", "step": "#e377c2"}
-SERIES_COLOURS = ("#ff7f0e", "#222222", "#8c564b", "#e377c2")
-KEY_COLOUR = "black"
-DIFFERENCE_COLOUR = "#b2182b"
-#: Line style per method (or per file) on the component and Euler panels.
-STYLES = ("-", "--", "-.", ":")
-
-INSTALL_HINT = "pip install 'quatanim[plot]'"
 
 
 @dataclass
@@ -135,11 +104,11 @@ class PlotData:
         return next(s for s in self.series if s.label == label)
 
 
-def select_track(asset: Asset, node: str | None = None, animation=None) -> tuple[Clip, Track]:
-    """The clip and rotation track to plot: ``node``'s (default: the first rotation track).
+def select_clip(asset: Asset, animation=None) -> tuple[Clip, list[Track]]:
+    """The clip to plot and its rotation tracks.
 
     ``animation`` is a clip name or index as for ``--animation`` (default: the first clip).
-    Raises :class:`~quatanim.errors.InputError` listing what the file has.
+    Raises :class:`~quatanim.errors.InputError` when there is no rotation track to draw.
     """
     if not asset.clips:
         raise InputError("the file has no animations; expected at least one rotation track", asset.path)
@@ -147,8 +116,22 @@ def select_track(asset: Asset, node: str | None = None, animation=None) -> tuple
     rotations = [track for track in clip.tracks if track.path == "rotation"]
     if not rotations:
         raise InputError(f"animation {clip.name!r} has no rotation track; expected one to plot", asset.path)
+    return clip, rotations
+
+
+def select_track(asset: Asset, node: str | None = None, animation=None, start: float | None = None,
+                 end: float | None = None) -> tuple[Clip, Track]:
+    """The clip and rotation track to plot: ``node``'s (default: the node that turns most).
+
+    Without ``node``, the rotation track with the largest total rotation over
+    ``[start, end]`` (default: the keys' range; :func:`~quatanim.plot.motion.most_moving`),
+    the one an overview of the file would show.
+    ``animation`` is a clip name or index as for ``--animation`` (default: the first clip).
+    Raises :class:`~quatanim.errors.InputError` listing what the file has.
+    """
+    clip, rotations = select_clip(asset, animation)
     if node is None:
-        return clip, rotations[0]
+        return clip, rotations[most_moving(rotations, start, end, asset)]
     for track in rotations:
         if track.target == node:
             return clip, track
@@ -157,66 +140,9 @@ def select_track(asset: Asset, node: str | None = None, animation=None) -> tuple
                      asset.path)
 
 
-def _window(tracks, start, end) -> tuple[float, float]:
-    first = min(float(t.times[0]) for t in tracks)
-    last = max(float(t.times[-1]) for t in tracks)
-    lo = first if start is None else float(start)
-    hi = last if end is None else float(end)
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        raise InputError(f"expected a finite time window, got {lo:g} to {hi:g} s")
-    if lo >= hi and not (start is None and end is None):
-        raise InputError(f"expected --start before --end, got {lo:g} to {hi:g} s")
-    return lo, hi
-
-
-def sample_times(key_times, samples: int = DEFAULTS["samples"], start: float | None = None,
-                 end: float | None = None) -> np.ndarray:
-    """The plot grid: every key interval overlapping ``[start, end]`` split into equal steps.
-
-    Every key time of ``key_times`` (a list of ``(n_i,)`` arrays) is on the grid, so
-    no sampled interval straddles a key. Each interval gets ``n`` steps, the largest
-    of :data:`SAMPLES_PER_INTERVAL` and ``samples`` over the intervals in view, at
-    most :data:`MAX_SAMPLES` in all; the window's ends are added where they lie
-    outside the keys (the curves hold their end keys there).
-    """
-    keys = np.unique(np.concatenate([np.asarray(t, dtype=np.float64) for t in key_times]))
-    lo = keys[0] if start is None else float(start)
-    hi = keys[-1] if end is None else float(end)
-    first = max(0, int(np.searchsorted(keys, lo, side="right")) - 1)
-    last = min(keys.size - 1, int(np.searchsorted(keys, hi, side="left")))
-    inside = keys[first:last + 1]
-    if inside.size >= 2:
-        intervals = inside.size - 1
-        steps = max(SAMPLES_PER_INTERVAL, math.ceil(samples / intervals))
-        steps = max(1, min(steps, MAX_SAMPLES // intervals))
-        fractions = np.arange(steps) / steps
-        grid = (inside[:-1, None] + np.diff(inside)[:, None] * fractions).ravel()
-        grid = np.append(grid, inside[-1])
-    else:
-        grid = inside
-    if lo < grid[0]:
-        grid = np.concatenate([[lo], grid])
-    if hi > grid[-1]:
-        grid = np.append(grid, hi)
-    return grid
-
-
-def angular_speed(times, quats) -> tuple[np.ndarray, np.ndarray]:
-    """Midpoints and mean angular speed (°/s) of each interval of a sampled curve.
-
-    ``speed_k = angle(q_k, q_{k+1}) / (t_{k+1} - t_k)`` with the geodesic angle
-    of :func:`quatanim.quat.angle`.
-    """
-    times = np.asarray(times, dtype=np.float64)
-    if times.size < 2:
-        return np.zeros(0), np.zeros(0)
-    steps = angle(quats[:-1], quats[1:])
-    return 0.5 * (times[1:] + times[:-1]), np.degrees(steps / np.diff(times))
-
-
 def _series(label: str, track: Track, method: str, times: np.ndarray, order: str, loop: bool) -> Series:
-    from .convert import to_euler
-    from .resample import play_tracks
+    from ..convert import to_euler
+    from ..resample import play_tracks
 
     (quats,) = play_tracks([track], times, method=method, loop=loop)
     midpoints, speed = angular_speed(times, quats)
@@ -229,7 +155,7 @@ def _series(label: str, track: Track, method: str, times: np.ndarray, order: str
 
 
 def _check_methods(methods) -> None:
-    from .resample import METHODS
+    from ..resample import METHODS
 
     unknown = [m for m in methods if m not in METHODS]
     if unknown or not methods:
@@ -242,7 +168,7 @@ def compute(track: Track, methods=DEFAULTS["methods"], order: str = DEFAULTS["or
             end: float | None = None) -> PlotData:
     """Everything :func:`plot_track` draws, without drawing (no matplotlib needed)."""
     _check_methods(methods)
-    window = _window([track], start, end)
+    window = window_of([track], start, end)
     times = sample_times([track.times], samples, *window)
     series = [_series(method, track, method, times, order, loop) for method in methods]
     labels = {method: f"auto ({track.interpolation})" if method == "auto" else method for method in methods}
@@ -259,7 +185,7 @@ def compute_overlay(track_a: Track, track_b: Track, labels=("A", "B"), method: s
     as one curve. ``tolerance`` is in radians (drawn in degrees).
     """
     _check_methods([method])
-    window = _window([track_a, track_b], start, end)
+    window = window_of([track_a, track_b], start, end)
     times = sample_times([track_a.times, track_b.times], samples, *window)
     first, second = (_series(label, track, method, times, order, loop)
                      for label, track in zip(labels, (track_a, track_b)))
@@ -278,16 +204,6 @@ def _at_keys(times: np.ndarray, key_times: np.ndarray) -> np.ndarray:
     """Indices of the grid ``times`` at the key times found on it."""
     index = np.clip(np.searchsorted(times, key_times), 0, times.size - 1)
     return index[times[index] == key_times]
-
-
-def _matplotlib():
-    try:
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-        from matplotlib.lines import Line2D
-    except ImportError:
-        raise QuatanimError(f"plotting needs matplotlib, an optional extra; install it with: {INSTALL_HINT}") from None
-    return Figure, FigureCanvasAgg, Line2D
 
 
 def _component_colours(names) -> list[str]:
@@ -377,26 +293,18 @@ def _draw_difference(axes, times, values, tolerance, unit_label, outside, name="
     axes.legend(**outside)
 
 
-def _figure(width, height, dpi, rows, ratios=None):
-    Figure, FigureCanvasAgg, Line2D = _matplotlib()
-    fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(rows, 1, sharex=True, gridspec_kw={"height_ratios": ratios} if ratios else None)
-    fig.subplots_adjust(left=0.08, right=0.79, top=1 - 60 / height, bottom=45 / height, hspace=0.18)
-    return fig, list(np.atleast_1d(axes)), Line2D
-
-
-#: Legends right of the panels, where they hide no curve.
-OUTSIDE = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0, "fontsize": "small"}
-
-
 def figure(data: PlotData, title: str | None = None, width: int = DEFAULTS["width"],
            height: int = DEFAULTS["height"], dpi: int = DEFAULTS["dpi"]):
     """A matplotlib ``Figure`` of ``data`` (three panels, four with a difference), on an Agg canvas."""
-    rows = 3 if data.difference is None else 4
-    fig, axes, Line2D = _figure(width, height, dpi, rows)
+    fig, axes, Line2D = _figure(width, height, dpi, 3 if data.difference is None else 4)
+    draw_track(axes, data, int(width * 0.7), Line2D)
+    _finish(fig, axes, data.window, title or f"{data.series[0].track.target} rotation")
+    return fig
+
+
+def draw_track(axes, data: PlotData, pixels: int, Line2D) -> None:
+    """The panels of ``data`` on ``axes`` (three, four with a difference): components, Euler, speed."""
     quat_axes, euler_axes, speed_axes = axes[:3]
-    pixels = int(width * 0.7)
     at_keys = [(data.series[i], _at_keys(data.series[i].times, key_times)) for i, key_times in data.keys]
     key_sets = [(series.times[index], series.quats[index]) for series, index in at_keys]
     _draw_components(quat_axes, data.series, "wxyz", lambda s: s.quats, key_sets, data.window, pixels, Line2D,
@@ -423,34 +331,6 @@ def figure(data: PlotData, title: str | None = None, width: int = DEFAULTS["widt
         times, degrees = data.difference
         _draw_difference(axes[3], times, degrees, data.tolerance, "°", OUTSIDE, name="angle between")
         axes[3].set_ylabel("angle between (°)")
-    _finish(fig, axes, data.window, title or f"{data.series[0].track.target} rotation")
-    return fig
-
-
-def _finish(fig, axes, window, title) -> None:
-    for panel in axes:
-        panel.grid(True, alpha=0.3)
-    axes[-1].set_xlabel("time (s)")
-    if window[1] > window[0]:
-        axes[-1].set_xlim(*window)
-    fig.suptitle(title)
-
-
-def output_format(path: str) -> str:
-    """``"png"`` or ``"svg"`` from the suffix of ``path``; anything else raises InputError."""
-    suffix = os.path.splitext(path)[1].lower()
-    if suffix not in FORMATS:
-        raise InputError(f"cannot tell the image format from the suffix {suffix or '(none)'!r}; "
-                         f"expected a file name ending in {' or '.join(FORMATS)}", path)
-    return FORMATS[suffix]
-
-
-def _save(fig, output: str, fmt: str, dpi: int, inputs, overwrite: bool) -> None:
-    from .io.atomic import open_output
-
-    metadata = {"Date": None} if fmt == "svg" else {}
-    with open_output(output, "wb", inputs=inputs, overwrite=overwrite) as stream:
-        fig.savefig(stream, format=fmt, dpi=dpi, metadata=metadata)
 
 
 def plot_track(track: Track, output: str, methods=DEFAULTS["methods"], order: str = DEFAULTS["order"], *,
@@ -506,62 +386,3 @@ def plot_overlay(track_a: Track, track_b: Track, output: str, labels=("A", "B"),
     data = compute_overlay(track_a, track_b, labels, method, order, samples, loop, start, end, tolerance)
     _save(figure(data, title=title, width=width, height=height, dpi=dpi), output, fmt, dpi, inputs, overwrite)
     return data
-
-
-def plot_diff(report, output: str, count: int | None = None, *, tolerance: float | None = None,
-              tolerance_distance: float | None = None, samples: int = DEFAULTS["samples"],
-              width: int = DEFAULTS["width"], height: int | None = None, dpi: int = DEFAULTS["dpi"],
-              inputs=(), overwrite: bool = False) -> list:
-    """Draw the worst channels of a :class:`~quatanim.diff.DiffReport`: values of both files, and their difference.
-
-    Two panels per channel (:meth:`~quatanim.diff.DiffReport.worst`, ``count``
-    of them, default ``DEFAULTS["plot_channels"]`` of :mod:`quatanim.diff`):
-    the components of A (solid) and B (dashed), keys marked as in
-    :func:`plot_track`; then the difference over time on a dense grid (degrees,
-    or the report's units), with the gate's bound as a line when one is given.
-    ``height`` defaults to 300 pixels per channel. Returns the channels drawn.
-    """
-    from .diff import DEFAULTS as DIFF_DEFAULTS
-    from .diff import compare
-    from .reduce import displacement
-    from .resample import play_tracks
-
-    fmt = output_format(output)
-    _matplotlib()
-    channels = report.worst(DIFF_DEFAULTS["plot_channels"] if count is None else count, tolerance,
-                            tolerance_distance)
-    if not channels:
-        raise InputError("no channel is in both files; nothing to draw")
-    height = height or 300 * len(channels) + 100
-    fig, axes, Line2D = _figure(width, height, dpi, 2 * len(channels), [3, 2] * len(channels))
-    window = (min(min(c.track_a.times[0], c.track_b.times[0]) for c in channels),
-              max(max(c.track_a.times[-1], c.track_b.times[-1]) for c in channels))
-    for index, channel in enumerate(channels):
-        a, b = channel.track_a, channel.track_b
-        times = sample_times([a.times, b.times], samples)
-        (errors,) = compare([a], [b], times)
-        if channel.path == "rotation":
-            errors = np.degrees(errors) if channel.lever is None else displacement(errors, channel.lever)
-        played = play_tracks([a, b], times)
-        if channel.path == "rotation":
-            played[1] = _hemisphere(played[0], played[1])
-            names = "wxyz"
-        else:
-            width = played[0].shape[1]
-            names = "xyz" if channel.path in ("translation", "scale") else [
-                f"{'weight' if channel.path == 'weights' else 'component'} {i}" for i in range(width)]
-        series = [Series(label, track, "auto", times, values, None, None, None)
-                  for label, track, values in zip((report.a, report.b), (a, b), played)]
-        keys = [(times[i], values[i]) for values, i in ((played[0], _at_keys(times, a.times)),
-                                                         (played[1], _at_keys(times, b.times)))]
-        _draw_components(axes[2 * index], series, names, lambda s: s.quats, keys, window, int(width * 0.7), Line2D,
-                         OUTSIDE, title=f"{channel.node} {channel.path}")
-        axes[2 * index].set_ylabel(channel.path)
-        bound = report.bound(channel, tolerance, tolerance_distance)
-        _draw_difference(axes[2 * index + 1], times, errors, bound, "°" if channel.unit == "deg" else "", OUTSIDE,
-                         name="difference")
-        axes[2 * index + 1].set_ylabel(f"difference ({channel.unit})")
-    what = "the channel that differs most" if len(channels) == 1 else f"the {len(channels)} channels that differ most"
-    _finish(fig, axes, window, f"{report.a} vs {report.b}: {what}")
-    _save(fig, output, fmt, dpi, inputs, overwrite)
-    return channels
