@@ -41,9 +41,10 @@ bench: $(STAMP) $(VALIDATOR) ## Benchmarks against scipy, numpy-quaternion, gltf
 	$(BIN)/python -m pip install --quiet $(EDITABLE) '.[dev,bench]'
 	$(BIN)/python tests/bench/bench.py --json bench-results.json
 
-samples: $(STAMP) ## Regenerate the bundled samples (CSV, glTF/GLB) from their scripts
+samples: $(STAMP) ## Regenerate the bundled samples (CSV, glTF/GLB) and the README's pictures from their scripts
 	$(BIN)/python samples/make_csv_samples.py
 	$(BIN)/python samples/make_samples.py
+	$(BIN)/python samples/make_images.py
 
 clean: ## Remove the virtualenv, caches and validator install
 	rm -rf $(VENV) .pytest_cache .hypothesis $(VALIDATOR_DIR)/node_modules bench-results.json

@@ -152,5 +152,8 @@ def test_bench_script_runs_end_to_end_at_tiny_sizes(tmp_path):
     assert any(t["what"].startswith("`quatanim reduce") for t in document["targets"])
     assert document["reduce"] and (document["reduce"].get("quatanim_keys") or document["reduce"].get("note"))
     assert all(t["status"] in ("PASS", "FAIL", "n/a") for t in document["targets"])
+    plot = document["plot"]  # bench_plot.py: both overview pictures drawn and measured
+    assert plot["nodes"] == 6 and plot["overview_png_bytes"] > 0 and plot["diff_png_bytes"] > 0
+    assert plot["overview_peak_bytes"] > 0 and plot["diff_s"] > 0
     for row in document["rows"]:
         assert row["median_s"] is not None or row["note"]

@@ -33,11 +33,12 @@ end to end) run without ``OPENBLAS_CORETYPE`` / ``OPENBLAS_L2_SIZE``; when eithe
 script re-executes itself without them (``--keep-openblas-env`` to keep them).
 
 Usage: ``python tests/bench/bench.py [--json PATH] [--runs N] [--quick] [--workloads W1,W2]
-[--size full|tiny] [--skip-scale] [--skip-cli] [--skip-batch] [--skip-e2e] [--skip-meshopt] [--skip-reduce] [--profile] [--strict]``; ``--profile`` prints
+[--size full|tiny] [--skip-scale] [--skip-cli] [--skip-batch] [--skip-e2e] [--skip-meshopt] [--skip-reduce] [--skip-plot] [--profile] [--strict]``; ``--profile`` prints
 the slowest lines of quatanim's code per row (``bench_profile.py``), the scale section
 (``bench_scale.py``) prints the README's "how cost grows" paragraph, and the GLB case
 (``bench_gltf.py``) also reports the reduction row of issue 7; ``bench_reduce.py`` times ``quatanim reduce``
-against glTF-Transform's ``resample`` on a smooth 100-node rig (issue 15). Exit status 0 unless an agreement
+against glTF-Transform's ``resample`` on a smooth 100-node rig (issue 15); ``bench_plot.py`` draws the overview
+pictures of 100 nodes x 100,000 frames (issue 22: time and memory). Exit status 0 unless an agreement
 check fails (or, with ``--strict``, a target fails).
 """
 
@@ -84,6 +85,7 @@ import bench_profile  # noqa: E402
 import bench_batch  # noqa: E402
 import bench_e2e  # noqa: E402
 import bench_meshopt  # noqa: E402
+import bench_plot  # noqa: E402
 
 #: Agreement expected between quatanim slerp and scipy Slerp (radians).
 SLERP_AGREEMENT = 1e-12
@@ -514,6 +516,8 @@ def main(argv=None) -> int:
     parser.add_argument("--skip-meshopt", action="store_true",
                         help="skip the meshopt codec rows: NumPy vs meshoptimizer's C++ (bench_meshopt.py)")
     parser.add_argument("--skip-reduce", action="store_true", help="skip `quatanim reduce` vs glTF-Transform")
+    parser.add_argument("--skip-plot", action="store_true",
+                        help="skip the overview pictures: 100 nodes x 100,000 frames, time and memory (bench_plot.py)")
     parser.add_argument("--profile", action="store_true",
                         help="time each line of quatanim's code over one call per quatanim row; print the slowest")
     parser.add_argument("--strict", action="store_true", help="exit 1 when a target fails")
@@ -632,6 +636,15 @@ def main(argv=None) -> int:
         print("\n".join(bench_e2e.describe(e2e_result)), file=out)
     if not args.skip_meshopt:
         print("\n".join(bench_meshopt.describe(bench_meshopt.measure(args.size, max(1, min(args.runs, 5))))), file=out)
+    plot_result = None
+    if not args.skip_plot:
+        log("overview pictures ...")
+        try:
+            plot_result = bench_plot.measure(args.size)
+            print("\n".join(bench_plot.describe(plot_result)), file=out)
+        except ImportError as error:  # matplotlib is the optional plot extra
+            plot_result = dict(note=f"skipped: {error}")
+            print(f"Overview pictures: {plot_result['note']}", file=out)
     if reduce_result:
         print(f"Reduce vs glTF-Transform: {reduce_result.get('summary', reduce_result.get('note', ''))}", file=out)
     print("", file=out)
@@ -664,7 +677,8 @@ def main(argv=None) -> int:
             runs=args.runs, warmup=args.warmup, size=args.size,
             given={f"{method}/{name}": given for method, peers in PEERS.items() for name, given, _ in peers},
             rows=[row.as_dict() for row in rows], agreement=checks, startup=startup_result,
-            gltf=gltf_result, batch=batch_result, e2e=e2e_result, reduce=reduce_result, targets=targets, scale=scale_result)
+            gltf=gltf_result, batch=batch_result, e2e=e2e_result, reduce=reduce_result, plot=plot_result,
+            targets=targets, scale=scale_result)
         Path(args.json).write_text(json.dumps(document, indent=2, default=_json_default) + "\n")
         log(f"wrote {args.json}")
     if failed_agreement:

@@ -1,7 +1,7 @@
 """The overview pictures at real sizes (issue 22): 100 nodes x 100,000 frames, time and memory.
 
 A seeded capture-like clip (``full``: 100 nodes in a hierarchy, 100,000 frames at 60 fps, one
-rotation track per node, smooth sines plus noise; ``tiny``: 10 nodes x 2,000 frames) is held in
+rotation track per node, smooth sines plus noise; ``tiny``: 6 nodes x 600 frames) is held in
 memory as a reader would return it (an :class:`~quatanim.track.Asset` with a BVH-like skeleton),
 then drawn once each, in this process, to a PNG:
 
@@ -31,7 +31,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-SIZES = {"full": (100, 100_000), "tiny": (10, 2_000)}
+SIZES = {"full": (100, 100_000), "tiny": (6, 600)}
 FPS = 60.0
 #: The issue's bound on each picture (seconds).
 TARGET_SECONDS = 60.0
@@ -93,6 +93,8 @@ def _measure(function) -> tuple[float, int]:
 
 def measure(size: str = "full") -> dict:
     """Seconds and tracemalloc peaks (bytes) of the two pictures at ``size``."""
+    import matplotlib  # noqa: F401  (the plot extra; ImportError when it is not installed)
+
     from quatanim.diff import diff_assets
     from quatanim.plot import plot_diff_overview, plot_overview
 
