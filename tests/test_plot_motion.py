@@ -170,7 +170,9 @@ def test_step_tracks_turn_by_their_jumps_and_have_no_speed_between_keys():
     track = Track("door", "rotation", times, about([0, 1, 0], [0.0, 40.0, 50.0]), interpolation="STEP")
     totals, low, high = node_motion([track], (0.0, 2.0), column_edges((0.0, 2.0), 40))
     assert totals[0] == pytest.approx(50.0, rel=1e-9)
-    assert np.nanmax(high) == 0.0  # the jumps are left out of the speed (no 40° / 0.06 s spike)
+    assert np.nanmax(high) == 0.0  # the jumps are left out of the speed (no 40° / 0.06 s spike) ...
+    assert np.flatnonzero(np.isnan(high[0])).tolist() == [20, 39]  # ... and the pixels of the jumps (1, 2 s) have none
+    assert np.all(low == 0.0)
 
 
 def test_window_counts_only_the_motion_inside_it():

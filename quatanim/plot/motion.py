@@ -38,6 +38,8 @@ OVERVIEW_SAMPLES_PER_INTERVAL = 4
 #: Samples (grid times x tracks) played or reduced at once by :func:`node_motion` and
 #: :func:`strips_of`: bounds their memory (about 160 bytes per sample at the peak).
 PASS_SAMPLES = 400_000
+#: A STEP key turning faster than this (°/s over its jump) is a jump, drawn as "no value".
+JUMP = 1e-9
 #: Depth beyond which a row's label is indented no further.
 MAX_DEPTH = 16
 
@@ -62,8 +64,8 @@ def sample_times(key_times, samples: int = DEFAULTS["samples"], start: float | N
     Every key time of ``key_times`` (a list of ``(n_i,)`` arrays) is on the grid, so
     no sampled interval straddles a key. Each interval gets ``n`` steps, the largest
     of ``per_interval`` and ``samples`` over the intervals in view, at most
-    :data:`MAX_SAMPLES` in all; the window's ends are added where they lie outside
-    the keys (the curves hold their end keys there).
+    :data:`MAX_SAMPLES` in all; where the window reaches beyond the keys (the
+    curves hold their end keys there) that span is split into as many steps.
     """
     keys = np.unique(np.concatenate([np.asarray(t, dtype=np.float64) for t in key_times]))
     lo = keys[0] if start is None else float(start)
@@ -79,11 +81,13 @@ def sample_times(key_times, samples: int = DEFAULTS["samples"], start: float | N
         grid = (inside[:-1, None] + np.diff(inside)[:, None] * fractions).ravel()
         grid = np.append(grid, inside[-1])
     else:
-        grid = inside
+        grid, steps = inside, per_interval
+    # Beyond the keys the curve holds: split like a key interval, so its speed drops to 0 at the key.
+    fractions = np.arange(steps) / steps
     if lo < grid[0]:
-        grid = np.concatenate([[lo], grid])
+        grid = np.concatenate([lo + (grid[0] - lo) * fractions, grid])
     if hi > grid[-1]:
-        grid = np.append(grid, hi)
+        grid = np.concatenate([grid, hi - (hi - grid[-1]) * fractions[::-1]])
     return grid
 
 
@@ -210,10 +214,8 @@ def pixel_extremes(times, values, edges) -> tuple[np.ndarray, np.ndarray]:
     times = np.asarray(times, dtype=np.float64)
     values = np.atleast_2d(np.asarray(values, dtype=np.float64))
     edges = np.asarray(edges, dtype=np.float64)
-    rows, columns = values.shape[0], edges.size - 1
     if times.size == 0:
-        nan = np.full((rows, columns), np.nan)
-        return nan, nan.copy()
+        return _no_values(values.shape[0], edges)
     # The curve at every edge: linear between the samples around it, held outside them.
     right = np.clip(np.searchsorted(times, edges, side="right"), 1, max(1, times.size - 1))
     left = right - 1
@@ -226,16 +228,25 @@ def pixel_extremes(times, values, edges) -> tuple[np.ndarray, np.ndarray]:
     with np.errstate(invalid="ignore"):
         low = np.fmin(at_edges[:, :-1], at_edges[:, 1:])
         high = np.fmax(at_edges[:, :-1], at_edges[:, 1:])
-    # The samples inside each column.
-    inside = (times >= edges[0]) & (times <= edges[-1])
-    if np.any(inside):
-        column = np.clip(np.searchsorted(edges, times[inside], side="right") - 1, 0, columns - 1)
-        starts = np.flatnonzero(np.r_[True, column[1:] != column[:-1]])
-        chosen = values[:, inside]
-        with np.errstate(invalid="ignore"):
-            low[:, column[starts]] = np.fmin(low[:, column[starts]], np.fmin.reduceat(chosen, starts, axis=1))
-            high[:, column[starts]] = np.fmax(high[:, column[starts]], np.fmax.reduceat(chosen, starts, axis=1))
+    _fold(low, high, times, values, edges, (times >= edges[0]) & (times <= edges[-1]))  # the samples inside
     return low, high
+
+
+def _no_values(rows: int, edges) -> tuple[np.ndarray, np.ndarray]:
+    nan = np.full((rows, edges.size - 1), np.nan)
+    return nan, nan.copy()
+
+
+def _fold(low, high, positions, values, edges, inside) -> None:
+    """Fold ``values[:, inside]``, at times ``positions[inside]`` (sorted), into the extremes of their columns."""
+    if not np.any(inside):
+        return
+    column = np.clip(np.searchsorted(edges, positions[inside], side="right") - 1, 0, edges.size - 2)
+    first = np.flatnonzero(np.r_[True, column[1:] != column[:-1]])
+    chosen, where = values[:, inside], column[first]
+    with np.errstate(invalid="ignore"):
+        low[:, where] = np.fmin(low[:, where], np.fmin.reduceat(chosen, first, axis=1))
+        high[:, where] = np.fmax(high[:, where], np.fmax.reduceat(chosen, first, axis=1))
 
 
 def interval_extremes(bounds, values, edges) -> tuple[np.ndarray, np.ndarray]:
@@ -262,22 +273,14 @@ def interval_extremes(bounds, values, edges) -> tuple[np.ndarray, np.ndarray]:
     bounds = np.asarray(bounds, dtype=np.float64)
     values = np.atleast_2d(np.asarray(values, dtype=np.float64))
     edges = np.asarray(edges, dtype=np.float64)
-    columns, count = edges.size - 1, values.shape[1]
+    count = values.shape[1]
     if count == 0:
-        nan = np.full((values.shape[0], columns), np.nan)
-        return nan, nan.copy()
+        return _no_values(values.shape[0], edges)
     # The interval holding at each column's start, then those starting inside the column.
     holding = np.clip(np.searchsorted(bounds, edges[:-1], side="right") - 1, 0, count - 1)
     low, high = values[:, holding].copy(), values[:, holding].copy()
     starts = bounds[:-1]
-    inside = (starts > edges[0]) & (starts < edges[-1])
-    if np.any(inside):
-        column = np.clip(np.searchsorted(edges, starts[inside], side="right") - 1, 0, columns - 1)
-        first = np.flatnonzero(np.r_[True, column[1:] != column[:-1]])
-        chosen = values[:, inside]
-        with np.errstate(invalid="ignore"):
-            low[:, column[first]] = np.fmin(low[:, column[first]], np.fmin.reduceat(chosen, first, axis=1))
-            high[:, column[first]] = np.fmax(high[:, column[first]], np.fmax.reduceat(chosen, first, axis=1))
+    _fold(low, high, starts, values, edges, (starts > edges[0]) & (starts < edges[-1]))
     return low, high
 
 
@@ -393,7 +396,8 @@ def node_motion(tracks, window, edges=None, method: str = "auto", loop: bool = F
         STEP jumps included.
     low, high : ndarray, shape (n, c), or None
         Per-pixel extremes of the angular speed (°/s; :func:`interval_extremes`); a
-        STEP track's jumps are left out of its speed.
+        STEP track's jumps are left out of its speed, and the largest speed of a
+        pixel with a jump is NaN (drawn as "no value": a jump has no speed).
     """
     from ..resample import play_tracks
 
@@ -420,10 +424,17 @@ def node_motion(tracks, window, edges=None, method: str = "auto", loop: bool = F
             if not speed.size:  # one sample: nothing turns
                 low[chunk], high[chunk] = 0.0, 0.0
                 continue
+            jumped = None
             if held:  # an interval ending at a key is a jump, not a speed
                 jumps = np.isin(grid[1:], first.times) & (grid[1:] > first.times[0])
+                jumped = speed[:, jumps] > JUMP
                 speed[:, jumps] = np.nan
-            low[chunk], high[chunk] = interval_extremes(grid, speed, edges)
+            block_low, block_high = interval_extremes(grid, speed, edges)
+            if jumped is not None and jumped.any():  # a pixel with a jump has no largest speed: "no value"
+                hit = np.clip(np.searchsorted(edges, grid[1:][jumps], side="right") - 1, 0, columns - 1)
+                rows, which = np.nonzero(jumped)
+                block_high[rows, hit[which]] = np.nan
+            low[chunk], high[chunk] = block_low, block_high
     return totals, low, high
 
 

@@ -427,6 +427,10 @@ def _draw_scale(fig, image, axes, strips: Strips) -> None:
     """The colour scale, labelled with the quantity and its unit; the tolerance as a line and a labelled tick."""
     bar = fig.colorbar(image, cax=axes)
     bar.set_label(f"{strips.quantity} ({strips.unit})")
+    if np.isnan(strips.high).any():  # say what the grey pixels are
+        what = "a STEP jump" if strips.quantity == "angular speed" else "no value"
+        axes.annotate(f"grey: {what}", xy=(0.0, 0.0), xycoords="axes fraction", xytext=(0, -14),
+                      textcoords="offset points", ha="left", va="top", fontsize="small", color="#555555")
     tolerance = strips.tolerance
     if tolerance is None:
         return
