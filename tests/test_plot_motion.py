@@ -232,3 +232,16 @@ def test_strips_of_checks_shapes_and_picks_the_largest_row():
     with pytest.raises(InputError, match="one row of values and one depth per node"):
         strips_of(["a", "b"], [0], times, np.zeros((2, 3)), column_edges((0.0, 2.0), 4), "error", "units")
     assert math.isclose(column_edges((1.0, 1.0), 2)[-1], 1.5)  # a single instant is widened
+
+
+def test_a_window_beyond_the_keys_is_split_like_a_key_interval():
+    from quatanim.plot import compute, sample_times
+
+    grid = sample_times([np.array([1.0, 2.0])], 4, 0.0, 3.0, per_interval=4)
+    np.testing.assert_allclose(grid, np.arange(13) * 0.25, atol=1e-15)
+    # Held beyond its keys, the curve does not turn: its speed is 0 from the last key on, with no ramp.
+    track = Track("arm", "rotation", [0.0, 1.0], about([0, 0, 1], [0.0, 60.0]))
+    series = compute(track, methods=("slerp",), end=2.0).by_label("slerp")
+    after = series.speed_times > 1.0
+    np.testing.assert_allclose(series.speed[~after], 60.0, rtol=1e-9)
+    np.testing.assert_allclose(series.speed[after], 0.0, atol=1e-9)

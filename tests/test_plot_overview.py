@@ -205,6 +205,25 @@ def test_difference_overview_marks_the_bent_joint_at_its_time(tmp_path):
     assert png_size(output) == (DEFAULTS["width"], overview.layout.height)
 
 
+def test_difference_overview_at_a_distance_is_in_file_units(tmp_path):
+    from quatanim.diff import diff_assets
+
+    a, b = bent_pair(tmp_path, "LeftArm", frame=20)
+    report = diff_assets(a, b, distance=10.0)
+    overview = diff_overview(report, tolerance_distance=0.05, assets=(a,))
+    strips = overview.strips
+    assert strips.unit == "file units" and strips.quantity == "difference at the chain end"
+    assert strips.tolerance == 0.05
+    channel = next(c for c in report.channels if c.node == "LeftArm" and c.path == "rotation")
+    # 1° at the lever of the arm's chain (10 beyond the hand's end, plus the bones): 2 r sin(0.5°)
+    assert channel.lever > 10.0
+    assert strips.peaks[NAMES.index("LeftArm")] == pytest.approx(2 * channel.lever * np.sin(np.radians(0.5)),
+                                                                   rel=1e-6)
+    assert overview.detail.title.endswith("(tolerance 0.05 file units)")
+    fig = overview_figure(overview)
+    assert fig.axes[1].get_ylabel() == "difference at the chain end (file units)"
+
+
 def test_cli_diff_plot_svg_names_every_node(tmp_path, run_cli):
     a, b = tmp_path / "a.bvh", tmp_path / "b.bvh"
     a.write_text(one_joint_bvh(MOVING))
@@ -266,3 +285,15 @@ def test_node_values_are_checked():
         plot_node_values(["a"], [0], [0.0, 0.0], np.zeros((1, 2)), "x.png", quantity="error", unit="units")
     with pytest.raises(InputError, match=r"shape \(2,\)"):
         plot_node_values(["a"], [0], [0.0, 1.0], np.zeros((1, 3)), "x.png", quantity="error", unit="units")
+
+
+def test_readme_pictures_are_there_and_small():
+    """The two pictures the README shows, drawn by `make samples` (samples/make_images.py)."""
+    root = os.path.dirname(SAMPLES)
+    readme = open(os.path.join(root, "README.md"), encoding="utf-8").read()
+    for name in ("overview.png", "diff_overview.png"):
+        path = os.path.join(root, "docs", "images", name)
+        assert f"(docs/images/{name})" in readme
+        assert os.path.getsize(path) < 150_000
+        width, height = png_size(path)
+        assert width == DEFAULTS["width"] and height > 1000

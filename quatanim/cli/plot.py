@@ -44,8 +44,8 @@ def _image_output(ctx, param, value):
               help="Interpolations to draw, comma-separated: auto (the track's own), slerp, squad, step. "
                    "With two inputs: one method for both [default: auto, each as its file plays it].")
 @click.option("--node", default=None, metavar="NAME",
-              help="Node whose rotation to plot [default: with several rotation tracks an overview of all, "
-                   "above the panels of the node that turns most; with one file B, that node].")
+              help="Node whose rotation to plot [default: with several rotation tracks, an overview of all "
+                   "above the panels of the node that turns most; with a second file B, that node].")
 @click.option("--animation", default=None, metavar="NAME|INDEX", help="Animation to plot from [default: the first].")
 @click.option("--order", default=ORDER_DEFAULT, show_default=True, callback=_order, metavar="SEQ",
               help="Euler order of the middle panel (uppercase intrinsic, lowercase extrinsic; ZYX = yaw, pitch, roll).")

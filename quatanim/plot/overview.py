@@ -96,8 +96,10 @@ class Detail:
 
     ``data`` is a :class:`~quatanim.plot.PlotData` (the single-node panels), a
     :class:`~quatanim.diff.ChannelDiff` (A's and B's values and their difference;
-    ``report`` and the tolerances with it), or ``(times, values)`` of the node (one
-    panel: its value over time).
+    ``report`` with it, and the gate's ``tolerance`` (radians) and
+    ``tolerance_distance`` as :meth:`~quatanim.diff.DiffReport.bound` takes them),
+    or ``(times, values)`` of the node (one panel: its value over time, and
+    ``tolerance`` in the strips' unit as a line).
     """
 
     node: str
@@ -110,7 +112,11 @@ class Detail:
 
 @dataclass
 class Overview:
-    """What an overview draws: the :class:`~quatanim.plot.motion.Strips`, the layout, the detail, the title."""
+    """What an overview draws: the :class:`~quatanim.plot.motion.Strips`, the layout, the detail, the title.
+
+    ``figure`` is the matplotlib ``Figure`` once drawn (``plot_*`` functions,
+    :func:`overview_figure`), for reading back what was drawn.
+    """
 
     strips: Strips
     layout: Layout
@@ -204,13 +210,13 @@ def diff_overview(report, tolerance: float | None = None, tolerance_distance: fl
                   width: int = DEFAULTS["width"], dpi: int = DEFAULTS["dpi"]) -> Overview | None:
     """The difference per rotation channel over time of a :class:`~quatanim.diff.DiffReport`, or None.
 
-    One animation is drawn: that of the rotation channel that differs most
-    (relative to the gate's bound, :meth:`~quatanim.diff.DiffReport.worst`); its
-    rotation channels are the rows, ordered by the hierarchy of the first of
-    ``assets`` that has one, coloured by the report's difference at each time of
-    its grid (degrees; file units with ``distance``). The gate's bound is marked
-    on the colour scale. None when that animation has fewer than two rotation
-    channels (:func:`~quatanim.plot.plot_diff` draws those).
+    One animation is drawn: that of the rotation channel that differs most (all
+    rotations share the gate's bound); its rotation channels are the rows, ordered
+    by the hierarchy of the first of ``assets`` that has one, coloured by the
+    report's difference at each time of the animation's grid (degrees; file units
+    with ``distance``). The gate's bound (:meth:`~quatanim.diff.DiffReport.bound`)
+    is marked on the colour scale. None when that animation has fewer than two
+    rotation channels (:func:`~quatanim.plot.plot_diff` draws those).
     """
     rotations = [c for c in report.channels if c.path == "rotation"]
     if not rotations:
@@ -223,16 +229,13 @@ def diff_overview(report, tolerance: float | None = None, tolerance_distance: fl
     rows, depths = node_order([c.node for c in channels], hierarchy)
     channels = [channels[i] for i in rows]
     names = [c.node for c in channels]
-    times = channels[0].times
-    if any(c.times.shape != times.shape or not np.array_equal(c.times, times) for c in channels):
-        times = np.unique(np.concatenate([c.times for c in channels]))
-        values = [np.interp(times, c.times, c.errors) for c in channels]
-    else:
-        values = [c.errors for c in channels]
     bound = report.bound(worst, tolerance, tolerance_distance)
     quantity = "difference" if worst.lever is None else "difference at the chain end"
-    overview = node_values_overview(names, depths, times, values, quantity=quantity, unit=UNITS_SHOWN.get(worst.unit, worst.unit),
-                                    tolerance=bound, chosen=channels.index(worst), width=width, dpi=dpi,
+    unit = UNITS_SHOWN.get(worst.unit, worst.unit)
+    # diff_assets measures every channel of an animation on one grid
+    overview = node_values_overview(names, depths, channels[0].times, [c.errors for c in channels],
+                                    quantity=quantity, unit=unit, tolerance=bound, chosen=channels.index(worst),
+                                    width=width, dpi=dpi,
                                     title=f"{report.a} vs {report.b}, {worst.animation}: difference of "
                                           f"{len(names)} nodes; below, {worst.node}, which differs most")
     gate = "" if bound is None else f" (tolerance {_amount(bound, worst.unit)})"
