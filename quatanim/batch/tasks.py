@@ -103,18 +103,19 @@ def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=N
     fmt = io.output_format(output, options.get("format"))
     gltf = fmt in ("gltf", "glb")
     asset = io.load(input, options.get("input_format"))
-    tolerance, quantize = options["tolerance"], options.get("quantize")
+    tolerance, quantize, storage_error = options["tolerance"], options.get("quantize"), 0.0
     if options.get("compress") and quantize != "int8":
         # The QUATERNION filter stores the keys (as normalized SHORT) and may move each by up to
-        # MESHOPT_ROTATION_ERROR: the reduction keeps that much of the tolerance free for it.
+        # MESHOPT_ROTATION_ERROR: the reduction keeps that much of every joint's bound free for it
+        # (with --distance, of each joint's share of its chains' budget).
         from ..io.gltf.writer import MESHOPT_ROTATION_ERROR
 
-        tolerance, quantize = tolerance - MESHOPT_ROTATION_ERROR, None
+        quantize, storage_error = None, MESHOPT_ROTATION_ERROR
     reduced, summary = reduce_asset(
         asset, tolerance, options.get("method", "slerp"), animations=options.get("animations") or (),
         distance=options.get("distance"), position_tolerance=options.get("position_tolerance"),
         scale_tolerance=options.get("scale_tolerance"), quantize=quantize, float32=gltf,
-        shared_keys=not gltf, progress=progress,
+        shared_keys=not gltf, progress=progress, storage_error=storage_error,
     )
     if not gltf:  # a CSV / JSON output holds the reduced clips only
         reduced = replace(reduced, clips=[clip for clip in reduced.clips if clip.meta.get("reduced")])
@@ -193,9 +194,30 @@ def inspect_file(input: str, output, options: dict, *, progress=None, echo=None)
     return {"summary": summary, "table": library.format_table(summary), "tracks": tracks}
 
 
+def compress_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:
+    """``quatanim compress`` of one file: the record carries the measured sizes and errors (``compress``)."""
+    from .. import io
+    from ..compress import compress_asset
+    from ..io.atomic import open_output
+
+    fmt = io.output_format(output, options.get("format"))
+    asset = io.load(input, options.get("input_format"))
+    data, report = compress_asset(asset, options["error"], options.get("shell"),
+                                  animations=options.get("animations") or (), use_meshopt=options.get("meshopt", True),
+                                  fmt=fmt, path=output)
+    protected = [input, *getattr(asset.source, "resources", ())]
+    with open_output(output, "wb", inputs=protected, overwrite=options.get("overwrite", False)) as stream:
+        stream.write(data)
+    if echo is not None:
+        echo(report.summary())
+    record = report.to_dict()
+    tracks = sum(1 for node in record["nodes"] for key in ("rotation", "translation", "scale") if key in node)
+    return {"tracks": tracks, "keys_in": None, "compress": record, "resources": _resources(asset)}
+
+
 #: command name (as given to :func:`quatanim.batch.run`) -> function
 TASKS = {"resample": resample_file, "reduce": reduce_file, "convert": convert_file, "check": check_file,
-         "inspect": inspect_file}
+         "inspect": inspect_file, "compress": compress_file}
 
 
 #: modules each command's task imports whatever the input (the readers are added by suffix)
@@ -205,6 +227,7 @@ _COMMAND_MODULES = {
     "convert": ("quatanim.convert", "quatanim.io.csv", "quatanim.io.table"),
     "check": ("quatanim.check",),
     "inspect": ("quatanim.inspect",),
+    "compress": ("quatanim.compress", "quatanim.skeleton", "quatanim.resample"),
 }
 _READER_MODULES = {".csv": "quatanim.io.csv", ".gltf": "quatanim.io.gltf", ".glb": "quatanim.io.gltf",
                    ".bvh": "quatanim.io.bvh"}

@@ -20,7 +20,7 @@ def draw_channel(axes, report, channel, window, pixels: int, Line2D, tolerance: 
     as a line when one is given.
     """
     from ..diff import compare
-    from ..reduce import displacement
+    from ..skeleton import displacement
     from ..resample import play_tracks
 
     a, b = channel.track_a, channel.track_b

@@ -113,12 +113,11 @@ def angular_speed(times, quats) -> tuple[np.ndarray, np.ndarray]:
 def hierarchy_of(asset):
     """``(names, parents)`` of ``asset``'s node hierarchy (glTF nodes, a BVH skeleton), or None (CSV).
 
-    The one place the pictures read a hierarchy from (today
-    :func:`quatanim.reduce.chains.skeleton_of`).
+    The one place the pictures read a hierarchy from (:func:`quatanim.skeleton.skeleton_of`).
     """
     if asset is None:
         return None
-    from ..reduce.chains import skeleton_of
+    from ..skeleton import skeleton_of
 
     skeleton = skeleton_of(asset)
     return None if skeleton is None else (list(skeleton.names), list(skeleton.parents))
