@@ -88,3 +88,22 @@ def test_bvh_against_its_gltf_includes_end_sites(run_cli, tmp_path):
     result = run_cli(["diff", str(SAMPLES / "walk.bvh"), str(out), "--shell", "3", "--json", "-q"])
     nodes = [w["node"] for w in json.loads(result.stdout)["world"]]
     assert "Head_end" in nodes and "Hips" in nodes
+
+
+def test_shell_plot_draws_the_world_overview(run_cli, pair, tmp_path):
+    pytest.importorskip("matplotlib")
+    a_path, b_path, joint, when = pair
+    out = tmp_path / "world.svg"
+    result = run_cli(["diff", str(a_path), str(b_path), "--shell", "0.05", "--plot", str(out), "-q"])
+    assert result.status == 0, result.stderr
+    text = out.read_text()
+    assert "shell error at 0.05" in text and joint in text  # SVG text stays text
+
+    from quatanim.diff import diff_assets
+    from quatanim.plot.overview import plot_world_diff
+
+    assets = io.load(str(a_path)), io.load(str(b_path))
+    report = diff_assets(*assets, shell=0.05)
+    drawn = plot_world_diff(report, str(tmp_path / "world.png"), assets=assets)
+    worst = max(report.world, key=lambda w: w.max)
+    assert drawn.strips.names[int(np.argmax(drawn.strips.high.max(axis=1)))] == worst.node

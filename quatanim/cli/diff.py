@@ -76,7 +76,12 @@ def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, shel
     assets = io.load(a, input_format), io.load(b, input_format)
     report = diff_assets(*assets, fps=fps, distance=distance, shell=shell)
     failures = report.failures(tolerance, tolerance_distance, allow_missing)
-    if plot_path:
+    if plot_path and report.world:
+        from ..plot.overview import plot_world_diff
+
+        plot_world_diff(report, plot_path, assets=assets, tolerance=tolerance_distance, inputs=[a, b],
+                        overwrite=overwrite)
+    elif plot_path:
         from ..plot import plot_diff_overview
 
         plot_diff_overview(report, plot_path, tolerance=tolerance, tolerance_distance=tolerance_distance,

@@ -338,6 +338,22 @@ def plot_shell_errors(names, depths, times, errors, output: str, *, distance: fl
                             unit="file units", tolerance=tolerance, title=title, **options)
 
 
+def plot_world_diff(report, output: str, *, assets=(), tolerance: float | None = None, **options) -> Overview:
+    """``quatanim diff A B --shell D --plot OUT``: :func:`plot_shell_errors` of the animation whose world error
+    is largest, one row per node and End Site in hierarchy order (A's hierarchy, else B's)."""
+    from ..skeleton import skeleton_of
+
+    worst = max(report.world, key=lambda w: w.max)
+    rows = [w for w in report.world if w.animation == worst.animation]
+    skeleton = next((s for s in (skeleton_of(a) for a in assets) if s is not None), None)
+    hierarchy = None if skeleton is None else (skeleton.point_names, [int(p) for p in skeleton.point_parents])
+    order, depths = node_order([w.node for w in rows], hierarchy)
+    rows = [rows[i] for i in order]
+    values = np.stack([w.errors for w in rows])
+    return plot_shell_errors([w.node for w in rows], depths, rows[0].times, values, output, distance=report.shell,
+                             tolerance=tolerance, title=f"{report.a} -> {report.b}: {worst.animation}", **options)
+
+
 # ---------------------------------------------------------------------------
 # Drawing
 
