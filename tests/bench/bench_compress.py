@@ -68,7 +68,10 @@ ERROR_M, SHELL_M = 0.0001, 0.03
 #: Points measured inside each frame interval of the base.
 INNER_POINTS = 3
 BASE_FPS = 30
-TOOLS = ("quatanim", "gltfpack", "gltf-transform")
+TOOLS = ("quatanim", "gltfpack", "gltf-transform",
+         "reduce 0.1deg", "reduce 0.1deg int16 meshopt", "reduce 0.19deg distance int16 meshopt")
+#: The issue's table rows for ``quatanim reduce``: measured once per file (size and error), not timed.
+UNTIMED = {"reduce 0.1deg", "reduce 0.1deg int16 meshopt", "reduce 0.19deg distance int16 meshopt"}
 #: Issue 20's targets: quatanim's total ratio at least this times gltfpack's; time per file at most gltfpack's.
 RATIO_TARGET, TIME_TARGET = 1.5, 1.0
 SIZES = {"full": dict(clips=None, rig=bench_e2e.RIG, runs=3),
@@ -136,6 +139,12 @@ def tool_commands(command: list, error: float, shell: float) -> dict:
                                                  "--shell", f"{shell:g}"],
         "gltfpack": lambda base, out: [GLTFPACK, "-i", base, "-o", out, "-c"],
         "gltf-transform": lambda base, out: [GLTF_TRANSFORM, "optimize", base, out, "--compress", "meshopt"],
+        "reduce 0.1deg": lambda base, out: command + ["reduce", base, "-o", out, "--tolerance", "0.1deg", "-q"],
+        "reduce 0.1deg int16 meshopt": lambda base, out: command + [
+            "reduce", base, "-o", out, "--tolerance", "0.1deg", "--quantize", "int16", "--compress", "meshopt", "-q"],
+        "reduce 0.19deg distance int16 meshopt": lambda base, out: command + [
+            "reduce", base, "-o", out, "--tolerance", "0.19deg", "--distance", f"{shell:g}", "--quantize", "int16",
+            "--compress", "meshopt", "-q"],
     }
 
 
@@ -170,7 +179,8 @@ def measure(size: str = "full", runs: int | None = None, command: list | None = 
     runs = runs or SIZES[size]["runs"]
     result = dict(error=ERROR_M, shell=SHELL_M, unit="metre (file units of every input)", runs=runs,
                   base=f"quatanim resample INPUT --fps {BASE_FPS} -o base.glb", files=[], tools={}, notes={})
-    missing = {"quatanim": quatanim_compress_available(command, env),
+    missing = {tool: None for tool in UNTIMED}
+    missing |= {"quatanim": quatanim_compress_available(command, env),
                "gltfpack": None if GLTFPACK.exists() else f"not available ({GLTFPACK} missing: make install)",
                "gltf-transform": None if GLTF_TRANSFORM.exists() else
                f"not available ({GLTF_TRANSFORM} missing: make install)"}
@@ -182,7 +192,7 @@ def measure(size: str = "full", runs: int | None = None, command: list | None = 
         folder = Path(folder)
         log(f"  compress: building {size} inputs ...")
         bases = prepare_inputs(folder, size, command, env, clips)
-        active = [tool for tool in TOOLS if not missing[tool]]
+        active = [tool for tool in TOOLS if not missing[tool] and tool not in UNTIMED]
         records = {}
         for name, base_path in bases:
             base = world_player.load_player(base_path)
@@ -290,13 +300,13 @@ def describe(result: dict) -> list:
              f"+ the generated rig; base = `{result['base']}`; bound {result['error']:g} at shell {result['shell']:g} "
              f"(0.01 cm at 3 cm, file units: metres); errors by tests/world_player.py at the base's frames and "
              f"{INNER_POINTS} points between; time: median of {result['runs']} whole-process runs after one untimed run."]
-    header = (f"  {'tool':15s} {'set':6s} {'files':>5s} {'ratio med':>9s} {'ratio tot':>9s} {'worst':>12s} "
+    header = (f"  {'tool':38s} {'set':6s} {'files':>5s} {'ratio med':>9s} {'ratio tot':>9s} {'worst':>12s} "
               f"{'p99 med':>12s} {'time med':>9s} {'time tot':>9s}")
     lines.append(header)
     for tool in TOOLS:
         summary = result["tools"][tool]
         if "note" in summary and not any(k in summary for k in ("mocap", "rig")):
-            lines.append(f"  {tool:15s} {summary['note']}")
+            lines.append(f"  {tool:38s} {summary['note']}")
             continue
         for label in ("mocap", "rig"):
             row = summary.get(label)
@@ -304,10 +314,11 @@ def describe(result: dict) -> list:
                 continue
             med = "n/a" if row["median_seconds"] is None else f"{row['median_seconds'] * 1e3:.0f} ms"
             tot = "n/a" if row["total_seconds"] is None else f"{row['total_seconds']:.2f} s"
-            lines.append(f"  {tool:15s} {label:6s} {row['files']:5d} {row['median_ratio']:9.2f} {row['total_ratio']:9.2f} "
+            lines.append(f"  {tool:38s} {label:6s} {row['files']:5d} {row['median_ratio']:9.2f} {row['total_ratio']:9.2f} "
                          f"{_cm(row['worst_error']):>12s} {_cm(row['median_p99']):>12s} {med:>9s} {tot:>9s}")
         if summary.get("failed"):
-            lines.append(f"  {tool:15s} failed on: {', '.join(summary['failed'])}")
+            lines.append(f"  {tool:38s} failed on: {', '.join(summary['failed'][:4])}"
+                         f"{' ...' if len(summary['failed']) > 4 else ''} ({len(summary['failed'])} files)")
     for label, values in result["comparison"].items():
         time_text = "n/a" if values["time"] is None else f"{values['time']:.2f}x"
         lines.append(f"  quatanim / gltfpack ({label}): size (total ratio) {values['size']:.2f}x, time per file {time_text}")
