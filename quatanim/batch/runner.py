@@ -10,6 +10,7 @@ from .. import __version__
 from . import inputs as discovery
 from .executors import Dask, Inline, Processes, available_cpus, connect
 from .inputs import BatchUsageError, Job
+from .lock import Lock
 from .manifest import Manifest
 
 #: commands :func:`run` knows, and whether each writes an output per input
@@ -194,7 +195,7 @@ def _remove_stale_temporaries(jobs: list) -> None:
 def run(inputs, command: str, options: dict | None = None, *, out_dir: str | None = None,
         format: str | None = None, jobs: int | None = None, executor: str = "auto", scheduler=None,
         force: bool = False, fail_fast: bool = False, strict: bool = False, overwrite: bool = False,
-        report: str | None = None, on_result=None) -> BatchResult:
+        report: str | None = None, on_result=None, wait: float = 0.0, force_unlock: bool = False) -> BatchResult:
     """Run ``command`` on every file of ``inputs``; return what happened to each.
 
     Parameters
@@ -229,6 +230,11 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
         Write the JSON report there (``-`` for stdout).
     on_result : callable, optional
         Called with each :class:`FileResult`, in input order, as soon as it and all before it are done.
+    wait : float
+        Seconds to wait for another run that is writing ``out_dir`` (default 0: fail at once).
+        A command that writes holds the lock of ``out_dir`` (:mod:`quatanim.batch.lock`) while it runs.
+    force_unlock : bool
+        Take over a lock left in ``out_dir`` by a run on another host (with a warning).
 
     Returns
     -------
@@ -240,6 +246,8 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
     ------
     BatchUsageError, InputError, SchedulerError
         Before anything is written: the batch cannot run as asked.
+    OutDirLocked
+        Before anything is written: another run is writing ``out_dir`` (still after ``wait`` seconds).
 
     Examples
     --------
@@ -256,14 +264,30 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
     writes = COMMANDS[command]
     client = connect(scheduler) if scheduler is not None else None  # before anything is written
     manifest = None
+    lock = None
     if writes:
         try:
             os.makedirs(out_dir, exist_ok=True)
+            lock = Lock(out_dir, command).acquire(wait, force_unlock)
             manifest = Manifest.load(out_dir)
         except BaseException:
+            if lock is not None:
+                lock.release()
             if client is not None and client is not scheduler:
                 client.close()
             raise
+    try:
+        return _run(planned, command, options, manifest, client, scheduler, executor, jobs, strict, force,
+                    fail_fast, overwrite, report, on_result)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _run(planned, command, options, manifest, client, scheduler, executor, jobs, strict, force, fail_fast,
+         overwrite, report, on_result) -> BatchResult:
+    """:func:`run` once the output folder is locked and its manifest read."""
+    writes = COMMANDS[command]
     results, todo = _skip_up_to_date(planned, manifest, command, options, strict, force)
     by_index = {job.index: job for job in planned}
     emitted = 0

@@ -69,6 +69,12 @@ def batch_options(*, outputs: bool = True, report: bool = True):
     if outputs:
         decorators.append(click.option("--force", is_flag=True,
                                        help="Redo every output, even those the manifest says are up to date."))
+        decorators.append(click.option(
+            "--wait", "wait", type=click.FloatRange(min=0.0), default=0.0, show_default=True, metavar="SECONDS",
+            help="When another quatanim run is writing DIR, wait this long for it to finish before giving up."))
+        decorators.append(click.option(
+            "--force-unlock", is_flag=True,
+            help="Take over DIR's lock left by a run on another host (only when no run there is writing it)."))
     if report:
         decorators.append(click.option(
             "--report", "report", type=click.Path(dir_okay=False, allow_dash=True), default=None, metavar="FILE",
@@ -134,7 +140,8 @@ def run(ctx, command: str, planned, options: dict, *, label: str, out_dir=None, 
     from .progress import progress
 
     settings = {key: batch_settings.get(key) for key in ("jobs", "scheduler", "report")}
-    flags = {key: bool(batch_settings.get(key)) for key in ("force", "fail_fast", "overwrite")}
+    settings["wait"] = batch_settings.get("wait") or 0.0
+    flags = {key: bool(batch_settings.get(key)) for key in ("force", "fail_fast", "overwrite", "force_unlock")}
     with progress(len(planned), f"{label} files") as bar:
 
         def on_result(result) -> None:

@@ -20,8 +20,9 @@ at that moment cannot leave an unregistered temporary file behind.
 
 Testing hook: when the environment variable ``QUATANIM_TEST_PAUSE`` names a
 file, the first write to a temporary file is flushed, the temporary file's
-path is written to that file, and the write then waits (up to a minute) so
-that a test can send a signal at a known point in the middle of writing.
+path is written to that file, and the write then waits (up to a minute, or
+until a file of that name plus ``.release`` exists) so that a test can send a
+signal, or start another run, at a known point in the middle of writing.
 """
 
 from __future__ import annotations
@@ -162,7 +163,7 @@ class _PauseAfterFirstWrite:
                 marker.write(self._temporary)
             os.replace(self._marker + ".part", self._marker)
             deadline = time.monotonic() + TEST_PAUSE_SECONDS
-            while time.monotonic() < deadline:
+            while time.monotonic() < deadline and not os.path.exists(self._marker + ".release"):
                 time.sleep(0.01)
         return count
 
