@@ -1,5 +1,10 @@
 """quatanim: keyframe orientations in, quaternion curves built, frames out.
 
+Files: :func:`load` and :func:`save`, and one function per command that works on
+paths (:func:`resample_file`, :func:`reduce_file`, :func:`convert_file`,
+:func:`check_file`, :func:`inspect_file`, :func:`diff_files`; see
+:mod:`quatanim.api`); many files: :func:`quatanim.batch.run`.
+
 Quaternions are float64 arrays of shape ``(..., 4)``, scalar first ``(w, x, y, z)``.
 Public names are loaded lazily so that ``import quatanim`` (and the CLI's
 start-up) does not pay for numpy until a function is used.
@@ -30,9 +35,14 @@ _EXPORTS = {
     "frame_times": "resample", "sample_tracks": "resample", "resample_clip": "resample",
     # keyframe reduction
     "reduce_track": "reduce", "reduce_clip": "reduce", "reduce_asset": "reduce", "bake_cubic": "reduce",
-    # errors
-    "QuatanimError": "errors", "InputError": "errors", "FormatError": "errors",
-    "OutputError": "errors", "QuatanimWarning": "errors",
+    # files in, files out: one function per command (issue 23)
+    "load": "api", "save": "api", "resample_file": "api", "reduce_file": "api", "convert_file": "api",
+    "check_file": "api", "inspect_file": "api", "diff_files": "api",
+    # errors and warnings
+    "QuatanimError": "errors", "InputError": "errors", "FormatError": "errors", "UsageError": "errors",
+    "OutputError": "errors", "QuatanimWarning": "errors", "GimbalLockWarning": "errors",
+    "RenormalizedWarning": "errors", "LongArcWarning": "errors", "ClampWarning": "errors",
+    "IgnoredDataWarning": "errors",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

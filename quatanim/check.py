@@ -65,6 +65,7 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
+from .choices import COMMAND_DEFAULTS
 from .errors import InputError, QuatanimWarning
 from .quat import angle
 from .track import Asset, Track
@@ -96,7 +97,7 @@ CUBIC_SAMPLES = 32
 GIMBAL_MARGIN = math.radians(1.0)
 
 #: Defaults of :func:`check_asset`, reused by ``quatanim check``.
-DEFAULTS = {"max_step": math.pi, "cubic_tolerance": CUBIC_TOLERANCE, "gimbal_margin": GIMBAL_MARGIN}
+DEFAULTS = {"max_step": COMMAND_DEFAULTS["check"]["max_step"], "cubic_tolerance": CUBIC_TOLERANCE, "gimbal_margin": GIMBAL_MARGIN}
 
 #: Severity of each finding code; reader warnings are ``warning``.
 SEVERITIES = {

@@ -7,6 +7,7 @@ usage errors never import numpy (issue 13) and every default is defined once.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 #: ``auto``: each track's own interpolation (glTF's STEP, LINEAR, CUBICSPLINE;
@@ -32,4 +33,38 @@ REDUCE_DEFAULTS: dict[str, Any] = {
     "position_tolerance": None,
     "scale_tolerance": None,
     "quantize": None,
+}
+
+#: Output formats of ``quatanim resample`` / :func:`quatanim.resample_file` (``format``).
+RESAMPLE_FORMATS = ("csv", "npy", "json", "gltf", "glb")
+#: Output formats of ``quatanim reduce`` / :func:`quatanim.reduce_file`.
+REDUCE_FORMATS = ("csv", "json", "gltf", "glb")
+#: Formats an input can be read as (``--input-format``, ``input_format=``).
+INPUT_FORMATS = ("csv", "gltf", "glb", "bvh")
+#: ``resample --to``: LINEAR/STEP frames, or glTF CUBICSPLINE keys within a tolerance.
+RESAMPLE_TO = ("linear", "cubic")
+#: ``--compress``: glTF buffer view compression.
+COMPRESSIONS = ("meshopt",)
+#: ``reduce --quantize``: glTF rotation outputs as normalized integers.
+QUANTIZATIONS = ("int16", "int8")
+#: ``quatanim convert`` subcommands / :func:`quatanim.convert_file` ``conversion``.
+CONVERSIONS = ("euler-to-quat", "quat-to-euler", "matrix-to-quat", "quat-to-matrix")
+
+#: Defaults of every option of the file commands that is not required, by command: the CLI's
+#: options and the keyword arguments of :mod:`quatanim.api` (``resample_file``…) read them here,
+#: and ``tests/test_api.py`` checks that both say the same. Angles are radians.
+COMMAND_DEFAULTS: dict[str, dict[str, Any]] = {
+    "resample": {"method": RESAMPLE_DEFAULTS["method"], "start": None, "end": None, "loop": RESAMPLE_DEFAULTS["loop"],
+                 "matrices": False, "format": None, "animations": (), "to": "linear", "tolerance": None,
+                 "compress": None, "input_format": None, "overwrite": False},
+    "reduce": {"method": REDUCE_DEFAULTS["method"], "distance": REDUCE_DEFAULTS["distance"],
+               "position_tolerance": REDUCE_DEFAULTS["position_tolerance"],
+               "scale_tolerance": REDUCE_DEFAULTS["scale_tolerance"], "quantize": REDUCE_DEFAULTS["quantize"],
+               "format": None, "animations": (), "compress": None, "input_format": None, "overwrite": False},
+    "convert": {"order": None, "degrees": True, "continuous": True, "overwrite": False},
+    # quatanim.check.DEFAULTS["max_step"]: a half turn, whose direction of travel is a coin toss
+    "check": {"max_step": math.pi, "input_format": None},
+    # quatanim.inspect.UNIT_TOLERANCE
+    "inspect": {"unit_tolerance": 1e-3, "input_format": None},
+    "diff": {"fps": None, "distance": None, "input_format": None},
 }

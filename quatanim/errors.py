@@ -39,6 +39,25 @@ class FormatError(InputError):
     """A file is not in the format it claims to be (bad magic, truncated, invalid JSON)."""
 
 
+class UsageError(QuatanimError, ValueError):
+    """Arguments that cannot go together or are out of range (the CLI's usage errors, exit status 2).
+
+    Raised by :mod:`quatanim.api` before anything is read or written. The message names options
+    as the command line does (``--to cubic needs --tolerance …``); ``options`` lists them.
+
+    Parameters
+    ----------
+    message : str
+        What was wrong and what was expected.
+    options : tuple of str, optional
+        The options concerned, e.g. ``("--tolerance",)``.
+    """
+
+    def __init__(self, message: str, options: tuple = ()):
+        self.options = tuple(options)
+        super().__init__(message)
+
+
 class OutputError(QuatanimError, OSError):
     """An output could not be written (permission, full device, missing directory)."""
 

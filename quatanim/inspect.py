@@ -38,11 +38,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from .choices import COMMAND_DEFAULTS
 from .quat import ZERO_NORM, angle
 from .track import Asset, Track
 
-#: Keys whose length differs from 1 by more than this are counted as not unit length.
-UNIT_TOLERANCE = 1e-3
+#: Keys whose length differs from 1 by more than this are counted as not unit length
+#: (:data:`quatanim.choices.COMMAND_DEFAULTS`, shared with ``quatanim inspect --unit-tolerance``).
+UNIT_TOLERANCE = COMMAND_DEFAULTS["inspect"]["unit_tolerance"]
 
 #: Defaults of :func:`summarize`, shown by the CLI.
 DEFAULTS = {"unit_tolerance": UNIT_TOLERANCE}

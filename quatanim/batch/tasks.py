@@ -175,9 +175,10 @@ def convert_file(input: str, output: str, options: dict, *, progress=None, echo=
 
 def check_file(input: str, output, options: dict, *, progress=None, echo=None) -> dict:
     """``quatanim check`` of one file: its findings (as dicts) and whether it fails the gate."""
-    from ..check import check_file as check, failed
+    from ..api import check_file as check
+    from ..check import failed
 
-    findings = check(input, options.get("input_format"), max_step=options["max_step"], progress=progress)
+    findings = check(input, max_step=options["max_step"], input_format=options.get("input_format"))
     errors = sum(f.severity == "error" for f in findings)
     return {"findings": [f.as_dict() for f in findings], "errors": errors, "warning_count": len(findings) - errors,
             "bad": failed(findings, strict=options.get("strict", False)), "finding_lines": [str(f) for f in findings]}
@@ -186,9 +187,9 @@ def check_file(input: str, output, options: dict, *, progress=None, echo=None) -
 def inspect_file(input: str, output, options: dict, *, progress=None, echo=None) -> dict:
     """``quatanim inspect`` of one file: the summary document and its table."""
     from .. import inspect as library
-    from .. import io
+    from ..api import inspect_file as summarize
 
-    summary = library.summarize(io.load(input, options.get("input_format")), unit_tolerance=options["unit_tolerance"])
+    summary = summarize(input, unit_tolerance=options["unit_tolerance"], input_format=options.get("input_format"))
     tracks = sum(len(animation["channels"]) for animation in summary["animations"])
     return {"summary": summary, "table": library.format_table(summary), "tracks": tracks}
 

@@ -161,32 +161,23 @@ def run(ctx, command: str, planned, options: dict, *, label: str, out_dir=None, 
     return result
 
 
-def run_single(task, input, output, options: dict, *, progress=None, report=None) -> dict:
+def run_single(function, input, output, options: dict, *, overwrite: bool = False, progress=None, report=None):
     """One input and ``-o``, as the command always ran: errors propagate to ``main`` (one ``Error:`` line).
 
-    ``task`` is the command's function in :mod:`quatanim.batch.tasks`. With ``report``, the run also
-    writes the batch report's document with its one record.
+    ``function`` is the command's function in :mod:`quatanim.api` (the one a script calls), run with
+    the CLI's progress bar (``progress``, default :func:`quatanim.cli.progress.progress`) and its
+    stderr lines. With ``report``, the run also writes the batch report's document with its one record.
     """
-    import time
-    import warnings
+    from ..api import _feedback
 
+    if progress is None:
+        from .progress import progress
     echo = None if state.quiet else (lambda line: click.echo(line, err=True))
-    if report is None:
-        return task(input, output, options, progress=progress, echo=echo)
-    from .. import batch
+    with _feedback(progress=progress, echo=echo):
+        result = function(input, output, **options, overwrite=overwrite)
+    if report is not None:
+        from .. import batch
 
-    started = time.perf_counter()
-    with warnings.catch_warnings(record=True) as caught:  # the filters stay: --strict still raises
-        counts = task(input, output, options, progress=progress, echo=echo)
-    seconds = time.perf_counter() - started
-    for item in caught:
-        warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
-    from ..batch.tasks import _describe_warning
-
-    counts.pop("_summary", None)
-    job = batch.Job(0, input, os.path.basename(input), output)
-    result = batch.FileResult(job, "written", {**counts, "seconds": seconds,
-                                               "warnings": [_describe_warning(item) for item in caught]})
-    batch.write_report(report, batch.BatchResult(task.__name__.split("_")[0], [result]), [input],
-                       overwrite=options.get("overwrite", False))
-    return counts
+        batch.write_report(report, batch.BatchResult(function.__name__.split("_")[0], [result]), [input],
+                           overwrite=overwrite)
+    return result

@@ -44,11 +44,13 @@ def check(ctx, inputs, max_step, as_json, input_format, **batch):
     if is_batch(inputs):
         _check_many(ctx, inputs, max_step, as_json, batch, input_format)
         return
-    from ..check import check_file, failed
+    from ..api import _feedback, check_file
+    from ..check import failed
     from .progress import progress
 
     file = inputs[0]
-    findings = check_file(file, input_format, max_step=max_step, progress=lambda tracks: progress(tracks, "Checking"))
+    with _feedback(progress=progress):
+        findings = check_file(file, max_step=max_step, input_format=input_format)
     bad = failed(findings, strict=state.strict)
     if as_json:
         click.echo(json.dumps(_document(file, [f.as_dict() for f in findings], bad), indent=2))

@@ -72,9 +72,9 @@ def _convert(conversion: str, inputs, output, options: dict, overwrite: bool, ba
         if not batching.run(ctx, "convert", jobs, options, label="Converting", overwrite=overwrite, **batch).ok:
             ctx.exit(1)
         return
-    from ..batch.tasks import convert_file
+    from ..api import convert_file
 
-    batching.run_single(convert_file, inputs[0], output, {**options, "overwrite": overwrite}, report=batch["report"])
+    batching.run_single(convert_file, inputs[0], output, options, overwrite=overwrite, report=batch["report"])
 
 
 @convert.command("euler-to-quat")

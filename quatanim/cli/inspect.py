@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import click
 
+from .. import choices
 from .batching import batch_options, inputs_argument, is_batch
 from .options import global_options, input_format_option
 
-#: Mirrors quatanim.inspect.UNIT_TOLERANCE (kept here so that --help does not import numpy);
-#: tests check that the two agree.
-UNIT_TOLERANCE = 1e-3
+#: quatanim.inspect.UNIT_TOLERANCE, from the numpy-free table of defaults (tests check that they agree).
+UNIT_TOLERANCE = choices.COMMAND_DEFAULTS["inspect"]["unit_tolerance"]
 
 
 @click.command("inspect")
@@ -44,9 +44,9 @@ def inspect(ctx, inputs, as_json, unit_tolerance, input_format, **batch):
 
     if not is_batch(inputs):
         from .. import inspect as library
-        from .. import io
+        from ..api import inspect_file
 
-        summary = library.summarize(io.load(inputs[0], input_format), unit_tolerance=unit_tolerance)
+        summary = inspect_file(inputs[0], unit_tolerance=unit_tolerance, input_format=input_format)
         click.echo(json.dumps(summary, indent=2, allow_nan=False) if as_json else library.format_table(summary))
         return
     from . import batching

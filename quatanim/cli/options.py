@@ -11,6 +11,8 @@ import warnings
 
 import click
 
+from .. import choices
+
 
 class _State:
     """Process-wide CLI settings set by the global options.
@@ -104,30 +106,35 @@ output_option = click.option(
 )
 
 input_format_option = click.option(
-    "--input-format", "input_format", type=click.Choice(["csv", "gltf", "glb", "bvh"]), default=None,
+    "--input-format", "input_format", type=click.Choice(choices.INPUT_FORMATS), default=None,
     help="Read the input as this format instead of by its suffix ('-' is sniffed: GLB, glTF JSON, else CSV).",
 )
 
 compress_option = click.option(
-    "--compress", type=click.Choice(["meshopt"]), default=None,
+    "--compress", type=click.Choice(choices.COMPRESSIONS), default=None,
     help="glTF output: store the rewritten animation data EXT_meshopt_compression-compressed (rotations "
          "through the QUATERNION filter, 16 bits; the error it adds is measured and printed).",
 )
 
 
+def usage(ctx, check, *args, **kwargs):
+    """Run a check of :mod:`quatanim.usage`; its :class:`~quatanim.errors.UsageError` becomes click's (exit 2)."""
+    from ..errors import UsageError
+
+    try:
+        return check(*args, **kwargs)
+    except UsageError as error:
+        if error.options:
+            hint = " / ".join(f"'{option}'" for option in error.options)
+            raise click.BadParameter(str(error), ctx=ctx, param_hint=hint) from None
+        raise click.UsageError(str(error), ctx=ctx) from None
+
+
 def check_compress(ctx, chosen, compress, tolerance=None) -> None:
     """Usage errors of ``--compress`` (exit 2): glTF output only, and room for its error in a tolerance."""
-    if not compress:
-        return
-    if chosen not in ("gltf", "glb"):
-        raise click.UsageError(f"--compress meshopt compresses glTF buffer views; a {chosen} output has none "
-                               "(write .gltf/.glb or --format glb)", ctx=ctx)
-    # quatanim.io.gltf.writer.MESHOPT_ROTATION_ERROR, without importing numpy here.
-    floor = 4.0 * math.asin(1.0 / 32767.0)
-    if tolerance is not None and tolerance <= 2 * floor:
-        raise click.BadParameter(f"meshopt's QUATERNION filter can move a rotation by up to "
-                                 f"{math.degrees(floor):.3g}°; expected a tolerance above "
-                                 f"{math.degrees(2 * floor):.3g}°", ctx=ctx, param_hint="'--tolerance'")
+    from .. import usage as checks
+
+    usage(ctx, checks.compression, chosen, compress, tolerance)
 
 
 overwrite_option = click.option(
@@ -153,42 +160,16 @@ degrees_option = click.option("--degrees/--radians", default=True, show_default=
 
 def check_order(order: str) -> str:
     """Validate an Euler order string as a usage error (exit 2)."""
-    if (
-        len(order) != 3
-        or not (order.isupper() or order.islower())
-        or set(order.lower()) - set("xyz")
-        or order[0].lower() == order[1].lower()
-        or order[1].lower() == order[2].lower()
-    ):
-        raise click.BadParameter(
-            f"expected three of x, y, z, all uppercase (intrinsic) or all lowercase (extrinsic), "
-            f"no axis twice in a row (e.g. ZYX, xyz, ZXZ); got {order!r}",
-            param_hint="'--order'",
-        )
-    return order
+    from .. import usage as checks
 
-
-_ANGLE_UNITS = {"deg": math.pi / 180.0, "°": math.pi / 180.0, "rad": 1.0, "": math.pi / 180.0}
+    return usage(None, checks.euler_order, order)
 
 
 def parse_angle(text) -> float:
-    """An angle in radians from ``"180deg"``, ``"180°"``, ``"3.14rad"`` or a plain number (degrees).
+    """An angle in radians from ``"180deg"``, ``"180°"``, ``"3.14rad"`` or a plain number (degrees)."""
+    from ..usage import parse_angle as parse
 
-    Raises ``ValueError`` (with the accepted forms) for anything else, NaN or infinity.
-    """
-    if isinstance(text, (int, float)):
-        value, unit = float(text), ""
-    else:
-        stripped = str(text).strip().lower()
-        unit = next((u for u in ("deg", "°", "rad") if stripped.endswith(u)), "")
-        number = stripped[: len(stripped) - len(unit)].strip()
-        try:
-            value = float(number)
-        except ValueError:
-            raise ValueError(f"expected an angle such as 180deg, 3.14rad or 90 (degrees), got {text!r}") from None
-    if not math.isfinite(value):
-        raise ValueError(f"expected a finite angle, got {text!r}")
-    return value * _ANGLE_UNITS[unit]
+    return parse(text)
 
 
 class AngleType(click.ParamType):

@@ -13,8 +13,9 @@ import math
 import click
 
 from .batching import batch_options, check_single_output, inputs_argument
-from .options import (POSITIVE_ANGLE, LibraryChoice, LibraryDefault, check_compress, chosen_output_format, compress_option,
-                      global_options, input_format_option, output_option, overwrite_option, state)
+from .. import choices
+from .options import (POSITIVE_ANGLE, LibraryChoice, LibraryDefault, chosen_output_format, compress_option,
+                      global_options, input_format_option, output_option, overwrite_option, state, usage)
 
 EPILOG = """\b
 Examples:
@@ -26,13 +27,7 @@ Examples:
 """
 
 #: Output formats --format accepts (a suffix .csv/.json/.gltf/.glb says it too).
-FORMATS = ("csv", "json", "gltf", "glb")
-
-
-def _library():
-    from .. import reduce as library
-
-    return library
+FORMATS = choices.REDUCE_FORMATS
 
 
 class _Bar:
@@ -60,41 +55,22 @@ def _positive(ctx, param, value):
     return value
 
 
-def _check_format(ctx, chosen, method, quantize, tolerance):
-    """Usage errors of an output format (exit 2)."""
-    gltf = chosen in ("gltf", "glb")
-    if method == "cubic" and not gltf:
-        raise click.UsageError(
-            f"--method cubic writes glTF CUBICSPLINE samplers (values and tangents); a {chosen} output holds "
-            "keys only (write .gltf/.glb, or use --method slerp or squad)", ctx=ctx)
-    if method == "squad" and gltf:
-        raise click.UsageError(
-            "--method squad keeps keys to be played with squad, which glTF cannot say; for a smooth glTF "
-            "use --method cubic (CUBICSPLINE fitted to the curve), or --method slerp", ctx=ctx)
-    if quantize and not gltf:
-        raise click.UsageError(f"--quantize stores glTF rotation outputs as normalized integers; a {chosen} "
-                               "output has no such storage (write .gltf/.glb)", ctx=ctx)
-    if gltf and tolerance <= _library().FLOAT32_FLOOR:
-        raise click.BadParameter(
-            f"glTF stores rotations as float32, which can be off by about 2.4e-7 rad on its own; expected a "
-            f"tolerance above {_library().FLOAT32_FLOOR:g} rad ({math.degrees(_library().FLOAT32_FLOOR):.2g}°)",
-            ctx=ctx, param_hint="'--tolerance'")
+def _check_format(ctx, chosen, method, quantize, tolerance, compress=None):
+    """Usage errors of an output format (exit 2): :func:`quatanim.usage.reduce_output`."""
+    from .. import usage as checks
+
+    usage(ctx, checks.reduce_output, chosen, method=method, quantize=quantize, tolerance=tolerance, compress=compress)
 
 
 def _check_options(ctx, output, fmt, method, quantize, tolerance, report, compress=None):
     """Usage errors (exit 2) that need more than one option, before anything is read."""
-    floor = _library().quantization_error(quantize)
-    if quantize and tolerance <= floor:
-        raise click.BadParameter(
-            f"a rotation stored as {quantize} can be off by up to {math.degrees(floor):.3g}°; expected a "
-            f"tolerance above that (got {math.degrees(tolerance):.3g}°)"
-            + ("; or use --quantize int16" if quantize == "int8" else ""),
-            ctx=ctx, param_hint="'--tolerance'")
+    from .. import usage as checks
+
+    usage(ctx, checks.reduce_quantize, quantize, tolerance)
     if output is None:
         return None
     chosen = chosen_output_format(ctx, output, fmt)
-    _check_format(ctx, chosen, method, quantize, tolerance)
-    check_compress(ctx, chosen, compress, tolerance)
+    _check_format(ctx, chosen, method, quantize, tolerance, compress)
     if report == "-" and output == "-":
         raise click.UsageError("the output and --report cannot both go to stdout ('-')", ctx=ctx)
     return chosen
@@ -116,7 +92,7 @@ def _check_options(ctx, output, fmt, method, quantize, tolerance, report, compre
               help="Largest translation error (Euclidean, file units) [default: lossless].")
 @click.option("--scale-tolerance", type=float, callback=_positive, metavar="X",
               help="Largest scale error (Euclidean) [default: lossless].")
-@click.option("--quantize", type=click.Choice(["int16", "int8"]),
+@click.option("--quantize", type=click.Choice(choices.QUANTIZATIONS),
               help="Store glTF rotation outputs as normalized SHORT/BYTE; the error bound includes it.")
 @click.option("--report", "report", type=click.Path(dir_okay=False, allow_dash=True), metavar="FILE",
               help="Also write the summary as JSON ('-' for stdout); with --out-dir, one record per input, "
@@ -158,25 +134,23 @@ def reduce(ctx, inputs, output, tolerance, method, distance, position_tolerance,
 
     if many:
         jobs = batching.plan(ctx, "reduce", inputs, out_dir=batch["out_dir"], fmt=fmt, overwrite=overwrite,
-                             check_format=lambda chosen: (_check_format(ctx, chosen, method, quantize, tolerance),
-                                                          check_compress(ctx, chosen, compress, tolerance)))
+                             check_format=lambda chosen: _check_format(ctx, chosen, method, quantize, tolerance,
+                                                                       compress))
         if not batching.run(ctx, "reduce", jobs, options, label="Reducing", overwrite=overwrite, report=report,
                             **batch).ok:
             ctx.exit(1)
         return
     import json
 
-    from ..batch.tasks import reduce_file
+    from ..api import reduce_file
     from ..io.atomic import open_output
     from .progress import progress
 
     bar = _Bar(progress)
     try:
-        counts = batching.run_single(reduce_file, inputs[0], output,
-                                     {**options, "format": chosen, "overwrite": overwrite}, progress=bar)
+        summary = batching.run_single(reduce_file, inputs[0], output, options, overwrite=overwrite, progress=bar)
     finally:
         bar.close()
-    summary = counts["_summary"]
     if report:
         data = summary.to_dict()
         data["input"], data["output"] = inputs[0], output

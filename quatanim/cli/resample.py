@@ -9,17 +9,15 @@ were (a glTF output still holds them).
 
 from __future__ import annotations
 
-import math
-
 import click
 
+from .. import choices
 from .options import (
     POSITIVE_ANGLE,
     LibraryChoice,
     LibraryDefault,
     end_option,
     fps_option,
-    check_compress,
     chosen_output_format,
     compress_option,
     global_options,
@@ -28,9 +26,11 @@ from .options import (
     output_option,
     overwrite_option,
     start_option,
-    state,
+    usage,
 )
 from .batching import batch_options, check_single_output, inputs_argument
+
+DEFAULTS = choices.COMMAND_DEFAULTS["resample"]
 
 EPILOG = """\b
 Examples:
@@ -43,45 +43,23 @@ Examples:
 """
 
 #: Output formats --format accepts (a suffix .csv/.npy/.json/.gltf/.glb says it too).
-FORMATS = ("csv", "npy", "json", "gltf", "glb")
+FORMATS = choices.RESAMPLE_FORMATS
 
 
-def _check_to(ctx, chosen, to, tolerance, method):
-    """Usage errors of ``--to cubic`` / ``--tolerance`` (exit 2)."""
-    if to == "linear":
-        if tolerance is not None:
-            raise click.UsageError("--tolerance is for --to cubic (LINEAR frames are exact)", ctx=ctx)
-        return
-    if chosen not in ("gltf", "glb"):
-        raise click.UsageError(f"--to cubic writes glTF CUBICSPLINE samplers; a {chosen} output holds frames "
-                               "(write .gltf/.glb)", ctx=ctx)
-    if tolerance is None:
-        raise click.UsageError("--to cubic needs --tolerance (the largest rotation error, e.g. 0.1deg)", ctx=ctx)
-    if method == "step":
-        raise click.UsageError("--to cubic bakes a smooth curve; --method step holds keys (use auto, slerp or "
-                               "squad)", ctx=ctx)
+def _check_format(ctx, chosen, matrices, to="linear", tolerance=None, method="auto", compress=None):
+    """Usage errors of an output format (exit 2): :func:`quatanim.usage.resample_output`."""
+    from .. import usage as checks
+
+    usage(ctx, checks.resample_output, chosen, matrices=matrices, to=to, tolerance=tolerance, method=method,
+          compress=compress)
 
 
-def _check_format(ctx, chosen, matrices):
-    """Usage errors of an output format (exit 2)."""
-    if matrices and chosen in ("gltf", "glb"):
-        raise click.UsageError(
-            f"--matrices writes per-frame 4x4 transforms to CSV, .npy or .json; a {chosen} output stores "
-            "rotation channels (drop --matrices, or write e.g. -o frames.npy)",
-            ctx=ctx,
-        )
+def _check_options(ctx, output, fmt, start, end):
+    """Usage errors (exit 2) that need more than one option, before anything is read; the output format."""
+    from .. import usage as checks
 
-
-def _check_options(ctx, output, fmt, matrices, start, end):
-    """Usage errors (exit 2) that need more than one option, before anything is read."""
-    if start is not None and end is not None and start > end:
-        raise click.BadParameter(f"expected --start <= --end, got --start {start} and --end {end}",
-                                 ctx=ctx, param_hint="'--start' / '--end'")
-    if output is None:
-        return None
-    chosen = chosen_output_format(ctx, output, fmt)
-    _check_format(ctx, chosen, matrices)
-    return chosen
+    usage(ctx, checks.start_end, start, end)
+    return None if output is None else chosen_output_format(ctx, output, fmt)
 
 
 @click.command("resample", epilog=EPILOG, context_settings={"help_option_names": ["-h", "--help"]})
@@ -101,7 +79,7 @@ def _check_options(ctx, output, fmt, matrices, start, end):
               help="Output format when the suffix does not say (needed for '-' other than CSV).")
 @click.option("--animation", "animations", multiple=True, metavar="NAME|INDEX",
               help="Resample only this animation (repeatable) [default: all].")
-@click.option("--to", "to", type=click.Choice(["linear", "cubic"]), default="linear", show_default=True,
+@click.option("--to", "to", type=click.Choice(choices.RESAMPLE_TO), default=DEFAULTS["to"], show_default=True,
               help="linear: every frame (LINEAR/STEP samplers); cubic: glTF CUBICSPLINE keys on the frames "
                    "and keys, as few as keep the curve within --tolerance (quatanim.reduce.bake_cubic).")
 @click.option("--tolerance", type=POSITIVE_ANGLE, default=None, metavar="ANGLE",
@@ -134,28 +112,23 @@ def resample(ctx, inputs, output, fps, method, start, end, loop, matrices, fmt, 
       quatanim resample samples/walk_cycle.csv --fps 30 --method squad --loop -o walk30.csv
     """
     many = check_single_output(ctx, inputs, batch["out_dir"])
-    chosen = _check_options(ctx, None if many else output, fmt, matrices, start, end)
+    chosen = _check_options(ctx, None if many else output, fmt, start, end)
     options = {"fps": fps, "method": method, "start": start, "end": end, "loop": loop, "matrices": matrices,
                "animations": list(animations), "to": to, "tolerance": tolerance, "format": fmt,
                "input_format": input_format, "compress": compress}
 
     def check_format(chosen):
-        _check_format(ctx, chosen, matrices)
-        _check_to(ctx, chosen, to, tolerance, method)
-        check_compress(ctx, chosen, compress)
+        _check_format(ctx, chosen, matrices, to, tolerance, method, compress)
+
+    from . import batching
 
     if many:
-        from . import batching
-
         jobs = batching.plan(ctx, "resample", inputs, out_dir=batch["out_dir"], fmt=fmt, overwrite=overwrite,
                              check_format=check_format)
         if not batching.run(ctx, "resample", jobs, options, label="Resampling", overwrite=overwrite, **batch).ok:
             ctx.exit(1)
         return
     check_format(chosen)
-    from ..batch.tasks import resample_file
-    from . import batching
-    from .progress import progress
+    from ..api import resample_file
 
-    batching.run_single(resample_file, inputs[0], output, {**options, "format": chosen, "overwrite": overwrite},
-                        progress=progress, report=batch["report"])
+    batching.run_single(resample_file, inputs[0], output, options, overwrite=overwrite, report=batch["report"])

@@ -22,7 +22,7 @@ READERS = {".csv": ("csv", "csv"), ".gltf": ("gltf", "gltf"), ".glb": ("glb", "g
 #: format name -> module
 WRITERS = {"csv": "csv", "npy": "arrays", "json": "arrays", "gltf": "gltf", "glb": "gltf"}
 #: Formats an input can be read as (``--input-format``).
-INPUT_FORMATS = ("csv", "gltf", "glb", "bvh")
+from ..choices import INPUT_FORMATS  # noqa: E402 - defined once, numpy-free
 #: suffix -> format name, for outputs
 OUTPUT_SUFFIXES = {".csv": "csv", ".npy": "npy", ".json": "json", ".gltf": "gltf", ".glb": "glb"}
 

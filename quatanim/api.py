@@ -1,0 +1,573 @@
+"""Files in, files out, from a build script: :func:`load`, :func:`save` and one function per command.
+
+Each function does what its ``quatanim`` command does to one file and returns
+what the command reports instead of printing it:
+
+================= ============================ =============================================
+function          command                      returns
+================= ============================ =============================================
+:func:`load`      (reads any input)            :class:`~quatanim.track.Asset`
+:func:`save`      (writes any output)          the writer's report (a dict for glTF), or None
+resample_file     ``quatanim resample``        :class:`~quatanim.batch.FileResult` (``--report``)
+reduce_file       ``quatanim reduce``          :class:`~quatanim.reduce.ReduceReport`
+convert_file      ``quatanim convert``         :class:`~quatanim.batch.FileResult` (``--report``)
+check_file        ``quatanim check``           list of :class:`~quatanim.check.Finding`
+inspect_file      ``quatanim inspect``         dict (the ``--json`` document)
+diff_files        ``quatanim diff``            :class:`~quatanim.diff.DiffReport`
+================= ============================ =============================================
+
+and :func:`quatanim.batch.run` runs any of them over many files. The CLI runs
+these same functions (``quatanim resample IN -o OUT`` is :func:`resample_file`),
+so a script writes the same bytes and gets the same report as the command.
+
+Arguments have the command's option names (``--input-format`` is
+``input_format``, the repeatable ``--animation`` is ``animations``) and its
+defaults, defined once in :data:`quatanim.choices.COMMAND_DEFAULTS`. Angles are
+radians, or strings with their unit as on the command line (``"0.1deg"``).
+Options that only choose how results are shown (``--json``, ``--report``,
+``-q``) are not arguments: the data is returned.
+
+Errors are quatanim's exceptions: :class:`~quatanim.errors.UsageError` for
+arguments that cannot go together (before anything is read),
+:class:`~quatanim.errors.InputError` for bad input data,
+:class:`~quatanim.errors.OutputError` for a failed write. Outputs are written
+atomically, as the CLI writes them: a failed call leaves no partial file.
+Warnings are Python warnings, subclasses of
+:class:`~quatanim.errors.QuatanimWarning`, so ``warnings.catch_warnings()``
+and ``python -W error`` treat them as usual.
+
+Importing this module does not import numpy; each function imports what it
+needs when it runs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+
+from . import choices, usage
+from .errors import UsageError
+
+__all__ = ["load", "save", "resample_file", "reduce_file", "convert_file", "check_file", "inspect_file",
+           "diff_files"]
+
+_RESAMPLE = choices.COMMAND_DEFAULTS["resample"]
+_REDUCE = choices.COMMAND_DEFAULTS["reduce"]
+_CONVERT = choices.COMMAND_DEFAULTS["convert"]
+_CHECK = choices.COMMAND_DEFAULTS["check"]
+_INSPECT = choices.COMMAND_DEFAULTS["inspect"]
+_DIFF = choices.COMMAND_DEFAULTS["diff"]
+
+#: What the CLI shows while a function runs (a progress bar, lines on stderr); None from Python.
+_FEEDBACK: dict = {"progress": None, "echo": None}
+
+
+@contextlib.contextmanager
+def _feedback(progress=None, echo=None):
+    """The CLI's progress bar factory and stderr printer for the calls inside (not for scripts)."""
+    saved = dict(_FEEDBACK)
+    _FEEDBACK.update(progress=progress, echo=echo)
+    try:
+        yield
+    finally:
+        _FEEDBACK.update(saved)
+
+
+def _output_format(output: str, format, formats) -> str:
+    from .errors import InputError
+    from .io import output_format
+
+    usage.one_of(format, formats, "--format")
+    try:
+        chosen = output_format(output, format)
+    except InputError as error:
+        raise UsageError(str(error), ("-o", "--output")) from None
+    return usage.one_of(chosen, formats, "--format")
+
+
+def _written(command: str, input: str, output: str, options: dict):
+    """Run the command's task (:mod:`quatanim.batch.tasks`) on one file; its record and library summary.
+
+    Warnings are recorded for the record and issued again, so that the caller's filters decide
+    (``-W error`` has already raised them as exceptions: the filters stay in force inside).
+    """
+    import time
+    import warnings
+
+    from .batch import tasks
+    from .batch.inputs import Job
+    from .batch.runner import FileResult
+
+    started = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        counts = tasks.TASKS[command](input, output, options, progress=_FEEDBACK["progress"],
+                                      echo=_FEEDBACK["echo"])
+    seconds = time.perf_counter() - started
+    for item in caught:
+        warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
+    summary = counts.pop("_summary", None)
+    record = {**counts, "seconds": seconds, "warnings": [tasks._describe_warning(item) for item in caught]}
+    name = os.path.basename(input) if input != "-" else "-"
+    return FileResult(Job(0, input, name, output), "written", record), summary
+
+
+def load(path: str, format: str | None = None):
+    """Read a keyframe file (CSV, glTF/GLB, BVH) into an :class:`~quatanim.track.Asset`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file; ``"-"`` reads standard input (its format sniffed unless ``format`` is given).
+    format : {"csv", "gltf", "glb", "bvh"}, optional
+        Read as this format instead of by the suffix (``--input-format``).
+
+    Returns
+    -------
+    Asset
+        Its clips (animations) of tracks, and the source document (glTF) for a later :func:`save`.
+
+    Raises
+    ------
+    UsageError
+        ``format`` is not one of the input formats.
+    InputError
+        The file cannot be read or is not valid (``FormatError``: not the format it claims); the
+        message names the file and line or glTF element.
+
+    Examples
+    --------
+    >>> import quatanim
+    >>> asset = quatanim.load("samples/walk_cycle.csv")
+    >>> clip = asset.clips[0]
+    >>> clip.name, clip.tracks[0].path, clip.tracks[0].times.size
+    ('walk_cycle', 'rotation', 9)
+    """
+    from . import io
+
+    usage.one_of(format, choices.INPUT_FORMATS, "--input-format")
+    return io.load(os.fspath(path), format)
+
+
+def save(asset, path: str, format: str | None = None, **options):
+    """Write ``asset`` to ``path`` atomically (a temporary file renamed into place), as the CLI writes.
+
+    Parameters
+    ----------
+    asset : Asset
+        What to write; a glTF output of an asset read from glTF keeps everything else of that file.
+    path : str or os.PathLike
+        The output; ``"-"`` writes to standard output.
+    format : {"csv", "npy", "json", "gltf", "glb"}, optional
+        The output format when the suffix does not say it.
+    **options
+        The writer's options: ``overwrite`` (allow ``path`` to be one of ``inputs``), ``inputs``
+        (paths that must not be replaced), ``matrices`` (CSV, ``.npy``, ``.json``: 4x4 transforms),
+        ``quantize`` and ``compress`` (glTF, as ``reduce --quantize`` and ``--compress``).
+
+    Returns
+    -------
+    dict or None
+        What the writer measured (glTF: ``encoder_error``, the largest rotation change of
+        ``compress``, radians), else None.
+
+    Raises
+    ------
+    UsageError
+        The format is unknown or cannot be told from the suffix.
+    OutputError
+        The file cannot be written (nothing is left at ``path``, an existing file is unchanged).
+    InputError
+        The asset cannot be stored in that format.
+
+    Examples
+    --------
+    >>> import quatanim
+    >>> asset = quatanim.load("samples/walk_cycle.csv")
+    >>> quatanim.save(asset, "walk.glb")
+    {'encoder_error': 0.0}
+    >>> [clip.tracks[0].times.size for clip in quatanim.load("walk.glb").clips]
+    [9]
+    """
+    from . import io
+
+    path = os.fspath(path)
+    chosen = _output_format(path, format, tuple(io.WRITERS))
+    return io.save(asset, path, chosen, **options)
+
+
+def resample_file(input: str, output: str, *, fps: float, method: str = _RESAMPLE["method"],
+                  start: float | None = _RESAMPLE["start"], end: float | None = _RESAMPLE["end"],
+                  loop: bool = _RESAMPLE["loop"], matrices: bool = _RESAMPLE["matrices"],
+                  format: str | None = _RESAMPLE["format"], animations=_RESAMPLE["animations"],
+                  to: str = _RESAMPLE["to"], tolerance=_RESAMPLE["tolerance"], compress: str | None = _RESAMPLE["compress"],
+                  input_format: str | None = _RESAMPLE["input_format"], overwrite: bool = _RESAMPLE["overwrite"]):
+    """Resample the keyframes of ``input`` at ``fps`` and write ``output``: ``quatanim resample``.
+
+    Frame times are ``start + k / fps`` (start and end default to the first and last key over
+    the tracks resampled; an end more than 1e-9 s off the grid is appended); all tracks of a clip
+    share the grid. Clips not named in ``animations`` are written unchanged.
+
+    Parameters
+    ----------
+    input : str
+        A CSV, glTF/GLB or BVH file (``"-"``: standard input).
+    output : str
+        ``.csv``, ``.npy``, ``.json``, ``.gltf`` or ``.glb`` (or say ``format``); ``"-"`` is stdout.
+    fps : float
+        Frames per second, finite and > 0.
+    method : {"auto", "slerp", "squad", "step"}
+        ``auto``: each track's own interpolation; see :data:`quatanim.choices.RESAMPLE_METHODS`.
+    start, end : float, optional
+        First and last frame time, seconds.
+    loop : bool
+        Treat the keys as a cycle (squad takes the end keys' neighbours from the other end).
+    matrices : bool
+        Write per-frame 4x4 transforms ``T·R·S`` (CSV, ``.npy``, ``.json`` outputs only).
+    format : {"csv", "npy", "json", "gltf", "glb"}, optional
+        Output format when the suffix does not say.
+    animations : sequence of str or int
+        Resample only these animations (names or indices); all when empty.
+    to : {"linear", "cubic"}
+        ``cubic``: glTF CUBICSPLINE keys within ``tolerance`` (:func:`quatanim.reduce.bake_cubic`).
+    tolerance : float or str, optional
+        With ``to="cubic"``: the largest rotation error, radians or ``"0.1deg"``.
+    compress : {"meshopt"}, optional
+        glTF output: store the animation data ``EXT_meshopt_compression``-compressed.
+    input_format : {"csv", "gltf", "glb", "bvh"}, optional
+        Read the input as this format instead of by its suffix.
+    overwrite : bool
+        Allow ``output`` to be ``input`` (still written atomically).
+
+    Returns
+    -------
+    FileResult
+        The file's record, as ``--report`` writes it (``result.as_dict()``): ``tracks``,
+        ``keys_in``, ``frames_out``, ``warnings`` (one line each), ``seconds``; with ``compress``
+        also ``result.data["meshopt_error"]`` (radians, measured).
+
+    Raises
+    ------
+    UsageError
+        Arguments that cannot go together (``matrices`` with a glTF output, ``to="cubic"``
+        without ``tolerance``…) or out of range; nothing was read.
+    InputError
+        The input is not valid, or an animation named is not in it.
+    OutputError
+        The output cannot be written, or is the input without ``overwrite``.
+
+    Examples
+    --------
+    >>> import quatanim
+    >>> result = quatanim.resample_file("samples/walk_cycle.csv", "walk30.csv", fps=30, method="squad")
+    >>> result.keys_in, result.frames_out          # 9 keys over 1.1 s -> frames 0, 1/30, ..., 33/30
+    (9, 34)
+    >>> quatanim.load("walk30.csv").clips[0].tracks[0].times[:3].round(4).tolist()
+    [0.0, 0.0333, 0.0667]
+    """
+    options = {"fps": usage.positive(fps, "--fps", required=True),
+               "method": usage.one_of(method, choices.RESAMPLE_METHODS, "--method"),
+               "start": usage.finite(start, "--start"), "end": usage.finite(end, "--end"), "loop": bool(loop),
+               "matrices": bool(matrices), "animations": _animations(animations),
+               "to": usage.one_of(to, choices.RESAMPLE_TO, "--to"), "tolerance": usage.angle(tolerance, "--tolerance"),
+               "format": format, "input_format": usage.one_of(input_format, choices.INPUT_FORMATS, "--input-format"),
+               "compress": usage.one_of(compress, choices.COMPRESSIONS, "--compress")}
+    usage.start_end(options["start"], options["end"])
+    input, output = os.fspath(input), os.fspath(output)
+    chosen = _output_format(output, format, choices.RESAMPLE_FORMATS)
+    usage.resample_output(chosen, matrices=options["matrices"], to=options["to"], tolerance=options["tolerance"],
+                          method=options["method"], compress=options["compress"])
+    return _written("resample", input, output, {**options, "format": chosen, "overwrite": bool(overwrite)})[0]
+
+
+def _animations(animations) -> list:
+    if isinstance(animations, (str, int)):
+        animations = [animations]
+    return [str(item) for item in animations or ()]
+
+
+def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["method"],
+                distance: float | None = _REDUCE["distance"],
+                position_tolerance: float | None = _REDUCE["position_tolerance"],
+                scale_tolerance: float | None = _REDUCE["scale_tolerance"], quantize: str | None = _REDUCE["quantize"],
+                format: str | None = _REDUCE["format"], animations=_REDUCE["animations"],
+                compress: str | None = _REDUCE["compress"], input_format: str | None = _REDUCE["input_format"],
+                overwrite: bool = _REDUCE["overwrite"]):
+    """Remove keys of ``input`` while the curve, as played, stays within ``tolerance``: ``quatanim reduce``.
+
+    The bound is checked the way ``output`` will be played (slerp for glTF LINEAR, squad, or
+    glTF CUBICSPLINE) against the input's own curves, on a dense grid inside every kept segment.
+
+    Parameters
+    ----------
+    input : str
+        A CSV, glTF/GLB or BVH file.
+    output : str
+        ``.csv``, ``.json``, ``.gltf`` or ``.glb`` (or say ``format``).
+    tolerance : float or str
+        The largest rotation error (geodesic angle): radians, or ``"0.1deg"``.
+    method : {"slerp", "squad", "cubic"}
+        How the output is played; ``cubic`` needs a glTF output, ``squad`` a CSV or JSON one.
+    distance : float, optional
+        Measure rotation error as the displacement of a point this far (file units) from the joint.
+    position_tolerance, scale_tolerance : float, optional
+        Largest translation and scale error (file units); lossless without them.
+    quantize : {"int16", "int8"}, optional
+        glTF: store rotation outputs as normalized integers (the bound includes their error).
+    format : {"csv", "json", "gltf", "glb"}, optional
+        Output format when the suffix does not say.
+    animations : sequence of str or int
+        Reduce only these animations; all when empty.
+    compress : {"meshopt"}, optional
+        glTF: ``EXT_meshopt_compression`` (its error is kept within the tolerance).
+    input_format : {"csv", "gltf", "glb", "bvh"}, optional
+        Read the input as this format instead of by its suffix.
+    overwrite : bool
+        Allow ``output`` to be ``input``.
+
+    Returns
+    -------
+    ReduceReport
+        Keys before and after and the error reached, per channel: ``report.summary()`` is what the
+        command prints, ``report.to_dict()`` what its ``--report`` writes (with ``input`` and
+        ``output`` added there).
+
+    Raises
+    ------
+    UsageError
+        Arguments that cannot go together (``method="cubic"`` with a CSV output, a tolerance within
+        float32's or the quantisation's own error…); nothing was read.
+    InputError
+        The input is not valid.
+    OutputError
+        The output cannot be written.
+
+    Examples
+    --------
+    >>> import quatanim
+    >>> report = quatanim.reduce_file("samples/rig.glb", "rig_small.glb", tolerance="0.5deg")
+    >>> report.keys_after < report.keys_before
+    True
+    >>> import math
+    >>> bool(report.max_error() <= math.radians(0.5))
+    True
+    """
+    tolerance = usage.angle(tolerance, "--tolerance", required=True)
+    options = {"tolerance": tolerance, "method": usage.one_of(method, choices.REDUCE_METHODS, "--method"),
+               "distance": usage.positive(distance, "--distance"),
+               "position_tolerance": usage.positive(position_tolerance, "--position-tolerance"),
+               "scale_tolerance": usage.positive(scale_tolerance, "--scale-tolerance"),
+               "quantize": usage.one_of(quantize, choices.QUANTIZATIONS, "--quantize"),
+               "animations": _animations(animations), "format": format,
+               "input_format": usage.one_of(input_format, choices.INPUT_FORMATS, "--input-format"),
+               "compress": usage.one_of(compress, choices.COMPRESSIONS, "--compress")}
+    input, output = os.fspath(input), os.fspath(output)
+    usage.reduce_quantize(options["quantize"], tolerance)
+    chosen = _output_format(output, format, choices.REDUCE_FORMATS)
+    usage.reduce_output(chosen, method=options["method"], quantize=options["quantize"], tolerance=tolerance,
+                        compress=options["compress"])
+    return _written("reduce", input, output, {**options, "format": chosen, "overwrite": bool(overwrite)})[1]
+
+
+def convert_file(input: str, output: str, conversion: str, *, order: str | None = _CONVERT["order"],
+                 degrees: bool = _CONVERT["degrees"], continuous: bool = _CONVERT["continuous"],
+                 overwrite: bool = _CONVERT["overwrite"]):
+    """Convert a CSV table between Euler angles, quaternions and matrices: ``quatanim convert``.
+
+    Columns are found by name (``w,x,y,z``; ``m00``…``m22`` or ``m00``…``m33``; Euler angles
+    are the three numeric columns besides ``time`` and ``node``); ``time`` and ``node`` are
+    passed through. ``quat-to-euler`` and ``quat-to-matrix`` also read the rotation tracks of
+    ``.bvh``, ``.gltf`` and ``.glb`` files, as rows ``[animation,]node,time``.
+
+    Parameters
+    ----------
+    input : str
+        The table (``"-"``: standard input).
+    output : str
+        The CSV written (``"-"``: standard output).
+    conversion : {"euler-to-quat", "quat-to-euler", "matrix-to-quat", "quat-to-matrix"}
+        The subcommand.
+    order : str, optional
+        Euler sequence as scipy spells it (``"ZYX"`` intrinsic, ``"xyz"`` extrinsic); required by
+        the two Euler conversions.
+    degrees : bool
+        Euler angles in degrees (else radians), as ``--degrees/--radians``.
+    continuous : bool
+        ``quat-to-euler``: unwrap each angle along the rows of a node (``--continuous``).
+    overwrite : bool
+        Allow ``output`` to be ``input``.
+
+    Returns
+    -------
+    FileResult
+        The file's record, as ``--report`` writes it: ``tracks`` (nodes), ``keys_in`` and
+        ``keys_out`` (rows), ``warnings``.
+
+    Raises
+    ------
+    UsageError
+        An unknown conversion, or an Euler conversion without a valid ``order``.
+    InputError
+        The table's columns or values are not what the conversion reads.
+    OutputError
+        The output cannot be written.
+
+    Examples
+    --------
+    >>> import quatanim
+    >>> result = quatanim.convert_file("samples/walk_cycle.csv", "angles.csv", "quat-to-euler", order="ZYX")
+    >>> result.keys_out
+    9
+    >>> open("angles.csv").readline().strip()
+    'time,angle1,angle2,angle3'
+    """
+    usage.one_of(conversion, choices.CONVERSIONS, "conversion")
+    if conversion is None:
+        raise UsageError(f"expected a conversion, one of {', '.join(choices.CONVERSIONS)}", ("conversion",))
+    options: dict = {"conversion": conversion}
+    if "euler" in conversion:
+        if order is None:
+            raise UsageError(f"{conversion} needs --order (an Euler sequence such as ZYX)", ("--order",))
+        options.update(order=usage.euler_order(order), degrees=bool(degrees))
+        if conversion == "quat-to-euler":
+            options["continuous"] = bool(continuous)
+    return _written("convert", os.fspath(input), os.fspath(output), {**options, "overwrite": bool(overwrite)})[0]
+
+
+def check_file(input: str, *, max_step=_CHECK["max_step"], input_format: str | None = _CHECK["input_format"]):
+    """Lint the keyframes of ``input``: ``quatanim check``. Nothing is written.
+
+    Parameters
+    ----------
+    input : str
+        A CSV, glTF/GLB or BVH file.
+    max_step : float or str
+        Report consecutive keys this far apart or more: radians, or ``"180deg"`` (the default, π).
+    input_format : {"csv", "gltf", "glb", "bvh"}, optional
+        Read the input as this format instead of by its suffix.
+
+    Returns
+    -------
+    list of Finding
+        Every problem with its location, code, severity and message (``finding.as_dict()`` is a
+        record of ``check --json``'s ``findings``); the command fails a file with any
+        ``"error"`` finding (with ``--strict``: any finding), see :func:`quatanim.check.failed`.
+        The reader's warnings are findings here, not Python warnings.
+
+    Raises
+    ------
+    UsageError
+        ``max_step`` is not an angle > 0.
+    InputError
+        The file cannot be read at all (one whose key times do not increase is a finding instead).
+
+    Examples
+    --------
+    >>> import quatanim
+    >>> quatanim.check_file("samples/rig.glb")
+    []
+    >>> [f.code for f in quatanim.check_file("samples/walk_cycle.csv", max_step="10deg")]
+    ['LARGE_STEP']
+    """
+    from . import check
+
+    max_step = usage.angle(max_step, "--max-step", required=True)
+    usage.one_of(input_format, choices.INPUT_FORMATS, "--input-format")
+    progress = _FEEDBACK["progress"]
+    return check.check_file(os.fspath(input), input_format, max_step=max_step,
+                            progress=(lambda tracks: progress(tracks, "Checking")) if progress else None)
+
+
+def inspect_file(input: str, *, unit_tolerance: float = _INSPECT["unit_tolerance"],
+                 input_format: str | None = _INSPECT["input_format"]) -> dict:
+    """Summarise the animations, channels and key statistics of ``input``: ``quatanim inspect``.
+
+    Parameters
+    ----------
+    input : str
+        A CSV, glTF/GLB or BVH file.
+    unit_tolerance : float
+        Rotation keys with ``| |q| - 1 |`` above this (>= 0) count as not unit length.
+    input_format : {"csv", "gltf", "glb", "bvh"}, optional
+        Read the input as this format instead of by its suffix.
+
+    Returns
+    -------
+    dict
+        The ``inspect --json`` document: ``file``, ``format``, ``animations`` (each with its
+        ``channels``: node, path, interpolation, keys, time range, and for rotations the largest
+        step, speed, hemisphere flips and non-unit keys); :func:`quatanim.inspect.format_table`
+        prints it as the command does.
+
+    Raises
+    ------
+    UsageError
+        ``unit_tolerance`` is negative or not a number.
+    InputError
+        The file cannot be read or is not valid.
+
+    Examples
+    --------
+    >>> import quatanim
+    >>> summary = quatanim.inspect_file("samples/walk_cycle.csv")
+    >>> channel = summary["animations"][0]["channels"][0]
+    >>> channel["keys"], round(channel["max_step_deg"], 2)
+    (9, 22.47)
+    """
+    from . import inspect, io
+
+    if isinstance(unit_tolerance, bool) or not isinstance(unit_tolerance, (int, float)) or not unit_tolerance >= 0:
+        raise UsageError(f"expected --unit-tolerance to be a number >= 0, got {unit_tolerance!r}", ("--unit-tolerance",))
+    usage.one_of(input_format, choices.INPUT_FORMATS, "--input-format")
+    return inspect.summarize(io.load(os.fspath(input), input_format), unit_tolerance=float(unit_tolerance))
+
+
+def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: float | None = _DIFF["distance"],
+               input_format: str | None = _DIFF["input_format"]):
+    """Compare ``a`` and ``b`` channel by channel, each played with its own interpolation: ``quatanim diff``.
+
+    Parameters
+    ----------
+    a, b : str
+        CSV, glTF/GLB or BVH files.
+    fps : float, optional
+        Compare at ``start + k / fps``; by default at every key time of either file and the
+        midpoints between them.
+    distance : float, optional
+        Measure rotations as the displacement of a point this far beyond the end of each joint's
+        chain (file units), as ``reduce --distance`` does.
+    input_format : {"csv", "gltf", "glb", "bvh"}, optional
+        Read both inputs as this format instead of by their suffixes.
+
+    Returns
+    -------
+    DiffReport
+        ``report.to_dict()`` is the ``diff --json`` document; ``report.format_table()`` the table
+        the command prints; ``report.failures(tolerance, tolerance_distance, allow_missing)`` the
+        reasons the ``--tolerance`` gate fails (empty when it passes).
+
+    Raises
+    ------
+    UsageError
+        ``fps`` or ``distance`` is not a finite number > 0.
+    InputError
+        A file cannot be read or is not valid.
+
+    Examples
+    --------
+    >>> import quatanim
+    >>> quatanim.resample_file("samples/rig.glb", "rig60.glb", fps=60).frames_out > 0
+    True
+    >>> report = quatanim.diff_files("samples/rig.glb", "rig60.glb")
+    >>> import math
+    >>> report.failures(tolerance=math.radians(1.0))   # within 1° everywhere: the gate passes
+    []
+    >>> len(report.failures(tolerance=math.radians(0.01)))  # not within 0.01°: between the frames
+    5
+    """
+    from . import io
+    from .diff import diff_assets
+
+    fps, distance = usage.positive(fps, "--fps"), usage.positive(distance, "--distance")
+    usage.one_of(input_format, choices.INPUT_FORMATS, "--input-format")
+    return diff_assets(io.load(os.fspath(a), input_format), io.load(os.fspath(b), input_format), fps=fps,
+                       distance=distance)

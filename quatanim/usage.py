@@ -1,0 +1,173 @@
+"""Which arguments the file commands accept together, checked before anything is read.
+
+One definition for both fronts: :mod:`quatanim.api` raises the
+:class:`~quatanim.errors.UsageError` as it is, the CLI turns it into a usage
+error (exit status 2, ``Invalid value for '--tolerance': …`` when it names
+options). Messages name options as the command line spells them. Nothing here
+imports numpy except the reduction's floors (:func:`reduce_output`), which need
+:mod:`quatanim.reduce` and are only checked when a reduction is about to run.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .errors import UsageError
+
+
+def _library():
+    from . import reduce as library
+
+    return library
+
+
+def start_end(start, end) -> None:
+    """``start`` after ``end``."""
+    if start is not None and end is not None and start > end:
+        raise UsageError(f"expected --start <= --end, got --start {start} and --end {end}", ("--start", "--end"))
+
+
+def resample_output(chosen: str, *, matrices: bool = False, to: str = "linear", tolerance=None,
+                    method: str = "auto", compress=None) -> None:
+    """The options of ``resample`` that depend on the output format ``chosen``."""
+    if matrices and chosen in ("gltf", "glb"):
+        raise UsageError(f"--matrices writes per-frame 4x4 transforms to CSV, .npy or .json; a {chosen} output "
+                         "stores rotation channels (drop --matrices, or write e.g. -o frames.npy)")
+    if to == "linear":
+        if tolerance is not None:
+            raise UsageError("--tolerance is for --to cubic (LINEAR frames are exact)")
+    else:
+        if chosen not in ("gltf", "glb"):
+            raise UsageError(f"--to cubic writes glTF CUBICSPLINE samplers; a {chosen} output holds frames "
+                             "(write .gltf/.glb)")
+        if tolerance is None:
+            raise UsageError("--to cubic needs --tolerance (the largest rotation error, e.g. 0.1deg)")
+        if method == "step":
+            raise UsageError("--to cubic bakes a smooth curve; --method step holds keys (use auto, slerp or squad)")
+    compression(chosen, compress)
+
+
+def compression(chosen: str, compress, tolerance=None) -> None:
+    """``--compress`` needs a glTF output, and room for its error in a tolerance."""
+    if not compress:
+        return
+    if chosen not in ("gltf", "glb"):
+        raise UsageError(f"--compress meshopt compresses glTF buffer views; a {chosen} output has none "
+                         "(write .gltf/.glb or --format glb)")
+    # quatanim.io.gltf.writer.MESHOPT_ROTATION_ERROR, without importing numpy here.
+    floor = 4.0 * math.asin(1.0 / 32767.0)
+    if tolerance is not None and tolerance <= 2 * floor:
+        raise UsageError(f"meshopt's QUATERNION filter can move a rotation by up to {math.degrees(floor):.3g}°; "
+                         f"expected a tolerance above {math.degrees(2 * floor):.3g}°", ("--tolerance",))
+
+
+def reduce_quantize(quantize, tolerance: float) -> None:
+    """A tolerance within the error of the quantisation asked for."""
+    floor = _library().quantization_error(quantize)
+    if quantize and tolerance <= floor:
+        raise UsageError(f"a rotation stored as {quantize} can be off by up to {math.degrees(floor):.3g}°; expected a "
+                         f"tolerance above that (got {math.degrees(tolerance):.3g}°)"
+                         + ("; or use --quantize int16" if quantize == "int8" else ""), ("--tolerance",))
+
+
+def reduce_output(chosen: str, *, method: str, quantize, tolerance: float, compress=None) -> None:
+    """The options of ``reduce`` that depend on the output format ``chosen``."""
+    gltf = chosen in ("gltf", "glb")
+    if method == "cubic" and not gltf:
+        raise UsageError(f"--method cubic writes glTF CUBICSPLINE samplers (values and tangents); a {chosen} output "
+                         "holds keys only (write .gltf/.glb, or use --method slerp or squad)")
+    if method == "squad" and gltf:
+        raise UsageError("--method squad keeps keys to be played with squad, which glTF cannot say; for a smooth "
+                         "glTF use --method cubic (CUBICSPLINE fitted to the curve), or --method slerp")
+    if quantize and not gltf:
+        raise UsageError(f"--quantize stores glTF rotation outputs as normalized integers; a {chosen} output has no "
+                         "such storage (write .gltf/.glb)")
+    floor = _library().FLOAT32_FLOOR if gltf else None
+    if gltf and tolerance <= floor:
+        raise UsageError(f"glTF stores rotations as float32, which can be off by about 2.4e-7 rad on its own; "
+                         f"expected a tolerance above {floor:g} rad ({math.degrees(floor):.2g}°)", ("--tolerance",))
+    compression(chosen, compress, tolerance)
+
+
+def euler_order(order: str) -> str:
+    """An Euler sequence as scipy spells it: three of x, y, z, one case, no axis twice in a row."""
+    if (
+        not isinstance(order, str)
+        or len(order) != 3
+        or not (order.isupper() or order.islower())
+        or set(order.lower()) - set("xyz")
+        or order[0].lower() == order[1].lower()
+        or order[1].lower() == order[2].lower()
+    ):
+        raise UsageError(f"expected three of x, y, z, all uppercase (intrinsic) or all lowercase (extrinsic), "
+                         f"no axis twice in a row (e.g. ZYX, xyz, ZXZ); got {order!r}", ("--order",))
+    return order
+
+
+def one_of(value, choices, option: str):
+    """``value`` when it is one of ``choices`` (None passes: the option's default)."""
+    if value is not None and value not in choices:
+        raise UsageError(f"expected {option} to be one of {', '.join(map(str, choices))}, got {value!r}", (option,))
+    return value
+
+
+def positive(value, option: str, *, required: bool = False):
+    """A finite number > 0 (None passes unless ``required``)."""
+    if value is None and not required:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise UsageError(f"expected {option} to be a finite number > 0, got {value!r}", (option,))
+    return float(value)
+
+
+def finite(value, option: str):
+    """A finite number, or None."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise UsageError(f"expected {option} to be a finite number, got {value!r}", (option,))
+    return float(value)
+
+
+#: Units an angle string may end with, in radians per unit.
+ANGLE_UNITS = {"deg": math.pi / 180.0, "°": math.pi / 180.0, "rad": 1.0}
+
+
+def parse_angle(text) -> float:
+    """An angle in radians from ``"180deg"``, ``"180°"``, ``"3.14rad"`` or a plain number (degrees), as typed.
+
+    Raises ``ValueError`` (with the accepted forms) for anything else, NaN or infinity.
+    """
+    if isinstance(text, (int, float)):
+        value, unit = float(text), ""
+    else:
+        stripped = str(text).strip().lower()
+        unit = next((u for u in ANGLE_UNITS if stripped.endswith(u)), "")
+        number = stripped[: len(stripped) - len(unit)].strip()
+        try:
+            value = float(number)
+        except ValueError:
+            raise ValueError(f"expected an angle such as 180deg, 3.14rad or 90 (degrees), got {text!r}") from None
+    if not math.isfinite(value):
+        raise ValueError(f"expected a finite angle, got {text!r}")
+    return value * ANGLE_UNITS.get(unit, math.pi / 180.0)
+
+
+def angle(value, option: str, *, required: bool = False):
+    """An angle argument of :mod:`quatanim.api`: a number of radians, or a string with its unit, > 0.
+
+    A string must say its unit (``"0.1deg"``, ``"0.002rad"``, ``"0.1°"``): in Python a bare number is
+    radians, so a bare ``"0.1"`` (degrees on the command line) would be ambiguous and is refused.
+    """
+    if value is None and not required:
+        return None
+    if isinstance(value, str):
+        stripped = value.strip().lower()
+        if not stripped.endswith(tuple(ANGLE_UNITS)):
+            raise UsageError(f"expected {option} to be a number of radians or a string with its unit ('0.1deg', "
+                             f"'0.002rad'), got {value!r}", (option,))
+        try:
+            value = parse_angle(value)
+        except ValueError as error:
+            raise UsageError(f"{option}: {error}", (option,)) from None
+    return positive(value, option, required=True)
