@@ -14,7 +14,13 @@ NODE_BIN := $(VALIDATOR_DIR)/node_modules/.bin
 EDITABLE := --config-settings editable_mode=compat -e
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test bench clean samples
+# The modules of the API reference (make docs); tests/test_doctests.py runs the examples of each.
+DOC_MODULES := quatanim quatanim.api quatanim.batch quatanim.batch.lock quatanim.errors quatanim.choices \
+	quatanim.track quatanim.quat quatanim.convert quatanim.curves quatanim.resample quatanim.reduce \
+	quatanim.check quatanim.inspect quatanim.diff
+DOCS_STAMP := $(VENV)/.docs-installed
+
+.PHONY: help install demo test bench clean samples docs
 
 help: ## List the targets
 	@awk 'BEGIN {FS = ":.*## "} /^[a-zA-Z_-]+:.*## / {printf "  make %-8s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
@@ -41,10 +47,19 @@ bench: $(STAMP) $(VALIDATOR) ## Benchmarks against scipy, numpy-quaternion, gltf
 	$(BIN)/python -m pip install --quiet $(EDITABLE) '.[dev,bench]'
 	$(BIN)/python tests/bench/bench.py --json bench-results.json
 
+$(DOCS_STAMP): $(STAMP) pyproject.toml
+	$(BIN)/python -m pip install --quiet $(EDITABLE) '.[dev,plot,dask,docs]'
+	@touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP) ## Build the HTML API reference from the docstrings (pdoc) into docs/; open docs/index.html
+	rm -rf docs
+	$(BIN)/pdoc --docformat numpy --output-directory docs $(DOC_MODULES)
+	@echo "API reference: docs/index.html"
+
 samples: $(STAMP) ## Regenerate the bundled samples (CSV, glTF/GLB) from their scripts
 	$(BIN)/python samples/make_csv_samples.py
 	$(BIN)/python samples/make_samples.py
 
 clean: ## Remove the virtualenv, caches and validator install
-	rm -rf $(VENV) .pytest_cache .hypothesis $(VALIDATOR_DIR)/node_modules bench-results.json
+	rm -rf $(VENV) .pytest_cache .hypothesis $(VALIDATOR_DIR)/node_modules bench-results.json docs
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +

@@ -309,6 +309,12 @@ def to_euler(quats, order: str, degrees: bool = False, continuous: bool = False)
     leave the principal ranges. The branch choice is a cumulative parity
     (``cumsum`` of the per-frame switches), so nothing loops over frames.
 
+    Raises
+    ------
+    InputError
+        ``order`` is not an Euler sequence (three of x, y, z, one case, no axis twice in a row), or
+        ``quats`` is not of shape ``(..., 4)``, or holds NaN, infinity or a zero quaternion.
+
     Examples
     --------
     >>> q = from_euler([10, 20, 30], "XYZ", degrees=True)
@@ -448,6 +454,11 @@ def to_matrix(quats) -> np.ndarray:
             | 1-2(y²+z²)  2(xy-wz)    2(xz+wy)   |
             | 2(xy+wz)    1-2(x²+z²)  2(yz-wx)   |
             | 2(xz-wy)    2(yz+wx)    1-2(x²+y²) |
+
+    Raises
+    ------
+    InputError
+        ``quats`` is not of shape ``(..., 4)``, or holds NaN, infinity or a zero quaternion.
 
     Examples
     --------
@@ -669,6 +680,12 @@ def to_transform(translation=None, quats=None, scale=None) -> np.ndarray:
         ``[[R diag(s), t], [0, 0, 0, 1]]``, the leading axes of the three
         inputs broadcast together.
 
+    Raises
+    ------
+    InputError
+        Arrays that are not of shape ``(..., 3)`` / ``(..., 4)`` or do not broadcast, or that are not
+        finite; a zero quaternion.
+
     Examples
     --------
     >>> to_transform([1, 2, 3], [1, 0, 0, 0], [2, 2, 2])
@@ -709,6 +726,11 @@ def from_axis_angle(axis, angle, degrees: bool = False) -> np.ndarray:
         Unit quaternions, not hemisphere-normalised (``θ`` in ``(π, 3π)``
         gives ``w < 0``), so smoothly varying input gives smooth output.
 
+    Raises
+    ------
+    InputError
+        A zero axis, an axis not of shape ``(..., 3)``, or values that are not finite.
+
     Examples
     --------
     >>> from_axis_angle([0, 0, 2], 180, degrees=True).round(12) + 0.0
@@ -747,6 +769,11 @@ def to_axis_angle(quats, degrees: bool = False):
     angle : ndarray, shape (...)
         In ``[0, π]``: ``2 atan2(|v|, |w|)``, accurate for tiny angles.
 
+    Raises
+    ------
+    InputError
+        ``quats`` is not of shape ``(..., 4)``, or holds NaN, infinity or a zero quaternion.
+
     Examples
     --------
     >>> axis, angle = to_axis_angle([0, 0, -1, 0])
@@ -781,6 +808,11 @@ def from_rotvec(rotvecs, degrees: bool = False) -> np.ndarray:
     ndarray, shape (..., 4)
         Unit quaternions (``w < 0`` when ``θ > π``; not hemisphere-normalised).
 
+    Raises
+    ------
+    InputError
+        ``rotvecs`` is not of shape ``(..., 3)`` or is not finite.
+
     Examples
     --------
     >>> from_rotvec([0, np.pi, 0]).round(12) + 0.0
@@ -809,6 +841,11 @@ def to_rotvec(quats, degrees: bool = False) -> np.ndarray:
     Returns
     -------
     ndarray, shape (..., 3)
+
+    Raises
+    ------
+    InputError
+        ``quats`` is not of shape ``(..., 4)``, or holds NaN, infinity or a zero quaternion.
 
     Examples
     --------

@@ -53,9 +53,43 @@ def as_quats(quats, name: str = "quats", where: str | None = None) -> np.ndarray
     return array
 
 
+def _array(q, name: str) -> np.ndarray:
+    """``q`` as float64 with a last axis of 4, else :class:`InputError` (values are not checked: :func:`as_quats`)."""
+    try:
+        array = np.asarray(q, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise InputError(f"expected `{name}` to be numeric, got {error}") from None
+    if array.ndim == 0 or array.shape[-1] != 4:
+        raise InputError(f"expected `{name}` to have shape (..., 4), got {array.shape}")
+    return array
+
+
 def identity(shape=()) -> np.ndarray:
-    """The identity rotation ``(1, 0, 0, 0)``, broadcast to ``shape + (4,)``."""
+    """The identity rotation ``(1, 0, 0, 0)``, broadcast to ``shape + (4,)``.
+
+    Parameters
+    ----------
+    shape : int or tuple of int
+        The leading axes (``()``: one quaternion).
+
+    Returns
+    -------
+    ndarray, shape (*shape, 4)
+
+    Raises
+    ------
+    InputError
+        ``shape`` is not a tuple of non-negative integers.
+
+    Examples
+    --------
+    >>> identity(2)
+    array([[1., 0., 0., 0.],
+           [1., 0., 0., 0.]])
+    """
     shape = (shape,) if np.ndim(shape) == 0 else tuple(shape)
+    if not all(isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 0 for n in shape):
+        raise InputError(f"expected `shape` to be non-negative integers, got {shape}")
     out = np.zeros(shape + (4,))
     out[..., 0] = 1.0
     return out
@@ -67,19 +101,25 @@ def multiply(p, q) -> np.ndarray:
     Parameters
     ----------
     p, q : array_like, shape (..., 4)
+        Broadcast against each other.
 
     Returns
     -------
     ndarray, shape (..., 4)
         ``(w1w2 - v1.v2, w1 v2 + w2 v1 + v1 x v2)``.
 
+    Raises
+    ------
+    InputError
+        An input is not numeric or its last axis is not 4.
+
     Examples
     --------
     >>> multiply([0, 1, 0, 0], [0, 0, 1, 0])  # i j = k
     array([0., 0., 0., 1.])
     """
-    p = np.asarray(p, dtype=np.float64)
-    q = np.asarray(q, dtype=np.float64)
+    p = _array(p, "p")
+    q = _array(q, "q")
     w1, x1, y1, z1 = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
     w2, x2, y2, z2 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     return np.stack(
@@ -94,32 +134,131 @@ def multiply(p, q) -> np.ndarray:
 
 
 def conjugate(q) -> np.ndarray:
-    """``q* = (w, -x, -y, -z)``."""
-    q = np.asarray(q, dtype=np.float64)
+    """``q* = (w, -x, -y, -z)``: the inverse rotation of a unit quaternion.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+
+    Raises
+    ------
+    InputError
+        ``q`` is not numeric or its last axis is not 4.
+
+    Examples
+    --------
+    >>> conjugate([0.5, 0.5, 0.5, 0.5])
+    array([ 0.5, -0.5, -0.5, -0.5])
+    """
+    q = _array(q, "q")
     return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 
 def dot(p, q) -> np.ndarray:
-    """Four-dimensional dot product, shape ``(...)``."""
-    p = np.asarray(p, dtype=np.float64)
-    q = np.asarray(q, dtype=np.float64)
+    """Four-dimensional dot product ``w1 w2 + x1 x2 + y1 y2 + z1 z2``.
+
+    For unit quaternions it is ``cos`` of half the rotation angle between them, up to sign:
+    negative means ``q`` is in the other hemisphere (slerp from ``p`` would take the long way).
+
+    Parameters
+    ----------
+    p, q : array_like, shape (..., 4)
+
+    Returns
+    -------
+    ndarray, shape (...)
+
+    Raises
+    ------
+    InputError
+        An input is not numeric or its last axis is not 4.
+
+    Examples
+    --------
+    >>> float(dot([1, 0, 0, 0], [-1, 0, 0, 0]))  # the same rotation, opposite hemisphere
+    -1.0
+    """
+    p = _array(p, "p")
+    q = _array(q, "q")
     return np.sum(p * q, axis=-1)
 
 
 def norm(q) -> np.ndarray:
-    """``|q| = sqrt(w² + x² + y² + z²)``, shape ``(...)``."""
-    q = np.asarray(q, dtype=np.float64)
+    """``|q| = sqrt(w² + x² + y² + z²)``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+
+    Returns
+    -------
+    ndarray, shape (...)
+
+    Raises
+    ------
+    InputError
+        ``q`` is not numeric or its last axis is not 4.
+
+    Examples
+    --------
+    >>> norm([[1, 1, 1, 1], [0, 0, 3, 4]])
+    array([2., 5.])
+    """
+    q = _array(q, "q")
     return np.sqrt(np.sum(q * q, axis=-1))
 
 
 def normalize(q) -> np.ndarray:
-    """``q / |q|``; a zero quaternion raises :class:`~quatanim.errors.InputError`."""
+    """``q / |q|``: the unit quaternion of the same rotation.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+
+    Raises
+    ------
+    InputError
+        ``q`` is not numeric, its last axis is not 4, or it holds NaN, infinity or a zero
+        quaternion (norm below :data:`ZERO_NORM`; the error's ``index`` says where).
+
+    Examples
+    --------
+    >>> normalize([0, 0, 0, 2])
+    array([0., 0., 0., 1.])
+    """
     q = as_quats(q, "q")
     return q / norm(q)[..., None]
 
 
 def inverse(q) -> np.ndarray:
-    """``q⁻¹ = q* / |q|²``; a zero quaternion raises :class:`~quatanim.errors.InputError`."""
+    """``q⁻¹ = q* / |q|²``, so that ``q q⁻¹ = (1, 0, 0, 0)``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+
+    Raises
+    ------
+    InputError
+        As :func:`normalize`: a zero, NaN or infinite quaternion, or a last axis other than 4.
+
+    Examples
+    --------
+    >>> inverse([0, 0, 0, 2])
+    array([ 0. , -0. , -0. , -0.5])
+    """
     q = as_quats(q, "q")
     return conjugate(q) / np.sum(q * q, axis=-1)[..., None]
 
@@ -129,9 +268,37 @@ def rotate(q, vectors) -> np.ndarray:
 
     Computes ``q (0, v) q*`` for ``q`` normalised, as
     ``v + 2 w (u x v) + 2 u x (u x v)`` with ``u`` the vector part.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Rotations; normalised here.
+    vectors : array_like, shape (..., 3)
+        Broadcast against the leading axes of ``q``.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+
+    Raises
+    ------
+    InputError
+        ``q`` is not a valid rotation (see :func:`normalize`), or ``vectors`` is not of shape ``(..., 3)``.
+
+    Examples
+    --------
+    >>> import math
+    >>> quarter = [math.cos(math.pi / 4), 0, 0, math.sin(math.pi / 4)]  # 90° about z
+    >>> rotate(quarter, [1.0, 0.0, 0.0]).round(12)
+    array([0., 1., 0.])
     """
     q = normalize(q)
-    v = np.asarray(vectors, dtype=np.float64)
+    try:
+        v = np.asarray(vectors, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise InputError(f"expected `vectors` to be numeric, got {error}") from None
+    if v.ndim == 0 or v.shape[-1] != 3:
+        raise InputError(f"expected `vectors` to have shape (..., 3), got {v.shape}")
     u = q[..., 1:]
     w = q[..., :1]
     uv = np.cross(u, v)
@@ -158,8 +325,28 @@ def exp(q) -> np.ndarray:
 
     For ``q = (w, s n)`` with ``|n| = 1``: ``exp(q) = e^w (cos s, sin s n)``.
     Accurate for ``s`` down to zero (series for ``sin(s)/s``).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Any quaternions; a pure one ``(0, a/2 n)`` gives the rotation by ``a`` about ``n``.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+
+    Raises
+    ------
+    InputError
+        ``q`` is not numeric or its last axis is not 4.
+
+    Examples
+    --------
+    >>> import math
+    >>> exp([0, 0, 0, math.pi / 4]).round(6)  # 90° about z
+    array([0.707107, 0.      , 0.      , 0.707107])
     """
-    q = np.asarray(q, dtype=np.float64)
+    q = _array(q, "q")
     v = q[..., 1:]
     s = np.sqrt(np.sum(v * v, axis=-1))
     scale = np.exp(q[..., 0])
@@ -173,7 +360,27 @@ def log(q) -> np.ndarray:
 
     For ``q = |q| (cos t, sin t n)`` with ``t`` in ``[0, π]``:
     ``log(q) = (ln |q|, t n)``. For the real negative quaternions (``t = π``,
-    no axis defined) the axis ``(1, 0, 0)`` is chosen. A zero quaternion raises.
+    no axis defined) the axis ``(1, 0, 0)`` is chosen.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        For a unit ``q`` the pure quaternion ``(0, a/2 n)`` of its rotation by ``a`` about ``n``.
+
+    Raises
+    ------
+    InputError
+        As :func:`normalize`: a zero, NaN or infinite quaternion, or a last axis other than 4.
+
+    Examples
+    --------
+    >>> import math
+    >>> log([math.cos(math.pi / 4), 0, 0, math.sin(math.pi / 4)]).round(6)  # half of 90°, about z
+    array([0.      , 0.      , 0.      , 0.785398])
     """
     q = as_quats(q, "q")
     v = q[..., 1:]
@@ -203,7 +410,28 @@ def log(q) -> np.ndarray:
 def power(q, t) -> np.ndarray:
     """``q^t = exp(t log q)``; ``t`` broadcasts against the leading axes of ``q``.
 
-    For a unit ``q = (cos(a/2), sin(a/2) n)`` this is ``(cos(t a/2), sin(t a/2) n)``.
+    For a unit ``q = (cos(a/2), sin(a/2) n)`` this is ``(cos(t a/2), sin(t a/2) n)``:
+    the rotation about the same axis by ``t`` times the angle.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+    t : float or array_like
+        Exponents, broadcast against ``q.shape[:-1]``.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+
+    Raises
+    ------
+    InputError
+        As :func:`log`.
+
+    Examples
+    --------
+    >>> power([0, 0, 0, 1], 0.5).round(6)  # half of 180° about z
+    array([0.707107, 0.      , 0.      , 0.707107])
     """
     t = np.asarray(t, dtype=np.float64)
     return exp(t[..., None] * log(q))
@@ -248,11 +476,23 @@ def angle(p, q) -> np.ndarray:
     Parameters
     ----------
     p, q : array_like, shape (..., 4)
-        Normalised here; a zero quaternion raises.
+        Normalised here.
 
     Returns
     -------
     ndarray, shape (...)
+
+    Raises
+    ------
+    InputError
+        As :func:`normalize`: a zero, NaN or infinite quaternion, or a last axis other than 4.
+
+    Examples
+    --------
+    >>> import math
+    >>> quarter = [math.cos(math.pi / 4), 0, 0, math.sin(math.pi / 4)]
+    >>> round(math.degrees(angle([1, 0, 0, 0], quarter)), 9), float(angle(quarter, [-x for x in quarter]))
+    (90.0, 0.0)
     """
     p = normalize(p)
     q = normalize(q)
@@ -274,8 +514,25 @@ def unflip(q, axis: int = 0) -> np.ndarray:
     q : array_like, shape (..., n, ..., 4)
     axis : int
         The sequence axis (not the last one).
+
+    Returns
+    -------
+    ndarray
+        A copy of ``q`` with signs flipped.
+
+    Raises
+    ------
+    InputError
+        ``q`` is not numeric or its last axis is not 4.
+
+    Examples
+    --------
+    >>> unflip([[0.5, 0.5, 0.5, 0.5], [-0.5, -0.5, -0.5, -0.5], [0.5, 0.5, 0.5, 0.5]])
+    array([[0.5, 0.5, 0.5, 0.5],
+           [0.5, 0.5, 0.5, 0.5],
+           [0.5, 0.5, 0.5, 0.5]])
     """
-    q = np.array(q, dtype=np.float64)
+    q = np.array(_array(q, "q"), dtype=np.float64)
     moved = np.moveaxis(q, axis, 0)
     if moved.shape[0] < 2:
         return q

@@ -299,6 +299,12 @@ def sample_tracks(key_times, key_quats, frame_times, method: str = "slerp", loop
     split between two threads (bit-identical results); the environment
     variable ``QUATANIM_THREADS=1`` turns that off.
 
+    Raises
+    ------
+    InputError
+        Key times that are not finite and strictly increasing, key values of the wrong shape or not
+        finite, a zero quaternion, an unknown method, or frame times that are not finite.
+
     Examples
     --------
     >>> quarter = np.array([[1.0, 0, 0, 0], [np.sqrt(0.5), 0, 0, np.sqrt(0.5)]])
@@ -456,6 +462,12 @@ def resample_clip(clip: Clip, fps: float, method: str = DEFAULTS["method"], star
         method ``step``, and for ``auto`` where the input track was STEP: a held value
         stays held between frames, not ramped). Tracks of the same kind are sampled together through
         the batched curves.
+
+    Raises
+    ------
+    InputError
+        ``fps`` not finite and > 0, ``start``/``end`` not finite or ``start > end``, or a grid too large
+        to hold.
 
     Examples
     --------

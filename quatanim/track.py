@@ -48,6 +48,22 @@ class Track:
         ``"animations[0].channels[3]"``).
     meta : dict
         Reader-specific data (glTF node, channel and sampler indices).
+
+    Raises
+    ------
+    InputError
+        An unknown path or interpolation; times that are not finite and strictly increasing;
+        values or tangents of the wrong shape, or not finite; ``CUBICSPLINE`` without tangents.
+
+    Examples
+    --------
+    >>> track = Track("hip", "rotation", [0.0, 0.5, 1.0], [[1, 0, 0, 0], [0, 1, 0, 0], [1, 0, 0, 0]])
+    >>> track.values.shape, track.interpolation, track.duration
+    ((3, 4), 'LINEAR', (0.0, 1.0))
+    >>> Track("hip", "rotation", [0.0, 0.0], [[1, 0, 0, 0]] * 2)
+    Traceback (most recent call last):
+    ...
+    quatanim.errors.InputError: expected `times` to be strictly increasing, got 0.0 after 0.0 at key 1
     """
 
     target: str
@@ -104,7 +120,24 @@ class Track:
 
 @dataclass(frozen=True, eq=False)
 class Clip:
-    """A named set of tracks played together (a glTF animation, a CSV file)."""
+    """A named set of tracks played together (a glTF animation, a CSV file).
+
+    Parameters
+    ----------
+    name : str
+        The animation's name (glTF ``animations[i].name``, or ``animation<i>``; a CSV file's stem).
+    tracks : list of Track
+        Its tracks, in file order; several may share a target (one per path).
+    meta : dict
+        Reader- and writer-specific data (``resampled``, ``fps``, glTF indices).
+
+    Examples
+    --------
+    >>> clip = Clip("wave", [Track("arm", "rotation", [0.0, 2.0], [[1, 0, 0, 0]] * 2),
+    ...                      Track("arm", "translation", [0.5, 1.0], [[0, 0, 0]] * 2)])
+    >>> clip.time_range, clip.targets()
+    ((0.0, 2.0), ['arm'])
+    """
 
     name: str
     tracks: list[Track]
@@ -115,7 +148,7 @@ class Clip:
         """First and last key time over all tracks."""
         if not self.tracks:
             return 0.0, 0.0
-        return min(t.times[0] for t in self.tracks), max(t.times[-1] for t in self.tracks)
+        return float(min(t.times[0] for t in self.tracks)), float(max(t.times[-1] for t in self.tracks))
 
     def targets(self) -> list[str]:
         """Target names in order of first appearance."""
@@ -159,6 +192,17 @@ class Asset:
         The format's own document, kept so a writer can preserve everything
         quatanim does not touch (a :class:`quatanim.io.gltf.GltfSource` holding the JSON for glTF, the
         column layout for CSV, the skeleton for BVH).
+
+    Examples
+    --------
+    >>> import quatanim
+    >>> asset = quatanim.load("samples/rig.glb")
+    >>> asset.format, [clip.name for clip in asset.clips]
+    ('glb', ['walk', 'idle'])
+    >>> made = Asset([Clip("idle", [Track("root", "rotation", [0.0], [[1, 0, 0, 0]])])], "idle.csv", "csv")
+    >>> quatanim.save(made, "idle.csv")
+    >>> open("idle.csv").read().splitlines()
+    ['node,time,w,x,y,z', 'root,0.0,1.0,0.0,0.0,0.0']
     """
 
     clips: list[Clip]

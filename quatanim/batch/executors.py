@@ -26,11 +26,38 @@ STOP_SECONDS = 2.0
 
 
 class SchedulerError(QuatanimError):
-    """The Dask scheduler cannot be used (dask missing, not answering, no workers)."""
+    """The Dask scheduler cannot be used (dask missing, not answering, no workers).
+
+    Raised before anything is written; the message says what to install or start.
+
+    Examples
+    --------
+    >>> from quatanim import batch
+    >>> batch.run(["samples/walk.bvh"], "inspect", {"unit_tolerance": 1e-3}, scheduler="not an address")
+    Traceback (most recent call last):
+    ...
+    quatanim.batch.executors.SchedulerError: ...
+    """
 
 
 def available_cpus() -> int:
-    """The CPUs this process may run on (``os.sched_getaffinity``; ``os.cpu_count`` elsewhere)."""
+    """The CPUs this process may run on (``os.sched_getaffinity``; ``os.cpu_count`` elsewhere).
+
+    Returns
+    -------
+    int
+        At least 1; the default of ``jobs`` (``--jobs``).
+
+    Raises
+    ------
+    Nothing
+        Where neither is known, 1.
+
+    Examples
+    --------
+    >>> available_cpus() >= 1
+    True
+    """
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import os
 
-from ..errors import InputError, QuatanimError
+from ..errors import InputError, UsageError
 
 #: input suffixes a directory is searched for (lower case)
 READ_SUFFIXES = (".csv", ".gltf", ".glb", ".bvh")
@@ -25,10 +25,18 @@ READ_SUFFIXES = (".csv", ".gltf", ".glb", ".bvh")
 FORMAT_SUFFIXES = {"csv": ".csv", "npy": ".npy", "json": ".json", "gltf": ".gltf", "glb": ".glb"}
 
 
-class BatchUsageError(QuatanimError, ValueError):
+class BatchUsageError(UsageError):
     """The batch as asked cannot run (colliding outputs, an output over an input, ``--out-dir`` a file).
 
     The CLI reports it as a usage error (exit status 2); nothing has been read or written.
+
+    Examples
+    --------
+    >>> from quatanim import batch
+    >>> batch.plan(["samples/rig.csv", "samples/rig.glb"], "resample", out_dir="build", format="csv")
+    Traceback (most recent call last):
+    ...
+    quatanim.batch.inputs.BatchUsageError: samples/rig.csv and samples/rig.glb would both write build/rig.csv; ...
     """
 
 
@@ -47,6 +55,17 @@ class Job:
         The output path (None for commands that write nothing: ``check``, ``inspect``).
     format : str or None
         The output format.
+
+    Parameters
+    ----------
+    index, input, relative, output, format
+        The attributes, as above.
+
+    Examples
+    --------
+    >>> from quatanim import batch
+    >>> batch.plan(["samples/"], "inspect")[:2]
+    [Job(0, 'samples/interpolations.gltf', output=None), Job(1, 'samples/multi_animation.glb', output=None)]
     """
 
     __slots__ = ("index", "input", "relative", "output", "format")

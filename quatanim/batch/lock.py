@@ -75,6 +75,26 @@ class OutDirLocked(QuatanimError):
         The ``--out-dir``.
     holder : dict
         The lock file's contents: ``pid``, ``host``, ``started`` (what is known of them).
+
+    Parameters
+    ----------
+    directory : str
+        The output folder.
+    holder : dict
+        Who holds its lock.
+    hint : str
+        Appended to the message (what else the user can do).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from quatanim import batch
+    >>> folder = tempfile.mkdtemp()
+    >>> with Lock(folder, "resample"):       # as another run would hold it
+    ...     batch.run(["samples/walk.bvh"], "resample", {"fps": 30}, out_dir=folder)
+    Traceback (most recent call last):
+    ...
+    quatanim.batch.lock.OutDirLocked: ... is being written by another quatanim run (pid ... on ... since ...); wait for it or use another --out-dir
     """
 
     def __init__(self, directory: str, holder: dict, hint: str = ""):

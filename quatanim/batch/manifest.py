@@ -148,7 +148,23 @@ class HashCache:
 
 
 class Manifest:
-    """The entries of one output directory; :meth:`save` writes them (atomically) when changed."""
+    """The entries of one output directory; :meth:`save` writes them (atomically) when changed.
+
+    Parameters
+    ----------
+    directory : str
+        The output directory (``--out-dir``); the manifest is :data:`MANIFEST_NAME` in it.
+    entries : dict, optional
+        Output path relative to ``directory`` -> entry (see the module).
+
+    Examples
+    --------
+    >>> from quatanim import batch
+    >>> result = batch.run(["samples/walk.bvh"], "resample", {"fps": 30}, out_dir="build/bvh30")
+    >>> manifest = Manifest.load("build/bvh30")
+    >>> list(manifest.entries), manifest.entries["walk.csv"]["input"]
+    (['walk.csv'], 'samples/walk.bvh')
+    """
 
     def __init__(self, directory: str, entries: dict | None = None):
         self.directory = os.fspath(directory)
@@ -190,6 +206,7 @@ class Manifest:
         self.dirty = True
 
     def key(self, output: str) -> str:
+        """The entry key of ``output``: its path relative to the directory, with ``/``."""
         prefix = self.directory.rstrip(os.sep) + os.sep
         relative = output[len(prefix):] if output.startswith(prefix) else ""
         if not relative or any(part in ("", ".", "..") for part in relative.split(os.sep)):
@@ -222,6 +239,7 @@ class Manifest:
                 self.hashes.add(path, hashed[path], stat)
 
     def forget(self, output: str) -> None:
+        """Remove the entry of ``output`` (its file failed: the next run redoes it)."""
         if self.entries.pop(self.key(output), None) is not None:
             self.dirty = True
 

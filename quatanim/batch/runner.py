@@ -49,6 +49,24 @@ class FileResult:
         One line per warning, without the ``Warning:`` prefix.
     data : dict
         The command's own results: ``findings`` (check), ``summary`` (inspect), ``reduce``.
+
+    Parameters
+    ----------
+    job : Job
+        The input (and output) it is about.
+    status : {"written", "up-to-date", "failed", "done"}
+    record : dict
+        What the task returned (:func:`quatanim.batch.tasks.run_one`): counts, ``error``,
+        ``seconds``, ``warnings`` and the command's own data.
+
+    Examples
+    --------
+    >>> import quatanim
+    >>> result = quatanim.resample_file("samples/walk_cycle.csv", "walk30.csv", fps=30)
+    >>> result.status, result.ok, result.tracks, result.keys_in, result.frames_out
+    ('written', True, 1, 9, 34)
+    >>> sorted(result.as_dict())
+    ['error', 'frames_out', 'input', 'keys_in', 'output', 'seconds', 'status', 'tracks', 'warnings']
     """
 
     __slots__ = ("index", "input", "output", "status", "error", "seconds", "tracks", "keys_in", "frames_out",
@@ -70,6 +88,7 @@ class FileResult:
 
     @property
     def ok(self) -> bool:
+        """True unless the file failed."""
         return self.status != FAILED
 
     def as_dict(self) -> dict:
@@ -90,7 +109,24 @@ class FileResult:
 
 
 class BatchResult:
-    """The results of :func:`run`, one per input in input order (files never started are left out)."""
+    """The results of :func:`run`, one per input in input order (files never started are left out).
+
+    Parameters
+    ----------
+    command : str
+        The command that was run.
+    results : list of FileResult
+        In input order.
+    not_started : int
+        Files that ``fail_fast`` left unstarted.
+
+    Examples
+    --------
+    >>> from quatanim import batch
+    >>> result = batch.run(["samples/walk_cycle.csv", "samples/walk.bvh"], "check", {"max_step": 3.14159})
+    >>> result.summary(), result.ok, [r.status for r in result.results]
+    ('2 read, 0 failed', True, ['done', 'done'])
+    """
 
     def __init__(self, command: str, results: list, not_started: int = 0):
         self.command = command
@@ -98,6 +134,7 @@ class BatchResult:
         self.not_started = not_started
 
     def count(self, status: str) -> int:
+        """How many files have ``status`` (``"written"``, ``"up-to-date"``, ``"failed"``, ``"done"``)."""
         return sum(result.status == status for result in self.results)
 
     @property
@@ -124,7 +161,30 @@ class BatchResult:
 
 
 def default_format(command: str, input: str) -> str:
-    """The output format of ``input`` when none is asked for: its own (CSV for BVH, and for ``convert``)."""
+    """The output format of ``input`` when none is asked for: its own (CSV for BVH, and for ``convert``).
+
+    Parameters
+    ----------
+    command : str
+        ``resample``, ``reduce`` or ``convert``.
+    input : str
+        The input's path (only its suffix counts).
+
+    Returns
+    -------
+    str
+        ``csv``, ``gltf`` or ``glb``.
+
+    Raises
+    ------
+    Nothing
+        An unknown suffix gives ``csv`` (the reader then says what is wrong).
+
+    Examples
+    --------
+    >>> default_format("resample", "rig.GLB"), default_format("resample", "walk.bvh"), default_format("convert", "a.glb")
+    ('glb', 'csv', 'csv')
+    """
     if command == "convert":
         return "csv"
     return DEFAULT_FORMATS.get(os.path.splitext(input)[1].lower(), "csv")
@@ -134,12 +194,38 @@ def plan(inputs, command: str, *, out_dir: str | None = None, format: str | None
          overwrite: bool = False) -> list[Job]:
     """The jobs of a batch: every input found in ``inputs`` and, with ``out_dir``, its output.
 
+    Directories are searched recursively for the suffixes quatanim reads, in sorted order; each
+    output keeps its input's path relative to its argument, with the suffix of ``format``.
+
+    Parameters
+    ----------
+    inputs : sequence of str
+        Files and directories.
+    command : {"resample", "reduce", "convert", "check", "inspect"}
+    out_dir : str, optional
+        Where the outputs go (required for the commands that write).
+    format : str, optional
+        The output format of every file (default: :func:`default_format`).
+    overwrite : bool
+        Allow an output to be one of the inputs.
+
+    Returns
+    -------
+    list of Job
+        In input order; :func:`run` takes them as its ``inputs``.
+
     Raises
     ------
     InputError
         A directory holds no file quatanim reads.
     BatchUsageError
         See :func:`quatanim.batch.inputs.plan`.
+
+    Examples
+    --------
+    >>> [(job.input, job.output) for job in plan(["samples/walk_cycle.csv", "samples/walk.bvh"], "resample",
+    ...                                          out_dir="build")]
+    [('samples/walk_cycle.csv', 'build/walk_cycle.csv'), ('samples/walk.bvh', 'build/walk.csv')]
     """
     if command not in COMMANDS:
         raise ValueError(f"unknown command {command!r}; expected one of {', '.join(COMMANDS)}")
@@ -252,9 +338,12 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
     Examples
     --------
     >>> from quatanim import batch
-    >>> result = batch.run(["assets/"], "resample", {"fps": 30}, out_dir="build/30fps")  # doctest: +SKIP
-    >>> result.summary()  # doctest: +SKIP
-    '120 written, 3 up to date, 1 failed'
+    >>> inputs = ["samples/walk_cycle.csv", "samples/rig.glb"]
+    >>> result = batch.run(inputs, "resample", {"fps": 30, "method": "squad"}, out_dir="build/30fps", jobs=1)
+    >>> result.summary(), [r.output for r in result.results]
+    ('2 written, 0 up to date, 0 failed', ['build/30fps/walk_cycle.csv', 'build/30fps/rig.glb'])
+    >>> batch.run(inputs, "resample", {"fps": 30, "method": "squad"}, out_dir="build/30fps").summary()
+    '0 written, 2 up to date, 0 failed'
     """
     options = dict(options or {})
     if options.get("overwrite"):
@@ -419,7 +508,35 @@ def _local_paths(record: dict, job: Job) -> dict:
 
 
 def write_report(path: str, batch: BatchResult, inputs=(), overwrite: bool = False) -> None:
-    """Write :meth:`BatchResult.report` as JSON to ``path`` (atomically; ``-`` is stdout)."""
+    """Write :meth:`BatchResult.report` as JSON to ``path`` (atomically; ``-`` is stdout).
+
+    Parameters
+    ----------
+    path : str
+        The report file, or ``"-"``.
+    batch : BatchResult
+    inputs : sequence of str
+        Files the report must not replace (unless ``overwrite``).
+    overwrite : bool
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    OutputError
+        The file cannot be written, or is one of ``inputs``.
+
+    Examples
+    --------
+    >>> import json
+    >>> from quatanim import batch
+    >>> result = batch.run(["samples/walk.bvh"], "inspect", {"unit_tolerance": 1e-3})
+    >>> write_report("inspect.json", result)
+    >>> json.load(open("inspect.json"))["summary"]
+    {'written': 0, 'up-to-date': 0, 'failed': 0, 'not_started': 0}
+    """
     from ..io.atomic import open_output
 
     with open_output(path, "w", inputs=list(inputs), overwrite=overwrite) as stream:

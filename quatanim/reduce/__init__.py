@@ -170,6 +170,12 @@ def reduce_track(track: Track, tolerance: float, method: str = DEFAULTS["method"
         are a subset of the original keys where the original is piecewise
         geodesic, plus points of the original curve where it is not.
 
+    Raises
+    ------
+    InputError
+        ``tolerance`` (or another tolerance) is not a finite number > 0; an unknown ``method``,
+        ``reference`` or ``quantize``; values that overflow float32 with ``float32=True``.
+
     Examples
     --------
     >>> import numpy as np
@@ -194,18 +200,38 @@ def reduce_clip(clip: Clip, tolerance: float, method: str = DEFAULTS["method"], 
                 never_larger: bool = True) -> tuple[Clip, ReduceReport]:
     """Reduce every track of ``clip`` (all in one vectorised pass); see :func:`reduce_track`.
 
-    Additional parameters
-    ---------------------
+    Parameters
+    ----------
+    clip : Clip
+    tolerance, method, distance, position_tolerance, scale_tolerance, quantize, float32, reference
+        As :func:`reduce_track`.
     skeleton : Skeleton, optional
         The node hierarchy for ``distance`` (:func:`skeleton_of`).
     shared_keys : bool
         Give all channels of a node the same key times (CSV rows hold them all).
+    samples, segment_samples, never_larger
+        As :func:`reduce_track`.
 
     Returns
     -------
     (Clip, ReduceReport)
         The clip with ``meta["reduced"] = True``; weights channels and single
-        keys are kept as they are.
+        keys are kept as they are. The report has keys before and after and the error reached
+        per channel (:meth:`ReduceReport.summary`, :meth:`ReduceReport.to_dict`).
+
+    Raises
+    ------
+    InputError
+        ``tolerance`` (or another tolerance) is not a finite number > 0; an unknown ``method``,
+        ``reference`` or ``quantize``; values that overflow float32 with ``float32=True``.
+
+    Examples
+    --------
+    >>> import numpy as np, quatanim
+    >>> clip = quatanim.load("samples/rig.csv").clips[0]
+    >>> reduced, report = reduce_clip(clip, np.radians(0.5))
+    >>> report.keys_before, report.keys_after <= report.keys_before, bool(report.max_error() <= np.radians(0.5))
+    (72, True, True)
     """
     clips, report = _reduce([clip], tolerance, method, distance, position_tolerance, scale_tolerance, quantize,
                             float32, reference, skeleton, shared_keys, samples, segment_samples,
@@ -230,15 +256,41 @@ def reduce_asset(asset: Asset, tolerance: float, method: str = DEFAULTS["method"
     ``progress(done, total)``, if given, is called as the work advances (a
     progress bar); the other parameters are those of :func:`reduce_clip`.
 
+    Parameters
+    ----------
+    asset : Asset
+    tolerance : float
+        Largest rotation error, radians.
+    method : {"slerp", "squad", "cubic"}
+        How the output is played.
+    animations : sequence of str or int
+        The clips to reduce (names or indices); all when empty.
+    distance, position_tolerance, scale_tolerance, quantize, float32, reference, shared_keys
+        As :func:`reduce_clip` (``float32=True`` for a glTF output).
+    samples, segment_samples, never_larger
+        As :func:`reduce_track`.
+    progress : callable, optional
+        ``progress(done, total)``.
+
     Returns
     -------
     (Asset, ReduceReport)
 
+    Raises
+    ------
+    InputError
+        ``tolerance`` (or another tolerance) is not a finite number > 0; an unknown ``method``,
+        ``reference`` or ``quantize``; values that overflow float32 with ``float32=True``.
+        An animation named in ``animations`` is not in the asset.
+
     Examples
     --------
-    >>> from quatanim import io                                          # doctest: +SKIP
-    >>> small, report = reduce_asset(io.load("rig60.glb"), np.radians(0.1), float32=True)  # doctest: +SKIP
-    >>> io.save(small, "rig_small.glb")                                 # doctest: +SKIP
+    >>> import numpy as np, quatanim
+    >>> small, report = reduce_asset(quatanim.load("samples/rig.glb"), np.radians(0.1), float32=True)
+    >>> quatanim.save(small, "rig_small.glb")
+    {'encoder_error': 0.0}
+    >>> report.keys_after < report.keys_before
+    True
     """
     chosen = select_clips(asset, animations)
     if reference == "auto" and asset.format == "csv" and method == "squad":
@@ -271,6 +323,22 @@ def bake_cubic(clip: Clip, tolerance: float, fps: float | None = None, method: s
     while a viewer's normalised Hermite stays within ``tolerance`` of the
     reference everywhere. ``STEP`` tracks stay ``STEP``.
 
+    Parameters
+    ----------
+    clip : Clip
+    tolerance : float
+        Largest rotation error of the baked curve, radians.
+    fps : float, optional
+        Also offer the frames ``start + k/fps`` as key times.
+    method : {"squad", "slerp", "auto"}
+        How the keys are played (the reference).
+    start, end : float, optional
+        The frames' range (default: the clip's key range).
+    loop : bool
+        Play the keys as a cycle.
+    position_tolerance, scale_tolerance, quantize, float32, samples, segment_samples
+        As :func:`reduce_track`.
+
     Returns
     -------
     (Clip, ReduceReport)
@@ -278,11 +346,21 @@ def bake_cubic(clip: Clip, tolerance: float, fps: float | None = None, method: s
         clip's samplers in a glTF output), ``fps`` and ``method``; the report
         gives the maximum error reached.
 
+    Raises
+    ------
+    InputError
+        An unknown ``method``; ``tolerance`` not a finite number > 0; ``fps``, ``start`` or ``end``
+        not finite (or ``fps`` not > 0).
+
     Examples
     --------
-    >>> baked, report = bake_cubic(clip, np.radians(0.1), fps=60)   # doctest: +SKIP
-    >>> report.max_error()                                           # doctest: +SKIP
-    0.00171...
+    >>> import numpy as np, quatanim
+    >>> clip = quatanim.load("samples/walk_cycle.csv").clips[0]
+    >>> baked, report = bake_cubic(clip, np.radians(0.1), fps=60)
+    >>> baked.tracks[0].interpolation, bool(report.max_error() <= np.radians(0.1))
+    ('CUBICSPLINE', True)
+    >>> baked.tracks[0].times.size < report.settings["frames"]    # fewer keys than the 60 fps frames
+    True
     """
     if method not in ("squad", "slerp", "auto"):
         raise InputError(f"unknown method {method!r}; expected squad, slerp or auto")
