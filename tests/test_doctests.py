@@ -119,3 +119,31 @@ def test_skipped_examples_are_few():
     """An example marked +SKIP does not run; the public names' examples all do."""
     for name, value in PUBLIC:
         assert "+SKIP" not in (inspect.getdoc(value) or ""), name
+
+
+def readme_blocks(heading: str) -> list[str]:
+    """The ``python`` code blocks of the README section that starts with ``heading``."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    start = text.index(heading + "\n") + len(heading)
+    following = re.search(r"^#{1,3} ", re.sub(r"```.*?```", lambda m: " " * len(m.group()), text[start:], flags=re.S),
+                          re.M)
+    section = text[start:start + following.start()] if following else text[start:]
+    return re.findall(r"```python\n(.*?)```", section, re.S)
+
+
+def test_the_readme_build_script_runs(scratch, capsys):
+    """The build step of the README's "From Python" writes what it says, and its own gate passes."""
+    blocks = readme_blocks("### From Python")
+    assert len(blocks) == 2 and "quatanim.load(" in blocks[0] and "quatanim.save(" in blocks[0]
+    previous = os.getcwd()
+    os.chdir(scratch)
+    try:
+        for block in blocks:
+            exec(compile(block, "README.md", "exec"), {"__name__": "readme"})
+        assert all((scratch / "build" / name).is_file() for name in ("walk60.glb", "walk30.csv", "walk.glb"))
+        reloaded = quatanim.load("build/walk.glb")
+        assert reloaded.clips and all(track.times.size >= 1 for track in reloaded.clips[0].tracks)
+    finally:
+        os.chdir(previous)
+    printed = capsys.readouterr().out
+    assert "keys (" in printed and "fewer); method slerp, tolerance 0.1°" in printed
