@@ -14,7 +14,6 @@ import importlib
 import inspect
 import json
 import math
-import os
 import pkgutil
 import shutil
 import subprocess

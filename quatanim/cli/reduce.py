@@ -125,7 +125,7 @@ def reduce(ctx, inputs, output, tolerance, method, distance, position_tolerance,
       quatanim reduce rig60.glb --tolerance 0.1deg -o rig_small.glb
     """
     many = check_single_output(ctx, inputs, batch["out_dir"])
-    chosen = _check_options(ctx, None if many else output, fmt, method, quantize, tolerance, report, compress)
+    _check_options(ctx, None if many else output, fmt, method, quantize, tolerance, report, compress)
     options = {"tolerance": tolerance, "method": method, "distance": distance,
                "position_tolerance": position_tolerance, "scale_tolerance": scale_tolerance, "quantize": quantize,
                "animations": list(animations), "format": fmt, "input_format": input_format,
