@@ -36,24 +36,9 @@ import numpy as np
 from .errors import GimbalLockWarning, InputError, RenormalizedWarning
 from .quat import ZERO_NORM, as_quats, exp, log, multiply
 
-__all__ = [
-    "EULER_ORDERS",
-    "GIMBAL_TOLERANCE",
-    "ORTHONORMAL_TOLERANCE",
-    "ORTHONORMAL_LIMIT",
-    "SHEAR_TOLERANCE",
-    "AFFINE_ROW_TOLERANCE",
-    "from_euler",
-    "to_euler",
-    "from_matrix",
-    "to_matrix",
-    "from_transform",
-    "to_transform",
-    "from_axis_angle",
-    "to_axis_angle",
-    "from_rotvec",
-    "to_rotvec",
-]
+__all__ = ["EULER_ORDERS", "GIMBAL_TOLERANCE", "ORTHONORMAL_TOLERANCE", "ORTHONORMAL_LIMIT", "SHEAR_TOLERANCE",
+           "AFFINE_ROW_TOLERANCE", "from_euler", "to_euler", "from_matrix", "to_matrix", "from_transform",
+           "to_transform", "from_axis_angle", "to_axis_angle", "from_rotvec", "to_rotvec"]
 
 #: The 24 valid Euler order strings: 12 axis sequences (6 Tait-Bryan, 6 proper
 #: Euler), each intrinsic (uppercase) or extrinsic (lowercase).
@@ -312,8 +297,7 @@ def to_euler(quats, order: str, degrees: bool = False, continuous: bool = False)
     Raises
     ------
     InputError
-        ``order`` is not an Euler sequence (three of x, y, z, one case, no axis twice in a row), or
-        ``quats`` is not of shape ``(..., 4)``, or holds NaN, infinity or a zero quaternion.
+        ``order`` is not one of :data:`EULER_ORDERS`, or ``quats`` is not valid (see :func:`to_matrix`).
 
     Examples
     --------
@@ -683,8 +667,7 @@ def to_transform(translation=None, quats=None, scale=None) -> np.ndarray:
     Raises
     ------
     InputError
-        Arrays that are not of shape ``(..., 3)`` / ``(..., 4)`` or do not broadcast, or that are not
-        finite; a zero quaternion.
+        Shapes other than ``(..., 3)`` / ``(..., 4)``, that do not broadcast, or values not finite.
 
     Examples
     --------
