@@ -152,8 +152,11 @@ def failed(findings: Iterable[Finding], strict: bool = False) -> bool:
     return any(strict or finding.severity == "error" for finding in findings)
 
 
-def check_file(path: str, fmt: str | None = None, *, progress: Callable | None = None, **limits) -> list[Finding]:
+def check_file(path: str, fmt: str | None = None, *, progress: Callable | None = None, columns=None,
+               frame_rate: float | None = None, **limits) -> list[Finding]:
     """Read ``path`` and check it; see :func:`check_asset` for ``limits``.
+
+    ``columns`` and ``frame_rate`` are the CSV reader's (:func:`quatanim.io.csv.read`).
 
     Reader warnings become ``warning`` findings (instead of being printed).
     A reader's refusal of key times that do not strictly increase becomes a
@@ -166,7 +169,7 @@ def check_file(path: str, fmt: str | None = None, *, progress: Callable | None =
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", QuatanimWarning)
         try:
-            asset = load(path, fmt)
+            asset = load(path, fmt, columns=columns, frame_rate=frame_rate)
         except InputError as error:
             structural = _sampler_findings_of_file(path, fmt)
             if structural:  # what the validator rejects, found in the JSON: report it instead

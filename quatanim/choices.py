@@ -33,3 +33,7 @@ REDUCE_DEFAULTS: dict[str, Any] = {
     "scale_tolerance": None,
     "quantize": None,
 }
+
+#: What ``--columns ROLE=NAME`` may name in a CSV (:mod:`quatanim.io.csv.names`): the key time
+#: (or frame number), the node, the quaternion ``w, x, y, z`` (scalar first), translation and scale.
+CSV_COLUMN_ROLES = ("time", "frame", "node", "w", "x", "y", "z", "tx", "ty", "tz", "sx", "sy", "sz")

@@ -35,6 +35,14 @@ class InputError(QuatanimError, ValueError):
         super().__init__(f"{where}: {message}" if where else message)
 
 
+class OptionError(InputError):
+    """The input needs an option it was not given, e.g. ``--frame-rate`` for a CSV whose times are frame numbers.
+
+    An :class:`InputError` located at the file (``keys.csv:1: …``) whose message names the
+    option; the CLI reports it as a usage error (exit status 2).
+    """
+
+
 class FormatError(InputError):
     """A file is not in the format it claims to be (bad magic, truncated, invalid JSON)."""
 

@@ -127,9 +127,12 @@ def summarize(asset: Asset, unit_tolerance: float = UNIT_TOLERANCE) -> dict:
     -------
     dict
         ``{"file", "format", "animations": [{"index", "name", "start", "end",
-        "channels": [...], "untouched_channels"?}], "document"?}``; glTF input
-        adds ``document`` (counts of nodes, meshes, scenes, ...). Only JSON
-        types, no NaN.
+        "channels": [...], "info"?, "untouched_channels"?}], "document"?}``; glTF input
+        adds ``document`` (counts of nodes, meshes, scenes, ...). ``info`` is what the
+        reader says about the clip (``clip.meta["info"]``): for BVH the frame time
+        as written, the frame rate used and where frame ``i`` is (``i/30``); for an
+        OptiTrack Motive export its length units, rotation type, frame rates and
+        take. Only JSON types, no NaN.
     """
     if not np.isfinite(unit_tolerance) or unit_tolerance < 0:
         from .errors import InputError
@@ -145,6 +148,10 @@ def summarize(asset: Asset, unit_tolerance: float = UNIT_TOLERANCE) -> dict:
             "end": float(end),
             "channels": [channel_summary(track, unit_tolerance) for track in clip.tracks],
         }
+        info = clip.meta.get("info")
+        if isinstance(info, dict) and info:
+            entry["info"] = {str(key): value for key, value in info.items()
+                             if isinstance(value, (str, int, float)) and not isinstance(value, bool)}
         if clip.meta.get("untouched"):
             entry["untouched_channels"] = [f"animations[{entry['index']}].channels[{c}]" for c in clip.meta["untouched"]]
         animations.append(entry)
@@ -181,6 +188,10 @@ def format_table(summary: dict) -> str:
         lines.append("")
         lines.append(f"animation {animation['index']} {animation['name']!r}: {animation['start']:.3f}-"
                      f"{animation['end']:.3f} s, {len(channels)} channel{'s' if len(channels) != 1 else ''}")
+        if animation.get("info"):
+            lines.append("  " + ", ".join(f"{key.replace('_', ' ')}: {value:g}" if isinstance(value, float)
+                                          else f"{key.replace('_', ' ')}: {value}"
+                                          for key, value in animation["info"].items()))
         rows = []
         for c in channels:
             rotation = c["path"] == "rotation"

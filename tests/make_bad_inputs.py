@@ -75,12 +75,25 @@ case("csv_header_without_rows.csv", text("time,w,x,y,z"),
      "Error: csv_header_without_rows.csv:1: the header (time, w, x, y, z) has no rows below it; "
      "expected at least one row of values")
 case("csv_missing_time_column.csv", text("w,x,y,z", "1,0,0,0", "0,0,0,1"),
-     "Error: csv_missing_time_column.csv:1: missing column 'time'; expected a 'time' column with the key times "
-     "in seconds (the header has: w, x, y, z)",
-     note="resample requires a time column")
-case("csv_missing_w_column.csv", text("time,x,y,z", "0,0,0,0", "1,0,0,1"),
+     "Error: csv_missing_time_column.csv:1: missing column 'time'; expected a time column with the key times "
+     "in seconds (time, t, seconds, time (seconds), time_s, timestamp), or a 'frame' column with --frame-rate "
+     "(the header has: w, x, y, z)",
+     note="resample requires a time column (or frame numbers and --frame-rate)")
+case("csv_missing_w_column.csv", text("time,qx,qy,qz", "0,0,0,0", "1,0,0,1"),
      "Error: csv_missing_w_column.csv:1: missing column 'w'; expected quaternion columns w, x, y, z "
-     "(the header has: time, x, y, z)")
+     "(the header has: time, qx, qy, qz)")
+case("csv_xyz_without_w.csv", text("time,x,y,z", "0,0,0,0", "1,0,0,1"),
+     "Error: csv_xyz_without_w.csv:1: ambiguous header: 'x' (column 2), 'y' (column 3), 'z' (column 4) could be "
+     "a translation or a quaternion without w; expected a w column beside x, y, z for a quaternion, or --columns "
+     "to say which (e.g. --columns w=NAME,x=x,y=y,z=z or tx=x,ty=y,tz=z) (the header has: time, x, y, z)",
+     note="issue 21: never a guess")
+case("csv_two_w_columns.csv", text("time,w,x,y,z,qw", "0,1,0,0,0,1"),
+     "Error: csv_two_w_columns.csv:1: ambiguous header: columns 'w' (column 2) and 'qw' (column 6) all name the "
+     "quaternion's w; expected one column for w (choose it with --columns w=NAME)")
+case("csv_frame_without_frame_rate.csv", text("frame,qw,qx,qy,qz", "0,1,0,0,0", "30,0,0,0,1"),
+     "Error: csv_frame_without_frame_rate.csv:1: the header has a frame column ('frame') but no time column; "
+     "expected --frame-rate F to give the times (time = frame / F), or a time column in seconds",
+     status=2, note="a usage error naming the option (issue 21)")
 case("csv_duplicate_column_x.csv", text("time,w,x,x,y,z", "0,1,0,0,0,0"),
      "Error: csv_duplicate_column_x.csv:1: duplicate column 'x' (columns 3 and 4); expected each column once")
 case("csv_row_with_too_many_cells.csv", text("time,w,x,y,z", GOOD_ROWS[0], GOOD_ROWS[1] + ",7", GOOD_ROWS[2]),
@@ -131,10 +144,17 @@ case("csv_mixes_quaternion_and_euler_columns.csv", text("time,w,x,y,z,yaw,pitch,
 case("csv_translation_without_tz.csv", text("time,w,x,y,z,tx,ty", "0,1,0,0,0,0,0"),
      "Error: csv_translation_without_tz.csv:1: missing column 'tz'; expected translation columns tx, ty, tz "
      "together (the header has: time, w, x, y, z, tx, ty)")
-case("csv_semicolon_separated.csv", text("time;w;x;y;z", "0;1;0;0;0"),
-     "Error: csv_semicolon_separated.csv:1: the header 'time;w;x;y;z' is a single column; expected "
-     "comma-separated columns such as time,w,x,y,z (the file seems to use ';')",
-     note="European spreadsheet export")
+case("csv_semicolon_mixed_decimal_marks.csv",
+     text("time;w;x;y;z", "0;1;0;0;0", "0,5;0.7071067811865476;0;0;0,7071067811865476"),
+     "Error: csv_semicolon_mixed_decimal_marks.csv:3: column 'w' is '0.7071067811865476', with '.' as decimal mark, "
+     "but the file uses ',' (line 3); expected one decimal mark throughout a ';'-separated file",
+     note="European spreadsheet export, edited by hand (a ';' file with decimal commas is read)")
+case("csv_header_mixes_separators.csv", text("time;w;x,y;z", "0;1;0;0;0"),
+     "Error: csv_header_mixes_separators.csv:1: the header mixes separators (',' and ';'); expected one "
+     "separator: commas, semicolons or tabs")
+case("csv_row_with_another_separator.csv", text("time\tw\tx\ty\tz", "0\t1\t0\t0\t0", "1,1,0,0,0"),
+     "Error: csv_row_with_another_separator.csv:3: row has 1 cell but the header has 5 (the header is "
+     "tab-separated; this row seems to use ','); expected one cell per column")
 case("csv_unterminated_quote.csv", text("time,w,x,y,z", GOOD_ROWS[0], '"0.5,1,0,0,0', GOOD_ROWS[2]),
      "Error: csv_unterminated_quote.csv:3: a quoted cell is never closed (the '\"' runs to the end of the file); "
      "expected a closing '\"'")

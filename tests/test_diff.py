@@ -78,7 +78,7 @@ def test_a_file_against_itself_is_zero(name):
 def test_a_file_against_its_resample_differs_only_by_float32_storage(tmp_path):
     source = load(SAMPLES / "walk.bvh")
     (clip,) = source.clips
-    fps = 1.0 / clip.meta["frame_time"]
+    fps = clip.meta["frame_rate"]  # 30: Frame Time 0.0333333 is 1/30 to 7 decimals (issue 21)
     resampled = Asset([resample_clip(clip, fps)], None, "bvh", source.source)
     output = tmp_path / "walk.glb"
     io.save(resampled, str(output))

@@ -186,7 +186,8 @@ def test_clip_tracks_times_and_positions(tmp_path):
         ("LeftLeg", "rotation"), ("Head", "rotation"),
     ]  # Spine has no channels: no track
     for track in clip.tracks:
-        np.testing.assert_allclose(track.times, np.arange(3) * 0.0083333, rtol=0, atol=1e-15)
+        # 0.0083333 is 1/120 to 7 decimals: frame i at i/120 exactly (issue 21)
+        np.testing.assert_array_equal(track.times, np.arange(3) / 120)
         assert track.interpolation == "LINEAR"
         assert track.where == path
     np.testing.assert_array_equal(tracks[("Hips", "translation")].values, [[1, 2, 3], [4, 5, 6], [7, 8, 9]])
@@ -376,7 +377,7 @@ def test_real_sized_file_loads_fast_and_right(tmp_path):
         expected = to_wxyz(Rotation.from_euler(orders[joint % 6], columns, degrees=True))
         assert same_rotation(tracks[(f"J{joint}", "rotation")].values, expected, atol=1e-10)
     np.testing.assert_array_equal(tracks[("J0", "translation")].values, data[:, :3])
-    assert tracks[("J29", "rotation")].times[-1] == pytest.approx(9_999 * 0.008333)
+    assert tracks[("J29", "rotation")].times[-1] == 9_999 / 120  # 0.008333 is 1/120 to 6 decimals
 
 
 def test_angle_wrap_does_not_flip_the_quaternion_sign(tmp_path):

@@ -229,9 +229,11 @@ BAD_KEYS = [
      "4: column 'time' is not increasing (0.5 after 1.0 on line 2); expected strictly increasing key times of node 'a'"),
     ("node,time,w,x,y,z\na,0,1,0,0,0\n  ,1,1,0,0,0\n", "3: column 'node' is empty; expected a node name"),
     ("w,x,y,z\n1,0,0,0\n",
-     "1: missing column 'time'; expected a 'time' column with the key times in seconds (the header has: w, x, y, z)"),
-    ("time,x,y,z\n0,0,0,0\n",
-     "1: missing column 'w'; expected quaternion columns w, x, y, z (the header has: time, x, y, z)"),
+     "1: missing column 'time'; expected a time column with the key times in seconds (time, t, seconds, "
+     "time (seconds), time_s, timestamp), or a 'frame' column with --frame-rate (the header has: w, x, y, z)"),
+    ("time,x,y,z\n0,0,0,0\n", "1: " + "ambiguous header: 'x' (column 2), 'y' (column 3), 'z' (column 4) could be a translation or a quaternion without w; expected a w column beside x, y, z for a quaternion, or --columns to say which (e.g. --columns w=NAME,x=x,y=y,z=z or tx=x,ty=y,tz=z) (the header has: time, x, y, z)"),
+    ("time,qx,qy,qz\n0,0,0,0\n",
+     "1: missing column 'w'; expected quaternion columns w, x, y, z (the header has: time, qx, qy, qz)"),
     ("time,w,x,y,z,W\n0,1,0,0,0,1\n", "1: duplicate column 'W' (columns 2 and 6); expected each column once"),
     ("time,w,x,y,z,yaw,pitch,roll\n0,1,0,0,0,0,0,0\n",
      "1: the file mixes quaternion columns (w, x, y, z) and Euler angle columns (yaw, pitch, roll); "
@@ -254,10 +256,12 @@ BAD_KEYS = [
      "6: a quoted cell is never closed (the '\"' runs to the end of the file); expected a closing '\"'"),
     ('time,w,x,y,z\n0,"1"5,0,0,0\n',
      "2: text after the closing '\"' of a quoted cell; expected a comma or the end of the line after a closing '\"'"),
-    ("time;w;x;y;z\n0;1;0;0;0\n", "1: the header 'time;w;x;y;z' is a single column; expected comma-separated "
-                                   "columns such as time,w,x,y,z (the file seems to use ';')"),
-    ("time\tw\tx\ty\tz\n0\t1\t0\t0\t0\n", "1: the header 'time\\tw\\tx\\ty\\tz' is a single column; expected "
-                                             "comma-separated columns such as time,w,x,y,z (the file seems to use tabs)"),
+    ("time;w;x,y;z\n0;1;0;0;0\n", "1: the header mixes separators (',' and ';'); expected one separator: commas, "
+                                   "semicolons or tabs"),
+    ("time;w;x;y;z\n0;1;0;0;0\n0,5,1,0,0,0\n", "3: row has 1 cell but the header has 5 (the header is "
+                                                 "';'-separated; this row seems to use ','); expected one cell per column"),
+    ("time|w|x|y|z\n0|1|0|0|0\n", "1: the header 'time|w|x|y|z' is a single column; expected columns separated "
+                                   "with commas, semicolons or tabs such as time,w,x,y,z (the file seems to use '|')"),
     ("time,w,x,y,z\n0,1,0,0,0\n".encode("utf-16"), "1: the file is UTF-16 text (it starts with a UTF-16 byte-order "
                                                    "mark); expected UTF-8 text (save the CSV as UTF-8)"),
     ("time,w,x,y,z\n0,1,0,0,0\n1," + "1234567890" * 5 + "x,0,0,0\n",

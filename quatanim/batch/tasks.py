@@ -30,6 +30,15 @@ TEST_PAUSE_VARIABLE = "QUATANIM_TEST_BATCH_PAUSE"
 STOPPING = False
 
 
+def load_input(input: str, options: dict):
+    """:func:`quatanim.io.load` with the reader options a command was given (``input_format``, ``columns``,
+    ``frame_rate``: ``--input-format``, ``--columns``, ``--frame-rate``)."""
+    from .. import io
+
+    return io.load(input, options.get("input_format"), columns=options.get("columns"),
+                   frame_rate=options.get("frame_rate"))
+
+
 def resample_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:
     """``quatanim resample`` of one file: read, resample the chosen clips, write ``output``."""
     import math
@@ -42,7 +51,7 @@ def resample_file(input: str, output: str, options: dict, *, progress=None, echo
     fps, method, loop = options["fps"], options.get("method", "auto"), options.get("loop", False)
     start, end = options.get("start"), options.get("end")
     to, tolerance = options.get("to", "linear"), options.get("tolerance")
-    asset = io.load(input, options.get("input_format"))
+    asset = load_input(input, options)
     clips = list(asset.clips)
     chosen = select_clips(asset, options.get("animations") or ())
     tracks = keys_in = frames_out = 0
@@ -102,7 +111,7 @@ def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=N
 
     fmt = io.output_format(output, options.get("format"))
     gltf = fmt in ("gltf", "glb")
-    asset = io.load(input, options.get("input_format"))
+    asset = load_input(input, options)
     tolerance, quantize = options["tolerance"], options.get("quantize")
     if options.get("compress") and quantize != "int8":
         # The QUATERNION filter stores the keys (as normalized SHORT) and may move each by up to
@@ -141,7 +150,7 @@ def convert_file(input: str, output: str, options: dict, *, progress=None, echo=
         from ..convert import to_euler
         from ..io.table import read_rotations
 
-        table = read_rotations(input)
+        table = read_rotations(input, columns=options.get("columns"))
         angles = csv_io.apply(table, to_euler, table.values, order=options["order"], degrees=options["degrees"],
                               continuous=options["continuous"], per_node=True)
         columns = list(zip(("angle1", "angle2", "angle3"), angles.T))
@@ -160,7 +169,7 @@ def convert_file(input: str, output: str, options: dict, *, progress=None, echo=
         from ..convert import to_matrix, to_transform
         from ..io.table import read_rotations
 
-        table = read_rotations(input, transform=True)
+        table = read_rotations(input, transform=True, columns=options.get("columns"))
         if table.translation is None and table.scale is None:
             matrices, names = to_matrix(table.values), csv_io.MATRIX3_COLUMNS
         else:
@@ -177,7 +186,8 @@ def check_file(input: str, output, options: dict, *, progress=None, echo=None) -
     """``quatanim check`` of one file: its findings (as dicts) and whether it fails the gate."""
     from ..check import check_file as check, failed
 
-    findings = check(input, options.get("input_format"), max_step=options["max_step"], progress=progress)
+    findings = check(input, options.get("input_format"), max_step=options["max_step"], progress=progress,
+                     columns=options.get("columns"), frame_rate=options.get("frame_rate"))
     errors = sum(f.severity == "error" for f in findings)
     return {"findings": [f.as_dict() for f in findings], "errors": errors, "warning_count": len(findings) - errors,
             "bad": failed(findings, strict=options.get("strict", False)), "finding_lines": [str(f) for f in findings]}
@@ -186,9 +196,8 @@ def check_file(input: str, output, options: dict, *, progress=None, echo=None) -
 def inspect_file(input: str, output, options: dict, *, progress=None, echo=None) -> dict:
     """``quatanim inspect`` of one file: the summary document and its table."""
     from .. import inspect as library
-    from .. import io
 
-    summary = library.summarize(io.load(input, options.get("input_format")), unit_tolerance=options["unit_tolerance"])
+    summary = library.summarize(load_input(input, options), unit_tolerance=options["unit_tolerance"])
     tracks = sum(len(animation["channels"]) for animation in summary["animations"])
     return {"summary": summary, "table": library.format_table(summary), "tracks": tracks}
 

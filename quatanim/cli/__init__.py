@@ -7,7 +7,8 @@ function.
 :func:`main` is the error contract:
 
 - exit status 0 on success, 1 for bad data or a failed write, 2 for usage
-  errors, 130 / 143 when interrupted by SIGINT / SIGTERM (outputs being written
+  errors (and for an input that needs an option it was not given,
+  :class:`~quatanim.errors.OptionError`: ``--frame-rate`` for frame numbers), 130 / 143 when interrupted by SIGINT / SIGTERM (outputs being written
   are discarded: :func:`quatanim.io.atomic.open_output` removes its temporary
   file on the way out);
 - one stderr line per error, ``Error: <where>: <what was wrong>; <what was
@@ -249,7 +250,7 @@ def cli():
 
 def _run(argv) -> int:
     """Run the group; return the exit status. Errors are reported here, one line each."""
-    from ..errors import QuatanimError
+    from ..errors import OptionError, QuatanimError
 
     try:
         result = cli.main(args=argv, prog_name="quatanim", standalone_mode=False)
@@ -281,6 +282,11 @@ def _run(argv) -> int:
         # SIGINT arriving where our handler is not installed (not the main thread).
         click.echo("Error: interrupted by SIGINT; unfinished output was discarded", err=True)
         return SIGNALS[signal.SIGINT]
+    except OptionError as error:  # the input needs an option it was not given: a usage error
+        if state.debug:
+            raise
+        click.echo(f"Error: {_one_line(error)}", err=True)
+        return 2
     except (QuatanimError, Warning) as error:
         # A Warning reaches here only as an exception, i.e. under --strict.
         if state.debug:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from .batching import batch_options, is_batch, many_inputs
-from .options import POSITIVE_ANGLE, global_options, input_format_option, state
+from .options import POSITIVE_ANGLE, global_options, input_format_option, reading, state
 
 #: quatanim.check.DEFAULTS["max_step"] (π rad) as written on the command line; a test keeps them equal.
 MAX_STEP_DEFAULT = "180deg"
@@ -20,7 +20,7 @@ MAX_STEP_DEFAULT = "180deg"
 @batch_options(outputs=False, report=False)
 @global_options
 @click.pass_context
-def check(ctx, inputs, max_step, as_json, input_format, **batch):
+def check(ctx, inputs, max_step, as_json, input_format, columns, frame_rate, **batch):
     """Check FILE (CSV, glTF/GLB or BVH) for keyframe problems.
 
     Reports, each with its location (file:line, or the glTF path and key):
@@ -42,13 +42,13 @@ def check(ctx, inputs, max_step, as_json, input_format, **batch):
     import json
 
     if is_batch(inputs):
-        _check_many(ctx, inputs, max_step, as_json, batch, input_format)
+        _check_many(ctx, inputs, max_step, as_json, batch, reading(input_format, columns, frame_rate))
         return
     from ..check import check_file, failed
     from .progress import progress
 
     file = inputs[0]
-    findings = check_file(file, input_format, max_step=max_step, progress=lambda tracks: progress(tracks, "Checking"))
+    findings = check_file(file, input_format, columns=columns, frame_rate=frame_rate, max_step=max_step, progress=lambda tracks: progress(tracks, "Checking"))
     bad = failed(findings, strict=state.strict)
     if as_json:
         click.echo(json.dumps(_document(file, [f.as_dict() for f in findings], bad), indent=2))
@@ -72,7 +72,7 @@ def _prefixed(file: str, line: str) -> str:
     return line if line.startswith(file) else f"{file}: {line}"
 
 
-def _check_many(ctx, inputs, max_step, as_json, batch, input_format=None) -> None:
+def _check_many(ctx, inputs, max_step, as_json, batch, read_options=None) -> None:
     import json
 
     from . import batching
@@ -89,7 +89,7 @@ def _check_many(ctx, inputs, max_step, as_json, batch, input_format=None) -> Non
             click.echo(_summary(result.input, result.data["findings"]), err=True)
 
     result = batching.run(ctx, "check", jobs, {"max_step": max_step, "strict": state.strict,
-                                                    "input_format": input_format}, label="Checking",
+                                                    **(read_options or {})}, label="Checking",
                           show=show, summary=False, **batch)
     bad = sum(1 for r in result.results if r.ok and r.data.get("bad"))
     if as_json:

@@ -16,6 +16,7 @@ import click
 from .batching import batch_options, check_single_output, inputs_argument
 from .options import (
     check_order,
+    columns_option,
     degrees_option,
     global_options,
     order_option,
@@ -53,7 +54,8 @@ def convert():
     """Convert between Euler angles, quaternions and matrices (CSV out).
 
     Columns are found by name (case-insensitive, any order): quaternions
-    w,x,y,z (scalar first); matrices m00…m22 or m00…m33 (m<row><column>,
+    w,x,y,z (scalar first), also qw, quat_w, Rotation.W, ..., q0..q3
+    (= w,x,y,z), or named with --columns; matrices m00…m22 or m00…m33 (m<row><column>,
     column vectors v' = M v); Euler angles are the three numeric columns
     besides time and node, in file order. time and node are passed through.
     quat-to-euler and quat-to-matrix also read the rotation keys of .bvh,
@@ -104,10 +106,11 @@ def euler_to_quat(inputs, output, order, degrees, overwrite, **batch):
 @click.option("--continuous/--no-continuous", default=True, show_default=True,
               help="Unwrap the angles along the rows (per node) so that spinning gives smooth curves; "
                    "--no-continuous gives scipy's ranges.")
+@columns_option
 @batch_options()
 @overwrite_option
 @global_options
-def quat_to_euler(inputs, output, order, degrees, continuous, overwrite, **batch):
+def quat_to_euler(inputs, output, order, degrees, continuous, columns, overwrite, **batch):
     """Quaternions w,x,y,z to Euler angles angle1,angle2,angle3.
 
     angle1 is the first rotation of --order, angle3 the last. With
@@ -121,8 +124,8 @@ def quat_to_euler(inputs, output, order, degrees, continuous, overwrite, **batch
       quatanim convert quat-to-euler samples/walk_cycle.csv --order ZYX
     """
     _order(order)
-    _convert("quat-to-euler", inputs, output, {"order": order, "degrees": degrees, "continuous": continuous},
-             overwrite, batch)
+    _convert("quat-to-euler", inputs, output, {"order": order, "degrees": degrees, "continuous": continuous,
+                                               "columns": columns}, overwrite, batch)
 
 
 @convert.command("matrix-to-quat")
@@ -148,10 +151,11 @@ def matrix_to_quat(inputs, output, overwrite, **batch):
 @convert.command("quat-to-matrix")
 @inputs_argument
 @table_output_option
+@columns_option
 @batch_options()
 @overwrite_option
 @global_options
-def quat_to_matrix(inputs, output, overwrite, **batch):
+def quat_to_matrix(inputs, output, columns, overwrite, **batch):
     """Quaternions w,x,y,z to matrices m00…m22 (m00…m33 with tx,ty,tz / sx,sy,sz).
 
     With translation or scale columns the 4x4 transform T · R · S is
@@ -163,4 +167,4 @@ def quat_to_matrix(inputs, output, overwrite, **batch):
     Example:
       quatanim convert quat-to-matrix samples/rig.csv -o matrices.csv
     """
-    _convert("quat-to-matrix", inputs, output, {}, overwrite, batch)
+    _convert("quat-to-matrix", inputs, output, {"columns": columns}, overwrite, batch)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import click
 
-from .options import POSITIVE_ANGLE, _finite_positive, global_options, input_format_option, overwrite_option, state
+from .options import (POSITIVE_ANGLE, _finite_positive, global_options, input_format_option, overwrite_option, reading,
+                      state)
 
 EPILOG = """\b
 Examples:
@@ -47,7 +48,7 @@ def _image_output(ctx, param, value):
 @overwrite_option
 @global_options
 def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, as_json, plot_path, input_format,
-         overwrite):
+         columns, frame_rate, overwrite):
     """Compare A and B (CSV, glTF/GLB, BVH) channel by channel, each played
     with its own interpolation: per channel the largest and mean rotation
     angle between them (degrees), or the largest difference of translation,
@@ -60,10 +61,11 @@ def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, as_j
     """
     import json
 
-    from .. import io
+    from ..batch.tasks import load_input
     from ..diff import diff_assets
 
-    report = diff_assets(io.load(a, input_format), io.load(b, input_format), fps=fps, distance=distance)
+    options = reading(input_format, columns, frame_rate)
+    report = diff_assets(load_input(a, options), load_input(b, options), fps=fps, distance=distance)
     failures = report.failures(tolerance, tolerance_distance, allow_missing)
     if plot_path:
         from ..plot import plot_diff

@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from .batching import batch_options, inputs_argument, is_batch
-from .options import global_options, input_format_option
+from .options import global_options, input_format_option, reading
 
 #: Mirrors quatanim.inspect.UNIT_TOLERANCE (kept here so that --help does not import numpy);
 #: tests check that the two agree.
@@ -21,7 +21,7 @@ UNIT_TOLERANCE = 1e-3
 @batch_options(outputs=False, report=False)
 @global_options
 @click.pass_context
-def inspect(ctx, inputs, as_json, unit_tolerance, input_format, **batch):
+def inspect(ctx, inputs, as_json, unit_tolerance, input_format, columns, frame_rate, **batch):
     """Summarise the animations, channels and key statistics of INPUT (CSV, glTF, GLB, BVH).
 
     For each animation: its channels (node, path, interpolation, key count,
@@ -44,9 +44,10 @@ def inspect(ctx, inputs, as_json, unit_tolerance, input_format, **batch):
 
     if not is_batch(inputs):
         from .. import inspect as library
-        from .. import io
+        from ..batch.tasks import load_input
 
-        summary = library.summarize(io.load(inputs[0], input_format), unit_tolerance=unit_tolerance)
+        summary = library.summarize(load_input(inputs[0], reading(input_format, columns, frame_rate)),
+                                    unit_tolerance=unit_tolerance)
         click.echo(json.dumps(summary, indent=2, allow_nan=False) if as_json else library.format_table(summary))
         return
     from . import batching
@@ -59,7 +60,8 @@ def inspect(ctx, inputs, as_json, unit_tolerance, input_format, **batch):
             click.echo(("\n" if shown else "") + result.data["table"])
             shown.append(result.input)
 
-    result = batching.run(ctx, "inspect", jobs, {"unit_tolerance": unit_tolerance, "input_format": input_format}, label="Inspecting", show=show,
+    result = batching.run(ctx, "inspect", jobs, {"unit_tolerance": unit_tolerance, **reading(input_format, columns, frame_rate)},
+                          label="Inspecting", show=show,
                           **batch)
     if as_json:
         files = [r.data["summary"] if r.ok else {"file": r.input, "error": r.error} for r in result.results]

@@ -103,10 +103,68 @@ output_option = click.option(
          "suffix unless --format is given.",
 )
 
-input_format_option = click.option(
-    "--input-format", "input_format", type=click.Choice(["csv", "gltf", "glb", "bvh"]), default=None,
-    help="Read the input as this format instead of by its suffix ('-' is sniffed: GLB, glTF JSON, else CSV).",
+def parse_columns(items) -> dict | None:
+    """``--columns w=QW,x=QX`` (repeatable) as ``{"w": "QW", "x": "QX"}``; ``ValueError`` saying what is wrong."""
+    from ..choices import CSV_COLUMN_ROLES
+
+    mapping: dict = {}
+    for text in items or ():
+        for item in text.split(","):
+            if not item.strip():
+                continue
+            role, equals, name = item.partition("=")
+            role, name = role.strip().lower(), name.strip()
+            if not equals or not name:
+                raise ValueError(f"expected ROLE=NAME items such as w=QW,x=QX, got {item.strip()!r}")
+            if role not in CSV_COLUMN_ROLES:
+                raise ValueError(f"unknown role {role!r} in {item.strip()!r}; expected roles among "
+                                 f"{', '.join(CSV_COLUMN_ROLES)}")
+            if role in mapping:
+                raise ValueError(f"{role} is named twice ({mapping[role]!r} and {name!r}); expected each role once")
+            mapping[role] = name
+    return mapping or None
+
+
+def _columns(ctx, param, value):
+    try:
+        return parse_columns(value)
+    except ValueError as error:
+        raise click.BadParameter(str(error), ctx=ctx, param=param) from None
+
+
+columns_option = click.option(
+    "--columns", "columns", multiple=True, callback=_columns, metavar="ROLE=NAME,...",
+    help="CSV: name the column of a role explicitly, by its header name (roles time, frame, node, w, x, y, z, "
+         "tx, ty, tz, sx, sy, sz), e.g. --columns w=QW,x=QX,y=QY,z=QZ,time=T; other columns are found by name.",
 )
+
+
+def input_format_option(function):
+    """``--input-format``, and the CSV reading options ``--columns`` and ``--frame-rate``.
+
+    The command receives ``input_format``, ``columns`` (a dict or None) and ``frame_rate``
+    (see :func:`reading`).
+    """
+    decorators = [
+        click.option(
+            "--input-format", "input_format", type=LibraryChoice("quatanim.io", "INPUT_FORMATS"), default=None,
+            help="Read the input as this format instead of by its suffix ('-' is sniffed: GLB, glTF JSON, a "
+                 "Motive export, else CSV; a .csv whose first line is 'Format Version,…' is read as motive).",
+        ),
+        columns_option,
+        click.option(
+            "--frame-rate", "frame_rate", type=float, callback=_finite_positive, default=None, metavar="F",
+            help="CSV with a frame column and no time column: frames per second (time = frame / F).",
+        ),
+    ]
+    for decorator in reversed(decorators):
+        function = decorator(function)
+    return function
+
+
+def reading(input_format=None, columns=None, frame_rate=None) -> dict:
+    """The reader options of :func:`input_format_option`, as the batch tasks take them."""
+    return {"input_format": input_format, "columns": columns, "frame_rate": frame_rate}
 
 compress_option = click.option(
     "--compress", type=click.Choice(["meshopt"]), default=None,

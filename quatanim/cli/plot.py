@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from .options import (POSITIVE_ANGLE, check_order, end_option, global_options, input_argument, input_format_option,
-                      library_constant, loop_option, overwrite_option, start_option)
+                      library_constant, loop_option, overwrite_option, reading, start_option)
 
 #: quatanim.plot.DEFAULTS as written on the command line (no numpy import for --help); a test keeps them equal.
 METHODS_DEFAULT = "slerp,squad"
@@ -57,7 +57,7 @@ def _image_output(ctx, param, value):
 @global_options
 @click.pass_context
 def plot(ctx, input, other, output, methods, node, animation, order, start, end, tolerance, loop, input_format,
-         overwrite):
+         columns, frame_rate, overwrite):
     """Draw a rotation track of INPUT: quaternion components, Euler angles
     (unwrapped) and angular speed over time, one colour per component, one
     line style per method, keys marked (ticks when there are many in view).
@@ -86,11 +86,12 @@ def plot(ctx, input, other, output, methods, node, animation, order, start, end,
                                  param_hint="'--method'")
     import os
 
-    from .. import io
+    from ..batch.tasks import load_input
     from ..diff import node_names
     from ..plot import plot_overlay, plot_track, select_track
 
-    asset = io.load(input, input_format)
+    options = reading(input_format, columns, frame_rate)
+    asset = load_input(input, options)
     clip, track = select_track(asset, node=node, animation=animation)
     name = os.path.basename(input) if input != "-" else "stdin"
     if other is None:
@@ -98,7 +99,7 @@ def plot(ctx, input, other, output, methods, node, animation, order, start, end,
         plot_track(track, output, methods, order, title=title, loop=loop, start=start, end=end, inputs=[input],
                    overwrite=overwrite)
         return
-    asset_b = io.load(other, input_format)
+    asset_b = load_input(other, options)
     clip_b, _ = select_track(asset_b, animation=animation)  # the animation (and that it has a rotation)
     aliases = {a: b for b, a in node_names(asset, clip, asset_b, clip_b).items()}
     _, track_b = select_track(asset_b, node=aliases.get(track.target, track.target), animation=animation)

@@ -132,7 +132,7 @@ def _check_options(ctx, output, fmt, method, quantize, tolerance, report, compre
 @global_options
 @click.pass_context
 def reduce(ctx, inputs, output, tolerance, method, distance, position_tolerance, scale_tolerance, quantize, report,
-           fmt, animations, compress, input_format, overwrite, **batch):
+           fmt, animations, compress, input_format, columns, frame_rate, overwrite, **batch):
     """Remove keys while staying within a rotation error bound.
 
     The bound is checked the way the output will be played (slerp for glTF
@@ -152,7 +152,7 @@ def reduce(ctx, inputs, output, tolerance, method, distance, position_tolerance,
     chosen = _check_options(ctx, None if many else output, fmt, method, quantize, tolerance, report, compress)
     options = {"tolerance": tolerance, "method": method, "distance": distance,
                "position_tolerance": position_tolerance, "scale_tolerance": scale_tolerance, "quantize": quantize,
-               "animations": list(animations), "format": fmt, "input_format": input_format,
+               "animations": list(animations), "format": fmt, "input_format": input_format, "columns": columns, "frame_rate": frame_rate,
                "compress": compress}
     from . import batching
 

@@ -113,7 +113,7 @@ def _check_options(ctx, output, fmt, matrices, start, end):
 @global_options
 @click.pass_context
 def resample(ctx, inputs, output, fps, method, start, end, loop, matrices, fmt, animations, to, tolerance,
-             compress, input_format, overwrite, **batch):
+             compress, input_format, columns, frame_rate, overwrite, **batch):
     """Resample keyframes at a frame rate with slerp, squad or step.
 
     Frame times are start + k/fps (start and end default to the first and
@@ -137,7 +137,7 @@ def resample(ctx, inputs, output, fps, method, start, end, loop, matrices, fmt, 
     chosen = _check_options(ctx, None if many else output, fmt, matrices, start, end)
     options = {"fps": fps, "method": method, "start": start, "end": end, "loop": loop, "matrices": matrices,
                "animations": list(animations), "to": to, "tolerance": tolerance, "format": fmt,
-               "input_format": input_format, "compress": compress}
+               "input_format": input_format, "columns": columns, "frame_rate": frame_rate, "compress": compress}
 
     def check_format(chosen):
         _check_format(ctx, chosen, matrices)

@@ -2,7 +2,9 @@
 
 ``load(path)`` returns an :class:`~quatanim.track.Asset`; ``save(asset, path)``
 writes one. ``-`` as input is standard input, whose format is sniffed
-(:func:`sniff`: GLB, glTF JSON, else CSV) unless one is given. Each format module exposes ``read(path, **options) -> Asset`` and
+(:func:`sniff`: GLB, glTF JSON, an OptiTrack Motive export, else CSV) unless one is given. A
+``.csv`` file whose first line is a Motive export's (``Format Version,…``) is read by
+:mod:`quatanim.io.motive`. Each format module exposes ``read(path, **options) -> Asset`` and
 ``write(asset, path, **options)``; only :mod:`quatanim.io.gltf` knows glTF's
 ``(x, y, z, w)`` order. Modules are imported on first use.
 """
@@ -22,7 +24,14 @@ READERS = {".csv": ("csv", "csv"), ".gltf": ("gltf", "gltf"), ".glb": ("glb", "g
 #: format name -> module
 WRITERS = {"csv": "csv", "npy": "arrays", "json": "arrays", "gltf": "gltf", "glb": "gltf"}
 #: Formats an input can be read as (``--input-format``).
-INPUT_FORMATS = ("csv", "gltf", "glb", "bvh")
+INPUT_FORMATS = ("csv", "motive", "gltf", "glb", "bvh")
+#: format name -> reader module
+READER_MODULES = {"csv": "csv", "motive": "motive", "gltf": "gltf", "glb": "gltf", "bvh": "bvh"}
+#: Reader options only CSV keyframe files take (``--columns``, ``--frame-rate``); other readers are
+#: not given them (a warning says so when one was set).
+CSV_OPTIONS = ("columns", "frame_rate")
+#: How an OptiTrack Motive CSV export starts (after an optional UTF-8 byte-order mark).
+MOTIVE_SIGNATURE = b"Format Version,"
 #: suffix -> format name, for outputs
 OUTPUT_SUFFIXES = {".csv": "csv", ".npy": "npy", ".json": "json", ".gltf": "gltf", ".glb": "glb"}
 
@@ -56,6 +65,21 @@ def output_format(path: str, fmt: str | None = None) -> str:
     return OUTPUT_SUFFIXES[suffix]
 
 
+def is_motive(head: bytes) -> bool:
+    """True when ``head``, the first bytes of a file, is the start of an OptiTrack Motive CSV export."""
+    text = head[3:] if head[:3] == b"\xef\xbb\xbf" else head
+    return text.startswith(MOTIVE_SIGNATURE)
+
+
+def file_is_motive(path: str) -> bool:
+    """True when the file at ``path`` is a Motive export by its first line (False when it cannot be read)."""
+    try:
+        with open(path, "rb") as stream:
+            return is_motive(stream.read(len(MOTIVE_SIGNATURE) + 3))
+    except OSError:
+        return False
+
+
 def open_input(path: str, kind: str, mode: str = "rb", **kwargs):
     """Open an input file read-only; an OS error becomes an :class:`InputError` naming ``path``.
 
@@ -79,10 +103,13 @@ def sniff(head: bytes) -> str:
 
     The GLB magic ``glTF`` means ``"glb"``; a ``{`` first (after an optional
     UTF-8 byte-order mark and whitespace) means glTF JSON, ``"gltf"``;
-    anything else is ``"csv"``.
+    ``Format Version,`` an OptiTrack Motive export, ``"motive"``; anything
+    else is ``"csv"``.
     """
     if head[:4] == b"glTF":
         return "glb"
+    if is_motive(head):
+        return "motive"
     text = head[3:] if head[:3] == b"\xef\xbb\xbf" else head
     return "gltf" if text.lstrip(b" \t\r\n")[:1] == b"{" else "csv"
 
@@ -94,22 +121,50 @@ SNIFF_BYTES = 4
 def load(path: str, fmt: str | None = None, **options):
     """Read ``path`` into an :class:`~quatanim.track.Asset`; ``fmt`` overrides the suffix.
 
-    ``-`` reads standard input: as ``fmt`` when given, else as :func:`sniff`
-    says. glTF JSON from stdin must embed its buffers (``data:`` URIs): an
-    external URI is an :class:`InputError` naming it.
+    A CSV input (by suffix or ``fmt``) whose first line is an OptiTrack Motive
+    export's is read as ``"motive"``. ``-`` reads standard input: as ``fmt``
+    when given, else as :func:`sniff` says. glTF JSON from stdin must embed its
+    buffers (``data:`` URIs): an external URI is an :class:`InputError` naming
+    it. ``options`` go to the reader; :data:`CSV_OPTIONS` (``columns``,
+    ``frame_rate``) only to the CSV reader, with an
+    :class:`~quatanim.errors.IgnoredDataWarning` when one is set for another
+    format.
     """
-    if path == "-" and fmt != "csv":
+    if path == "-" and fmt not in ("csv", "motive"):
         return _load_stdin(fmt, **options)
     fmt = input_format(path, fmt)
-    module = {"csv": "csv", "gltf": "gltf", "glb": "gltf", "bvh": "bvh"}[fmt]
-    return _module(module).read(path, **options)
+    if fmt == "csv" and path != "-" and file_is_motive(path):
+        fmt = "motive"
+    return _read(fmt, path, options)
+
+
+def _read(fmt: str, path: str, options: dict):
+    if fmt != "csv":
+        given = [name for name in CSV_OPTIONS if options.get(name) is not None]
+        if given:
+            import warnings
+
+            from ..errors import IgnoredDataWarning
+
+            shown = " and ".join("--" + name.replace("_", "-") for name in given)
+            kind = {"motive": "an OptiTrack Motive export", "bvh": "a BVH file"}.get(fmt, f"a {fmt} file")
+            warnings.warn(f"{display(path)}: {shown} not used: the input is {kind}; expected them for CSV "
+                          "keyframe files", IgnoredDataWarning, stacklevel=3)
+        options = {key: value for key, value in options.items() if key not in CSV_OPTIONS}
+    return _module(READER_MODULES[fmt]).read(path, **options)
+
+
+def display(path: str) -> str:
+    return "<stdin>" if path == "-" else str(path)
 
 
 def _load_stdin(fmt: str | None, **options):
     raw = sys.stdin.buffer
     peek = getattr(raw, "peek", None)
     head = peek(SNIFF_BYTES) if peek is not None else b""
-    if fmt is None and len(head) >= SNIFF_BYTES and sniff(head) == "csv" and head.strip():
+    could_be_motive = MOTIVE_SIGNATURE.startswith(head.lstrip(b"\xef\xbb\xbf")[:len(MOTIVE_SIGNATURE)])
+    if (fmt is None and len(head) >= SNIFF_BYTES and sniff(head) == "csv" and head.strip()
+            and not could_be_motive):
         return _module("csv").read("-", **options)  # stream it: nothing was consumed
     data = raw.read()
     fmt = input_format("-", fmt or sniff(data))
@@ -118,7 +173,7 @@ def _load_stdin(fmt: str | None, **options):
     if fmt == "bvh":
         raise InputError("BVH is read from files, not from standard input; expected a .bvh path", "-")
     with _stdin_bytes(data):
-        return _module("csv").read("-", **options)
+        return _read(fmt, "-", options)
 
 
 @contextlib.contextmanager

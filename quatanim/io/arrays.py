@@ -29,6 +29,7 @@ module also provides that layout to the CSV writer (:func:`clip_rows`).
             {
               "name": "rig",
               "resampled": true, "fps": 30.0, "method": "slerp",
+              "length_units": "Meters",           (an OptiTrack Motive input's, when it says)
               "times": [0.0, 0.0333, ...],
               "tracks": [
                 {"node": "hip", "path": "rotation", "values": [[w, x, y, z], ...]},
@@ -254,7 +255,7 @@ def _document(asset: Asset, matrices: bool) -> dict:
     for clip in written_clips(asset):
         rows = clip_rows(clip, asset)
         entry: dict = {"name": clip.name}
-        for key in ("index", "resampled", "fps", "method", "loop"):
+        for key in ("index", "resampled", "fps", "method", "loop", "length_units"):
             value = clip.meta.get(key)
             if isinstance(value, (bool, int, float, str)):
                 entry[key] = value

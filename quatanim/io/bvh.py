@@ -45,7 +45,7 @@ Output
 ------
 One :class:`~quatanim.track.Clip` named after the file stem, with per joint a
 ``rotation`` track (and a ``translation`` track where the joint has position
-channels), key times ``k · frame_time``, interpolation ``LINEAR``. Each track's
+channels), key times as :func:`frame_rate` says, interpolation ``LINEAR``. Each track's
 ``meta`` holds ``joint`` (index), ``channels_line``, ``rows`` (the file line of
 each key, for messages), ``rest`` (the joint's ``OFFSET`` as ``translation``,
 identity ``rotation`` and unit ``scale``: what a joint without position
@@ -53,6 +53,16 @@ channels keeps, e.g. in ``--matrices`` output), and for three rotation
 channels ``euler`` (the angles
 as read, degrees, shape ``(F, 3)``) and ``euler_order``. ``Asset.source`` is a
 :class:`Skeleton`.
+
+Frame times
+-----------
+Capture tools write the frame time rounded: ``Frame Time: 0.0333333`` for 30 fps,
+``0.008333`` for 120 fps. Placing frame ``i`` at ``i * 0.0333333`` drifts off the 30 fps grid
+by about 1e-6 of a frame per frame. So when the value written equals ``1/N`` for an integer
+``N`` rounded to the number of decimals written (0.0333333 is 1/30 to 7 decimals, 0.008333 is
+1/120 to 6, 0.0417 is 1/24 to 4), frame ``i`` is at ``i / N`` exactly; otherwise (0.0334, say)
+it is at ``i * frame_time``. The clip's ``meta`` holds ``frame_time`` (as written),
+``frame_rate`` (``N``, or ``1 / frame_time``) and ``info`` (what ``quatanim inspect`` shows).
 
 The ``MOTION`` block is parsed in one vectorised call; a file that fails to
 parse is scanned again line by line only to report where and why.
@@ -64,6 +74,7 @@ import io
 import os
 import re
 from dataclasses import dataclass, field
+from decimal import ROUND_CEILING, ROUND_FLOOR, ROUND_HALF_EVEN, ROUND_HALF_UP, Decimal, InvalidOperation
 
 import numpy as np
 
@@ -98,8 +109,11 @@ class Skeleton:
     channel_lines : list of int
         The line of each joint's ``CHANNELS`` (or ``JOINT``) declaration, for messages.
     frame_time : float
-        Seconds between frames.
+        Seconds between frames, as written.
     frame_count : int
+    frame_rate : float or None
+        ``N`` when ``frame_time`` is ``1/N`` rounded to the decimals written (frame ``i``
+        is then at ``i / N``, see :func:`frame_rate`), else None.
     """
 
     names: list[str]
@@ -110,6 +124,7 @@ class Skeleton:
     channel_lines: list[int] = field(default_factory=list)
     frame_time: float = 0.0
     frame_count: int = 0
+    frame_rate: float | None = None
 
     @property
     def rotation_orders(self) -> list[str | None]:
@@ -151,13 +166,47 @@ def parse(text: str, path: str = "<bvh>") -> Asset:
     """Parse BVH ``text`` (``path`` names it in messages and the clip); see :func:`read`."""
     lines = text.split("\n")
     skeleton, motion_line = _parse_hierarchy(lines, path)
-    frames, frame_time, data, rows = _parse_motion(lines, motion_line, skeleton, path)
+    frames, frame_time, data, rows, time_text = _parse_motion(lines, motion_line, skeleton, path)
+    rate = frame_rate(time_text)
     skeleton.frame_time = frame_time
     skeleton.frame_count = frames
-    tracks = _tracks(skeleton, data, rows, frame_time, path)
+    skeleton.frame_rate = rate
+    times = np.arange(frames, dtype=np.float64) / rate if rate is not None else np.arange(frames) * frame_time
+    tracks = _tracks(skeleton, data, rows, times, path)
     stem = os.path.splitext(os.path.basename(path))[0]
-    return Asset(clips=[Clip(name=stem, tracks=tracks, meta={"frame_time": frame_time})], path=path, format="bvh",
-                 source=skeleton)
+    info = {"frame_time": time_text, "frame_rate": float(rate) if rate is not None else 1.0 / frame_time,
+            "frame_times": f"i/{rate:g}" if rate is not None else f"i*{time_text}"}
+    meta = {"frame_time": frame_time, "frame_rate": info["frame_rate"], "info": info}
+    return Asset(clips=[Clip(name=stem, tracks=tracks, meta=meta)], path=path, format="bvh", source=skeleton)
+
+
+def frame_rate(frame_time: str) -> int | None:
+    """``N`` when the ``Frame Time`` text is ``1/N`` for an integer ``N`` rounded to its decimals, else None.
+
+    ``"0.0333333"`` -> 30 (1/30 to 7 decimals), ``"0.008333"`` -> 120, ``"0.0417"`` -> 24 (1/24 =
+    0.041666… is 0.0417 to 4 decimals), ``"0.04"`` -> 25, ``"0.0334"`` -> None. Rounding half up
+    and half to even are both accepted; of two such ``N`` (possible only with few decimals) the
+    one whose ``1/N`` is nearer the value written is taken.
+
+    >>> frame_rate("0.0333333"), frame_rate("0.008333"), frame_rate("0.0334")
+    (30, 120, None)
+    """
+    try:
+        written = Decimal(frame_time.strip())
+    except InvalidOperation:
+        return None
+    if not written.is_finite() or written <= 0:
+        return None
+    quantum = Decimal(1).scaleb(written.as_tuple().exponent)
+    estimate = 1 / written
+    matches = []
+    for n in {int(estimate.to_integral_value(rounding=ROUND_FLOOR)), int(estimate.to_integral_value(rounding=ROUND_CEILING))}:
+        if n < 1:
+            continue
+        exact = Decimal(1) / Decimal(n)
+        if any(exact.quantize(quantum, rounding=mode) == written for mode in (ROUND_HALF_UP, ROUND_HALF_EVEN)):
+            matches.append((abs(exact - written), n))
+    return min(matches)[1] if matches else None
 
 
 # --------------------------------------------------------------------------- hierarchy
@@ -374,7 +423,7 @@ def _parse_motion(lines: list[str], motion_line: int, skeleton: Skeleton, path: 
             _scan_motion(lines, first, width, frames, frames_line, path)
         if re.search(r"\n[ \t\r]*\n[ \t\r]*\S", block):  # blank lines between rows: number rows exactly
             rows = np.array([number for number, line in enumerate(lines[first:], start=first + 1) if line.strip()])
-    return frames, frame_time, data, rows
+    return frames, frame_time, data, rows, time_text
 
 
 def _scan_motion(lines: list[str], first: int, width: int, frames: int, frames_line: int, path: str) -> None:
@@ -403,12 +452,11 @@ def _scan_motion(lines: list[str], first: int, width: int, frames: int, frames_l
 # --------------------------------------------------------------------------- tracks
 
 
-def _tracks(skeleton: Skeleton, data: np.ndarray, rows: np.ndarray, frame_time: float, path: str) -> list[Track]:
+def _tracks(skeleton: Skeleton, data: np.ndarray, rows: np.ndarray, times: np.ndarray, path: str) -> list[Track]:
     from ..convert import from_euler
     from ..quat import unflip
 
     frames = data.shape[0]
-    times = np.arange(frames, dtype=np.float64) * frame_time
     channel_lines = skeleton.channel_lines
 
     # Column layout: where each joint's rotation and position channels are.

@@ -99,16 +99,17 @@ def rotation_table(asset: Asset) -> Table:
     )
 
 
-def read_rotations(path: str, transform: bool = False) -> Table:
+def read_rotations(path: str, transform: bool = False, columns=None) -> Table:
     """Read quaternions for ``convert``: a CSV table, or the rotation tracks of a keyframe file.
 
-    ``.bvh``, ``.gltf`` and ``.glb`` files are read with
-    :func:`quatanim.io.load` and laid out by :func:`rotation_table`; any
-    other path (``-`` included) is a CSV table read by
-    :func:`~quatanim.io.csv.read_quats` (``transform`` as there).
+    ``.bvh``, ``.gltf`` and ``.glb`` files, and CSV files that are OptiTrack
+    Motive exports (by their first line, :func:`quatanim.io.is_motive`),
+    are read with :func:`quatanim.io.load` and laid out by
+    :func:`rotation_table`; any other path (``-`` included) is a CSV table read
+    by :func:`~quatanim.io.csv.read_quats` (``transform`` and ``columns`` as there).
     """
-    if path != "-" and os.path.splitext(path)[1].lower() in KEYFRAME_SUFFIXES:
-        from . import load
+    from . import file_is_motive, load
 
+    if path != "-" and (os.path.splitext(path)[1].lower() in KEYFRAME_SUFFIXES or file_is_motive(path)):
         return rotation_table(load(path))
-    return read_quats(path, transform=transform)
+    return read_quats(path, transform=transform, columns=columns)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Mapping
 
 import numpy as np
 
@@ -27,13 +28,21 @@ class CsvLayout:
     scale: bool
 
 
-def read(path: str, **options) -> Asset:
+def read(path: str, columns: Mapping[str, str] | None = None, frame_rate: float | None = None,
+         **options) -> Asset:
     """Read a keyframe CSV into an :class:`~quatanim.track.Asset`.
 
     Parameters
     ----------
     path : str
         The file, or ``"-"`` for standard input.
+    columns : mapping of str to str, optional
+        Explicit ``role -> header name`` (``--columns w=QW,x=QX,...``); the other
+        columns are found by name (:mod:`quatanim.io.csv.names`).
+    frame_rate : float, optional
+        Frames per second of a file whose times are a ``frame`` column
+        (time = frame / frame_rate); required for such a file, and unused (with a
+        warning) for a file with a time column.
 
     Returns
     -------
@@ -56,6 +65,8 @@ def read(path: str, **options) -> Asset:
     InputError
         Located ``file:line``, see the module docstring; also for key times
         that are not strictly increasing within a node.
+    OptionError
+        A ``frame`` column and no time column, without ``frame_rate``.
 
     Examples
     --------
@@ -63,10 +74,16 @@ def read(path: str, **options) -> Asset:
     >>> asset.clips[0].tracks[0].values.shape            # doctest: +SKIP
     (9, 4)
     """
-    columns = _scan(path, _quat_plan(transform=True, keys=True))
+    plan = _quat_plan(transform=True, keys=True, columns=columns, frame_rate=frame_rate)
+    columns = _scan(path, plan)
     name = columns.name
     quats, norms = _unit_quats(columns)
-    times = columns.numeric["time"]
+    if "time" in columns.numeric:
+        times = columns.numeric["time"]
+        time_column = columns.header.cells[columns.roles["time"]]
+    else:  # frame numbers: time = frame / frame_rate, each divided once (as the frame grid is)
+        times = columns.numeric.pop("frame") / float(frame_rate)
+        time_column = columns.header.cells[columns.roles["frame"]]
     translation = _vectors(columns, TRANSLATION_COLUMNS)
     scale = _vectors(columns, SCALE_COLUMNS)
     lines = columns.lines
@@ -87,7 +104,7 @@ def read(path: str, **options) -> Asset:
         previous = order[not_increasing[0]]
         node = f" of node {_quote(targets[codes[row]])}" if columns.nodes is not None else ""
         raise InputError(
-            f"column 'time' is not increasing ({float(times[row])!r} after {float(times[previous])!r} on line "
+            f"column {_quote(time_column)} is not increasing ({float(times[row])!r} after {float(times[previous])!r} on line "
             f"{lines[previous]}); "
             f"expected strictly increasing key times{node}",
             f"{name}:{lines[row]}",

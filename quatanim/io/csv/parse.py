@@ -109,6 +109,8 @@ class _Spec:
     #: Groups of ``numeric`` keys (e.g. ``tx, ty, tz``) whose cells may all be empty on a
     #: row (the row has no key for that channel; read as NaN); partly empty is an error.
     optional: tuple[tuple[str, ...], ...] = ()
+    #: Role -> column position, as :func:`quatanim.io.csv.names.resolve` found them.
+    roles: dict[str, int] = field(default_factory=dict)
 
 
 @dataclass
@@ -208,16 +210,92 @@ def _syntax_error(error: csv.Error, name: str, row_line: int, line: int) -> Inpu
     if "expected after" in text:
         return InputError("text after the closing '\"' of a quoted cell; expected a comma or the end of the line "
                           "after a closing '\"'", f"{name}:{line}")
-    return InputError(f"not valid CSV ({text}); expected comma-separated cells", f"{name}:{line}")
+    return InputError(f"not valid CSV ({text}); expected separated cells", f"{name}:{line}")
 
 
 #: What a header that is one single column was probably separated with.
-_OTHER_SEPARATORS = {";": "';'", "\t": "tabs", "|": "'|'"}
+_OTHER_SEPARATORS = {"|": "'|'"}
+#: Separators a header may use, and how messages name them. A file separated with ``;`` or tabs
+#: may write its numbers with a decimal comma (:class:`_Locale`).
+SEPARATORS = {",": "','", ";": "';'", "\t": "tabs"}
+#: How messages say a file is separated.
+SEPARATED = {",": "comma-separated", ";": "';'-separated", "\t": "tab-separated"}
+#: Quoted text of a header line (its separators do not count).
+_QUOTED = re.compile(r'"[^"]*"?')
+#: The first cell of an OptiTrack Motive export (:mod:`quatanim.io.motive`).
+MOTIVE_SIGNATURE = "Format Version"
+
+
+def _separator(line: str, name: str, number: int) -> str:
+    """The separator of a header ``line``: ``,`` unless it is ``;`` or tabs alone (outside quotes).
+
+    A header with two of them (outside quotes) is an error at its line: the file mixes separators.
+    """
+    bare = _QUOTED.sub("", line)
+    found = [separator for separator in SEPARATORS if separator in bare]
+    if len(found) > 1:
+        shown = " and ".join(SEPARATORS[separator] for separator in found)
+        raise InputError(f"the header mixes separators ({shown}); expected one separator: commas, semicolons "
+                         "or tabs", f"{name}:{number}")
+    return found[0] if found else ","
+
+
+def _header_lines(stream, name: str) -> tuple[list[str], str]:
+    """Read up to the header (the first non-blank line); return the lines read and the file's separator."""
+    lines = []
+    number = 0
+    for line in iter(stream.readline, ""):
+        lines.append(line)
+        number += 1
+        if line.strip():
+            return lines, _separator(line, name, number)
+    return lines, ","
+
+
+class _Locale:
+    """The decimal mark of a file separated with ``;`` or tabs: ``.`` or ``,``, the first one written.
+
+    A number written with the other mark later is an error at its line; cells are given to
+    :func:`_numbers` with ``,`` replaced by ``.``.
+    """
+
+    def __init__(self, separator: str):
+        self.separator = separator
+        self.mark: str | None = None
+        self.where: str | None = None
+
+    def cells(self, cells: list[str], column: str, lines, name: str) -> list[str]:
+        joined = "\x00".join(cells)
+        marks = [mark for mark in (".", ",") if mark in joined]
+        if not marks:
+            return cells
+        if self.mark is None:
+            first = {mark: next(i for i, cell in enumerate(cells) if mark in cell) for mark in marks}
+            self.mark = min(first, key=first.get)
+            self.where = f"line {lines[first[self.mark]]}"
+        other = "," if self.mark == "." else "."
+        if other in joined:
+            index = next(i for i, cell in enumerate(cells) if other in cell)
+            raise InputError(
+                f"column {_quote(column)} is {_quote(cells[index].strip())}, with {other!r} as decimal mark, but the "
+                f"file uses {self.mark!r} ({self.where}); expected one decimal mark throughout a "
+                f"{SEPARATED[self.separator]} file", f"{name}:{lines[index]}")
+        if self.mark == ",":
+            return [cell.replace(",", ".") for cell in cells]
+        return cells
+
+    def text(self, values: list[str]) -> list[str]:
+        """Passed-through numbers (``time``) written with ``.``."""
+        return [value.replace(",", ".") for value in values] if self.mark == "," else values
 
 
 def _check_header(cells: list[str], name: str, line: int) -> None:
     """Refuse headers that show the file is not UTF-8 CSV (UTF-16, another separator, an open quote)."""
     where = f"{name}:{line}"
+    if cells and cells[0].strip() == MOTIVE_SIGNATURE:
+        raise InputError("the file is an OptiTrack Motive export (its first line is 'Format Version,…'); expected "
+                         "a table with one header row (Motive exports are read as keyframes: resample, inspect, "
+                         "convert quat-to-euler, --input-format motive)", where)
     if cells and cells[0][:2] in ("\udcff\udcfe", "\udcfe\udcff"):
         raise InputError("the file is UTF-16 text (it starts with a UTF-16 byte-order mark); "
                          "expected UTF-8 text (save the CSV as UTF-8)", where)
@@ -233,7 +311,8 @@ def _check_header(cells: list[str], name: str, line: int) -> None:
         for separator, described in _OTHER_SEPARATORS.items():
             if separator in cells[0]:
                 raise InputError(
-                    f"the header {_quote(cells[0])} is a single column; expected comma-separated columns "
+                    f"the header {_quote(cells[0])} is a single column; expected columns separated with commas, "
+                    "semicolons or tabs "
                     f"such as time,w,x,y,z (the file seems to use {described})",
                     where,
                 )
@@ -318,6 +397,7 @@ class _Columns:
     text: dict[str, list[str]]
     nodes: np.ndarray | None
     node_names: list[str]
+    roles: dict[str, int] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return self.lines.size
@@ -331,7 +411,9 @@ def _scan(path: str, plan: Callable[[_Header, list[str]], _Spec]) -> _Columns:
     """
     name = display_name(path)
     with _open_text(path) as stream:
-        reader = csv.reader(stream, strict=True, skipinitialspace=True)
+        head, separator = _header_lines(stream, name)
+        reader = csv.reader(itertools.chain(head, stream), delimiter=separator, strict=True, skipinitialspace=True)
+        locale = _Locale(separator) if separator != "," else None
         first = next(_chunks(reader, name, 1), None)
         if first is None:
             raise InputError("empty file; expected a header row such as 'time,w,x,y,z' and rows of values", f"{name}:1")
@@ -363,14 +445,16 @@ def _scan(path: str, plan: Callable[[_Header, list[str]], _Spec]) -> _Columns:
                 index = int(wrong[0])
                 count = int(lengths[index])
                 raise InputError(
-                    f"row has {count} cell{'s' if count != 1 else ''} but the header has {width}; "
-                    "expected one cell per column",
+                    f"row has {count} cell{'s' if count != 1 else ''} but the header has {width}"
+                    f"{_other_separator(rows[index], separator)}; expected one cell per column",
                     f"{name}:{lines[index]}",
                 )
             optional = {key for group in spec.optional for key in group}
             for key, column in spec.numeric.items():
-                numeric[key].append(_numbers([row[column] for row in rows], header.cells[column], lines, name,
-                                             empty_ok=key in optional))
+                cells = [row[column] for row in rows]
+                if locale is not None:
+                    cells = locale.cells(cells, header.cells[column], lines, name)
+                numeric[key].append(_numbers(cells, header.cells[column], lines, name, empty_ok=key in optional))
             _check_groups(spec, {key: parts[-1] for key, parts in numeric.items()}, header, lines, name)
             for key, column in spec.text.items():
                 values = [row[column] for row in rows]
@@ -390,10 +474,22 @@ def _scan(path: str, plan: Callable[[_Header, list[str]], _Spec]) -> _Columns:
         header=header,
         lines=join(all_lines),
         numeric={key: join(parts) for key, parts in numeric.items()},
-        text=text,
+        text={key: locale.text(values) if locale is not None and key != "node" else values
+              for key, values in text.items()},
         nodes=join(codes) if spec.node is not None else None,
         node_names=list(node_index),
+        roles=dict(spec.roles),
     )
+
+
+def _other_separator(row: list[str], separator: str) -> str:
+    """`` (the header is ';'-separated; this row seems to use ',')`` for a one-cell row, else nothing."""
+    if len(row) != 1:
+        return ""
+    for other, shown in SEPARATORS.items():
+        if other != separator and other in row[0]:
+            return f" (the header is {SEPARATED[separator]}; this row seems to use {shown})"
+    return ""
 
 
 def _check_column_text(values: list[str], column: str, lines: np.ndarray, name: str) -> None:

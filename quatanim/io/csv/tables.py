@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import warnings
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -77,12 +77,13 @@ class Table:
 
 
 def _table(columns: _Columns, values: np.ndarray, **extra) -> Table:
-    header = columns.header
     passthrough = []
-    for position, key in enumerate(header.keys):
-        if key == "time" and "time" in columns.text:
-            passthrough.append(("time", columns.text["time"]))
-        elif key == "node" and columns.nodes is not None:
+    by_position = {position: role for role, position in columns.roles.items()}
+    for position in sorted(by_position):
+        role = by_position[position]
+        if role in ("time", "frame") and role in columns.text:
+            passthrough.append((role, columns.text[role]))
+        elif role == "node" and columns.nodes is not None:
             names = np.array(columns.node_names, dtype=object)
             passthrough.append(("node", names[columns.nodes].tolist()))
     return Table(columns.name, columns.lines, passthrough, values, nodes=columns.nodes,
@@ -109,8 +110,13 @@ def refuse_keyframe_file(path: str, expected: str) -> None:
                      display_name(path))
 
 
-def read_quats(path: str, transform: bool = False) -> Table:
-    """Read a quaternion table (``w, x, y, z``; ``time``, ``node`` passed through).
+def read_quats(path: str, transform: bool = False, columns: Mapping[str, str] | None = None) -> Table:
+    """Read a quaternion table (``w, x, y, z``; ``time``, ``frame``, ``node`` passed through).
+
+    Columns are found by name as :mod:`quatanim.io.csv.names` says (``qw``,
+    ``Quat.X``, ``q0`` … ``q3``, any order); ``columns`` names them explicitly
+    (``{"w": "QW", ...}``, ``--columns``). Passed-through columns are written
+    under the names ``time``, ``frame`` and ``node``.
 
     With ``transform=True`` the optional ``tx, ty, tz`` and ``sx, sy, sz``
     columns are read too (``quat-to-matrix``); otherwise they are ignored
@@ -118,7 +124,8 @@ def read_quats(path: str, transform: bool = False) -> Table:
     For BVH and glTF rotations use :func:`quatanim.io.table.read_rotations`.
     """
     refuse_keyframe_file(path, "a CSV table of quaternions w, x, y, z")
-    columns = _scan(path, _quat_plan(transform=transform, keys=False))
+    plan = _quat_plan(transform=transform, keys=False, columns=columns)
+    columns = _scan(path, plan)
     quats, _ = _unit_quats(columns)
     return _table(columns, quats, translation=_vectors(columns, TRANSLATION_COLUMNS),
                   scale=_vectors(columns, SCALE_COLUMNS))
