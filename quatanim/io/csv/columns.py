@@ -117,6 +117,8 @@ def _quat_plan(transform: bool, keys: bool, columns: Mapping[str, str] | None = 
         spec = _Spec()
         if keys:
             used = {_key_times(header, roles, spec, frame_rate)}
+            if "frame" in roles:  # beside a time column: a frame number, recognised and not needed
+                used.add(roles["frame"])
             if "node" in roles:
                 spec.node = roles["node"]
                 used.add(roles["node"])

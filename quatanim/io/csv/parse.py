@@ -284,10 +284,6 @@ class _Locale:
             return [cell.replace(",", ".") for cell in cells]
         return cells
 
-    def text(self, values: list[str]) -> list[str]:
-        """Passed-through numbers (``time``) written with ``.``."""
-        return [value.replace(",", ".") for value in values] if self.mark == "," else values
-
 
 def _check_header(cells: list[str], name: str, line: int) -> None:
     """Refuse headers that show the file is not UTF-8 CSV (UTF-16, another separator, an open quote)."""
@@ -459,6 +455,8 @@ def _scan(path: str, plan: Callable[[_Header, list[str]], _Spec]) -> _Columns:
             for key, column in spec.text.items():
                 values = [row[column] for row in rows]
                 _check_column_text(values, header.cells[column], lines, name)
+                if locale is not None and key in ("time", "frame"):  # numbers passed through, written with '.'
+                    values = locale.cells(values, header.cells[column], lines, name)
                 text[key].extend(values)
             if spec.node is not None:
                 codes.append(_node_codes([row[spec.node] for row in rows], spec.strip_nodes, node_index,
@@ -474,8 +472,7 @@ def _scan(path: str, plan: Callable[[_Header, list[str]], _Spec]) -> _Columns:
         header=header,
         lines=join(all_lines),
         numeric={key: join(parts) for key, parts in numeric.items()},
-        text={key: locale.text(values) if locale is not None and key != "node" else values
-              for key, values in text.items()},
+        text=text,
         nodes=join(codes) if spec.node is not None else None,
         node_names=list(node_index),
         roles=dict(spec.roles),
