@@ -24,7 +24,9 @@ What quatanim takes from it
 - Each **rigid body** (``Type`` ``Rigid Body``) becomes one node named by its ``Name``, with a
   ``rotation`` track from its ``Rotation`` columns and a ``translation`` track from its
   ``Position`` columns (values in the file's ``Length Units``, not converted). Key times are
-  the ``Time (Seconds)`` column.
+  the ``Time (Seconds)`` column: ``frame / Export Frame Rate`` exactly when every time cell is
+  that to the 6 decimals Motive writes (``0.008333`` is frame 1 at 120 fps: the keys then sit
+  on a 120 fps grid, as the BVH reader's frame-time rule does), else the times as written.
 - ``Rotation Type`` ``Quaternion``: the columns are Motive's ``X, Y, Z, W`` (matched by the
   axis row, in any order) and become quatanim's ``(w, x, y, z)``. An Euler type (``XYZ``,
   ``XZY``, ``YXZ``, ``YZX``, ``ZXY``, ``ZYX``): the ``X``, ``Y``, ``Z`` columns are the angles
@@ -37,9 +39,10 @@ What quatanim takes from it
   interpolated value, so a resampled track interpolates across the gap as its curve says
   (and holds its first or last key outside its keys, as glTF clamps). A group partly empty
   on one row (``X`` empty, ``W`` not) is an error at its line.
-- **Markers**, rigid body markers, bone markers, skeleton bones and quality statistics
-  (``Mean Marker Error``, ``Marker Quality``) are skipped, with one
-  :class:`~quatanim.errors.IgnoredDataWarning` counting the columns skipped.
+- **Markers**, rigid body markers, bone markers, skeleton bones and marker quality columns
+  are skipped, with one :class:`~quatanim.errors.IgnoredDataWarning` counting the columns
+  skipped; the rigid bodies' own ``Mean Marker Error`` columns (in every export) are skipped
+  without one.
 - The metadata is kept: ``Asset.source`` is a :class:`MotiveSource`, and the clip's
   ``meta["info"]`` holds ``length_units``, ``rotation_type``, the frame rates and the take
   name (``quatanim inspect`` prints it; the JSON frames writer keeps ``length_units``).
@@ -73,6 +76,10 @@ EULER_TYPES = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 #: The export frame rate disagrees with the time column when the times per frame number are off
 #: ``1 / rate`` by more than this fraction of a frame.
 RATE_TOLERANCE = 0.01
+#: Motive writes times to at most 6 decimals: a time within this of ``frame / rate`` is that.
+TIME_ROUNDING = 0.5e-6
+#: Columns skipped without a warning: the rigid bodies' own quality statistic, part of every export.
+QUIET_SKIPPED = ("Mean Marker Error",)
 #: Rows parsed at a time.
 CHUNK_ROWS = 65536
 
@@ -159,6 +166,7 @@ def read(path: str, **options) -> Asset:
     times = values[1]
     _check_times(times, lines, header["axes"][1] or "Time (Seconds)", name)
     _check_rate(metadata, values[0], times, lines, name, meta_line)
+    times = _frame_times(metadata, values[0], times)
 
     tracks = []
     for body in bodies:
@@ -344,19 +352,36 @@ def _check_rate(metadata: dict[str, str], frames: np.ndarray, times: np.ndarray,
     if rate is None or times.size < 2:
         return
     expected = times[0] + (frames - frames[0]) / rate
-    off = np.abs(times - expected) * rate
-    worst = int(np.argmax(off))
-    if off[worst] > RATE_TOLERANCE:
+    off = np.abs(times - expected) * rate > RATE_TOLERANCE
+    if off.any():
+        first = int(np.argmax(off))
         span = frames[-1] - frames[0]
-        implied = f"{span / (times[-1] - times[0]):.6g}" if span > 0 else "?"
+        implied = f"{span / (times[-1] - times[0]):.5g}" if span > 0 else "?"
         warnings.warn(
             f"{name}:{line}: Export Frame Rate is {metadata['Export Frame Rate']} but the time column advances at "
-            f"{implied} frames per second (line {lines[worst]}: frame {frames[worst]:g} at {times[worst]:g} s, "
-            f"{expected[worst]:g} s at {rate:g} fps); the times of the time column are used",
+            f"{implied} frames per second (line {lines[first]}: frame {frames[first]:g} at {times[first]:g} s, "
+            f"{expected[first]:g} s at {rate:g} fps); the times of the time column are used",
             IgnoredDataWarning, stacklevel=3)
 
 
+def _frame_times(metadata: dict[str, str], frames: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """``frame / rate`` exactly when every time cell is that rounded as Motive writes it, else ``times``.
+
+    Motive writes ``Time (Seconds)`` as ``frame / Export Frame Rate`` to at most 6 decimals
+    (``0.008333`` for frame 1 at 120 fps); read as written, a 120 fps resample would put its
+    frames off the keys and append the last key 3e-7 s after the grid's last frame.
+    """
+    rate = _rate(metadata.get("Export Frame Rate"))
+    if rate is None:
+        return times
+    exact = frames / rate
+    if np.all(np.abs(times - exact) <= TIME_ROUNDING * (1.0 + 1e-9)):
+        return exact
+    return times
+
+
 def _warn_skipped(skipped: dict[str, int], name: str, line: int) -> None:
+    skipped = {kind: number for kind, number in skipped.items() if kind not in QUIET_SKIPPED}
     count = sum(skipped.values())
     if count:
         kinds = ", ".join(f"{kind}: {number}" for kind, number in skipped.items())
