@@ -171,7 +171,20 @@ SPECIAL_CELLS = [
     "\x00", "\u00e4", "9" * 400, "-1", "1e20", "-1e20", "1e-20", "1e9", "1e15", "  0.5  ", "\t1", "TRUE",
 ]
 HEADER_NAMES = ["time", "Time", " TIME ", "w", "W", "x", "y", "z", "node", "tx", "ty", "tz", "sx", "sy", "sz",
-                "yaw", "pitch", "roll", "m00", "m22", "angle1", "", "extra", '"w"', "time ", "wx", "t"]
+                "yaw", "pitch", "roll", "m00", "m22", "angle1", "", "extra", '"w"', "time ", "wx", "t",
+                # issue 21's names: prefixes, q0..q3, translations, time names, frame numbers
+                "qw", "qx", "qy", "qz", "Quat.W", "quat_x", "Rotation.Y", "orientation:z", "rot-w", "q0", "q1", "q3",
+                "pos_x", "position.y", "px", "Time (Seconds)", "timestamp", "seconds", "time_s", "frame", "Frame",
+                "rotx", "Format Version"]
+#: Whole-header restylings (issue 21): each canonical name -> the name in that style.
+HEADER_STYLES = [
+    {"time": "Time", "w": "Quat.W", "x": "Quat.X", "y": "Quat.Y", "z": "Quat.Z"},
+    {"time": "t", "w": "qw", "x": "qx", "y": "qy", "z": "qz", "tx": "pos_x", "ty": "pos_y", "tz": "pos_z"},
+    {"time": "Time (Seconds)", "w": "q0", "x": "q1", "y": "q2", "z": "q3", "tx": "px", "ty": "py", "tz": "pz"},
+    {"time": "frame", "w": "rotation_w", "x": "rotation_x", "y": "rotation_y", "z": "rotation_z"},
+    {"time": "timestamp", "w": "orientation:w", "x": "orientation:x", "y": "orientation:y", "z": "orientation:z",
+     "tx": "position.x", "ty": "position.y", "tz": "position.z"},
+]
 
 
 def _rows(data: bytes) -> list[list[str]]:
@@ -188,7 +201,7 @@ def csv_documents(draw) -> bytes:
         kind = draw(st.sampled_from([
             "cell", "cell", "cell", "time-dup", "time-neg", "time-huge", "swap", "delete-row", "dup-row",
             "delete-cell", "add-cell", "delete-col", "dup-col", "rename", "quote-header", "wide", "node",
-            "off-norm", "long", "blank", "only-header",
+            "off-norm", "long", "blank", "only-header", "restyle", "restyle", "xyzw",
         ]))
         body = len(rows) - 1
         r = draw(st.integers(1, max(1, body))) if body >= 1 else 0
@@ -263,8 +276,25 @@ def csv_documents(draw) -> bytes:
             rows.insert(r, [draw(st.sampled_from(["", "  ", "\t"]))])
         elif kind == "only-header":
             rows = rows[:1]
+        elif kind == "restyle":
+            style = draw(st.sampled_from(HEADER_STYLES))
+            rows[0] = [style.get(name, name) for name in rows[0]]
+        elif kind == "xyzw" and all(c in rows[0] for c in "wxyz"):  # the quaternion scalar last
+            positions = [rows[0].index(c) for c in "wxyz"]
+            for row in rows:
+                if max(positions) < len(row):
+                    values = [row[p] for p in positions]
+                    for p, value in zip(positions, values[1:] + values[:1]):
+                        row[p] = value
     newline = draw(st.sampled_from(["\n"] * 4 + ["\r\n"] * 2 + ["\r"]))
-    text = newline.join(",".join(row) for row in rows) + draw(st.sampled_from([newline, "", newline * 3]))
+    # separators (issue 21): ';' with decimal commas or points, tabs, now and then one row another way
+    separator = draw(st.sampled_from([","] * 6 + [";", ";", "\t"]))
+    decimal = draw(st.sampled_from([".", ","])) if separator != "," else "."
+    lines = [separator.join(cell.replace(".", decimal) if index else cell for cell in row)
+             for index, row in enumerate(rows)]
+    if separator != "," and len(lines) > 2 and draw(st.booleans()):
+        lines[draw(st.integers(1, len(lines) - 1))] = ",".join(rows[1])
+    text = newline.join(lines) + draw(st.sampled_from([newline, "", newline * 3]))
     encoding = draw(st.sampled_from(["utf-8"] * 8 + ["utf-8-sig"] * 2 + ["utf-16", "latin-1-bytes"]))
     if encoding == "latin-1-bytes":
         data = text.encode("utf-8")
@@ -303,7 +333,9 @@ def csv_commands(draw):
     method = draw(st.sampled_from(["auto", "slerp", "squad", "step"]))
     if kind == "resample":
         output = "out." + draw(st.sampled_from(["csv", "csv", "npy", "json", "glb", "gltf"]))
-        extra = draw(st.sampled_from([[], [], ["--loop"], ["--matrices"], ["--start", "0.2", "--end", "0.9"]]))
+        extra = draw(st.sampled_from([[], [], ["--loop"], ["--matrices"], ["--start", "0.2", "--end", "0.9"],
+                                      ["--frame-rate", "30"], ["--columns", "w=w,x=x,y=y,z=z"],
+                                      ["--columns", "time=Time,w=QW"], ["--input-format", "motive"]]))
         if "--matrices" in extra and output.endswith(("glb", "gltf")):
             extra = []
         return [*flags, "resample", "in.csv", "--fps", fps, "--method", method, *extra, "-o", output], output, False
@@ -333,6 +365,66 @@ def test_fuzz_csv(run_cli, case_root, slow):
 
     one()
     FINISHED.add("csv")
+
+
+# ====================================================================================== Motive
+
+#: A small OptiTrack Motive export (two rigid bodies, a marker, an occluded frame), as Motive lays it out.
+MOTIVE_SAMPLE = "\r\n".join([
+    "Format Version,1.23,Take Name,t,Take Notes,,Capture Frame Rate,120.000000,Export Frame Rate,120.000000,"
+    "Rotation Type,Quaternion,Length Units,Meters,Coordinate Space,Global",
+    "",
+    ",Type,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,"
+    "Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Marker,Marker,Marker",
+    ",Name,A,A,A,A,A,A,A,A,B,B,B,B,B,B,B,B,A:M1,A:M1,A:M1",
+    ",ID,1,1,1,1,1,1,1,1,2,2,2,2,2,2,2,2,3,3,3",
+    ",,Rotation,Rotation,Rotation,Rotation,Position,Position,Position,Mean Marker Error,Rotation,Rotation,Rotation,"
+    "Rotation,Position,Position,Position,Mean Marker Error,Position,Position,Position",
+    "Frame,Time (Seconds),X,Y,Z,W,X,Y,Z,,X,Y,Z,W,X,Y,Z,,X,Y,Z",
+    "0,0.000000,0,0,0,1,0.1,0.2,0.3,0.0001,0,0.707107,0,0.707107,1,1,1,0.0001,0,0,0",
+    "1,0.008333,,,,,,,,,0,0.71,0,0.70,1,1,1.1,0.0001,,,",
+    "2,0.016667,0,0,0.382683,0.92388,0.2,0.2,0.3,0.0001,0,0.72,0,0.69,1,1,1.2,0.0001,0,0,0",
+    "3,0.025000,0,0,0.707107,0.707107,0.3,0.2,0.3,0.0001,,,,,,,,,0,0,0",
+]) + "\r\n"
+MOTIVE_EXAMPLES = 300
+
+
+@st.composite
+def motive_documents(draw) -> bytes:
+    """The Motive sample with a few cell, row or header mutations, then maybe byte-level damage."""
+    rows = [line.split(",") for line in MOTIVE_SAMPLE.split("\r\n")]
+    for _ in range(draw(st.sampled_from([0, 1, 1, 2, 3]))):
+        r = draw(st.integers(0, len(rows) - 2))
+        if not rows[r] or rows[r] == [""]:
+            continue
+        c = draw(st.integers(0, len(rows[r]) - 1))
+        kind = draw(st.sampled_from(["cell", "cell", "delete-cell", "delete-row", "dup-row", "rotation-type",
+                                     "rate"]))
+        if kind == "cell":
+            rows[r][c] = draw(st.sampled_from(SPECIAL_CELLS + ["Rigid Body", "Rotation", "W", "Frame", "XYZ"]))
+        elif kind == "delete-cell":
+            del rows[r][c]
+        elif kind == "delete-row" and r > 0:
+            del rows[r]
+        elif kind == "dup-row":
+            rows.insert(r, list(rows[r]))
+        elif kind == "rotation-type":
+            rows[0][11] = draw(st.sampled_from(["XYZ", "ZYX", "Quaternion", "quaternion", "Matrix", ""]))
+        elif kind == "rate":
+            rows[0][9] = draw(st.sampled_from(["60.000000", "0", "-1", "nan", "abc", ""]))
+    return damage(draw, "\r\n".join(",".join(row) for row in rows).encode("utf-8"))
+
+
+def test_fuzz_motive(run_cli, case_root, slow):
+    @fuzz_settings(slow, MOTIVE_EXAMPLES)
+    @given(data=motive_documents(), command=csv_commands(), existing=st.booleans())
+    def one(data, command, existing):
+        argv, output, from_stdin = command
+        run_case(run_cli, case_root, "motive", {"in.csv": data}, argv, output, existing,
+                 stdin=data if from_stdin else b"")
+
+    one()
+    FINISHED.add("motive")
 
 
 # ====================================================================================== glTF
@@ -527,14 +619,14 @@ def test_fuzz_gltf(run_cli, case_root, slow):
 
 def test_fuzz_case_count(slow):
     """Runs after the fuzz tests (file order): at least 2,000 cases were really executed."""
-    if FINISHED != {"csv", "gltf"}:
+    if FINISHED != {"csv", "motive", "gltf"}:
         pytest.skip("the fuzz tests did not all run")
     total = sum(COUNTS.values())
     by_status = Counter()
     for (_, status), count in COUNTS.items():
         by_status[status] += count
     print(f"\nfuzz cases run: {total} ({dict(sorted(COUNTS.items(), key=str))})")
-    assert total >= (CSV_EXAMPLES + GLTF_EXAMPLES) * (SLOW_FACTOR if slow else 1) * 0.95
+    assert total >= (CSV_EXAMPLES + MOTIVE_EXAMPLES + GLTF_EXAMPLES) * (SLOW_FACTOR if slow else 1) * 0.95
     assert total >= 2000
     # The mutations must exercise both outcomes, or they test nothing.
     assert by_status[0] > total * 0.1 and by_status[1] > total * 0.2, by_status
