@@ -48,7 +48,8 @@ def check(ctx, inputs, max_step, as_json, input_format, columns, frame_rate, **b
     from .progress import progress
 
     file = inputs[0]
-    findings = check_file(file, input_format, columns=columns, frame_rate=frame_rate, max_step=max_step, progress=lambda tracks: progress(tracks, "Checking"))
+    findings = check_file(file, input_format, columns=columns, frame_rate=frame_rate, max_step=max_step,
+                          progress=lambda tracks: progress(tracks, "Checking"))
     bad = failed(findings, strict=state.strict)
     if as_json:
         click.echo(json.dumps(_document(file, [f.as_dict() for f in findings], bad), indent=2))

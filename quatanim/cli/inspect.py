@@ -60,9 +60,8 @@ def inspect(ctx, inputs, as_json, unit_tolerance, input_format, columns, frame_r
             click.echo(("\n" if shown else "") + result.data["table"])
             shown.append(result.input)
 
-    result = batching.run(ctx, "inspect", jobs, {"unit_tolerance": unit_tolerance, **reading(input_format, columns, frame_rate)},
-                          label="Inspecting", show=show,
-                          **batch)
+    options = {"unit_tolerance": unit_tolerance, **reading(input_format, columns, frame_rate)}
+    result = batching.run(ctx, "inspect", jobs, options, label="Inspecting", show=show, **batch)
     if as_json:
         files = [r.data["summary"] if r.ok else {"file": r.input, "error": r.error} for r in result.results]
         click.echo(json.dumps({"files": files}, indent=2, allow_nan=False))

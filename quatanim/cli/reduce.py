@@ -152,7 +152,8 @@ def reduce(ctx, inputs, output, tolerance, method, distance, position_tolerance,
     chosen = _check_options(ctx, None if many else output, fmt, method, quantize, tolerance, report, compress)
     options = {"tolerance": tolerance, "method": method, "distance": distance,
                "position_tolerance": position_tolerance, "scale_tolerance": scale_tolerance, "quantize": quantize,
-               "animations": list(animations), "format": fmt, "input_format": input_format, "columns": columns, "frame_rate": frame_rate,
+               "animations": list(animations), "format": fmt, "input_format": input_format,
+               "columns": columns, "frame_rate": frame_rate,
                "compress": compress}
     from . import batching
 

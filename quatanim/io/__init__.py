@@ -148,13 +148,13 @@ def _read(fmt: str, path: str, options: dict):
 
             shown = " and ".join("--" + name.replace("_", "-") for name in given)
             kind = {"motive": "an OptiTrack Motive export", "bvh": "a BVH file"}.get(fmt, f"a {fmt} file")
-            warnings.warn(f"{display(path)}: {shown} not used: the input is {kind}; expected them for CSV "
+            warnings.warn(f"{_display(path)}: {shown} not used: the input is {kind}; expected them for CSV "
                           "keyframe files", IgnoredDataWarning, stacklevel=3)
         options = {key: value for key, value in options.items() if key not in CSV_OPTIONS}
     return _module(READER_MODULES[fmt]).read(path, **options)
 
 
-def display(path: str) -> str:
+def _display(path: str) -> str:
     return "<stdin>" if path == "-" else str(path)
 
 

@@ -200,7 +200,7 @@ def frame_rate(frame_time: str) -> int | None:
     quantum = Decimal(1).scaleb(written.as_tuple().exponent)
     estimate = 1 / written
     matches = []
-    for n in {int(estimate.to_integral_value(rounding=ROUND_FLOOR)), int(estimate.to_integral_value(rounding=ROUND_CEILING))}:
+    for n in {int(estimate.to_integral_value(rounding=mode)) for mode in (ROUND_FLOOR, ROUND_CEILING)}:
         if n < 1:
             continue
         exact = Decimal(1) / Decimal(n)

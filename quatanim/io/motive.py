@@ -158,7 +158,8 @@ def read(path: str, **options) -> Asset:
         header, axes_line = _header_rows(rows, name)
         rotation_type = _rotation_type(metadata, name, meta_line)
         bodies, skipped = _layout(header, name, axes_line, rotation_type)
-        used = [0, 1] + sorted(column for body in bodies for column in (*body.rotation.values(), *body.position.values()))
+        used = [0, 1] + sorted(column for body in bodies
+                               for column in (*body.rotation.values(), *body.position.values()))
         values, lines = _values(_chunks(reader, name, CHUNK_ROWS), used, header, name)
     if lines.size == 0:
         raise InputError("the header has no rows below it; expected at least one frame", f"{name}:{axes_line}")
@@ -248,7 +249,8 @@ def _pad(cells: list[str], width: int) -> list[str]:
     return (cells + [""] * width)[:width]
 
 
-def _layout(header: dict[str, list[str]], name: str, line: int, rotation_type: str) -> tuple[list[_Body], dict[str, int]]:
+def _layout(header: dict[str, list[str]], name: str, line: int,
+            rotation_type: str) -> tuple[list[_Body], dict[str, int]]:
     """The rigid bodies and their columns, and the other columns counted by kind."""
     types, names, components, axes = header["Type"], header["Name"], header["components"], header["axes"]
     ids = header.get("ID", [""] * len(axes))
@@ -272,8 +274,9 @@ def _layout(header: dict[str, list[str]], name: str, line: int, rotation_type: s
         if not body.name:
             raise InputError("a rigid body has an empty Name; expected a name for each rigid body", f"{name}:{line}")
         if body.name in seen:
-            raise InputError(f"two rigid bodies are named {_quote(body.name)} (IDs {seen[body.name]} and {body.ident}); "
-                             "expected one name per rigid body (rename one in Motive)", f"{name}:{line}")
+            raise InputError(f"two rigid bodies are named {_quote(body.name)} (IDs {seen[body.name]} and "
+                             f"{body.ident}); expected one name per rigid body (rename one in Motive)",
+                             f"{name}:{line}")
         seen[body.name] = body.ident
         for channel, what, wanted in ((body.rotation, "Rotation", "XYZW" if rotation_type == "Quaternion" else "XYZ"),
                                       (body.position, "Position", "XYZ")):
@@ -315,7 +318,8 @@ def _column_name(header: dict[str, list[str]], column: int) -> str:
     return f"{header['Name'][column]} {header['components'][column]} {header['axes'][column]}"
 
 
-def _values(chunks, used: list[int], header: dict[str, list[str]], name: str) -> tuple[dict[int, np.ndarray], np.ndarray]:
+def _values(chunks, used: list[int], header: dict[str, list[str]],
+            name: str) -> tuple[dict[int, np.ndarray], np.ndarray]:
     """Column -> float64 values (NaN for an empty body cell) for the ``used`` columns, and each row's line."""
     width = len(header["axes"])
     parts: dict[int, list[np.ndarray]] = {column: [] for column in used}

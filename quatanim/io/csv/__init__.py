@@ -34,12 +34,21 @@ rotation.
 
 Both kinds share the rules of the format:
 
-- A header row names the columns; names are matched case-insensitively, in
-  any order, with surrounding whitespace trimmed; quoted headers, a UTF-8
-  byte-order mark and CRLF line ends are accepted; blank lines are skipped.
-  Quoting is strict: spaces before an opening quote are skipped, but text
-  after a closing quote, a quote never closed, UTF-16 text and a file
-  separated with ``;`` or tabs are errors.
+- A header row names the columns; names are matched as :mod:`.names` says
+  (case-insensitively, ignoring ``_ . : -`` and spaces, with the prefixes and
+  aliases capture tools write: ``qw``, ``Quat.W``, ``q0`` … ``q3`` = ``w, x, y,
+  z``, ``pos_x``, ``t``, ``Time (Seconds)``, ``frame`` with a frame rate), in any
+  order; ``columns`` (``--columns``) names them explicitly; an ambiguous header
+  is an error listing the candidates. Quoted headers, a UTF-8 byte-order mark
+  and CRLF line ends are accepted; blank lines are skipped.
+- A header separated with ``;`` or tabs makes the file so separated, and its
+  numbers may then use ``,`` as decimal mark (the first mark written holds for
+  the file); a header mixing separators, a row written with another one and a
+  number with the other mark are errors at their line.
+- Quoting is strict: spaces before an opening quote are skipped, but text
+  after a closing quote, a quote never closed and UTF-16 text are errors. A
+  file whose first line is an OptiTrack Motive export's is refused as a table
+  (:func:`quatanim.io.load` reads it with :mod:`quatanim.io.motive`).
 - Columns quatanim does not use are ignored with an
   :class:`~quatanim.errors.IgnoredDataWarning`. Missing or duplicate columns,
   a row with more or fewer cells than the header, non-numeric, NaN or
@@ -55,8 +64,9 @@ Both kinds share the rules of the format:
 Numbers are written in Python's shortest round-trip form (``repr``), so a
 float64 written and read back is the same float64.
 
-The package reads bottom to top: :mod:`.parse` (text, header, chunks, located
-errors), :mod:`.columns` (what the columns mean), :mod:`.keyframes` (:func:`read`),
+The package reads bottom to top: :mod:`.parse` (text, header, separators and
+decimal marks, chunks, located errors), :mod:`.names` (which column is which),
+:mod:`.columns` (what the columns mean), :mod:`.keyframes` (:func:`read`),
 :mod:`.tables` (``convert``'s tables) and :mod:`.writing`. Everything is
 importable from ``quatanim.io.csv`` as before.
 """

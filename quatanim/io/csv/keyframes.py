@@ -104,7 +104,8 @@ def read(path: str, columns: Mapping[str, str] | None = None, frame_rate: float 
         previous = order[not_increasing[0]]
         node = f" of node {_quote(targets[codes[row]])}" if columns.nodes is not None else ""
         raise InputError(
-            f"column {_quote(time_column)} is not increasing ({float(times[row])!r} after {float(times[previous])!r} on line "
+            f"column {_quote(time_column)} is not increasing ({float(times[row])!r} after "
+            f"{float(times[previous])!r} on line "
             f"{lines[previous]}); "
             f"expected strictly increasing key times{node}",
             f"{name}:{lines[row]}",
