@@ -298,7 +298,8 @@ BAD = [
     ("time,w,x,y,z,yaw\n0,1,0,0,0,10\n",
      "1: the file mixes quaternion columns (w, x, y, z) and Euler angle columns (yaw); expected only quaternion columns"),
     ("w,x,y,z\n1,0,0,0\n",
-     "1: missing column 'time'; expected a 'time' column with the key times in seconds (the header has: w, x, y, z)"),
+     "1: missing column 'time'; expected a time column with the key times in seconds (time, t, seconds, "
+     "time (seconds), time_s, timestamp), or a 'frame' column with --frame-rate (the header has: w, x, y, z)"),
     ("time,yaw,pitch,roll\n0,1,2,3\n",
      "1: missing column 'w'; expected quaternion columns w, x, y, z (for Euler angles run `quatanim convert "
      "euler-to-quat --order …` first) (the header has: time, yaw, pitch, roll)"),
