@@ -24,6 +24,11 @@ Arguments have the command's option names (``--input-format`` is
 ``input_format``, the repeatable ``--animation`` is ``animations``) and its
 defaults, defined once in :data:`quatanim.choices.COMMAND_DEFAULTS`. Angles are
 radians, or strings with their unit as on the command line (``"0.1deg"``).
+Every function that reads keyframes takes the readers' options as the commands
+do: ``input_format`` (``"motive"`` for an OptiTrack Motive export), ``columns``
+(``--columns``: ``{"w": "QW", "time": "T"}`` or ``"w=QW,time=T"``) and
+``frame_rate`` (``--frame-rate``: a CSV of frame numbers is timed
+``frame / frame_rate``).
 Options that only choose how results are shown (``--json``, ``--report``,
 ``-q``) are not arguments: the data is returned.
 
@@ -57,6 +62,7 @@ _CONVERT = choices.COMMAND_DEFAULTS["convert"]
 _CHECK = choices.COMMAND_DEFAULTS["check"]
 _INSPECT = choices.COMMAND_DEFAULTS["inspect"]
 _DIFF = choices.COMMAND_DEFAULTS["diff"]
+_READ = choices.READ_DEFAULTS
 
 #: What the CLI shows while a function runs (a progress bar, lines on stderr); None from Python.
 _FEEDBACK: dict = {"progress": None, "echo": None}
@@ -85,6 +91,18 @@ def _output_format(output: str, format, formats) -> str:
     return usage.one_of(chosen, formats, "--format")
 
 
+def _reading(input_format, columns, frame_rate) -> dict:
+    """The reader options (``--input-format``, ``--columns``, ``--frame-rate``), checked, as the tasks take them."""
+    return {"input_format": usage.one_of(input_format, choices.INPUT_FORMATS, "--input-format"),
+            "columns": usage.columns(columns), "frame_rate": usage.positive(frame_rate, "--frame-rate")}
+
+
+def _load(path, reading: dict):
+    from .batch.tasks import load_input
+
+    return load_input(os.fspath(path), reading)
+
+
 def _written(command: str, input: str, output: str, options: dict):
     """Run the command's task (:mod:`quatanim.batch.tasks`) on one file; its record and library summary.
 
@@ -111,15 +129,23 @@ def _written(command: str, input: str, output: str, options: dict):
     return FileResult(Job(0, input, name, output), "written", record), summary
 
 
-def load(path: str, format: str | None = None):
-    """Read a keyframe file (CSV, glTF/GLB, BVH) into an :class:`~quatanim.track.Asset`.
+def load(path: str, format: str | None = _READ["input_format"], *, columns=_READ["columns"],
+         frame_rate: float | None = _READ["frame_rate"]):
+    """Read a keyframe file (CSV, OptiTrack Motive CSV, glTF/GLB, BVH) into an :class:`~quatanim.track.Asset`.
 
     Parameters
     ----------
     path : str or os.PathLike
         The file; ``"-"`` reads standard input (its format sniffed unless ``format`` is given).
-    format : {"csv", "gltf", "glb", "bvh"}, optional
-        Read as this format instead of by the suffix (``--input-format``).
+    format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
+        Read as this format instead of by the suffix (``--input-format``); a ``.csv`` whose first
+        line is a Motive export's (``Format Version,…``) is read as ``"motive"``.
+    columns : mapping or str, optional
+        CSV: the header name of a role, ``{"w": "QW", "x": "QX"}`` or ``"w=QW,x=QX"``
+        (``--columns``; roles in :data:`quatanim.choices.CSV_COLUMN_ROLES`); other columns are
+        found by name.
+    frame_rate : float, optional
+        CSV with a ``frame`` column and no time column: frames per second (``--frame-rate``).
 
     Returns
     -------
@@ -129,7 +155,11 @@ def load(path: str, format: str | None = None):
     Raises
     ------
     UsageError
-        ``format`` is not one of the input formats.
+        ``format`` is not one of the input formats, ``columns`` not ``ROLE=NAME`` items, or
+        ``frame_rate`` not a finite number > 0.
+    OptionError
+        The file needs an option it was not given (``frame_rate`` for frame numbers; the CLI's
+        exit status 2). An :class:`~quatanim.errors.InputError`.
     InputError
         The file cannot be read or is not valid (``FormatError``: not the format it claims); the
         message names the file and line or glTF element.
@@ -142,10 +172,7 @@ def load(path: str, format: str | None = None):
     >>> clip.name, clip.tracks[0].path, clip.tracks[0].times.size
     ('walk_cycle', 'rotation', 9)
     """
-    from . import io
-
-    usage.one_of(format, choices.INPUT_FORMATS, "--input-format")
-    return io.load(os.fspath(path), format)
+    return _load(path, _reading(format, columns, frame_rate))
 
 
 def save(asset, path: str, format: str | None = None, **options):
@@ -200,7 +227,8 @@ def resample_file(input: str, output: str, *, fps: float, method: str = _RESAMPL
                   loop: bool = _RESAMPLE["loop"], matrices: bool = _RESAMPLE["matrices"],
                   format: str | None = _RESAMPLE["format"], animations=_RESAMPLE["animations"],
                   to: str = _RESAMPLE["to"], tolerance=_RESAMPLE["tolerance"], compress: str | None = _RESAMPLE["compress"],
-                  input_format: str | None = _RESAMPLE["input_format"], overwrite: bool = _RESAMPLE["overwrite"]):
+                  input_format: str | None = _RESAMPLE["input_format"], columns=_RESAMPLE["columns"],
+                  frame_rate: float | None = _RESAMPLE["frame_rate"], overwrite: bool = _RESAMPLE["overwrite"]):
     """Resample the keyframes of ``input`` at ``fps`` and write ``output``: ``quatanim resample``.
 
     Frame times are ``start + k / fps`` (start and end default to the first and last key over
@@ -233,8 +261,10 @@ def resample_file(input: str, output: str, *, fps: float, method: str = _RESAMPL
         With ``to="cubic"``: the largest rotation error, radians or ``"0.1deg"``.
     compress : {"meshopt"}, optional
         glTF output: store the animation data ``EXT_meshopt_compression``-compressed.
-    input_format : {"csv", "gltf", "glb", "bvh"}, optional
+    input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
         Read the input as this format instead of by its suffix.
+    columns, frame_rate : optional
+        The CSV reader's ``--columns`` and ``--frame-rate``, as :func:`load` takes them.
     overwrite : bool
         Allow ``output`` to be ``input`` (still written atomically).
 
@@ -269,7 +299,7 @@ def resample_file(input: str, output: str, *, fps: float, method: str = _RESAMPL
                "start": usage.finite(start, "--start"), "end": usage.finite(end, "--end"), "loop": bool(loop),
                "matrices": bool(matrices), "animations": _animations(animations),
                "to": usage.one_of(to, choices.RESAMPLE_TO, "--to"), "tolerance": usage.angle(tolerance, "--tolerance"),
-               "format": format, "input_format": usage.one_of(input_format, choices.INPUT_FORMATS, "--input-format"),
+               "format": format, **_reading(input_format, columns, frame_rate),
                "compress": usage.one_of(compress, choices.COMPRESSIONS, "--compress")}
     usage.start_end(options["start"], options["end"])
     input, output = os.fspath(input), os.fspath(output)
@@ -291,6 +321,7 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
                 scale_tolerance: float | None = _REDUCE["scale_tolerance"], quantize: str | None = _REDUCE["quantize"],
                 format: str | None = _REDUCE["format"], animations=_REDUCE["animations"],
                 compress: str | None = _REDUCE["compress"], input_format: str | None = _REDUCE["input_format"],
+                columns=_REDUCE["columns"], frame_rate: float | None = _REDUCE["frame_rate"],
                 overwrite: bool = _REDUCE["overwrite"]):
     """Remove keys of ``input`` while the curve, as played, stays within ``tolerance``: ``quatanim reduce``.
 
@@ -319,8 +350,10 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
         Reduce only these animations; all when empty.
     compress : {"meshopt"}, optional
         glTF: ``EXT_meshopt_compression`` (its error is kept within the tolerance).
-    input_format : {"csv", "gltf", "glb", "bvh"}, optional
+    input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
         Read the input as this format instead of by its suffix.
+    columns, frame_rate : optional
+        The CSV reader's ``--columns`` and ``--frame-rate``, as :func:`load` takes them.
     overwrite : bool
         Allow ``output`` to be ``input``.
 
@@ -358,7 +391,7 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
                "scale_tolerance": usage.positive(scale_tolerance, "--scale-tolerance"),
                "quantize": usage.one_of(quantize, choices.QUANTIZATIONS, "--quantize"),
                "animations": _animations(animations), "format": format,
-               "input_format": usage.one_of(input_format, choices.INPUT_FORMATS, "--input-format"),
+               **_reading(input_format, columns, frame_rate),
                "compress": usage.one_of(compress, choices.COMPRESSIONS, "--compress")}
     input, output = os.fspath(input), os.fspath(output)
     usage.reduce_quantize(options["quantize"], tolerance)
@@ -370,7 +403,7 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
 
 def convert_file(input: str, output: str, conversion: str, *, order: str | None = _CONVERT["order"],
                  degrees: bool = _CONVERT["degrees"], continuous: bool = _CONVERT["continuous"],
-                 overwrite: bool = _CONVERT["overwrite"]):
+                 columns=_CONVERT["columns"], overwrite: bool = _CONVERT["overwrite"]):
     """Convert a CSV table between Euler angles, quaternions and matrices: ``quatanim convert``.
 
     Columns are found by name (``w,x,y,z``; ``m00``…``m22`` or ``m00``…``m33``; Euler angles
@@ -393,6 +426,9 @@ def convert_file(input: str, output: str, conversion: str, *, order: str | None 
         Euler angles in degrees (else radians), as ``--degrees/--radians``.
     continuous : bool
         ``quat-to-euler``: unwrap each angle along the rows of a node (``--continuous``).
+    columns : mapping or str, optional
+        ``quat-to-euler`` and ``quat-to-matrix``: the header names of the quaternion (and
+        translation, scale, time, node) columns, as :func:`load` takes them (``--columns``).
     overwrite : bool
         Allow ``output`` to be ``input``.
 
@@ -405,7 +441,8 @@ def convert_file(input: str, output: str, conversion: str, *, order: str | None 
     Raises
     ------
     UsageError
-        An unknown conversion, or an Euler conversion without a valid ``order``.
+        An unknown conversion, an Euler conversion without a valid ``order``, or ``columns`` for a
+        conversion that does not read quaternions.
     InputError
         The table's columns or values are not what the conversion reads.
     OutputError
@@ -430,10 +467,17 @@ def convert_file(input: str, output: str, conversion: str, *, order: str | None 
         options.update(order=usage.euler_order(order), degrees=bool(degrees))
         if conversion == "quat-to-euler":
             options["continuous"] = bool(continuous)
+    columns = usage.columns(columns)
+    if columns is not None:
+        if not conversion.startswith("quat-to-"):
+            raise UsageError(f"--columns names quaternion columns; {conversion} reads none (its columns are "
+                             "found by name)", ("--columns",))
+        options["columns"] = columns
     return _written("convert", os.fspath(input), os.fspath(output), {**options, "overwrite": bool(overwrite)})[0]
 
 
-def check_file(input: str, *, max_step=_CHECK["max_step"], input_format: str | None = _CHECK["input_format"]):
+def check_file(input: str, *, max_step=_CHECK["max_step"], input_format: str | None = _CHECK["input_format"],
+               columns=_CHECK["columns"], frame_rate: float | None = _CHECK["frame_rate"]):
     """Lint the keyframes of ``input``: ``quatanim check``. Nothing is written.
 
     Parameters
@@ -442,8 +486,10 @@ def check_file(input: str, *, max_step=_CHECK["max_step"], input_format: str | N
         A CSV, glTF/GLB or BVH file.
     max_step : float or str
         Report consecutive keys this far apart or more: radians, or ``"180deg"`` (the default, π).
-    input_format : {"csv", "gltf", "glb", "bvh"}, optional
+    input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
         Read the input as this format instead of by its suffix.
+    columns, frame_rate : optional
+        The CSV reader's ``--columns`` and ``--frame-rate``, as :func:`load` takes them.
 
     Returns
     -------
@@ -456,7 +502,7 @@ def check_file(input: str, *, max_step=_CHECK["max_step"], input_format: str | N
     Raises
     ------
     UsageError
-        ``max_step`` is not an angle > 0.
+        ``max_step`` is not an angle > 0 (or a reader option is out of range, as for :func:`load`).
     InputError
         The file cannot be read at all (one whose key times do not increase is a finding instead).
 
@@ -471,14 +517,15 @@ def check_file(input: str, *, max_step=_CHECK["max_step"], input_format: str | N
     from . import check
 
     max_step = usage.angle(max_step, "--max-step", required=True)
-    usage.one_of(input_format, choices.INPUT_FORMATS, "--input-format")
+    reading = _reading(input_format, columns, frame_rate)
     progress = _FEEDBACK["progress"]
-    return check.check_file(os.fspath(input), input_format, max_step=max_step,
-                            progress=(lambda tracks: progress(tracks, "Checking")) if progress else None)
+    return check.check_file(os.fspath(input), reading.pop("input_format"), max_step=max_step,
+                            progress=(lambda tracks: progress(tracks, "Checking")) if progress else None, **reading)
 
 
 def inspect_file(input: str, *, unit_tolerance: float = _INSPECT["unit_tolerance"],
-                 input_format: str | None = _INSPECT["input_format"]) -> dict:
+                 input_format: str | None = _INSPECT["input_format"], columns=_INSPECT["columns"],
+                 frame_rate: float | None = _INSPECT["frame_rate"]) -> dict:
     """Summarise the animations, channels and key statistics of ``input``: ``quatanim inspect``.
 
     Parameters
@@ -487,8 +534,10 @@ def inspect_file(input: str, *, unit_tolerance: float = _INSPECT["unit_tolerance
         A CSV, glTF/GLB or BVH file.
     unit_tolerance : float
         Rotation keys with ``| |q| - 1 |`` above this (>= 0) count as not unit length.
-    input_format : {"csv", "gltf", "glb", "bvh"}, optional
+    input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
         Read the input as this format instead of by its suffix.
+    columns, frame_rate : optional
+        The CSV reader's ``--columns`` and ``--frame-rate``, as :func:`load` takes them.
 
     Returns
     -------
@@ -501,7 +550,7 @@ def inspect_file(input: str, *, unit_tolerance: float = _INSPECT["unit_tolerance
     Raises
     ------
     UsageError
-        ``unit_tolerance`` is negative or not a number.
+        ``unit_tolerance`` is negative or not a number (or a reader option is out of range).
     InputError
         The file cannot be read or is not valid.
 
@@ -513,16 +562,17 @@ def inspect_file(input: str, *, unit_tolerance: float = _INSPECT["unit_tolerance
     >>> channel["keys"], round(channel["max_step_deg"], 2)
     (9, 22.47)
     """
-    from . import inspect, io
+    from . import inspect
 
     if isinstance(unit_tolerance, bool) or not isinstance(unit_tolerance, (int, float)) or not unit_tolerance >= 0:
         raise UsageError(f"expected --unit-tolerance to be a number >= 0, got {unit_tolerance!r}", ("--unit-tolerance",))
-    usage.one_of(input_format, choices.INPUT_FORMATS, "--input-format")
-    return inspect.summarize(io.load(os.fspath(input), input_format), unit_tolerance=float(unit_tolerance))
+    reading = _reading(input_format, columns, frame_rate)
+    return inspect.summarize(_load(input, reading), unit_tolerance=float(unit_tolerance))
 
 
 def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: float | None = _DIFF["distance"],
-               input_format: str | None = _DIFF["input_format"]):
+               shell: float | None = _DIFF["shell"], input_format: str | None = _DIFF["input_format"],
+               columns=_DIFF["columns"], frame_rate: float | None = _DIFF["frame_rate"]):
     """Compare ``a`` and ``b`` channel by channel, each played with its own interpolation: ``quatanim diff``.
 
     Parameters
@@ -535,8 +585,14 @@ def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: fl
     distance : float, optional
         Measure rotations as the displacement of a point this far beyond the end of each joint's
         chain (file units), as ``reduce --distance`` does.
-    input_format : {"csv", "gltf", "glb", "bvh"}, optional
+    shell : float, optional
+        Also compare every node in world space (``--shell``): the largest displacement of a point
+        this far from the joint (file units), per node, in ``report.world``; the ``failures``
+        gate then holds its largest to ``tolerance_distance``.
+    input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
         Read both inputs as this format instead of by their suffixes.
+    columns, frame_rate : optional
+        The CSV reader's ``--columns`` and ``--frame-rate`` (for both), as :func:`load` takes them.
 
     Returns
     -------
@@ -548,7 +604,7 @@ def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: fl
     Raises
     ------
     UsageError
-        ``fps`` or ``distance`` is not a finite number > 0.
+        ``fps``, ``distance`` or ``shell`` is not a finite number > 0 (or a reader option is out of range).
     InputError
         A file cannot be read or is not valid.
 
@@ -564,10 +620,9 @@ def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: fl
     >>> len(report.failures(tolerance=math.radians(0.01)))  # not within 0.01°: between the frames
     5
     """
-    from . import io
     from .diff import diff_assets
 
     fps, distance = usage.positive(fps, "--fps"), usage.positive(distance, "--distance")
-    usage.one_of(input_format, choices.INPUT_FORMATS, "--input-format")
-    return diff_assets(io.load(os.fspath(a), input_format), io.load(os.fspath(b), input_format), fps=fps,
-                       distance=distance)
+    shell = usage.positive(shell, "--shell")
+    reading = _reading(input_format, columns, frame_rate)
+    return diff_assets(_load(a, reading), _load(b, reading), fps=fps, distance=distance, shell=shell)

@@ -39,8 +39,9 @@ REDUCE_DEFAULTS: dict[str, Any] = {
 RESAMPLE_FORMATS = ("csv", "npy", "json", "gltf", "glb")
 #: Output formats of ``quatanim reduce`` / :func:`quatanim.reduce_file`.
 REDUCE_FORMATS = ("csv", "json", "gltf", "glb")
-#: Formats an input can be read as (``--input-format``, ``input_format=``).
-INPUT_FORMATS = ("csv", "gltf", "glb", "bvh")
+#: Formats an input can be read as (``--input-format``, ``input_format=``); ``motive`` is an
+#: OptiTrack Motive CSV export (:mod:`quatanim.io.motive`).
+INPUT_FORMATS = ("csv", "motive", "gltf", "glb", "bvh")
 #: ``resample --to``: LINEAR/STEP frames, or glTF CUBICSPLINE keys within a tolerance.
 RESAMPLE_TO = ("linear", "cubic")
 #: ``--compress``: glTF buffer view compression.
@@ -50,21 +51,34 @@ QUANTIZATIONS = ("int16", "int8")
 #: ``quatanim convert`` subcommands / :func:`quatanim.convert_file` ``conversion``.
 CONVERSIONS = ("euler-to-quat", "quat-to-euler", "matrix-to-quat", "quat-to-matrix")
 
+#: What ``--columns ROLE=NAME`` may name in a CSV (:mod:`quatanim.io.csv.names`): the key time
+#: (or frame number), the node, the quaternion ``w, x, y, z`` (scalar first), translation and scale.
+CSV_COLUMN_ROLES = ("time", "frame", "node", "w", "x", "y", "z", "tx", "ty", "tz", "sx", "sy", "sz")
+
+#: Defaults of the reading options of every command that reads keyframe files (``--input-format``,
+#: ``--columns``, ``--frame-rate``; :func:`quatanim.cli.options.input_format_option`): ``columns``
+#: maps a role of :data:`CSV_COLUMN_ROLES` to a header name, ``frame_rate`` turns a CSV's frame
+#: numbers into times (``frame / frame_rate``).
+READ_DEFAULTS: dict[str, Any] = {"input_format": None, "columns": None, "frame_rate": None}
+
 #: Defaults of every option of the file commands that is not required, by command: the CLI's
 #: options and the keyword arguments of :mod:`quatanim.api` (``resample_file``…) read them here,
 #: and ``tests/test_api.py`` checks that both say the same. Angles are radians.
 COMMAND_DEFAULTS: dict[str, dict[str, Any]] = {
     "resample": {"method": RESAMPLE_DEFAULTS["method"], "start": None, "end": None, "loop": RESAMPLE_DEFAULTS["loop"],
                  "matrices": False, "format": None, "animations": (), "to": "linear", "tolerance": None,
-                 "compress": None, "input_format": None, "overwrite": False},
+                 "compress": None, **READ_DEFAULTS, "overwrite": False},
     "reduce": {"method": REDUCE_DEFAULTS["method"], "distance": REDUCE_DEFAULTS["distance"],
                "position_tolerance": REDUCE_DEFAULTS["position_tolerance"],
                "scale_tolerance": REDUCE_DEFAULTS["scale_tolerance"], "quantize": REDUCE_DEFAULTS["quantize"],
-               "format": None, "animations": (), "compress": None, "input_format": None, "overwrite": False},
-    "convert": {"order": None, "degrees": True, "continuous": True, "overwrite": False},
+               "format": None, "animations": (), "compress": None, **READ_DEFAULTS, "overwrite": False},
+    # --columns: quat-to-euler and quat-to-matrix (the CSV tables whose quaternion columns are found by name)
+    "convert": {"order": None, "degrees": True, "continuous": True, "columns": READ_DEFAULTS["columns"],
+                "overwrite": False},
     # quatanim.check.DEFAULTS["max_step"]: a half turn, whose direction of travel is a coin toss
-    "check": {"max_step": math.pi, "input_format": None},
+    "check": {"max_step": math.pi, **READ_DEFAULTS},
     # quatanim.inspect.UNIT_TOLERANCE
-    "inspect": {"unit_tolerance": 1e-3, "input_format": None},
-    "diff": {"fps": None, "distance": None, "input_format": None},
+    "inspect": {"unit_tolerance": 1e-3, **READ_DEFAULTS},
+    # quatanim.diff.DEFAULTS
+    "diff": {"fps": None, "distance": None, "shell": None, **READ_DEFAULTS},
 }

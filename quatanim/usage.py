@@ -129,6 +129,52 @@ def finite(value, option: str):
     return float(value)
 
 
+def columns(value, option: str = "--columns") -> dict | None:
+    """``--columns``: which CSV header column holds which role, as ``{"w": "QW", "x": "QX"}`` (None: by name).
+
+    ``value`` is None, a mapping ``role -> header name``, or the command line's ``ROLE=NAME``
+    items: one string ``"w=QW,x=QX"`` or several (the option is repeatable). Roles are those of
+    :data:`quatanim.choices.CSV_COLUMN_ROLES`, each named once; whether the header has such a
+    column is the reader's question (:mod:`quatanim.io.csv.names`).
+
+    >>> columns("w=QW, x=QX") == columns(["w=QW", "x=QX"]) == columns({"W": "QW", "x": "QX"})
+    True
+    >>> columns(["w=QW", "x=QX"])
+    {'w': 'QW', 'x': 'QX'}
+    """
+    from .choices import CSV_COLUMN_ROLES
+
+    if value is None:
+        return None
+    if isinstance(value, str):
+        value = [value]
+    if hasattr(value, "items"):
+        items = [(str(role), name, f"{role}={name}") for role, name in value.items()]
+    else:
+        items = []
+        for text in value:
+            if not isinstance(text, str):
+                raise UsageError(f"expected {option} as ROLE=NAME items such as w=QW,x=QX, got {text!r}", (option,))
+            for item in text.split(","):
+                if item.strip():
+                    role, equals, name = item.partition("=")
+                    items.append((role if equals else "", name if equals else "", item.strip()))
+    mapping: dict = {}
+    for role, name, item in items:
+        role = role.strip().lower()
+        if not isinstance(name, str) or not role or not name.strip():
+            raise UsageError(f"expected ROLE=NAME items such as w=QW,x=QX, got {item!r}", (option,))
+        name = name.strip()
+        if role not in CSV_COLUMN_ROLES:
+            raise UsageError(f"unknown role {role!r} in {item!r}; expected roles among {', '.join(CSV_COLUMN_ROLES)}",
+                             (option,))
+        if role in mapping:
+            raise UsageError(f"{role} is named twice ({mapping[role]!r} and {name!r}); expected each role once",
+                             (option,))
+        mapping[role] = name
+    return mapping or None
+
+
 #: Units an angle string may end with, in radians per unit.
 ANGLE_UNITS = {"deg": math.pi / 180.0, "°": math.pi / 180.0, "rad": 1.0}
 

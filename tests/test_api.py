@@ -236,7 +236,7 @@ def test_arguments_out_of_range_are_usage_errors(tmp_path):
                             (dict(fps=math.inf), "expected --fps to be a finite number > 0, got inf"),
                             (dict(fps=30, method="cubic"), "expected --method to be one of auto, slerp, squad, step"),
                             (dict(fps=30, format="txt"), "expected --format to be one of csv, npy, json, gltf, glb"),
-                            (dict(fps=30, input_format="fbx"), "expected --input-format to be one of csv, gltf")):
+                            (dict(fps=30, input_format="fbx"), "expected --input-format to be one of csv, motive, gltf")):
         with pytest.raises(UsageError, match=message.replace("+", r"\+")):
             quatanim.resample_file(source, out, **kwargs)
     with pytest.raises(UsageError, match="a number of radians or a string with its unit"):
@@ -325,6 +325,8 @@ def test_options_have_the_same_names_and_defaults(command, click_command, functi
             value = tuple(given or ())
         else:
             value = param.type_cast_value(ctx, given) if given is not None else None
+        if param.callback is not None:  # what the command receives (--columns: a mapping, or None)
+            value = param.callback(ctx, param, value)
         assert value == default == table[name], (name, value, default, table[name])
     assert set(table) == {name for name, p in signature.items() if p.default is not inspect.Parameter.empty}
 
@@ -339,7 +341,7 @@ def test_library_defaults_are_the_table_of_defaults():
 
     assert quatanim.check.DEFAULTS["max_step"] == choices.COMMAND_DEFAULTS["check"]["max_step"] == math.pi
     assert quatanim.inspect.UNIT_TOLERANCE == choices.COMMAND_DEFAULTS["inspect"]["unit_tolerance"]
-    for name in ("fps", "distance"):
+    for name in ("fps", "distance", "shell"):
         assert quatanim.diff.DEFAULTS[name] == choices.COMMAND_DEFAULTS["diff"][name]
     assert quatanim.resample.DEFAULTS["method"] == choices.COMMAND_DEFAULTS["resample"]["method"]
     assert quatanim.reduce.DEFAULTS["method"] == choices.COMMAND_DEFAULTS["reduce"]["method"]

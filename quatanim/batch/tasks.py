@@ -20,6 +20,8 @@ from __future__ import annotations
 import os
 import time
 
+from .. import choices
+
 #: Test-only hook: when this environment variable names a file ``MARKER`` and ``MARKER.arm`` exists,
 #: the first task (in any process) to create ``MARKER.claim`` writes its process id into ``MARKER.pid``
 #: and turns on :mod:`quatanim.io.atomic`'s mid-write pause for its output (which writes the
@@ -28,6 +30,20 @@ import time
 TEST_PAUSE_VARIABLE = "QUATANIM_TEST_BATCH_PAUSE"
 #: Set in a worker process that was told to stop (SIGINT/SIGTERM): it starts no further file.
 STOPPING = False
+
+
+def reading_options(options: dict) -> dict:
+    """The reader options among a command's ``options``: ``input_format``, ``columns``, ``frame_rate``
+    (``--input-format``, ``--columns``, ``--frame-rate``; :data:`quatanim.choices.READ_DEFAULTS`)."""
+    return {name: options.get(name, default) for name, default in choices.READ_DEFAULTS.items()}
+
+
+def load_input(input: str, options: dict):
+    """:func:`quatanim.io.load` with the reader options a command was given (:func:`reading_options`)."""
+    from .. import io
+
+    reading = reading_options(options)
+    return io.load(input, reading.pop("input_format"), **reading)
 
 
 def resample_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:
@@ -42,7 +58,7 @@ def resample_file(input: str, output: str, options: dict, *, progress=None, echo
     fps, method, loop = options["fps"], options.get("method", "auto"), options.get("loop", False)
     start, end = options.get("start"), options.get("end")
     to, tolerance = options.get("to", "linear"), options.get("tolerance")
-    asset = io.load(input, options.get("input_format"))
+    asset = load_input(input, options)
     clips = list(asset.clips)
     chosen = select_clips(asset, options.get("animations") or ())
     tracks = keys_in = frames_out = 0
@@ -102,7 +118,7 @@ def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=N
 
     fmt = io.output_format(output, options.get("format"))
     gltf = fmt in ("gltf", "glb")
-    asset = io.load(input, options.get("input_format"))
+    asset = load_input(input, options)
     tolerance, quantize, storage_error = options["tolerance"], options.get("quantize"), 0.0
     if options.get("compress") and quantize != "int8":
         # The QUATERNION filter stores the keys (as normalized SHORT) and may move each by up to
@@ -142,7 +158,7 @@ def convert_file(input: str, output: str, options: dict, *, progress=None, echo=
         from ..convert import to_euler
         from ..io.table import read_rotations
 
-        table = read_rotations(input)
+        table = read_rotations(input, columns=options.get("columns"))
         angles = csv_io.apply(table, to_euler, table.values, order=options["order"], degrees=options["degrees"],
                               continuous=options["continuous"], per_node=True)
         columns = list(zip(("angle1", "angle2", "angle3"), angles.T))
@@ -161,7 +177,7 @@ def convert_file(input: str, output: str, options: dict, *, progress=None, echo=
         from ..convert import to_matrix, to_transform
         from ..io.table import read_rotations
 
-        table = read_rotations(input, transform=True)
+        table = read_rotations(input, transform=True, columns=options.get("columns"))
         if table.translation is None and table.scale is None:
             matrices, names = to_matrix(table.values), csv_io.MATRIX3_COLUMNS
         else:
@@ -179,7 +195,7 @@ def check_file(input: str, output, options: dict, *, progress=None, echo=None) -
     from ..api import check_file as check
     from ..check import failed
 
-    findings = check(input, max_step=options["max_step"], input_format=options.get("input_format"))
+    findings = check(input, max_step=options["max_step"], **reading_options(options))
     errors = sum(f.severity == "error" for f in findings)
     return {"findings": [f.as_dict() for f in findings], "errors": errors, "warning_count": len(findings) - errors,
             "bad": failed(findings, strict=options.get("strict", False)), "finding_lines": [str(f) for f in findings]}
@@ -190,7 +206,7 @@ def inspect_file(input: str, output, options: dict, *, progress=None, echo=None)
     from .. import inspect as library
     from ..api import inspect_file as summarize
 
-    summary = summarize(input, unit_tolerance=options["unit_tolerance"], input_format=options.get("input_format"))
+    summary = summarize(input, unit_tolerance=options["unit_tolerance"], **reading_options(options))
     tracks = sum(len(animation["channels"]) for animation in summary["animations"])
     return {"summary": summary, "table": library.format_table(summary), "tracks": tracks}
 
@@ -202,7 +218,7 @@ def compress_file(input: str, output: str, options: dict, *, progress=None, echo
     from ..io.atomic import open_output
 
     fmt = io.output_format(output, options.get("format"))
-    asset = io.load(input, options.get("input_format"))
+    asset = load_input(input, options)
     data, report = compress_asset(asset, options["error"], options.get("shell"),
                                   animations=options.get("animations") or (), use_meshopt=options.get("meshopt", True),
                                   fmt=fmt, path=output)

@@ -16,6 +16,7 @@ import click
 
 from .options import state
 
+
 class _Inputs(click.Argument):
     """``INPUT...``: one or more inputs, named ``INPUT`` in messages (``Missing argument 'INPUT'``)."""
 
@@ -164,20 +165,26 @@ def run(ctx, command: str, planned, options: dict, *, label: str, out_dir=None, 
 def run_single(function, input, output, options: dict, *, overwrite: bool = False, progress=None, report=None):
     """One input and ``-o``, as the command always ran: errors propagate to ``main`` (one ``Error:`` line).
 
-    ``function`` is the command's function in :mod:`quatanim.api` (the one a script calls), run with
-    the CLI's progress bar (``progress``, default :func:`quatanim.cli.progress.progress`) and its
-    stderr lines. With ``report``, the run also writes the batch report's document with its one record.
+    ``function`` is the command's function in :mod:`quatanim.api` (the one a script calls), or the
+    name of a command that has none there (``"compress"``), whose task in :mod:`quatanim.batch.tasks`
+    then runs as the api functions run theirs. It runs with the CLI's progress bar (``progress``,
+    default :func:`quatanim.cli.progress.progress`) and its stderr lines. With ``report``, the run
+    also writes the batch report's document with its one record.
     """
-    from ..api import _feedback
+    from ..api import _feedback, _written
 
     if progress is None:
         from .progress import progress
     echo = None if state.quiet else (lambda line: click.echo(line, err=True))
     with _feedback(progress=progress, echo=echo):
-        result = function(input, output, **options, overwrite=overwrite)
+        if isinstance(function, str):
+            command = function
+            result = _written(command, input, output, {**options, "overwrite": overwrite})[0]
+        else:
+            command = function.__name__.split("_")[0]
+            result = function(input, output, **options, overwrite=overwrite)
     if report is not None:
         from .. import batch
 
-        batch.write_report(report, batch.BatchResult(function.__name__.split("_")[0], [result]), [input],
-                           overwrite=overwrite)
+        batch.write_report(report, batch.BatchResult(command, [result]), [input], overwrite=overwrite)
     return result

@@ -1,6 +1,7 @@
 """``quatanim compress``: the smallest glTF animation within a world-space error bound.
 
-Reads glTF/GLB, BVH or CSV (:func:`quatanim.io.load`), chooses every track's storage
+Reads glTF/GLB, BVH or CSV (:func:`quatanim.batch.tasks.load_input`, with ``--input-format``,
+``--columns`` and ``--frame-rate``), chooses every track's storage
 with :func:`quatanim.compress.compress_asset`, writes the glTF it returns atomically,
 and prints one line per file on stderr (``-q`` hides it); ``--report`` writes the batch
 report's document (also for one input).
@@ -13,7 +14,8 @@ import math
 import click
 
 from .batching import batch_options, check_single_output, inputs_argument
-from .options import chosen_output_format, global_options, input_format_option, output_option, overwrite_option
+from .options import (chosen_output_format, global_options, input_format_option, output_option, overwrite_option,
+                      reading)
 
 EPILOG = """\b
 Examples:
@@ -72,7 +74,8 @@ def _check_shell(ctx, inputs, shell, input_format) -> None:
 @overwrite_option
 @global_options
 @click.pass_context
-def compress(ctx, inputs, output, error, shell, no_meshopt, fmt, animations, input_format, overwrite, **batch):
+def compress(ctx, inputs, output, error, shell, no_meshopt, fmt, animations, input_format, columns, frame_rate,
+             overwrite, **batch):
     """Write the smallest glTF animation whose every node, as a viewer plays
     it, stays within --error of the input's in world space, at a shell of
     radius --shell around every joint (ACL's error metric): measured through
@@ -88,7 +91,7 @@ def compress(ctx, inputs, output, error, shell, no_meshopt, fmt, animations, inp
     many = check_single_output(ctx, inputs, batch["out_dir"])
     _check_shell(ctx, inputs, shell, input_format)
     options = {"error": error, "shell": shell, "meshopt": not no_meshopt, "animations": list(animations),
-               "format": fmt, "input_format": input_format}
+               "format": fmt, **reading(input_format, columns, frame_rate)}
     from . import batching
 
     if many:
@@ -103,7 +106,5 @@ def compress(ctx, inputs, output, error, shell, no_meshopt, fmt, animations, inp
     _check_output(ctx, chosen)
     if batch.get("report") == "-" and output == "-":
         raise click.UsageError("the output and --report cannot both go to stdout ('-')", ctx=ctx)
-    from ..batch.tasks import compress_file
-
-    batching.run_single(compress_file, inputs[0], output, {**options, "format": chosen, "overwrite": overwrite},
+    batching.run_single("compress", inputs[0], output, {**options, "format": chosen}, overwrite=overwrite,
                         report=batch.get("report"))

@@ -6,7 +6,7 @@ import click
 
 from .. import choices
 from .batching import batch_options, inputs_argument, is_batch
-from .options import global_options, input_format_option
+from .options import global_options, input_format_option, reading
 
 #: quatanim.inspect.UNIT_TOLERANCE, from the numpy-free table of defaults (tests check that they agree).
 UNIT_TOLERANCE = choices.COMMAND_DEFAULTS["inspect"]["unit_tolerance"]
@@ -21,7 +21,7 @@ UNIT_TOLERANCE = choices.COMMAND_DEFAULTS["inspect"]["unit_tolerance"]
 @batch_options(outputs=False, report=False)
 @global_options
 @click.pass_context
-def inspect(ctx, inputs, as_json, unit_tolerance, input_format, **batch):
+def inspect(ctx, inputs, as_json, unit_tolerance, input_format, columns, frame_rate, **batch):
     """Summarise the animations, channels and key statistics of INPUT (CSV, glTF, GLB, BVH).
 
     For each animation: its channels (node, path, interpolation, key count,
@@ -46,7 +46,7 @@ def inspect(ctx, inputs, as_json, unit_tolerance, input_format, **batch):
         from .. import inspect as library
         from ..api import inspect_file
 
-        summary = inspect_file(inputs[0], unit_tolerance=unit_tolerance, input_format=input_format)
+        summary = inspect_file(inputs[0], unit_tolerance=unit_tolerance, **reading(input_format, columns, frame_rate))
         click.echo(json.dumps(summary, indent=2, allow_nan=False) if as_json else library.format_table(summary))
         return
     from . import batching
@@ -59,8 +59,8 @@ def inspect(ctx, inputs, as_json, unit_tolerance, input_format, **batch):
             click.echo(("\n" if shown else "") + result.data["table"])
             shown.append(result.input)
 
-    result = batching.run(ctx, "inspect", jobs, {"unit_tolerance": unit_tolerance, "input_format": input_format}, label="Inspecting", show=show,
-                          **batch)
+    options = {"unit_tolerance": unit_tolerance, **reading(input_format, columns, frame_rate)}
+    result = batching.run(ctx, "inspect", jobs, options, label="Inspecting", show=show, **batch)
     if as_json:
         files = [r.data["summary"] if r.ok else {"file": r.input, "error": r.error} for r in result.results]
         click.echo(json.dumps({"files": files}, indent=2, allow_nan=False))

@@ -105,10 +105,54 @@ output_option = click.option(
          "suffix unless --format is given.",
 )
 
-input_format_option = click.option(
-    "--input-format", "input_format", type=click.Choice(choices.INPUT_FORMATS), default=None,
-    help="Read the input as this format instead of by its suffix ('-' is sniffed: GLB, glTF JSON, else CSV).",
+
+def _columns(ctx, param, value):
+    """``--columns w=QW,x=QX`` (repeatable) as ``{"w": "QW", "x": "QX"}``, by :func:`quatanim.usage.columns`."""
+    from .. import usage as checks
+    from ..errors import UsageError
+
+    try:
+        return checks.columns(value or None)
+    except UsageError as error:
+        raise click.BadParameter(str(error), ctx=ctx, param=param) from None
+
+
+columns_option = click.option(
+    "--columns", "columns", multiple=True, callback=_columns, metavar="ROLE=NAME,...",
+    help="CSV: name the column of a role explicitly, by its header name (roles time, frame, node, w, x, y, z, "
+         "tx, ty, tz, sx, sy, sz), e.g. --columns w=QW,x=QX,y=QY,z=QZ,time=T; other columns are found by name.",
 )
+
+
+def input_format_option(function):
+    """``--input-format``, and the CSV reading options ``--columns`` and ``--frame-rate``.
+
+    The command receives ``input_format``, ``columns`` (a dict or None) and ``frame_rate``
+    (see :func:`reading`).
+    """
+    decorators = [
+        click.option(
+            "--input-format", "input_format", type=click.Choice(choices.INPUT_FORMATS),
+            default=choices.READ_DEFAULTS["input_format"],
+            help="Read the input as this format instead of by its suffix ('-' is sniffed: GLB, glTF JSON, a "
+                 "Motive export, else CSV; a .csv whose first line is 'Format Version,…' is read as motive).",
+        ),
+        columns_option,
+        click.option(
+            "--frame-rate", "frame_rate", type=float, callback=_finite_positive,
+            default=choices.READ_DEFAULTS["frame_rate"], metavar="F",
+            help="CSV with a frame column and no time column: frames per second (time = frame / F).",
+        ),
+    ]
+    for decorator in reversed(decorators):
+        function = decorator(function)
+    return function
+
+
+def reading(input_format=None, columns=None, frame_rate=None) -> dict:
+    """The reader options of :func:`input_format_option`, as the batch tasks take them."""
+    return {"input_format": input_format, "columns": columns, "frame_rate": frame_rate}
+
 
 compress_option = click.option(
     "--compress", type=click.Choice(choices.COMPRESSIONS), default=None,
