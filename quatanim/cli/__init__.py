@@ -64,6 +64,7 @@ Examples:
   quatanim check rig.glb --max-step 180deg
   quatanim plot samples/walk_cycle.csv --method slerp,squad -o curves.png
   quatanim diff rig60.glb rig_small.glb --tolerance 0.1deg
+  quatanim compress rig60.glb -o rig_web.glb --error 0.0001
 
 Conventions: quaternions are (w, x, y, z), Hamilton product, column vectors;
 Euler orders follow scipy (uppercase intrinsic, lowercase extrinsic).
