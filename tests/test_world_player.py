@@ -210,6 +210,15 @@ def test_rotation_matrices_and_slerp_match_scipy(tmp_path):
     assert np.max((ours.inv() * theirs).magnitude()) < 1e-9
 
 
+@pytest.mark.parametrize("written, expected", [
+    ("0.0333333", np.arange(5) / 30), ("0.008333", np.arange(5) / 120), ("0.0083333", np.arange(5) / 120),
+    ("0.0417", np.arange(5) / 24), ("0.0334", np.arange(5) * 0.0334), ("0.5", np.arange(5) * 0.5),
+    ("0.04", np.arange(5) / 25), ("0.125", np.arange(5) / 8)])
+def test_bvh_frame_times_follow_the_readme_rule(written, expected):
+    """Frame i at i/N when Frame Time is 1/N rounded to its decimals (README "BVH frame times"), by hand."""
+    np.testing.assert_array_equal(wp.bvh_frame_times(5, written), expected)
+
+
 @pytest.mark.parametrize("order", ["ZXY", "XYZ", "ZYX", "YXZ"])
 def test_bvh_rotation_order_position_channels_and_end_sites(tmp_path, order):
     rng = np.random.default_rng(7)

@@ -34,7 +34,9 @@ What it does, each step as the glTF 2.0 specification words it:
   (``Zrotation Xrotation Yrotation`` is ``Rz @ Rx @ Ry``); position channels replace the offset's
   axes (three.js's ``BVHLoader`` does the same); between frames rotations slerp and positions lerp
   (the frames played as glTF LINEAR keys). An ``End Site`` is a leaf node named
-  :func:`end_site_name` of its joint.
+  :func:`end_site_name` of its joint. Frame ``i`` is at ``i * Frame Time``, or at ``i / N`` when the
+  ``Frame Time`` written is ``1/N`` rounded to its decimals (quatanim's README, "BVH frame times":
+  capture tools write ``0.0333333`` for 30 fps), :func:`bvh_frame_times`.
 
 The shell error (ACL's metric) of two transforms ``A`` and ``B`` of a node at a time is
 ``max over |u| = 1 of |A (D u) - B (D u)|``: the largest distance between the images of a point at
@@ -405,6 +407,27 @@ def _gltf_player(path: str) -> Player:
 # --------------------------------------------------------------------------- BVH files
 
 
+def bvh_frame_times(frames: int, frame_time: str) -> np.ndarray:
+    """The times of ``frames`` BVH frames whose ``Frame Time`` is written ``frame_time``.
+
+    ``i / N`` when the text is ``1/N`` for an integer ``N`` rounded to the decimals written (within
+    half a unit of its last digit, in exact rationals; the nearer ``N`` if two are), else
+    ``i * Frame Time``: ``"0.0333333"`` is 1/30, ``"0.0417"`` 1/24, ``"0.0334"`` no ``1/N``.
+    """
+    from fractions import Fraction
+
+    written = Fraction(frame_time)
+    decimals = len(frame_time.partition(".")[2]) if "." in frame_time and "e" not in frame_time.lower() else 0
+    if decimals and written > 0:
+        half_unit = Fraction(1, 2 * 10 ** decimals)
+        near = int(1 / written)
+        rates = [n for n in (near, near + 1) if n >= 1 and abs(Fraction(1, n) - written) <= half_unit]
+        if rates:
+            rate = min(rates, key=lambda n: abs(Fraction(1, n) - written))
+            return np.arange(frames) / rate
+    return np.arange(frames) * float(frame_time)
+
+
 def _axis_quaternions(axis: str, degrees: np.ndarray) -> np.ndarray:
     """(x, y, z, w) of rotations by ``degrees`` about the X, Y or Z axis."""
     half = np.radians(degrees) / 2.0
@@ -460,10 +483,10 @@ def _bvh_player(path: str, text: str) -> Player:
         else:
             i += 1
     frames = int(words[motion + 2])
-    frame_time = float(words[motion + 5])
+    frame_time = words[motion + 5]
     width = sum(len(c) for c in channels)
     data = np.array(words[motion + 6:motion + 6 + frames * width], dtype=np.float64).reshape(frames, width)
-    times = np.arange(frames) * frame_time
+    times = bvh_frame_times(frames, frame_time)
     offsets = np.array(offsets, dtype=np.float64)
     count = len(names)
     rotation_rest = np.tile([0.0, 0.0, 0.0, 1.0], (count, 1))
