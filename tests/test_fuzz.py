@@ -355,16 +355,21 @@ def csv_commands(draw):
     return [*flags, "convert", sub, "in.csv", *order, "-o", "out.csv"], "out.csv", False
 
 
-def test_fuzz_csv(run_cli, case_root, slow):
-    @fuzz_settings(slow, CSV_EXAMPLES)
-    @given(data=csv_documents(), command=csv_commands(), existing=st.booleans())
+def fuzz_csv_commands(run_cli, case_root, slow, suite: str, examples: int, documents) -> None:
+    """Run the CSV commands (:func:`csv_commands`) on ``documents`` as ``in.csv`` (or stdin)."""
+    @fuzz_settings(slow, examples)
+    @given(data=documents, command=csv_commands(), existing=st.booleans())
     def one(data, command, existing):
         argv, output, from_stdin = command
-        run_case(run_cli, case_root, "csv", {"in.csv": data}, argv, output, existing,
+        run_case(run_cli, case_root, suite, {"in.csv": data}, argv, output, existing,
                  stdin=data if from_stdin else b"")
 
     one()
-    FINISHED.add("csv")
+    FINISHED.add(suite)
+
+
+def test_fuzz_csv(run_cli, case_root, slow):
+    fuzz_csv_commands(run_cli, case_root, slow, "csv", CSV_EXAMPLES, csv_documents())
 
 
 # ====================================================================================== Motive
@@ -416,15 +421,7 @@ def motive_documents(draw) -> bytes:
 
 
 def test_fuzz_motive(run_cli, case_root, slow):
-    @fuzz_settings(slow, MOTIVE_EXAMPLES)
-    @given(data=motive_documents(), command=csv_commands(), existing=st.booleans())
-    def one(data, command, existing):
-        argv, output, from_stdin = command
-        run_case(run_cli, case_root, "motive", {"in.csv": data}, argv, output, existing,
-                 stdin=data if from_stdin else b"")
-
-    one()
-    FINISHED.add("motive")
+    fuzz_csv_commands(run_cli, case_root, slow, "motive", MOTIVE_EXAMPLES, motive_documents())
 
 
 # ====================================================================================== glTF
