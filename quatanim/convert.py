@@ -36,24 +36,9 @@ import numpy as np
 from .errors import GimbalLockWarning, InputError, RenormalizedWarning
 from .quat import ZERO_NORM, as_quats, exp, log, multiply
 
-__all__ = [
-    "EULER_ORDERS",
-    "GIMBAL_TOLERANCE",
-    "ORTHONORMAL_TOLERANCE",
-    "ORTHONORMAL_LIMIT",
-    "SHEAR_TOLERANCE",
-    "AFFINE_ROW_TOLERANCE",
-    "from_euler",
-    "to_euler",
-    "from_matrix",
-    "to_matrix",
-    "from_transform",
-    "to_transform",
-    "from_axis_angle",
-    "to_axis_angle",
-    "from_rotvec",
-    "to_rotvec",
-]
+__all__ = ["EULER_ORDERS", "GIMBAL_TOLERANCE", "ORTHONORMAL_TOLERANCE", "ORTHONORMAL_LIMIT", "SHEAR_TOLERANCE",
+           "AFFINE_ROW_TOLERANCE", "from_euler", "to_euler", "from_matrix", "to_matrix", "from_transform",
+           "to_transform", "from_axis_angle", "to_axis_angle", "from_rotvec", "to_rotvec"]
 
 #: The 24 valid Euler order strings: 12 axis sequences (6 Tait-Bryan, 6 proper
 #: Euler), each intrinsic (uppercase) or extrinsic (lowercase).
@@ -309,6 +294,11 @@ def to_euler(quats, order: str, degrees: bool = False, continuous: bool = False)
     leave the principal ranges. The branch choice is a cumulative parity
     (``cumsum`` of the per-frame switches), so nothing loops over frames.
 
+    Raises
+    ------
+    InputError
+        ``order`` is not one of :data:`EULER_ORDERS`, or ``quats`` is not valid (see :func:`to_matrix`).
+
     Examples
     --------
     >>> q = from_euler([10, 20, 30], "XYZ", degrees=True)
@@ -448,6 +438,11 @@ def to_matrix(quats) -> np.ndarray:
             | 1-2(y²+z²)  2(xy-wz)    2(xz+wy)   |
             | 2(xy+wz)    1-2(x²+z²)  2(yz-wx)   |
             | 2(xz-wy)    2(yz+wx)    1-2(x²+y²) |
+
+    Raises
+    ------
+    InputError
+        ``quats`` is not of shape ``(..., 4)``, or holds NaN, infinity or a zero quaternion.
 
     Examples
     --------
@@ -669,6 +664,11 @@ def to_transform(translation=None, quats=None, scale=None) -> np.ndarray:
         ``[[R diag(s), t], [0, 0, 0, 1]]``, the leading axes of the three
         inputs broadcast together.
 
+    Raises
+    ------
+    InputError
+        Shapes other than ``(..., 3)`` / ``(..., 4)``, that do not broadcast, or values not finite.
+
     Examples
     --------
     >>> to_transform([1, 2, 3], [1, 0, 0, 0], [2, 2, 2])
@@ -709,6 +709,11 @@ def from_axis_angle(axis, angle, degrees: bool = False) -> np.ndarray:
         Unit quaternions, not hemisphere-normalised (``θ`` in ``(π, 3π)``
         gives ``w < 0``), so smoothly varying input gives smooth output.
 
+    Raises
+    ------
+    InputError
+        A zero axis, an axis not of shape ``(..., 3)``, or values that are not finite.
+
     Examples
     --------
     >>> from_axis_angle([0, 0, 2], 180, degrees=True).round(12) + 0.0
@@ -747,6 +752,11 @@ def to_axis_angle(quats, degrees: bool = False):
     angle : ndarray, shape (...)
         In ``[0, π]``: ``2 atan2(|v|, |w|)``, accurate for tiny angles.
 
+    Raises
+    ------
+    InputError
+        ``quats`` is not of shape ``(..., 4)``, or holds NaN, infinity or a zero quaternion.
+
     Examples
     --------
     >>> axis, angle = to_axis_angle([0, 0, -1, 0])
@@ -781,6 +791,11 @@ def from_rotvec(rotvecs, degrees: bool = False) -> np.ndarray:
     ndarray, shape (..., 4)
         Unit quaternions (``w < 0`` when ``θ > π``; not hemisphere-normalised).
 
+    Raises
+    ------
+    InputError
+        ``rotvecs`` is not of shape ``(..., 3)`` or is not finite.
+
     Examples
     --------
     >>> from_rotvec([0, np.pi, 0]).round(12) + 0.0
@@ -809,6 +824,11 @@ def to_rotvec(quats, degrees: bool = False) -> np.ndarray:
     Returns
     -------
     ndarray, shape (..., 3)
+
+    Raises
+    ------
+    InputError
+        ``quats`` is not of shape ``(..., 4)``, or holds NaN, infinity or a zero quaternion.
 
     Examples
     --------

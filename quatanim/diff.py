@@ -165,6 +165,8 @@ class DiffReport:
     distance: float | None = None
     world: list[WorldDiff] | None = None
     shell: float | None = None
+    #: The two assets compared (A, B), for pictures that need their hierarchies.
+    assets: tuple = field(default=(), repr=False)
 
     @property
     def world_max(self) -> float | None:
@@ -504,7 +506,7 @@ def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
                                         float(times[worst]), unit, tracks_a[key], tracks_b[key], times, errors,
                                         lever))
     world = None if shell is None else _world(a, b, pairs, fps, float(shell))
-    return DiffReport(channels, only_a, only_b, name_a, name_b, distance, world, shell)
+    return DiffReport(channels, only_a, only_b, name_a, name_b, distance, world, shell, (a, b))
 
 
 def _world(a: Asset, b: Asset, pairs, fps: float | None, shell: float) -> list[WorldDiff]:

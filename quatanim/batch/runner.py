@@ -10,6 +10,7 @@ from .. import __version__
 from . import inputs as discovery
 from .executors import Dask, Inline, Processes, available_cpus, connect
 from .inputs import BatchUsageError, Job
+from .lock import Lock
 from .manifest import Manifest
 
 #: commands :func:`run` knows, and whether each writes an output per input
@@ -48,6 +49,24 @@ class FileResult:
         One line per warning, without the ``Warning:`` prefix.
     data : dict
         The command's own results: ``findings`` (check), ``summary`` (inspect), ``reduce``.
+
+    Parameters
+    ----------
+    job : Job
+        The input (and output) it is about.
+    status : {"written", "up-to-date", "failed", "done"}
+    record : dict
+        What the task returned (:func:`quatanim.batch.tasks.run_one`): counts, ``error``,
+        ``seconds``, ``warnings`` and the command's own data.
+
+    Examples
+    --------
+    >>> import quatanim
+    >>> result = quatanim.resample_file("samples/walk_cycle.csv", "walk30.csv", fps=30)
+    >>> result.status, result.ok, result.tracks, result.keys_in, result.frames_out
+    ('written', True, 1, 9, 34)
+    >>> sorted(result.as_dict())
+    ['error', 'frames_out', 'input', 'keys_in', 'output', 'seconds', 'status', 'tracks', 'warnings']
     """
 
     __slots__ = ("index", "input", "output", "status", "error", "seconds", "tracks", "keys_in", "frames_out",
@@ -69,6 +88,7 @@ class FileResult:
 
     @property
     def ok(self) -> bool:
+        """True unless the file failed."""
         return self.status != FAILED
 
     def as_dict(self) -> dict:
@@ -91,7 +111,24 @@ class FileResult:
 
 
 class BatchResult:
-    """The results of :func:`run`, one per input in input order (files never started are left out)."""
+    """The results of :func:`run`, one per input in input order (files never started are left out).
+
+    Parameters
+    ----------
+    command : str
+        The command that was run.
+    results : list of FileResult
+        In input order.
+    not_started : int
+        Files that ``fail_fast`` left unstarted.
+
+    Examples
+    --------
+    >>> from quatanim import batch
+    >>> result = batch.run(["samples/walk_cycle.csv", "samples/walk.bvh"], "check", {"max_step": 3.14159})
+    >>> result.summary(), result.ok, [r.status for r in result.results]
+    ('2 read, 0 failed', True, ['done', 'done'])
+    """
 
     def __init__(self, command: str, results: list, not_started: int = 0):
         self.command = command
@@ -99,6 +136,7 @@ class BatchResult:
         self.not_started = not_started
 
     def count(self, status: str) -> int:
+        """How many files have ``status`` (``"written"``, ``"up-to-date"``, ``"failed"``, ``"done"``)."""
         return sum(result.status == status for result in self.results)
 
     @property
@@ -125,7 +163,30 @@ class BatchResult:
 
 
 def default_format(command: str, input: str) -> str:
-    """The output format of ``input`` when none is asked for: its own (CSV for BVH, and for ``convert``)."""
+    """The output format of ``input`` when none is asked for: its own (CSV for BVH, and for ``convert``).
+
+    Parameters
+    ----------
+    command : str
+        ``resample``, ``reduce`` or ``convert``.
+    input : str
+        The input's path (only its suffix counts).
+
+    Returns
+    -------
+    str
+        ``csv``, ``gltf`` or ``glb``.
+
+    Raises
+    ------
+    Nothing
+        An unknown suffix gives ``csv`` (the reader then says what is wrong).
+
+    Examples
+    --------
+    >>> default_format("resample", "rig.GLB"), default_format("resample", "walk.bvh"), default_format("convert", "a.glb")
+    ('glb', 'csv', 'csv')
+    """
     if command == "convert":
         return "csv"
     if command == "compress":
@@ -137,12 +198,38 @@ def plan(inputs, command: str, *, out_dir: str | None = None, format: str | None
          overwrite: bool = False) -> list[Job]:
     """The jobs of a batch: every input found in ``inputs`` and, with ``out_dir``, its output.
 
+    Directories are searched recursively for the suffixes quatanim reads, in sorted order; each
+    output keeps its input's path relative to its argument, with the suffix of ``format``.
+
+    Parameters
+    ----------
+    inputs : sequence of str
+        Files and directories.
+    command : {"resample", "reduce", "convert", "check", "inspect"}
+    out_dir : str, optional
+        Where the outputs go (required for the commands that write).
+    format : str, optional
+        The output format of every file (default: :func:`default_format`).
+    overwrite : bool
+        Allow an output to be one of the inputs.
+
+    Returns
+    -------
+    list of Job
+        In input order; :func:`run` takes them as its ``inputs``.
+
     Raises
     ------
     InputError
         A directory holds no file quatanim reads.
     BatchUsageError
         See :func:`quatanim.batch.inputs.plan`.
+
+    Examples
+    --------
+    >>> [(job.input, job.output) for job in plan(["samples/walk_cycle.csv", "samples/walk.bvh"], "resample",
+    ...                                          out_dir="build")]
+    [('samples/walk_cycle.csv', 'build/walk_cycle.csv'), ('samples/walk.bvh', 'build/walk.csv')]
     """
     if command not in COMMANDS:
         raise ValueError(f"unknown command {command!r}; expected one of {', '.join(COMMANDS)}")
@@ -198,7 +285,7 @@ def _remove_stale_temporaries(jobs: list) -> None:
 def run(inputs, command: str, options: dict | None = None, *, out_dir: str | None = None,
         format: str | None = None, jobs: int | None = None, executor: str = "auto", scheduler=None,
         force: bool = False, fail_fast: bool = False, strict: bool = False, overwrite: bool = False,
-        report: str | None = None, on_result=None) -> BatchResult:
+        report: str | None = None, on_result=None, wait: float = 0.0, force_unlock: bool = False) -> BatchResult:
     """Run ``command`` on every file of ``inputs``; return what happened to each.
 
     Parameters
@@ -233,6 +320,11 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
         Write the JSON report there (``-`` for stdout).
     on_result : callable, optional
         Called with each :class:`FileResult`, in input order, as soon as it and all before it are done.
+    wait : float
+        Seconds to wait for another run that is writing ``out_dir`` (default 0: fail at once).
+        A command that writes holds the lock of ``out_dir`` (:mod:`quatanim.batch.lock`) while it runs.
+    force_unlock : bool
+        Take over a lock left in ``out_dir`` by a run on another host (with a warning).
 
     Returns
     -------
@@ -244,13 +336,18 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
     ------
     BatchUsageError, InputError, SchedulerError
         Before anything is written: the batch cannot run as asked.
+    OutDirLocked
+        Before anything is written: another run is writing ``out_dir`` (still after ``wait`` seconds).
 
     Examples
     --------
     >>> from quatanim import batch
-    >>> result = batch.run(["assets/"], "resample", {"fps": 30}, out_dir="build/30fps")  # doctest: +SKIP
-    >>> result.summary()  # doctest: +SKIP
-    '120 written, 3 up to date, 1 failed'
+    >>> inputs = ["samples/walk_cycle.csv", "samples/rig.glb"]
+    >>> result = batch.run(inputs, "resample", {"fps": 30, "method": "squad"}, out_dir="build/30fps", jobs=1)
+    >>> result.summary(), [r.output for r in result.results]
+    ('2 written, 0 up to date, 0 failed', ['build/30fps/walk_cycle.csv', 'build/30fps/rig.glb'])
+    >>> batch.run(inputs, "resample", {"fps": 30, "method": "squad"}, out_dir="build/30fps").summary()
+    '0 written, 2 up to date, 0 failed'
     """
     options = dict(options or {})
     if options.get("overwrite"):
@@ -260,14 +357,30 @@ def run(inputs, command: str, options: dict | None = None, *, out_dir: str | Non
     writes = COMMANDS[command]
     client = connect(scheduler) if scheduler is not None else None  # before anything is written
     manifest = None
+    lock = None
     if writes:
         try:
             os.makedirs(out_dir, exist_ok=True)
+            lock = Lock(out_dir, command).acquire(wait, force_unlock)
             manifest = Manifest.load(out_dir)
         except BaseException:
+            if lock is not None:
+                lock.release()
             if client is not None and client is not scheduler:
                 client.close()
             raise
+    try:
+        return _run(planned, command, options, manifest, client, scheduler, executor, jobs, strict, force,
+                    fail_fast, overwrite, report, on_result)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _run(planned, command, options, manifest, client, scheduler, executor, jobs, strict, force, fail_fast,
+         overwrite, report, on_result) -> BatchResult:
+    """:func:`run` once the output folder is locked and its manifest read."""
+    writes = COMMANDS[command]
     results, todo = _skip_up_to_date(planned, manifest, command, options, strict, force)
     by_index = {job.index: job for job in planned}
     emitted = 0
@@ -399,7 +512,35 @@ def _local_paths(record: dict, job: Job) -> dict:
 
 
 def write_report(path: str, batch: BatchResult, inputs=(), overwrite: bool = False) -> None:
-    """Write :meth:`BatchResult.report` as JSON to ``path`` (atomically; ``-`` is stdout)."""
+    """Write :meth:`BatchResult.report` as JSON to ``path`` (atomically; ``-`` is stdout).
+
+    Parameters
+    ----------
+    path : str
+        The report file, or ``"-"``.
+    batch : BatchResult
+    inputs : sequence of str
+        Files the report must not replace (unless ``overwrite``).
+    overwrite : bool
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    OutputError
+        The file cannot be written, or is one of ``inputs``.
+
+    Examples
+    --------
+    >>> import json
+    >>> from quatanim import batch
+    >>> result = batch.run(["samples/walk.bvh"], "inspect", {"unit_tolerance": 1e-3})
+    >>> write_report("inspect.json", result)
+    >>> json.load(open("inspect.json"))["summary"]
+    {'written': 0, 'up-to-date': 0, 'failed': 0, 'not_started': 0}
+    """
     from ..io.atomic import open_output
 
     with open_output(path, "w", inputs=list(inputs), overwrite=overwrite) as stream:

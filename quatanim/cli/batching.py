@@ -16,6 +16,7 @@ import click
 
 from .options import state
 
+
 class _Inputs(click.Argument):
     """``INPUT...``: one or more inputs, named ``INPUT`` in messages (``Missing argument 'INPUT'``)."""
 
@@ -69,6 +70,12 @@ def batch_options(*, outputs: bool = True, report: bool = True):
     if outputs:
         decorators.append(click.option("--force", is_flag=True,
                                        help="Redo every output, even those the manifest says are up to date."))
+        decorators.append(click.option(
+            "--wait", "wait", type=click.FloatRange(min=0.0), default=0.0, show_default=True, metavar="SECONDS",
+            help="When another quatanim run is writing DIR, wait this long for it to finish before giving up."))
+        decorators.append(click.option(
+            "--force-unlock", is_flag=True,
+            help="Take over DIR's lock left by a run on another host (only when no run there is writing it)."))
     if report:
         decorators.append(click.option(
             "--report", "report", type=click.Path(dir_okay=False, allow_dash=True), default=None, metavar="FILE",
@@ -134,7 +141,8 @@ def run(ctx, command: str, planned, options: dict, *, label: str, out_dir=None, 
     from .progress import progress
 
     settings = {key: batch_settings.get(key) for key in ("jobs", "scheduler", "report")}
-    flags = {key: bool(batch_settings.get(key)) for key in ("force", "fail_fast", "overwrite")}
+    settings["wait"] = batch_settings.get("wait") or 0.0
+    flags = {key: bool(batch_settings.get(key)) for key in ("force", "fail_fast", "overwrite", "force_unlock")}
     with progress(len(planned), f"{label} files") as bar:
 
         def on_result(result) -> None:
@@ -154,32 +162,29 @@ def run(ctx, command: str, planned, options: dict, *, label: str, out_dir=None, 
     return result
 
 
-def run_single(task, input, output, options: dict, *, progress=None, report=None) -> dict:
+def run_single(function, input, output, options: dict, *, overwrite: bool = False, progress=None, report=None):
     """One input and ``-o``, as the command always ran: errors propagate to ``main`` (one ``Error:`` line).
 
-    ``task`` is the command's function in :mod:`quatanim.batch.tasks`. With ``report``, the run also
-    writes the batch report's document with its one record.
+    ``function`` is the command's function in :mod:`quatanim.api` (the one a script calls), or the
+    name of a command that has none there (``"compress"``), whose task in :mod:`quatanim.batch.tasks`
+    then runs as the api functions run theirs. It runs with the CLI's progress bar (``progress``,
+    default :func:`quatanim.cli.progress.progress`) and its stderr lines. With ``report``, the run
+    also writes the batch report's document with its one record.
     """
-    import time
-    import warnings
+    from ..api import _feedback, _written
 
+    if progress is None:
+        from .progress import progress
     echo = None if state.quiet else (lambda line: click.echo(line, err=True))
-    if report is None:
-        return task(input, output, options, progress=progress, echo=echo)
-    from .. import batch
+    with _feedback(progress=progress, echo=echo):
+        if isinstance(function, str):
+            command = function
+            result = _written(command, input, output, {**options, "overwrite": overwrite})[0]
+        else:
+            command = function.__name__.split("_")[0]
+            result = function(input, output, **options, overwrite=overwrite)
+    if report is not None:
+        from .. import batch
 
-    started = time.perf_counter()
-    with warnings.catch_warnings(record=True) as caught:  # the filters stay: --strict still raises
-        counts = task(input, output, options, progress=progress, echo=echo)
-    seconds = time.perf_counter() - started
-    for item in caught:
-        warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
-    from ..batch.tasks import _describe_warning
-
-    counts.pop("_summary", None)
-    job = batch.Job(0, input, os.path.basename(input), output)
-    result = batch.FileResult(job, "written", {**counts, "seconds": seconds,
-                                               "warnings": [_describe_warning(item) for item in caught]})
-    batch.write_report(report, batch.BatchResult(task.__name__.split("_")[0], [result]), [input],
-                       overwrite=options.get("overwrite", False))
-    return counts
+        batch.write_report(report, batch.BatchResult(command, [result]), [input], overwrite=overwrite)
+    return result

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import click
 
-from .options import POSITIVE_ANGLE, _finite_positive, global_options, input_format_option, overwrite_option, state
+from .options import (POSITIVE_ANGLE, _finite_positive, global_options, input_format_option, overwrite_option, reading,
+                      state)
 
 EPILOG = """\b
 Examples:
@@ -52,7 +53,7 @@ def _image_output(ctx, param, value):
 @overwrite_option
 @global_options
 def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, shell, as_json, plot_path, input_format,
-         overwrite):
+         columns, frame_rate, overwrite):
     """Compare A and B (CSV, glTF/GLB, BVH) channel by channel, each played
     with its own interpolation: per channel the largest and mean rotation
     angle between them (degrees), or the largest difference of translation,
@@ -70,11 +71,10 @@ def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, shel
     """
     import json
 
-    from .. import io
-    from ..diff import diff_assets
+    from ..api import diff_files
 
-    assets = io.load(a, input_format), io.load(b, input_format)
-    report = diff_assets(*assets, fps=fps, distance=distance, shell=shell)
+    report = diff_files(a, b, fps=fps, distance=distance, shell=shell, **reading(input_format, columns, frame_rate))
+    assets = report.assets  # the pictures read the hierarchy from them
     failures = report.failures(tolerance, tolerance_distance, allow_missing)
     if plot_path and report.world:
         from ..plot.overview import plot_world_diff

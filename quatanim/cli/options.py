@@ -11,6 +11,8 @@ import warnings
 
 import click
 
+from .. import choices
+
 
 class _State:
     """Process-wide CLI settings set by the global options.
@@ -103,31 +105,80 @@ output_option = click.option(
          "suffix unless --format is given.",
 )
 
-input_format_option = click.option(
-    "--input-format", "input_format", type=click.Choice(["csv", "gltf", "glb", "bvh"]), default=None,
-    help="Read the input as this format instead of by its suffix ('-' is sniffed: GLB, glTF JSON, else CSV).",
+
+def _columns(ctx, param, value):
+    """``--columns w=QW,x=QX`` (repeatable) as ``{"w": "QW", "x": "QX"}``, by :func:`quatanim.usage.columns`."""
+    from .. import usage as checks
+    from ..errors import UsageError
+
+    try:
+        return checks.columns(value or None)
+    except UsageError as error:
+        raise click.BadParameter(str(error), ctx=ctx, param=param) from None
+
+
+columns_option = click.option(
+    "--columns", "columns", multiple=True, callback=_columns, metavar="ROLE=NAME,...",
+    help="CSV: name the column of a role explicitly, by its header name (roles time, frame, node, w, x, y, z, "
+         "tx, ty, tz, sx, sy, sz), e.g. --columns w=QW,x=QX,y=QY,z=QZ,time=T; other columns are found by name.",
 )
 
+
+def input_format_option(function):
+    """``--input-format``, and the CSV reading options ``--columns`` and ``--frame-rate``.
+
+    The command receives ``input_format``, ``columns`` (a dict or None) and ``frame_rate``
+    (see :func:`reading`).
+    """
+    decorators = [
+        click.option(
+            "--input-format", "input_format", type=click.Choice(choices.INPUT_FORMATS),
+            default=choices.READ_DEFAULTS["input_format"],
+            help="Read the input as this format instead of by its suffix ('-' is sniffed: GLB, glTF JSON, a "
+                 "Motive export, else CSV; a .csv whose first line is 'Format Version,…' is read as motive).",
+        ),
+        columns_option,
+        click.option(
+            "--frame-rate", "frame_rate", type=float, callback=_finite_positive,
+            default=choices.READ_DEFAULTS["frame_rate"], metavar="F",
+            help="CSV with a frame column and no time column: frames per second (time = frame / F).",
+        ),
+    ]
+    for decorator in reversed(decorators):
+        function = decorator(function)
+    return function
+
+
+def reading(input_format=None, columns=None, frame_rate=None) -> dict:
+    """The reader options of :func:`input_format_option`, as the batch tasks take them."""
+    return {"input_format": input_format, "columns": columns, "frame_rate": frame_rate}
+
+
 compress_option = click.option(
-    "--compress", type=click.Choice(["meshopt"]), default=None,
+    "--compress", type=click.Choice(choices.COMPRESSIONS), default=None,
     help="glTF output: store the rewritten animation data EXT_meshopt_compression-compressed (rotations "
          "through the QUATERNION filter, 16 bits; the error it adds is measured and printed).",
 )
 
 
+def usage(ctx, check, *args, **kwargs):
+    """Run a check of :mod:`quatanim.usage`; its :class:`~quatanim.errors.UsageError` becomes click's (exit 2)."""
+    from ..errors import UsageError
+
+    try:
+        return check(*args, **kwargs)
+    except UsageError as error:
+        if error.options:
+            hint = " / ".join(f"'{option}'" for option in error.options)
+            raise click.BadParameter(str(error), ctx=ctx, param_hint=hint) from None
+        raise click.UsageError(str(error), ctx=ctx) from None
+
+
 def check_compress(ctx, chosen, compress, tolerance=None) -> None:
     """Usage errors of ``--compress`` (exit 2): glTF output only, and room for its error in a tolerance."""
-    if not compress:
-        return
-    if chosen not in ("gltf", "glb"):
-        raise click.UsageError(f"--compress meshopt compresses glTF buffer views; a {chosen} output has none "
-                               "(write .gltf/.glb or --format glb)", ctx=ctx)
-    # quatanim.io.gltf.writer.MESHOPT_ROTATION_ERROR, without importing numpy here.
-    floor = 4.0 * math.asin(1.0 / 32767.0)
-    if tolerance is not None and tolerance <= 2 * floor:
-        raise click.BadParameter(f"meshopt's QUATERNION filter can move a rotation by up to "
-                                 f"{math.degrees(floor):.3g}°; expected a tolerance above "
-                                 f"{math.degrees(2 * floor):.3g}°", ctx=ctx, param_hint="'--tolerance'")
+    from .. import usage as checks
+
+    usage(ctx, checks.compression, chosen, compress, tolerance)
 
 
 overwrite_option = click.option(
@@ -153,42 +204,16 @@ degrees_option = click.option("--degrees/--radians", default=True, show_default=
 
 def check_order(order: str) -> str:
     """Validate an Euler order string as a usage error (exit 2)."""
-    if (
-        len(order) != 3
-        or not (order.isupper() or order.islower())
-        or set(order.lower()) - set("xyz")
-        or order[0].lower() == order[1].lower()
-        or order[1].lower() == order[2].lower()
-    ):
-        raise click.BadParameter(
-            f"expected three of x, y, z, all uppercase (intrinsic) or all lowercase (extrinsic), "
-            f"no axis twice in a row (e.g. ZYX, xyz, ZXZ); got {order!r}",
-            param_hint="'--order'",
-        )
-    return order
+    from .. import usage as checks
 
-
-_ANGLE_UNITS = {"deg": math.pi / 180.0, "°": math.pi / 180.0, "rad": 1.0, "": math.pi / 180.0}
+    return usage(None, checks.euler_order, order)
 
 
 def parse_angle(text) -> float:
-    """An angle in radians from ``"180deg"``, ``"180°"``, ``"3.14rad"`` or a plain number (degrees).
+    """An angle in radians from ``"180deg"``, ``"180°"``, ``"3.14rad"`` or a plain number (degrees)."""
+    from ..usage import parse_angle as parse
 
-    Raises ``ValueError`` (with the accepted forms) for anything else, NaN or infinity.
-    """
-    if isinstance(text, (int, float)):
-        value, unit = float(text), ""
-    else:
-        stripped = str(text).strip().lower()
-        unit = next((u for u in ("deg", "°", "rad") if stripped.endswith(u)), "")
-        number = stripped[: len(stripped) - len(unit)].strip()
-        try:
-            value = float(number)
-        except ValueError:
-            raise ValueError(f"expected an angle such as 180deg, 3.14rad or 90 (degrees), got {text!r}") from None
-    if not math.isfinite(value):
-        raise ValueError(f"expected a finite angle, got {text!r}")
-    return value * _ANGLE_UNITS[unit]
+    return parse(text)
 
 
 class AngleType(click.ParamType):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from .options import (POSITIVE_ANGLE, check_order, end_option, global_options, input_argument, input_format_option,
-                      library_constant, loop_option, overwrite_option, start_option)
+                      library_constant, loop_option, overwrite_option, reading, start_option)
 
 #: quatanim.plot.DEFAULTS as written on the command line (no numpy import for --help); a test keeps them equal.
 METHODS_DEFAULT = "slerp,squad"
@@ -59,7 +59,7 @@ def _image_output(ctx, param, value):
 @global_options
 @click.pass_context
 def plot(ctx, input, other, output, methods, node, animation, order, start, end, tolerance, loop, input_format,
-         overwrite):
+         columns, frame_rate, overwrite):
     """Draw the rotations of INPUT. With more than one rotation track and no
     --node, an overview: one row per node in hierarchy order (indented by
     depth), its angular speed over time as a colour strip (°/s, one scale),
@@ -94,11 +94,12 @@ def plot(ctx, input, other, output, methods, node, animation, order, start, end,
                                  param_hint="'--method'")
     import os
 
-    from .. import io
+    from ..batch.tasks import load_input
     from ..diff import node_names
     from ..plot import plot_overlay, plot_overview, plot_track, select_clip, select_track
 
-    asset = io.load(input, input_format)
+    options = reading(input_format, columns, frame_rate)
+    asset = load_input(input, options)
     name = os.path.basename(input) if input != "-" else "stdin"
     clip, rotations = select_clip(asset, animation)
     if other is None and node is None and len(rotations) > 1:
@@ -111,7 +112,7 @@ def plot(ctx, input, other, output, methods, node, animation, order, start, end,
         plot_track(track, output, methods, order, title=title, loop=loop, start=start, end=end, inputs=[input],
                    overwrite=overwrite)
         return
-    asset_b = io.load(other, input_format)
+    asset_b = load_input(other, options)
     clip_b, _ = select_track(asset_b, animation=animation)  # the animation (and that it has a rotation)
     aliases = {a: b for b, a in node_names(asset, clip, asset_b, clip_b).items()}
     _, track_b = select_track(asset_b, node=aliases.get(track.target, track.target), animation=animation)
