@@ -92,3 +92,24 @@ def test_diff_shell_agrees_with_the_player(tmp_path, run_cli):
         assert entry.node in errors
         assert np.allclose(entry.errors, errors[entry.node], rtol=1e-3, atol=1e-8), entry.node  # between keys the two players round differently (seen: 1e-4 relative)
     assert report.world_max > 0.1
+
+
+CORPUS = Path(__file__).resolve().parent / "corpus"
+
+
+@pytest.mark.parametrize("name", ["rig_plain.glb", "rig_c.glb", "rig_cc.glb", "rig_khr.glb", "pointer.gltf",
+                                  "sparse_quantized.glb"])
+def test_corpus_files_skinned_and_gltfpack_made_keep_the_bound_and_stay_valid(tmp_path, name):
+    """Skinned rigs (as written and as gltfpack compressed them, EXT and KHR), pointer and sparse accessors."""
+    from gltf_validator import require_validator, validate
+
+    data, report = compress_asset(io.load(str(CORPUS / name)), 0.0001)
+    out = tmp_path / "out.glb"
+    out.write_bytes(data)
+    a, b = world_player.load_player(CORPUS / name), world_player.load_player(out)
+    for animation in range(len(a.animations)):
+        times = world_player.dense_times(a.key_times(animation), inner=3)
+        errors = world_player.shell_error(a, b, times, 0.03, animation, animation)
+        assert world_player.max_error(errors)[1] <= 0.0001
+    require_validator()
+    assert validate(str(out))[0].num_errors == 0

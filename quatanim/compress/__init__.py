@@ -240,10 +240,11 @@ def compress_clip(skeleton, reference: Clip, template: Clip, error: float, shell
     if played_tracks:
         import warnings
 
-        from ..errors import RenormalizedWarning
+        from ..errors import LongArcWarning, RenormalizedWarning
 
-        with warnings.catch_warnings():
+        with warnings.catch_warnings():  # the candidates: what they would say of the input, it said already
             warnings.simplefilter("ignore", RenormalizedWarning)
+            warnings.simplefilter("ignore", LongArcWarning)
             for (k, s), values in zip(owners, play_tracks(played_tracks, grid)):
                 played[k, s] = values
     for k, options in enumerate(lists):
