@@ -17,7 +17,7 @@ EDITABLE := --config-settings editable_mode=compat -e
 # The modules of the API reference (make docs); tests/test_doctests.py runs the examples of each.
 DOC_MODULES := quatanim quatanim.api quatanim.batch quatanim.batch.lock quatanim.errors quatanim.choices \
 	quatanim.track quatanim.quat quatanim.convert quatanim.curves quatanim.resample quatanim.reduce \
-	quatanim.check quatanim.inspect quatanim.diff
+	quatanim.check quatanim.inspect quatanim.diff quatanim.skeleton quatanim.compress
 DOCS_STAMP := $(VENV)/.docs-installed
 
 .PHONY: help install demo test bench clean samples docs

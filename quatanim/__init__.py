@@ -37,7 +37,7 @@ _EXPORTS = {
     "reduce_track": "reduce", "reduce_clip": "reduce", "reduce_asset": "reduce", "bake_cubic": "reduce",
     # files in, files out: one function per command (issue 23)
     "load": "api", "save": "api", "resample_file": "api", "reduce_file": "api", "convert_file": "api",
-    "check_file": "api", "inspect_file": "api", "diff_files": "api",
+    "check_file": "api", "inspect_file": "api", "diff_files": "api", "compress_file": "api",
     # errors and warnings
     "QuatanimError": "errors", "InputError": "errors", "FormatError": "errors", "UsageError": "errors",
     "OutputError": "errors", "QuatanimWarning": "errors", "GimbalLockWarning": "errors",

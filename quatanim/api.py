@@ -63,6 +63,7 @@ _CHECK = choices.COMMAND_DEFAULTS["check"]
 _INSPECT = choices.COMMAND_DEFAULTS["inspect"]
 _DIFF = choices.COMMAND_DEFAULTS["diff"]
 _READ = choices.READ_DEFAULTS
+_COMPRESS = choices.COMMAND_DEFAULTS["compress"]
 
 #: What the CLI shows while a function runs (a progress bar, lines on stderr); None from Python.
 _FEEDBACK: dict = {"progress": None, "echo": None}
@@ -626,3 +627,74 @@ def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: fl
     shell = usage.positive(shell, "--shell")
     reading = _reading(input_format, columns, frame_rate)
     return diff_assets(_load(a, reading), _load(b, reading), fps=fps, distance=distance, shell=shell)
+
+
+def compress_file(input: str, output: str, *, error: float, shell: float | None = _COMPRESS["shell"],
+                  meshopt: bool = _COMPRESS["meshopt"], animations=_COMPRESS["animations"],
+                  format: str | None = _COMPRESS["format"], input_format: str | None = _COMPRESS["input_format"],
+                  columns=_COMPRESS["columns"], frame_rate: float | None = _COMPRESS["frame_rate"],
+                  overwrite: bool = _COMPRESS["overwrite"]):
+    """Write the smallest glTF animation of ``input`` within a world-space bound: ``quatanim compress``.
+
+    Every node's (and BVH End Site's) world transform, as a viewer plays ``output``, stays within
+    ``error`` of the input's at a shell of radius ``shell`` around the joint, at and between keys
+    (:mod:`quatanim.compress`); measured again on the file as written.
+
+    Parameters
+    ----------
+    input : str
+        glTF/GLB, BVH or CSV.
+    output : str
+        The ``.glb`` or ``.gltf`` written (atomically).
+    error : float
+        The bound, file units (glTF: metres; 0.0001 is ACL's 0.01 cm).
+    shell : float, optional
+        Shell radius, file units: 0.03 for glTF input when not given; required for BVH and CSV.
+    meshopt : bool
+        EXT_meshopt_compression (``--no-meshopt`` is False: quantisation only).
+    animations : sequence of str or int
+        The animations to compress (default all).
+    format : {"glb", "gltf"}, optional
+        Output format when the suffix does not say.
+    input_format, columns, frame_rate : optional
+        Reader options, as :func:`load` takes them.
+    overwrite : bool
+        Allow ``output`` to be ``input``.
+
+    Returns
+    -------
+    CompressReport
+        ``report.summary()`` is the line the command prints, ``report.to_dict()`` the measured sizes
+        and errors its ``--report`` record carries.
+
+    Raises
+    ------
+    UsageError
+        ``error`` or ``shell`` not a finite number > 0, ``shell`` missing for BVH, a non-glTF output;
+        nothing was read.
+    InputError
+        The input is not valid, has no animation, or is a CSV without ``shell``.
+    OutputError
+        The output cannot be written.
+
+    Examples
+    --------
+    >>> import quatanim
+    >>> report = quatanim.compress_file("samples/rig.glb", "rig_web.glb", error=0.0001)
+    >>> bool(report.max_error <= 0.0001), report.bytes_out < report.bytes_in
+    (True, True)
+    """
+    error = usage.positive(error, "--error")
+    if error is None:
+        raise UsageError("expected `error`: the world-space bound (file units)")
+    shell = usage.positive(shell, "--shell")
+    input, output = os.fspath(input), os.fspath(output)
+    reading = _reading(input_format, columns, frame_rate)
+    kind = reading.get("input_format") or os.path.splitext(input)[1].lower().lstrip(".")
+    if shell is None and kind == "bvh":
+        raise UsageError(f"{input}: a BVH file's length units are unknown; --shell D is required (the shell radius "
+                         "in the file's units; glTF defaults to 0.03 m)")
+    chosen = _output_format(output, format, ("gltf", "glb"))
+    options = {"error": error, "shell": shell, "meshopt": bool(meshopt), "animations": _animations(animations),
+               "format": chosen, **reading, "overwrite": bool(overwrite)}
+    return _written("compress", input, output, options)[1]

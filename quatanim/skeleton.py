@@ -371,8 +371,8 @@ def shell_error(a_linear, a_origin, b_linear, b_origin, shell: float, rigid: boo
     Examples
     --------
     >>> turn = np.array([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]])   # 90° about z
-    >>> float(shell_error(np.eye(3), np.zeros(3), turn, np.zeros(3), 2.0))   # 2 · 2 sin(45°)
-    2.8284271247461903
+    >>> round(float(shell_error(np.eye(3), np.zeros(3), turn, np.zeros(3), 2.0)), 12)   # 2 · 2 sin(45°)
+    2.828427124746
     """
     la, lb = np.asarray(a_linear, dtype=np.float64), np.asarray(b_linear, dtype=np.float64)
     delta = np.asarray(a_origin, dtype=np.float64) - np.asarray(b_origin, dtype=np.float64)

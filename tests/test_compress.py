@@ -263,3 +263,23 @@ def test_the_output_reads_and_resamples_without_warnings(mocap_glb, tmp_path, ru
     filters = {view.get("extensions", {}).get("EXT_meshopt_compression", {}).get("filter") for view in
                document["bufferViews"]}
     assert "EXPONENTIAL" in filters or "QUATERNION" in filters
+
+
+def test_compress_file_writes_what_the_command_writes(tmp_path, run_cli):
+    import quatanim
+    from quatanim.errors import UsageError
+
+    by_cli, by_api = tmp_path / "cli.glb", tmp_path / "api.glb"
+    report_path = tmp_path / "r.json"
+    assert run_cli(["compress", str(SAMPLES / "rig.glb"), "-o", str(by_cli), "--error", "0.0001", "--report",
+                    str(report_path), "-q"]).status == 0
+    report = quatanim.compress_file(str(SAMPLES / "rig.glb"), str(by_api), error=0.0001)
+    assert by_api.read_bytes() == by_cli.read_bytes()
+    record = json.loads(report_path.read_text())["files"][0]
+    assert {k: v for k, v in report.to_dict().items()} == {k: record[k] for k in report.to_dict()}
+    for bad in (0, -1.0, float("nan")):
+        with pytest.raises(UsageError):
+            quatanim.compress_file(str(SAMPLES / "rig.glb"), str(tmp_path / "x.glb"), error=bad)
+    with pytest.raises(UsageError, match="--shell"):
+        quatanim.compress_file(str(SAMPLES / "walk.bvh"), str(tmp_path / "x.glb"), error=0.01)
+    assert not (tmp_path / "x.glb").exists()

@@ -229,7 +229,7 @@ def compress_file(input: str, output: str, options: dict, *, progress=None, echo
         echo(report.summary())
     record = report.to_dict()
     tracks = sum(1 for node in record["nodes"] for key in ("rotation", "translation", "scale") if key in node)
-    return {"tracks": tracks, "keys_in": None, "compress": record, "resources": _resources(asset)}
+    return {"tracks": tracks, "keys_in": None, "compress": record, "resources": _resources(asset), "_summary": report}
 
 
 #: command name (as given to :func:`quatanim.batch.run`) -> function
