@@ -283,3 +283,21 @@ def test_compress_file_writes_what_the_command_writes(tmp_path, run_cli):
     with pytest.raises(UsageError, match="--shell"):
         quatanim.compress_file(str(SAMPLES / "walk.bvh"), str(tmp_path / "x.glb"), error=0.01)
     assert not (tmp_path / "x.glb").exists()
+
+
+def test_a_batch_prints_one_line_per_file_and_its_report_has_the_records(tmp_path, run_cli):
+    folder = tmp_path / "in"
+    folder.mkdir()
+    for name in ("rig.glb", "multi_animation.glb"):
+        (folder / name).write_bytes((SAMPLES / name).read_bytes())
+    report = tmp_path / "r.json"
+    result = run_cli(["compress", str(folder), "--out-dir", str(tmp_path / "out"), "--error", "0.0001",
+                      "--report", str(report)])
+    assert result.status == 0, result.stderr
+    lines = [line for line in result.stderr_lines if "world error max" in line]
+    assert len(lines) == 2 and all("x of raw)" in line for line in lines)
+    records = json.loads(report.read_text())["files"]
+    assert {Path(r["input"]).name for r in records} == {"rig.glb", "multi_animation.glb"}
+    assert all(r["max_error"] <= 0.0001 and r["bytes_out"] > 0 for r in records)
+    quiet = run_cli(["compress", str(folder), "--out-dir", str(tmp_path / "out"), "--error", "0.0001", "--force", "-q"])
+    assert quiet.status == 0 and quiet.stderr == ""

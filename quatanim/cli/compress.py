@@ -15,7 +15,7 @@ import click
 
 from .batching import batch_options, check_single_output, inputs_argument
 from .options import (chosen_output_format, global_options, input_format_option, output_option, overwrite_option,
-                      reading)
+                      reading, state)
 
 EPILOG = """\b
 Examples:
@@ -97,7 +97,14 @@ def compress(ctx, inputs, output, error, shell, no_meshopt, fmt, animations, inp
     if many:
         jobs = batching.plan(ctx, "compress", inputs, out_dir=batch["out_dir"], fmt=fmt, overwrite=overwrite,
                              check_format=lambda chosen: _check_output(ctx, chosen))
-        if not batching.run(ctx, "compress", jobs, options, label="Compressing", overwrite=overwrite, **batch).ok:
+        def show(result) -> None:  # the line a single file prints, per file written
+            from ..compress import CompressReport
+
+            if not state.quiet and "compress" in result.data:
+                click.echo(f"{result.input}: {CompressReport.from_dict(result.data['compress']).summary()}", err=True)
+
+        if not batching.run(ctx, "compress", jobs, options, label="Compressing", overwrite=overwrite, show=show,
+                            **batch).ok:
             ctx.exit(1)
         return
     if output is None:

@@ -112,6 +112,13 @@ class CompressReport:
                 "error_bound": self.error_bound, "shell": self.shell, "max_error": self.max_error,
                 "p99_error": self.p99_error, "file_bytes": self.file_bytes, "nodes": self.nodes}
 
+    @classmethod
+    def from_dict(cls, record: dict) -> "CompressReport":
+        """The report of :meth:`to_dict`'s fields (a batch record carries them)."""
+        names = ("bytes_in", "bytes_out", "raw_bytes", "error_bound", "shell", "max_error", "p99_error", "nodes",
+                 "file_bytes")
+        return cls(**{name: record[name] for name in names if name in record})
+
     def summary(self) -> str:
         ratio = f"{self.ratio_raw:.1f}x" if math.isfinite(self.ratio_raw) else "all"
         return (f"animation {self.bytes_in:,} -> {self.bytes_out:,} bytes ({ratio} of raw); world error max "
