@@ -299,7 +299,8 @@ def resample_file(input: str, output: str, *, fps: float, method: str = _RESAMPL
                "method": usage.one_of(method, choices.RESAMPLE_METHODS, "--method"),
                "start": usage.finite(start, "--start"), "end": usage.finite(end, "--end"), "loop": bool(loop),
                "matrices": bool(matrices), "animations": _animations(animations),
-               "to": usage.one_of(to, choices.RESAMPLE_TO, "--to"), "tolerance": usage.angle(tolerance, "--tolerance"),
+               "to": usage.one_of(to, choices.RESAMPLE_TO, "--to"),
+               "tolerance": usage.angle_option(tolerance, "--tolerance"),
                "format": format, **_reading(input_format, columns, frame_rate),
                "compress": usage.one_of(compress, choices.COMPRESSIONS, "--compress")}
     usage.start_end(options["start"], options["end"])
@@ -385,7 +386,7 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
     >>> bool(report.max_error() <= math.radians(0.5))
     True
     """
-    tolerance = usage.angle(tolerance, "--tolerance", required=True)
+    tolerance = usage.angle_option(tolerance, "--tolerance", required=True)
     options = {"tolerance": tolerance, "method": usage.one_of(method, choices.REDUCE_METHODS, "--method"),
                "distance": usage.positive(distance, "--distance"),
                "position_tolerance": usage.positive(position_tolerance, "--position-tolerance"),
@@ -517,7 +518,7 @@ def check_file(input: str, *, max_step=_CHECK["max_step"], input_format: str | N
     """
     from . import check
 
-    max_step = usage.angle(max_step, "--max-step", required=True)
+    max_step = usage.angle_option(max_step, "--max-step", required=True)
     reading = _reading(input_format, columns, frame_rate)
     progress = _FEEDBACK["progress"]
     return check.check_file(os.fspath(input), reading.pop("input_format"), max_step=max_step,

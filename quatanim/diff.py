@@ -55,7 +55,8 @@ import numpy as np
 from .errors import InputError
 from .track import Asset, Clip, Track
 
-__all__ = ["DEFAULTS", "TIME_TOLERANCE", "UNITS", "ChannelDiff", "WorldDiff", "Missing", "DiffReport", "diff_assets", "compare", "grid"]
+__all__ = ["DEFAULTS", "TIME_TOLERANCE", "UNITS", "ChannelDiff", "WorldDiff", "Missing", "DiffReport", "diff_assets",
+           "compare", "grid"]
 
 #: Defaults of :func:`diff_assets` and of the picture of the worst channels, reused by ``quatanim diff``.
 DEFAULTS = {"fps": None, "distance": None, "shell": None, "plot_channels": 3}

@@ -37,7 +37,8 @@ from .errors import InputError
 from .track import Asset, Clip
 
 __all__ = ["Skeleton", "World", "skeleton_of", "local_pose", "world_transforms", "shell_error",
-           "shell_error_bound", "world_errors", "WorldCache", "rigid_hierarchy", "chain_levers", "displacement", "descendants", "RIGID_TOLERANCE"]
+           "shell_error_bound", "world_errors", "WorldCache", "rigid_hierarchy", "chain_levers", "displacement",
+           "descendants", "RIGID_TOLERANCE"]
 
 #: Linear parts whose columns are orthonormal within this (max |LᵀL - I|) are treated as rigid
 #: (rotations), for which :func:`shell_error` has a closed form.

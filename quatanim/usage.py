@@ -199,7 +199,7 @@ def parse_angle(text) -> float:
     return value * ANGLE_UNITS.get(unit, math.pi / 180.0)
 
 
-def angle(value, option: str, *, required: bool = False):
+def angle_option(value, option: str, *, required: bool = False):
     """An angle argument of :mod:`quatanim.api`: a number of radians, or a string with its unit, > 0.
 
     A string must say its unit (``"0.1deg"``, ``"0.002rad"``, ``"0.1°"``): in Python a bare number is
