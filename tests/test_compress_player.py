@@ -41,6 +41,16 @@ def check_with_player(base: Path, out: Path, error: float, shell: float, reporte
     return worst
 
 
+def every_animation_within(source: Path, out: Path, error: float, shell: float) -> bool:
+    """True when the player sees every animation of ``out`` within ``error`` of ``source``'s, at and between keys."""
+    a, b = world_player.load_player(source), world_player.load_player(out)
+    for animation in range(len(a.animations)):
+        times = world_player.dense_times(a.key_times(animation), inner=3)
+        errors = world_player.shell_error(a, b, times, shell, animation, animation)
+        assert world_player.max_error(errors)[1] <= error, (out.name, animation)
+    return True
+
+
 def clips():
     names = [("generated", None)]
     if mocap_sample.mocap_dir() is not None:
@@ -70,11 +80,7 @@ def test_no_meshopt_and_samples_for_the_independent_player(tmp_path):
         data, report = compress_asset(io.load(str(SAMPLES / name)), 0.0001, **kwargs)
         out = tmp_path / f"out_{len(kwargs)}.glb"
         out.write_bytes(data)
-        a, b = world_player.load_player(SAMPLES / name), world_player.load_player(out)
-        for animation in range(len(a.animations)):
-            times = world_player.dense_times(a.key_times(animation), inner=3)
-            errors = world_player.shell_error(a, b, times, 0.03, animation, animation)
-            assert world_player.max_error(errors)[1] <= 0.0001
+        assert every_animation_within(SAMPLES / name, out, 0.0001, 0.03)
 
 
 def test_diff_shell_agrees_with_the_player(tmp_path, run_cli):
@@ -106,10 +112,6 @@ def test_corpus_files_skinned_and_gltfpack_made_keep_the_bound_and_stay_valid(tm
     data, report = compress_asset(io.load(str(CORPUS / name)), 0.0001)
     out = tmp_path / "out.glb"
     out.write_bytes(data)
-    a, b = world_player.load_player(CORPUS / name), world_player.load_player(out)
-    for animation in range(len(a.animations)):
-        times = world_player.dense_times(a.key_times(animation), inner=3)
-        errors = world_player.shell_error(a, b, times, 0.03, animation, animation)
-        assert world_player.max_error(errors)[1] <= 0.0001
+    assert every_animation_within(CORPUS / name, out, 0.0001, 0.03)
     require_validator()
     assert validate(str(out))[0].num_errors == 0

@@ -294,7 +294,7 @@ def compress_clip(skeleton, reference: Clip, template: Clip, error: float, shell
     best = None  # (bytes, choice, errors, factor)
     factor, passed, failed = 1.0, None, None
     for _ in range(60):  # grow (or shrink) the inflation until the exact error decides, then bisect
-        choice = allocate(contributions, sizes, limit * factor, below)
+        choice = allocate(contributions, sizes, limit * factor)
         errors = exact(choice)
         ok = float(errors.max(initial=0.0)) <= limit
         if ok:
@@ -317,7 +317,7 @@ def compress_clip(skeleton, reference: Clip, template: Clip, error: float, shell
         low, high = passed, failed
         for _ in range(INFLATE_STEPS):
             middle = math.sqrt(low * high)
-            choice = allocate(contributions, sizes, limit * middle, below)
+            choice = allocate(contributions, sizes, limit * middle)
             errors = exact(choice)
             if float(errors.max(initial=0.0)) <= limit:
                 low = middle

@@ -29,7 +29,7 @@ import numpy as np
 MIN_SAVING = 1
 
 
-def allocate(contributions: np.ndarray, sizes: np.ndarray, budget: float, points: list[np.ndarray],
+def allocate(contributions: np.ndarray, sizes: np.ndarray, budget: float,
              start: np.ndarray | None = None) -> np.ndarray:
     """The candidate of each track: greedy on saved bytes per budget used (see the module docstring).
 
@@ -42,8 +42,6 @@ def allocate(contributions: np.ndarray, sizes: np.ndarray, budget: float, points
         Bytes of each candidate (``inf`` where it does not exist).
     budget : float
         Every point's sum must stay within it.
-    points : list of ndarray
-        Unused points may be left out of ``contributions``' last axis; kept for the report.
     start : ndarray of int, shape (K,), optional
         The starting candidates (default: 0, the most exact).
 
