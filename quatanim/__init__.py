@@ -13,8 +13,7 @@ start-up) does not pay for numpy until a function is used.
 from __future__ import annotations
 
 from ._lazy import lazy_getattr
-
-__version__ = "0.1.0"
+from ._version import __version__
 
 # public name -> module that defines it
 _EXPORTS = {

@@ -6,7 +6,7 @@ import json
 import os
 import time
 
-from .. import __version__
+from .._version import __version__
 from . import inputs as discovery
 from .executors import Dask, Inline, Processes, available_cpus, connect
 from .inputs import BatchUsageError, Job

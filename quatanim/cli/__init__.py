@@ -39,7 +39,7 @@ import warnings
 
 import click
 
-from .. import __version__
+from .._version import __version__
 from .options import global_options, state
 
 #: command name -> (module under quatanim.cli, one-line help shown by ``quatanim --help``)

@@ -9,7 +9,8 @@ and ``gltf.read`` / ``gltf.write`` / ``gltf.quantized`` are its public face:
 * :mod:`.spec` -- component and accessor types, paths, quaternion order;
 * :mod:`.container` -- GLB chunks, the JSON document, data URIs, serialising;
 * :mod:`.reader` -- accessors and animations decoded into tracks;
-* :mod:`.writer` -- samplers from tracks, new assets, quantisation;
+* :mod:`.samplers` -- samplers from tracks: accessors, quantisation, meshopt's filter;
+* :mod:`.writer` -- ``.gltf``/``.glb`` out: a new asset, or the input rewritten;
 * :mod:`.rewriter` -- a glTF input rewritten with its changed animations.
 
 Nothing here imports pygltflib, except :attr:`GltfSource.document` on first use.

@@ -2,7 +2,7 @@
 
 :func:`rewrite` returns the output document and buffer 0 for an asset read by
 :mod:`.reader`: the samplers of changed clips are rebuilt from their tracks
-(:class:`~.writer.AnimationData`), accessors and buffer views only they used
+(:class:`~.samplers.AnimationData`), accessors and buffer views only they used
 are dropped, the rest renumbered, and every buffer merged into one -- unless
 the input uses an extension whose references cannot be remapped, in which
 case nothing is dropped and new data is appended.
@@ -18,7 +18,7 @@ from ...track import Asset, Clip, Track
 from .container import PLACEHOLDER, Blob, Placeholder, copy_json
 from .reader import POINTER_EXTENSION, GltfSource
 from .spec import COMPRESSION_EXTENSIONS, as_dict, is_index, items
-from .writer import AnimationData
+from .samplers import AnimationData
 
 logger = get_logger(__name__)
 
