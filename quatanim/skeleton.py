@@ -232,7 +232,7 @@ def local_pose(skeleton: Skeleton, clip: Clip | None, times, overrides: dict | N
     (translation (T, J, 3), rotation (T, J, 4), scale (T, J, 3))
         Rest values where no track animates a node.
     """
-    from .resample import play_tracks
+    from .curves.play import play_tracks
 
     times = np.asarray(times, dtype=np.float64).reshape(-1)
     index = {name: i for i, name in enumerate(skeleton.names)}

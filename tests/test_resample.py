@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from quatanim import curves, resample
-from quatanim.curves import Cubic, Linear, Slerp, Squad, Step
+from quatanim.curves import Cubic, Linear, Slerp, Squad, Step, play
 from quatanim.errors import ClampWarning, InputError, LongArcWarning, RenormalizedWarning
 from quatanim.resample import DEFAULTS, METHODS, frame_times, resample_clip, sample_tracks
 from quatanim.track import Clip, Track
@@ -171,8 +171,8 @@ def test_grouped_build_and_sample_equals_one_batch(method, loop, group_samples, 
     rng = np.random.default_rng(24)
     key_times, key_quats = mixed_tracks(rng, tracks=30)
     key_quats[9][2:4] = [[1.0, 0, 0, 0], [0, 0, 0, 1.0]]            # 180° apart: a long arc in a later group
-    times, offsets = resample._flatten_times(key_times)
-    quats = resample._flatten_values(key_quats, offsets, 4, "key_quats")
+    times, offsets = play._flatten_times(key_times)
+    quats = play._flatten_values(key_quats, offsets, 4, "key_quats")
     build = curves.slerp_batch if method == "slerp" else functools.partial(curves.squad_batch, loop=loop)
     frames = np.sort(rng.uniform(-1.0, 8.0, 211))
     monkeypatch.setattr(curves.rotations, "GROUP_SAMPLES", group_samples)
@@ -183,7 +183,7 @@ def test_grouped_build_and_sample_equals_one_batch(method, loop, group_samples, 
             samples, long_arcs = curves.sample_keys(method, times, quats, offsets, query, loop=loop)
             assert np.array_equal(samples, batch.sample(query))
             assert np.array_equal(long_arcs, batch.long_arcs) and long_arcs.size == 1
-            assert resample._flat_location(offsets, int(long_arcs[0])) == (9, 2)
+            assert play._flat_location(offsets, int(long_arcs[0])) == (9, 2)
 
 
 def test_sample_tracks_results_are_not_scratch_memory():

@@ -83,7 +83,9 @@ Modules
 arithmetic, element-wise :func:`slerp` and :func:`squad`), ``batch`` (:class:`Batch`:
 sampling and point evaluation), ``rotations`` (slerp and squad tables and kernels,
 :func:`sample_keys`), ``vectors`` (step, linear, Hermite, C1 cubic), ``build``
-(:func:`build_batch`, :func:`segment_windows`), ``classes`` (the curve classes).
+(:func:`build_batch`, :func:`segment_windows`), ``classes`` (the curve classes),
+``play`` (tracks played at any times: :func:`~quatanim.curves.play.sample_tracks` and
+:func:`~quatanim.curves.play.play_tracks`, which :mod:`quatanim.resample` re-exports).
 
 Examples
 --------
