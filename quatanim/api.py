@@ -47,11 +47,13 @@ needs when it runs.
 
 from __future__ import annotations
 
-import contextlib
 import os
 
 from . import choices, usage
+from ._feedback import FEEDBACK as _FEEDBACK, feedback as _feedback  # noqa: F401 - the CLI sets it
 from .errors import UsageError
+# check and inspect: their per-file work lives beside them (the batch engine runs it too)
+from .examine import check_file, inspect_file
 
 __all__ = ["load", "save", "resample_file", "reduce_file", "convert_file", "check_file", "inspect_file",
            "diff_files"]
@@ -59,25 +61,9 @@ __all__ = ["load", "save", "resample_file", "reduce_file", "convert_file", "chec
 _RESAMPLE = choices.COMMAND_DEFAULTS["resample"]
 _REDUCE = choices.COMMAND_DEFAULTS["reduce"]
 _CONVERT = choices.COMMAND_DEFAULTS["convert"]
-_CHECK = choices.COMMAND_DEFAULTS["check"]
-_INSPECT = choices.COMMAND_DEFAULTS["inspect"]
 _DIFF = choices.COMMAND_DEFAULTS["diff"]
 _READ = choices.READ_DEFAULTS
 _COMPRESS = choices.COMMAND_DEFAULTS["compress"]
-
-#: What the CLI shows while a function runs (a progress bar, lines on stderr); None from Python.
-_FEEDBACK: dict = {"progress": None, "echo": None}
-
-
-@contextlib.contextmanager
-def _feedback(progress=None, echo=None):
-    """The CLI's progress bar factory and stderr printer for the calls inside (not for scripts)."""
-    saved = dict(_FEEDBACK)
-    _FEEDBACK.update(progress=progress, echo=echo)
-    try:
-        yield
-    finally:
-        _FEEDBACK.update(saved)
 
 
 def _output_format(output: str, format, formats) -> str:
@@ -92,10 +78,8 @@ def _output_format(output: str, format, formats) -> str:
     return usage.one_of(chosen, formats, "--format")
 
 
-def _reading(input_format, columns, frame_rate) -> dict:
-    """The reader options (``--input-format``, ``--columns``, ``--frame-rate``), checked, as the tasks take them."""
-    return {"input_format": usage.one_of(input_format, choices.INPUT_FORMATS, "--input-format"),
-            "columns": usage.columns(columns), "frame_rate": usage.positive(frame_rate, "--frame-rate")}
+#: The reader options (``--input-format``, ``--columns``, ``--frame-rate``), checked, as the tasks take them.
+_reading = usage.reading
 
 
 def _load(path, reading: dict):
@@ -476,100 +460,6 @@ def convert_file(input: str, output: str, conversion: str, *, order: str | None 
                              "found by name)", ("--columns",))
         options["columns"] = columns
     return _written("convert", os.fspath(input), os.fspath(output), {**options, "overwrite": bool(overwrite)})[0]
-
-
-def check_file(input: str, *, max_step=_CHECK["max_step"], input_format: str | None = _CHECK["input_format"],
-               columns=_CHECK["columns"], frame_rate: float | None = _CHECK["frame_rate"]):
-    """Lint the keyframes of ``input``: ``quatanim check``. Nothing is written.
-
-    Parameters
-    ----------
-    input : str
-        A CSV, glTF/GLB or BVH file.
-    max_step : float or str
-        Report consecutive keys this far apart or more: radians, or ``"180deg"`` (the default, π).
-    input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
-        Read the input as this format instead of by its suffix.
-    columns, frame_rate : optional
-        The CSV reader's ``--columns`` and ``--frame-rate``, as :func:`load` takes them.
-
-    Returns
-    -------
-    list of Finding
-        Every problem with its location, code, severity and message (``finding.as_dict()`` is a
-        record of ``check --json``'s ``findings``); the command fails a file with any
-        ``"error"`` finding (with ``--strict``: any finding), see :func:`quatanim.check.failed`.
-        The reader's warnings are findings here, not Python warnings.
-
-    Raises
-    ------
-    UsageError
-        ``max_step`` is not an angle > 0 (or a reader option is out of range, as for :func:`load`).
-    InputError
-        The file cannot be read at all (one whose key times do not increase is a finding instead).
-
-    Examples
-    --------
-    >>> import quatanim
-    >>> quatanim.check_file("samples/rig.glb")
-    []
-    >>> [f.code for f in quatanim.check_file("samples/walk_cycle.csv", max_step="10deg")]
-    ['LARGE_STEP']
-    """
-    from . import check
-
-    max_step = usage.angle_option(max_step, "--max-step", required=True)
-    reading = _reading(input_format, columns, frame_rate)
-    progress = _FEEDBACK["progress"]
-    return check.check_file(os.fspath(input), reading.pop("input_format"), max_step=max_step,
-                            progress=(lambda tracks: progress(tracks, "Checking")) if progress else None, **reading)
-
-
-def inspect_file(input: str, *, unit_tolerance: float = _INSPECT["unit_tolerance"],
-                 input_format: str | None = _INSPECT["input_format"], columns=_INSPECT["columns"],
-                 frame_rate: float | None = _INSPECT["frame_rate"]) -> dict:
-    """Summarise the animations, channels and key statistics of ``input``: ``quatanim inspect``.
-
-    Parameters
-    ----------
-    input : str
-        A CSV, glTF/GLB or BVH file.
-    unit_tolerance : float
-        Rotation keys with ``| |q| - 1 |`` above this (>= 0) count as not unit length.
-    input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
-        Read the input as this format instead of by its suffix.
-    columns, frame_rate : optional
-        The CSV reader's ``--columns`` and ``--frame-rate``, as :func:`load` takes them.
-
-    Returns
-    -------
-    dict
-        The ``inspect --json`` document: ``file``, ``format``, ``animations`` (each with its
-        ``channels``: node, path, interpolation, keys, time range, and for rotations the largest
-        step, speed, hemisphere flips and non-unit keys); :func:`quatanim.inspect.format_table`
-        prints it as the command does.
-
-    Raises
-    ------
-    UsageError
-        ``unit_tolerance`` is negative or not a number (or a reader option is out of range).
-    InputError
-        The file cannot be read or is not valid.
-
-    Examples
-    --------
-    >>> import quatanim
-    >>> summary = quatanim.inspect_file("samples/walk_cycle.csv")
-    >>> channel = summary["animations"][0]["channels"][0]
-    >>> channel["keys"], round(channel["max_step_deg"], 2)
-    (9, 22.47)
-    """
-    from . import inspect
-
-    if isinstance(unit_tolerance, bool) or not isinstance(unit_tolerance, (int, float)) or not unit_tolerance >= 0:
-        raise UsageError(f"expected --unit-tolerance to be a number >= 0, got {unit_tolerance!r}", ("--unit-tolerance",))
-    reading = _reading(input_format, columns, frame_rate)
-    return inspect.summarize(_load(input, reading), unit_tolerance=float(unit_tolerance))
 
 
 def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: float | None = _DIFF["distance"],

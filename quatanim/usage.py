@@ -129,6 +129,14 @@ def finite(value, option: str):
     return float(value)
 
 
+def reading(input_format, csv_columns, frame_rate) -> dict:
+    """The reader options (``--input-format``, ``--columns``, ``--frame-rate``), checked, as the tasks take them."""
+    from .choices import INPUT_FORMATS
+
+    return {"input_format": one_of(input_format, INPUT_FORMATS, "--input-format"),
+            "columns": columns(csv_columns), "frame_rate": positive(frame_rate, "--frame-rate")}
+
+
 def columns(value, option: str = "--columns") -> dict | None:
     """``--columns``: which CSV header column holds which role, as ``{"w": "QW", "x": "QX"}`` (None: by name).
 

@@ -192,8 +192,8 @@ def convert_file(input: str, output: str, options: dict, *, progress=None, echo=
 
 def check_file(input: str, output, options: dict, *, progress=None, echo=None) -> dict:
     """``quatanim check`` of one file: its findings (as dicts) and whether it fails the gate."""
-    from ..api import check_file as check
     from ..check import failed
+    from ..examine import check_file as check
 
     findings = check(input, max_step=options["max_step"], **reading_options(options))
     errors = sum(f.severity == "error" for f in findings)
@@ -204,7 +204,7 @@ def check_file(input: str, output, options: dict, *, progress=None, echo=None) -
 def inspect_file(input: str, output, options: dict, *, progress=None, echo=None) -> dict:
     """``quatanim inspect`` of one file: the summary document and its table."""
     from .. import inspect as library
-    from ..api import inspect_file as summarize
+    from ..examine import inspect_file as summarize
 
     summary = summarize(input, unit_tolerance=options["unit_tolerance"], **reading_options(options))
     tracks = sum(len(animation["channels"]) for animation in summary["animations"])
