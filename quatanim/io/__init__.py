@@ -6,19 +6,21 @@ writes one. ``-`` as input is standard input, whose format is sniffed
 ``.csv`` file whose first line is a Motive export's (``Format Version,…``) is read by
 :mod:`quatanim.io.motive`. Each format module exposes ``read(path, **options) -> Asset`` and
 ``write(asset, path, **options)``; only :mod:`quatanim.io.gltf` knows glTF's
-``(x, y, z, w)`` order. Modules are imported on first use.
+``(x, y, z, w)`` order. Modules are imported on first use. What an input is and how it is
+opened (sniffing, Motive's first line, standard input) is :mod:`quatanim.io.inputs`.
 """
 
 from __future__ import annotations
 
-import contextlib
 import importlib
-import io
 import os
 import sys
 
 from ..choices import INPUT_FORMATS  # noqa: F401 - the formats an input can be read as (--input-format)
 from ..errors import IgnoredDataWarning, InputError
+# What an input is (sniffed from its first bytes) and how it is opened.
+from .inputs import (MOTIVE_SIGNATURE, SNIFF_BYTES, file_is_motive, is_motive, open_input,  # noqa: F401
+                     sniff, stdin_bytes, stdin_is_plain_csv)
 
 #: suffix -> (format name, module)
 READERS = {".csv": ("csv", "csv"), ".gltf": ("gltf", "gltf"), ".glb": ("glb", "gltf"), ".bvh": ("bvh", "bvh")}
@@ -29,8 +31,6 @@ READER_MODULES = {"csv": "csv", "motive": "motive", "gltf": "gltf", "glb": "gltf
 #: Reader options only CSV keyframe files take (``--columns``, ``--frame-rate``); other readers are
 #: not given them (a warning says so when one was set).
 CSV_OPTIONS = ("columns", "frame_rate")
-#: How an OptiTrack Motive CSV export starts (after an optional UTF-8 byte-order mark).
-MOTIVE_SIGNATURE = b"Format Version,"
 #: suffix -> format name, for outputs
 OUTPUT_SUFFIXES = {".csv": "csv", ".npy": "npy", ".json": "json", ".gltf": "gltf", ".glb": "glb"}
 
@@ -64,57 +64,8 @@ def output_format(path: str, fmt: str | None = None) -> str:
     return OUTPUT_SUFFIXES[suffix]
 
 
-def is_motive(head: bytes) -> bool:
-    """True when ``head``, the first bytes of a file, is the start of an OptiTrack Motive CSV export."""
-    text = head[3:] if head[:3] == b"\xef\xbb\xbf" else head
-    return text.startswith(MOTIVE_SIGNATURE)
-
-
-def file_is_motive(path: str) -> bool:
-    """True when the file at ``path`` is a Motive export by its first line (False when it cannot be read)."""
-    try:
-        with open(path, "rb") as stream:
-            return is_motive(stream.read(len(MOTIVE_SIGNATURE) + 3))
-    except OSError:
-        return False
-
-
-def open_input(path: str, kind: str, mode: str = "rb", **kwargs):
-    """Open an input file read-only; an OS error becomes an :class:`InputError` naming ``path``.
-
-    ``kind`` says what was expected (``"CSV"``, ``"glTF/GLB"``, ``"BVH"``) in the message:
-    ``walk.csv: cannot read: no such file or directory; expected an existing, readable CSV file``.
-    """
-    try:
-        return open(path, mode, **kwargs)
-    except OSError as error:
-        reason = os.strerror(error.errno) if error.errno else str(error)
-        reason = reason[:1].lower() + reason[1:]
-        raise InputError(f"cannot read: {reason}; expected an existing, readable {kind} file", path) from None
-
-
 def _module(name: str):
     return importlib.import_module(f".{name}", __name__)
-
-
-def sniff(head: bytes) -> str:
-    """The format of data read from a pipe, from its first bytes.
-
-    The GLB magic ``glTF`` means ``"glb"``; a ``{`` first (after an optional
-    UTF-8 byte-order mark and whitespace) means glTF JSON, ``"gltf"``;
-    ``Format Version,`` an OptiTrack Motive export, ``"motive"``; anything
-    else is ``"csv"``.
-    """
-    if head[:4] == b"glTF":
-        return "glb"
-    if is_motive(head):
-        return "motive"
-    text = head[3:] if head[:3] == b"\xef\xbb\xbf" else head
-    return "gltf" if text.lstrip(b" \t\r\n")[:1] == b"{" else "csv"
-
-
-#: Bytes of standard input looked at by :func:`sniff` before deciding.
-SNIFF_BYTES = 4
 
 
 def load(path: str, fmt: str | None = None, **options):
@@ -156,32 +107,16 @@ def _display(path: str) -> str:
 
 
 def _load_stdin(fmt: str | None, **options):
-    raw = sys.stdin.buffer
-    peek = getattr(raw, "peek", None)
-    head = peek(SNIFF_BYTES) if peek is not None else b""
-    could_be_motive = MOTIVE_SIGNATURE.startswith(head.lstrip(b"\xef\xbb\xbf")[:len(MOTIVE_SIGNATURE)])
-    if (fmt is None and len(head) >= SNIFF_BYTES and sniff(head) == "csv" and head.strip()
-            and not could_be_motive):
+    if fmt is None and stdin_is_plain_csv():
         return _module("csv").read("-", **options)  # stream it: nothing was consumed
-    data = raw.read()
+    data = sys.stdin.buffer.read()
     fmt = input_format("-", fmt or sniff(data))
     if fmt in ("gltf", "glb"):
         return _module("gltf").parse(data, "-")
     if fmt == "bvh":
         raise InputError("BVH is read from files, not from standard input; expected a .bvh path", "-")
-    with _stdin_bytes(data):
+    with stdin_bytes(data):
         return _read(fmt, "-", options)
-
-
-@contextlib.contextmanager
-def _stdin_bytes(data: bytes):
-    """Standard input replaced by ``data`` (already read, to sniff it) while a reader reads ``-``."""
-    saved = sys.stdin
-    sys.stdin = io.TextIOWrapper(io.BytesIO(data), encoding="utf-8", newline="")
-    try:
-        yield
-    finally:
-        sys.stdin = saved
 
 
 def save(asset, path: str, fmt: str | None = None, **options):

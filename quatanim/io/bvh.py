@@ -155,7 +155,7 @@ def read(path: str, **options) -> Asset:
         The file is not BVH, or a keyword, count or number is wrong; the
         message says ``file:line``, what was found and what was expected.
     """
-    from . import open_input
+    from .inputs import open_input
 
     with open_input(path, "BVH", "r", encoding="utf-8", errors="replace", newline=None) as stream:
         text = stream.read()

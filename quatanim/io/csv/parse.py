@@ -16,7 +16,7 @@ import numpy as np
 
 from ..._log import get_logger
 from ...errors import InputError
-from .. import open_input
+from ..inputs import open_input
 
 
 logger = get_logger(__package__)

@@ -141,7 +141,7 @@ def read(path: str, **options) -> Asset:
     InputError
         An element is invalid; the message names it (``animations[0].samplers[2].input``).
     """
-    from .. import open_input
+    from ..inputs import open_input
 
     with open_input(path, "glTF/GLB") as stream:
         data = stream.read()
