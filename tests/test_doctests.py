@@ -89,6 +89,18 @@ def scratch(tmp_path_factory):
 MODULES = doc_modules()
 
 
+def re_exported(module) -> list:
+    """``(name, object, home module)`` of each function or class in ``module.__all__`` that is defined in
+    a quatanim module not listed itself (a package's front door re-exports what its modules define)."""
+    found = []
+    for name in getattr(module, "__all__", ()):
+        value = getattr(module, name, None)
+        home = getattr(value, "__module__", None) or ""
+        if (inspect.isfunction(value) or inspect.isclass(value)) and home.startswith("quatanim.") and home not in MODULES:
+            found.append((name, value, importlib.import_module(home)))
+    return found
+
+
 @pytest.mark.parametrize("module_name", MODULES)
 def test_examples_run(module_name, scratch):
     module = importlib.import_module(module_name)
@@ -96,6 +108,10 @@ def test_examples_run(module_name, scratch):
     tests = [test for test in finder.find(module, module_name, globs=vars(module).copy()) if test.examples]
     if module_name == "quatanim":  # the top-level names are defined elsewhere: their modules are listed too
         assert not tests or all(t.name == "quatanim" for t in tests)
+    else:  # the names the module's page shows, defined in its submodules (or moved below it)
+        for name, value, home in re_exported(module):
+            tests += [test for test in finder.find(value, f"{module_name}.{name}", module=home,
+                                                    globs=vars(home).copy()) if test.examples]
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     previous = os.getcwd()
     os.chdir(scratch)

@@ -89,7 +89,7 @@ def segment_windows(offsets: np.ndarray, segments: np.ndarray, neighbours: int):
     --------
     >>> keys, windows, first = segment_windows(np.array([0, 5]), np.array([0, 3]), 1)
     >>> keys.tolist(), windows.tolist(), first.tolist()
-    ([0, 1, 2, 2, 3, 4], [0, 3, 6], [0, 1])
+    ([0, 1, 2, 2, 3, 4], [0, 3, 6], [0, 4])
     """
     segments = np.asarray(segments, dtype=np.intp)
     track = np.searchsorted(offsets, segments, side="right") - 1
