@@ -28,14 +28,14 @@ help: ## List the targets
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet $(EDITABLE) '.[dev,plot,dask]'
+	$(BIN)/python -m pip install --quiet $(EDITABLE) '.[dev,plot,dask,usd]'
 	@touch $(STAMP)
 
 $(VALIDATOR): $(VALIDATOR_DIR)/package.json $(VALIDATOR_DIR)/package-lock.json
 	cd $(VALIDATOR_DIR) && npm ci --no-audit --no-fund --loglevel=error
 	@touch $(VALIDATOR)
 
-install: $(STAMP) $(VALIDATOR) ## Create .venv and install quatanim (editable) with the test and dask extras, and the npm tools
+install: $(STAMP) $(VALIDATOR) ## Create .venv and install quatanim (editable) with the test, dask and usd extras, and the npm tools
 
 demo: $(STAMP) ## Install if needed, then resample the bundled walk cycle with squad at 30 fps
 	$(BIN)/quatanim resample samples/walk_cycle.csv --fps 30 --method squad --loop -o - | head -n 12
@@ -48,7 +48,7 @@ bench: $(STAMP) $(VALIDATOR) ## Benchmarks against scipy, numpy-quaternion, gltf
 	$(BIN)/python tests/bench/bench.py --json bench-results.json
 
 $(DOCS_STAMP): $(STAMP) pyproject.toml
-	$(BIN)/python -m pip install --quiet $(EDITABLE) '.[dev,plot,dask,docs]'
+	$(BIN)/python -m pip install --quiet $(EDITABLE) '.[dev,plot,dask,usd,docs]'
 	@touch $(DOCS_STAMP)
 
 docs: $(DOCS_STAMP) ## Build the HTML API reference from the docstrings (pdoc) into docs/api/; open docs/api/index.html

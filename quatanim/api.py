@@ -229,7 +229,8 @@ def resample_file(input: str, output: str, *, fps: float, method: str = _RESAMPL
                   format: str | None = _RESAMPLE["format"], animations=_RESAMPLE["animations"],
                   to: str = _RESAMPLE["to"], tolerance=_RESAMPLE["tolerance"], compress: str | None = _RESAMPLE["compress"],
                   input_format: str | None = _RESAMPLE["input_format"], columns=_RESAMPLE["columns"],
-                  frame_rate: float | None = _RESAMPLE["frame_rate"], overwrite: bool = _RESAMPLE["overwrite"]):
+                  frame_rate: float | None = _RESAMPLE["frame_rate"], units: str | None = _RESAMPLE["units"],
+                  overwrite: bool = _RESAMPLE["overwrite"]):
     """Resample the keyframes of ``input`` at ``fps`` and write ``output``: ``quatanim resample``.
 
     Frame times are ``start + k / fps`` (start and end default to the first and last key over
@@ -262,10 +263,12 @@ def resample_file(input: str, output: str, *, fps: float, method: str = _RESAMPL
         With ``to="cubic"``: the largest rotation error, radians or ``"0.1deg"``.
     compress : {"meshopt"}, optional
         glTF output: store the animation data ``EXT_meshopt_compression``-compressed.
-    input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
+    input_format : {"csv", "motive", "gltf", "glb", "bvh", "usd"}, optional
         Read the input as this format instead of by its suffix.
     columns, frame_rate : optional
         The CSV reader's ``--columns`` and ``--frame-rate``, as :func:`load` takes them.
+    units : {"m", "cm", "mm", "in", "ft"}, optional
+        USD output: the input's length unit (the stage's ``metersPerUnit``); required for BVH.
     overwrite : bool
         Allow ``output`` to be ``input`` (still written atomically).
 
@@ -308,7 +311,9 @@ def resample_file(input: str, output: str, *, fps: float, method: str = _RESAMPL
     chosen = _output_format(output, format, choices.RESAMPLE_FORMATS)
     usage.resample_output(chosen, matrices=options["matrices"], to=options["to"], tolerance=options["tolerance"],
                           method=options["method"], compress=options["compress"])
-    return _written("resample", input, output, {**options, "format": chosen, "overwrite": bool(overwrite)})[0]
+    usage.usd_units(chosen, input, options["input_format"], units)
+    return _written("resample", input, output, {**options, "format": chosen, "units": units,
+                                                "overwrite": bool(overwrite)})[0]
 
 
 def _animations(animations) -> list:
@@ -324,7 +329,7 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
                 format: str | None = _REDUCE["format"], animations=_REDUCE["animations"],
                 compress: str | None = _REDUCE["compress"], input_format: str | None = _REDUCE["input_format"],
                 columns=_REDUCE["columns"], frame_rate: float | None = _REDUCE["frame_rate"],
-                overwrite: bool = _REDUCE["overwrite"]):
+                units: str | None = _REDUCE["units"], overwrite: bool = _REDUCE["overwrite"]):
     """Remove keys of ``input`` while the curve, as played, stays within ``tolerance``: ``quatanim reduce``.
 
     The bound is checked the way ``output`` will be played (slerp for glTF LINEAR, squad, or
@@ -352,10 +357,12 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
         Reduce only these animations; all when empty.
     compress : {"meshopt"}, optional
         glTF: ``EXT_meshopt_compression`` (its error is kept within the tolerance).
-    input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
+    input_format : {"csv", "motive", "gltf", "glb", "bvh", "usd"}, optional
         Read the input as this format instead of by its suffix.
     columns, frame_rate : optional
         The CSV reader's ``--columns`` and ``--frame-rate``, as :func:`load` takes them.
+    units : {"m", "cm", "mm", "in", "ft"}, optional
+        USD output: the input's length unit (``metersPerUnit``); required for BVH.
     overwrite : bool
         Allow ``output`` to be ``input``.
 
@@ -400,7 +407,9 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
     chosen = _output_format(output, format, choices.REDUCE_FORMATS)
     usage.reduce_output(chosen, method=options["method"], quantize=options["quantize"], tolerance=tolerance,
                         compress=options["compress"])
-    return _written("reduce", input, output, {**options, "format": chosen, "overwrite": bool(overwrite)})[1]
+    usage.usd_units(chosen, input, options["input_format"], units)
+    return _written("reduce", input, output, {**options, "format": chosen, "units": units,
+                                              "overwrite": bool(overwrite)})[1]
 
 
 def convert_file(input: str, output: str, conversion: str, *, order: str | None = _CONVERT["order"],

@@ -36,12 +36,16 @@ REDUCE_DEFAULTS: dict[str, Any] = {
 }
 
 #: Output formats of ``quatanim resample`` / :func:`quatanim.resample_file` (``format``).
-RESAMPLE_FORMATS = ("csv", "npy", "json", "gltf", "glb")
+RESAMPLE_FORMATS = ("csv", "npy", "json", "gltf", "glb", "usda", "usdc", "usdz")
 #: Output formats of ``quatanim reduce`` / :func:`quatanim.reduce_file`.
-REDUCE_FORMATS = ("csv", "json", "gltf", "glb")
+REDUCE_FORMATS = ("csv", "json", "gltf", "glb", "usda", "usdc", "usdz")
 #: Formats an input can be read as (``--input-format``, ``input_format=``); ``motive`` is an
 #: OptiTrack Motive CSV export (:mod:`quatanim.io.motive`).
-INPUT_FORMATS = ("csv", "motive", "gltf", "glb", "bvh")
+INPUT_FORMATS = ("csv", "motive", "gltf", "glb", "bvh", "usd")
+#: USD output formats (``quatanim.io.usd``): ASCII, binary crate (also ``.usd``), zipped package.
+USD_FORMATS = ("usda", "usdc", "usdz")
+#: ``--units``: the length unit of a BVH (or CSV) input, for a USD output's ``metersPerUnit``.
+LENGTH_UNITS = ("m", "cm", "mm", "in", "ft")
 #: ``resample --to``: LINEAR/STEP frames, or glTF CUBICSPLINE keys within a tolerance.
 RESAMPLE_TO = ("linear", "cubic")
 #: ``--compress``: glTF buffer view compression.
@@ -67,11 +71,12 @@ READ_DEFAULTS: dict[str, Any] = {"input_format": None, "columns": None, "frame_r
 COMMAND_DEFAULTS: dict[str, dict[str, Any]] = {
     "resample": {"method": RESAMPLE_DEFAULTS["method"], "start": None, "end": None, "loop": RESAMPLE_DEFAULTS["loop"],
                  "matrices": False, "format": None, "animations": (), "to": "linear", "tolerance": None,
-                 "compress": None, **READ_DEFAULTS, "overwrite": False},
+                 "compress": None, "units": None, **READ_DEFAULTS, "overwrite": False},
     "reduce": {"method": REDUCE_DEFAULTS["method"], "distance": REDUCE_DEFAULTS["distance"],
                "position_tolerance": REDUCE_DEFAULTS["position_tolerance"],
                "scale_tolerance": REDUCE_DEFAULTS["scale_tolerance"], "quantize": REDUCE_DEFAULTS["quantize"],
-               "format": None, "animations": (), "compress": None, **READ_DEFAULTS, "overwrite": False},
+               "format": None, "animations": (), "compress": None, "units": None, **READ_DEFAULTS,
+               "overwrite": False},
     # --columns: quat-to-euler and quat-to-matrix (the CSV tables whose quaternion columns are found by name)
     "convert": {"order": None, "degrees": True, "continuous": True, "columns": READ_DEFAULTS["columns"],
                 "overwrite": False},

@@ -120,6 +120,19 @@ class OutputError(QuatanimError, OSError):
     """
 
 
+class DependencyError(QuatanimError):
+    """An optional part of quatanim is needed and its extra is not installed (``usd-core`` for USD).
+
+    The message names the ``pip install`` that provides it; the CLI prints it as one
+    ``Error:`` line (exit status 1).
+
+    Examples
+    --------
+    >>> str(DependencyError("shot.usda: reading USD needs usd-core; expected pip install 'quatanim[usd]'"))
+    "shot.usda: reading USD needs usd-core; expected pip install 'quatanim[usd]'"
+    """
+
+
 class QuatanimWarning(UserWarning):
     """Base class of quatanim's warnings; ``--strict`` turns them into errors, ``-q`` hides them.
 

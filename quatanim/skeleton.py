@@ -7,8 +7,8 @@ difference of two world transforms is measured; ``quatanim compress``,
 ``diff --shell`` and ``reduce --distance`` all use it.
 
 - :func:`skeleton_of` reads the hierarchy of an asset: glTF nodes (rest TRS or
-  ``matrix``, children) or a BVH skeleton (``OFFSET``\\ s, ``End Site``\\ s as
-  leaf points); CSV has none.
+  ``matrix``, children), a BVH skeleton (``OFFSET``\\ s, ``End Site``\\ s as
+  leaf points) or a USD stage's prims and joints (rest TRS); CSV has none.
 - :func:`local_pose` plays a clip's tracks at any times through
   :func:`quatanim.resample.play_tracks` (each with its own interpolation, as
   glTF plays it); nodes without a track keep their rest value.
@@ -144,7 +144,7 @@ class World:
 
 
 def skeleton_of(asset: Asset) -> Skeleton | None:
-    """The node hierarchy of ``asset`` (glTF nodes, a BVH skeleton), or None (CSV: no hierarchy)."""
+    """The node hierarchy of ``asset`` (glTF nodes, a BVH skeleton, USD prims and joints), or None (CSV: none)."""
     source = asset.source
     if source is None:
         return None
@@ -159,7 +159,8 @@ def skeleton_of(asset: Asset) -> Skeleton | None:
     offsets = np.asarray(offsets, dtype=np.float64).reshape(-1, 3)
     sites = [(int(k), np.asarray(v, dtype=np.float64).reshape(3), f"{names[int(k)]}_end")
              for k, v in sorted((getattr(source, "end_sites", None) or {}).items())]
-    return Skeleton(list(names), [int(p) for p in parents], offsets, sites=sites)
+    rotations, scales = getattr(source, "rotations", None), getattr(source, "scales", None)  # USD: rest TRS
+    return Skeleton(list(names), [int(p) for p in parents], offsets, sites=sites, rotations=rotations, scales=scales)
 
 
 def _gltf_skeleton(document: dict, node_names) -> Skeleton:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+from .choices import LENGTH_UNITS, USD_FORMATS
 from .errors import UsageError
 
 
@@ -30,7 +31,7 @@ def start_end(start, end) -> None:
 def resample_output(chosen: str, *, matrices: bool = False, to: str = "linear", tolerance=None,
                     method: str = "auto", compress=None) -> None:
     """The options of ``resample`` that depend on the output format ``chosen``."""
-    if matrices and chosen in ("gltf", "glb"):
+    if matrices and chosen in ("gltf", "glb", *USD_FORMATS):
         raise UsageError(f"--matrices writes per-frame 4x4 transforms to CSV, .npy or .json; a {chosen} output "
                          "stores rotation channels (drop --matrices, or write e.g. -o frames.npy)")
     if to == "linear":
@@ -76,6 +77,9 @@ def reduce_output(chosen: str, *, method: str, quantize, tolerance: float, compr
     if method == "cubic" and not gltf:
         raise UsageError(f"--method cubic writes glTF CUBICSPLINE samplers (values and tangents); a {chosen} output "
                          "holds keys only (write .gltf/.glb, or use --method slerp or squad)")
+    if method == "squad" and chosen in USD_FORMATS:
+        raise UsageError(f"--method squad keys are meant to be played with squad; a {chosen} stage plays time "
+                         "samples linearly (use --method slerp)")
     if method == "squad" and gltf:
         raise UsageError("--method squad keeps keys to be played with squad, which glTF cannot say; for a smooth "
                          "glTF use --method cubic (CUBICSPLINE fitted to the curve), or --method slerp")
@@ -87,6 +91,17 @@ def reduce_output(chosen: str, *, method: str, quantize, tolerance: float, compr
         raise UsageError(f"glTF stores rotations as float32, which can be off by about 2.4e-7 rad on its own; "
                          f"expected a tolerance above {floor:g} rad ({math.degrees(floor):.2g}°)", ("--tolerance",))
     compression(chosen, compress, tolerance)
+
+
+def usd_units(chosen: str, input: str, input_format, units) -> None:
+    """A USD output of a BVH input needs ``--units`` (a stage says its ``metersPerUnit``; BVH does not)."""
+    import os
+
+    one_of(units, LENGTH_UNITS, "--units")
+    kind = input_format or os.path.splitext(str(input))[1].lower().lstrip(".")
+    if chosen in USD_FORMATS and kind == "bvh" and units is None:
+        raise UsageError(f"{input}: a BVH file's length units are unknown; a {chosen} output needs --units "
+                         f"{'|'.join(LENGTH_UNITS)} (the stage's metersPerUnit)", ("--units",))
 
 
 def euler_order(order: str) -> str:

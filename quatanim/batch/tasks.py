@@ -83,9 +83,14 @@ def resample_file(input: str, output: str, options: dict, *, progress=None, echo
         clips[index] = replace(frames, meta=meta)
     written = io.save(replace(asset, clips=clips), output, options.get("format"),
                       matrices=options.get("matrices", False), overwrite=options.get("overwrite", False),
-                      inputs=[input], compress=options.get("compress"))
+                      inputs=[input], compress=options.get("compress"), **_units(options))
     record = {"tracks": tracks, "keys_in": keys_in, "frames_out": frames_out, "resources": _resources(asset)}
     return {**record, **_compression(options, written, echo)}
+
+
+def _units(options: dict) -> dict:
+    """``units`` (``--units``, for a USD output's metersPerUnit) when given: the other writers take no such option."""
+    return {"units": options["units"]} if options.get("units") else {}
 
 
 def _compression(options: dict, written, echo, bound: float | None = None) -> dict:
@@ -118,6 +123,7 @@ def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=N
 
     fmt = io.output_format(output, options.get("format"))
     gltf = fmt in ("gltf", "glb")
+    stored32 = gltf or fmt in choices.USD_FORMATS  # float32 keys (USD: translations float3, rotations quatf)
     asset = load_input(input, options)
     tolerance, quantize, storage_error = options["tolerance"], options.get("quantize"), 0.0
     if options.get("compress") and quantize != "int8":
@@ -130,13 +136,13 @@ def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=N
     reduced, summary = reduce_asset(
         asset, tolerance, options.get("method", "slerp"), animations=options.get("animations") or (),
         distance=options.get("distance"), position_tolerance=options.get("position_tolerance"),
-        scale_tolerance=options.get("scale_tolerance"), quantize=quantize, float32=gltf,
+        scale_tolerance=options.get("scale_tolerance"), quantize=quantize, float32=stored32,
         shared_keys=not gltf, progress=progress, storage_error=storage_error,
     )
     if not gltf:  # a CSV / JSON output holds the reduced clips only
         reduced = replace(reduced, clips=[clip for clip in reduced.clips if clip.meta.get("reduced")])
     written = io.save(reduced, output, fmt, overwrite=options.get("overwrite", False), inputs=[input],
-                      quantize=options.get("quantize"), compress=options.get("compress"))
+                      quantize=options.get("quantize"), compress=options.get("compress"), **_units(options))
     return {"tracks": len(summary.channels), "keys_in": summary.keys_before, "keys_out": summary.keys_after,
             "reduce": summary.to_dict(), "_summary": summary, "resources": _resources(asset),
             **_compression(options, written, echo, summary.max_error())}
@@ -247,7 +253,8 @@ _COMMAND_MODULES = {
     "compress": ("quatanim.compress", "quatanim.skeleton", "quatanim.resample"),
 }
 _READER_MODULES = {".csv": "quatanim.io.csv", ".gltf": "quatanim.io.gltf", ".glb": "quatanim.io.gltf",
-                   ".bvh": "quatanim.io.bvh"}
+                   ".bvh": "quatanim.io.bvh", **{suffix: "quatanim.io.usd.reader" for suffix in
+                                                 (".usd", ".usda", ".usdc", ".usdz")}}
 
 
 def preload(command: str, paths=(), formats=()) -> None:
@@ -261,7 +268,8 @@ def preload(command: str, paths=(), formats=()) -> None:
     names += sorted({_READER_MODULES[suffix] for suffix in {os.path.splitext(p)[1].lower() for p in paths}
                      if suffix in _READER_MODULES})
     writers = {"csv": "quatanim.io.csv", "npy": "quatanim.io.arrays", "json": "quatanim.io.arrays",
-               "gltf": "quatanim.io.gltf", "glb": "quatanim.io.gltf"}
+               "gltf": "quatanim.io.gltf", "glb": "quatanim.io.gltf",
+               **{fmt: "quatanim.io.usd.writer" for fmt in choices.USD_FORMATS}}
     names += sorted({writers[fmt] for fmt in formats if fmt in writers})
     for name in dict.fromkeys(names):
         importlib.import_module(name)

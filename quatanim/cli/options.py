@@ -154,6 +154,12 @@ def reading(input_format=None, columns=None, frame_rate=None) -> dict:
     return {"input_format": input_format, "columns": columns, "frame_rate": frame_rate}
 
 
+units_option = click.option(
+    "--units", type=click.Choice(choices.LENGTH_UNITS), default=None,
+    help="USD output: the input's length unit, written as the stage's metersPerUnit (required for BVH; "
+         "glTF is metres, a USD input keeps its own).",
+)
+
 compress_option = click.option(
     "--compress", type=click.Choice(choices.COMPRESSIONS), default=None,
     help="glTF output: store the rewritten animation data EXT_meshopt_compression-compressed (rotations "

@@ -15,7 +15,8 @@ import click
 from .batching import batch_options, check_single_output, inputs_argument
 from .. import choices
 from .options import (POSITIVE_ANGLE, LibraryChoice, LibraryDefault, chosen_output_format, compress_option,
-                      global_options, input_format_option, output_option, overwrite_option, state, usage)
+                      global_options, input_format_option, output_option, overwrite_option, state, units_option,
+                      usage)
 
 EPILOG = """\b
 Examples:
@@ -102,13 +103,14 @@ def _check_options(ctx, output, fmt, method, quantize, tolerance, report, compre
 @click.option("--animation", "animations", multiple=True, metavar="NAME|INDEX",
               help="Reduce only this animation (repeatable) [default: all].")
 @compress_option
+@units_option
 @input_format_option
 @batch_options(report=False)
 @overwrite_option
 @global_options
 @click.pass_context
 def reduce(ctx, inputs, output, tolerance, method, distance, position_tolerance, scale_tolerance, quantize, report,
-           fmt, animations, compress, input_format, columns, frame_rate, overwrite, **batch):
+           fmt, animations, compress, units, input_format, columns, frame_rate, overwrite, **batch):
     """Remove keys while staying within a rotation error bound.
 
     The bound is checked the way the output will be played (slerp for glTF
@@ -130,7 +132,7 @@ def reduce(ctx, inputs, output, tolerance, method, distance, position_tolerance,
                "position_tolerance": position_tolerance, "scale_tolerance": scale_tolerance, "quantize": quantize,
                "animations": list(animations), "format": fmt, "input_format": input_format,
                "columns": columns, "frame_rate": frame_rate,
-               "compress": compress}
+               "compress": compress, "units": units}
     from . import batching
 
     if many:

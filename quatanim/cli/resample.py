@@ -26,6 +26,7 @@ from .options import (
     output_option,
     overwrite_option,
     start_option,
+    units_option,
     usage,
 )
 from .batching import batch_options, check_single_output, inputs_argument
@@ -40,6 +41,8 @@ Examples:
   cat keys.csv | quatanim resample - --fps 24 --format json -o frames.json
   quatanim resample samples/walk_cycle.csv --fps 60 --method squad --to cubic --tolerance 0.1deg -o walk.glb
   quatanim resample assets/ --fps 30 --out-dir build/30fps --report build/30fps.json
+  quatanim resample samples/shot.usda --fps 24 -o shot.glb
+  quatanim resample samples/walk.bvh --fps 30 --units cm -o walk.usda
 """
 
 #: Output formats --format accepts (a suffix .csv/.npy/.json/.gltf/.glb says it too).
@@ -85,13 +88,14 @@ def _check_options(ctx, output, fmt, start, end):
 @click.option("--tolerance", type=POSITIVE_ANGLE, default=None, metavar="ANGLE",
               help="With --to cubic: the largest rotation error (0.1deg, 0.002rad, degrees).")
 @compress_option
+@units_option
 @input_format_option
 @batch_options()
 @overwrite_option
 @global_options
 @click.pass_context
 def resample(ctx, inputs, output, fps, method, start, end, loop, matrices, fmt, animations, to, tolerance,
-             compress, input_format, columns, frame_rate, overwrite, **batch):
+             compress, units, input_format, columns, frame_rate, overwrite, **batch):
     """Resample keyframes at a frame rate with slerp, squad or step.
 
     Frame times are start + k/fps (start and end default to the first and
@@ -99,7 +103,9 @@ def resample(ctx, inputs, output, fps, method, start, end, loop, matrices, fmt, 
     grid it is appended as the last frame. All tracks of a clip share the
     grid. Output by suffix or --format: .csv (the input's node column, time,
     w,x,y,z, then tx,ty,tz / sx,sy,sz where the input had them), .npy
-    (frames × nodes × 4), .json, .gltf/.glb; '-' writes CSV to stdout.
+    (frames × nodes × 4), .json, .gltf/.glb, .usda/.usdc/.usd/.usdz (a
+    UsdSkel stage timed at --fps; BVH input needs --units); '-' writes CSV
+    to stdout.
 
     Several INPUTs (files, or directories searched recursively) need
     --out-dir DIR: each output keeps its input's relative path, with the
@@ -115,7 +121,8 @@ def resample(ctx, inputs, output, fps, method, start, end, loop, matrices, fmt, 
     chosen = _check_options(ctx, None if many else output, fmt, start, end)
     options = {"fps": fps, "method": method, "start": start, "end": end, "loop": loop, "matrices": matrices,
                "animations": list(animations), "to": to, "tolerance": tolerance, "format": fmt,
-               "input_format": input_format, "columns": columns, "frame_rate": frame_rate, "compress": compress}
+               "input_format": input_format, "columns": columns, "frame_rate": frame_rate, "compress": compress,
+               "units": units}
 
     def check_format(chosen):
         _check_format(ctx, chosen, matrices, to, tolerance, method, compress)

@@ -26,7 +26,7 @@ How the file is made small (each choice measured, none assumed):
   tracks of one filter into one stream.
 
 The result is written through :mod:`quatanim.io.gltf` (the rest of a glTF input is
-kept; BVH and CSV inputs become a new glTF with one gizmo node per joint), read back
+kept; BVH, CSV and USD inputs become a new glTF with one gizmo node per joint), read back
 with quatanim's reader, and measured again: the reported maximum and 99th percentile
 are those of the file as written.
 """
@@ -466,9 +466,10 @@ def compress_asset(asset: Asset, error: float, shell: float | None = None, *, an
     asset : Asset
         glTF/GLB, BVH or CSV (each CSV node becomes a root node).
     error : float
-        The world-space bound, file units (glTF: metres).
+        The world-space bound, file units (glTF and USD: metres; a USD stage in other units or Z up is
+        measured in the glTF it becomes, under the root node that converts it to metres, +Y up).
     shell : float, optional
-        Shell radius, file units; default :data:`DEFAULTS` ``["shell"]`` (3 cm) for glTF.
+        Shell radius, file units; default :data:`DEFAULTS` ``["shell"]`` (3 cm) for glTF and USD.
         Required for BVH and CSV, whose units are unknown.
     animations : sequence of str or int
         The animations to compress (default all); the others are kept as they are.
@@ -506,7 +507,7 @@ def compress_asset(asset: Asset, error: float, shell: float | None = None, *, an
         if asset.format == "csv":
             raise InputError("a CSV has no node hierarchy and no length units; expected --shell D (the shell "
                              "radius in the file's units: each node is then a root of its own)", asset.path)
-        if asset.format not in ("gltf", "glb"):
+        if asset.format not in ("gltf", "glb", "usd"):  # a USD stage's glTF is in metres (its axis root)
             raise InputError(f"a {asset.format.upper()} file's length units are unknown; expected --shell D (the "
                              "shell radius in the file's units)", asset.path)
         shell = DEFAULTS["shell"]

@@ -6,7 +6,8 @@ writes one. ``-`` as input is standard input, whose format is sniffed
 ``.csv`` file whose first line is a Motive export's (``Format Version,…``) is read by
 :mod:`quatanim.io.motive`. Each format module exposes ``read(path, **options) -> Asset`` and
 ``write(asset, path, **options)``; only :mod:`quatanim.io.gltf` knows glTF's
-``(x, y, z, w)`` order. Modules are imported on first use.
+``(x, y, z, w)`` order. Modules are imported on first use; :mod:`quatanim.io.usd` (``.usd``,
+``.usda``, ``.usdc``, ``.usdz``) imports usd-core only when it reads or writes.
 """
 
 from __future__ import annotations
@@ -21,18 +22,21 @@ from ..choices import INPUT_FORMATS  # noqa: F401 - the formats an input can be 
 from ..errors import IgnoredDataWarning, InputError
 
 #: suffix -> (format name, module)
-READERS = {".csv": ("csv", "csv"), ".gltf": ("gltf", "gltf"), ".glb": ("glb", "gltf"), ".bvh": ("bvh", "bvh")}
+READERS = {".csv": ("csv", "csv"), ".gltf": ("gltf", "gltf"), ".glb": ("glb", "gltf"), ".bvh": ("bvh", "bvh"),
+           ".usd": ("usd", "usd"), ".usda": ("usd", "usd"), ".usdc": ("usd", "usd"), ".usdz": ("usd", "usd")}
 #: format name -> module
-WRITERS = {"csv": "csv", "npy": "arrays", "json": "arrays", "gltf": "gltf", "glb": "gltf"}
+WRITERS = {"csv": "csv", "npy": "arrays", "json": "arrays", "gltf": "gltf", "glb": "gltf", "usda": "usd",
+           "usdc": "usd", "usdz": "usd"}
 #: format name -> reader module
-READER_MODULES = {"csv": "csv", "motive": "motive", "gltf": "gltf", "glb": "gltf", "bvh": "bvh"}
+READER_MODULES = {"csv": "csv", "motive": "motive", "gltf": "gltf", "glb": "gltf", "bvh": "bvh", "usd": "usd"}
 #: Reader options only CSV keyframe files take (``--columns``, ``--frame-rate``); other readers are
 #: not given them (a warning says so when one was set).
 CSV_OPTIONS = ("columns", "frame_rate")
 #: How an OptiTrack Motive CSV export starts (after an optional UTF-8 byte-order mark).
 MOTIVE_SIGNATURE = b"Format Version,"
 #: suffix -> format name, for outputs
-OUTPUT_SUFFIXES = {".csv": "csv", ".npy": "npy", ".json": "json", ".gltf": "gltf", ".glb": "glb"}
+OUTPUT_SUFFIXES = {".csv": "csv", ".npy": "npy", ".json": "json", ".gltf": "gltf", ".glb": "glb", ".usda": "usda",
+                   ".usdc": "usdc", ".usd": "usdc", ".usdz": "usdz"}
 
 
 def input_format(path: str, fmt: str | None = None) -> str:
@@ -144,7 +148,8 @@ def _read(fmt: str, path: str, options: dict):
             import warnings
 
             shown = " and ".join("--" + name.replace("_", "-") for name in given)
-            kind = {"motive": "an OptiTrack Motive export", "bvh": "a BVH file"}.get(fmt, f"a {fmt} file")
+            kind = {"motive": "an OptiTrack Motive export", "bvh": "a BVH file", "usd": "a USD stage"}.get(
+                fmt, f"a {fmt} file")
             warnings.warn(f"{_display(path)}: {shown} not used: the input is {kind}; expected them for CSV "
                           "keyframe files", IgnoredDataWarning, stacklevel=3)
         options = {key: value for key, value in options.items() if key not in CSV_OPTIONS}
@@ -167,8 +172,9 @@ def _load_stdin(fmt: str | None, **options):
     fmt = input_format("-", fmt or sniff(data))
     if fmt in ("gltf", "glb"):
         return _module("gltf").parse(data, "-")
-    if fmt == "bvh":
-        raise InputError("BVH is read from files, not from standard input; expected a .bvh path", "-")
+    if fmt in ("bvh", "usd"):
+        kind = {"bvh": "BVH", "usd": "USD"}[fmt]
+        raise InputError(f"{kind} is read from files, not from standard input; expected a file path", "-")
     with _stdin_bytes(data):
         return _read(fmt, "-", options)
 

@@ -64,13 +64,16 @@ verbatim from the input JSON. Accessors and buffer views that only the
 replaced samplers used are dropped, the rest are renumbered, and all buffers
 are merged into one compact buffer (buffer views keep their alignment).
 
-*From any other input* (CSV, BVH) it builds a new asset: one node per distinct
+*From any other input* (CSV, BVH, USD) it builds a new asset: one node per distinct
 track target, named after it, each showing a small axis gizmo mesh
 (:mod:`quatanim.io.gizmo`), and one animation per clip. With a skeleton in
 ``asset.source`` (``names``, ``parents``, ``offsets``, as :mod:`quatanim.io.bvh`
-provides) the nodes form that hierarchy, with the offsets as rest
-translations; otherwise the nodes are siblings in one scene, spread along +x
-when they have no translation track so that their gizmos do not overlap.
+provides; ``rotations`` and ``scales`` too from :mod:`quatanim.io.usd`) the nodes form that
+hierarchy, with the offsets as rest translations; otherwise the nodes are siblings in one
+scene, spread along +x when they have no translation track so that their gizmos do not
+overlap. A USD stage not in metres or not +Y up (``source.axis_root``) gets one more root
+node, ``usd_stage_to_gltf``, whose scale (``metersPerUnit``) and rotation (-90° about x for +Z
+up) put the world positions in glTF's metres, +Y up.
 
 Decisions
 ---------

@@ -403,6 +403,19 @@ def _skeleton(source):
     return names, resolved, offsets
 
 
+#: The name of the root node that converts a USD stage's units and up axis to glTF's metres and +Y up.
+AXIS_ROOT_NAME = "usd_stage_to_gltf"
+
+
+def _rest(source, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rest rotations ``(w, x, y, z)`` and scales of a skeleton-like source (a USD stage's), identity by default."""
+    rotations = getattr(source, "rotations", None) if not isinstance(source, dict) else None
+    scales = getattr(source, "scales", None) if not isinstance(source, dict) else None
+    rotations = np.tile([1.0, 0.0, 0.0, 0.0], (count, 1)) if rotations is None else np.asarray(rotations, np.float64)
+    scales = np.ones((count, 3)) if scales is None else np.asarray(scales, np.float64)
+    return rotations.reshape(count, 4), scales.reshape(count, 3)
+
+
 def _median(values: np.ndarray) -> float:
     """``np.median`` of a 1-D array of finite numbers, written out: ``np.median`` imports
     ``numpy.ma`` on first use (about 30 ms of start-up for one number)."""
@@ -433,10 +446,15 @@ def build_new(asset: Asset, quantize: str | None, compress: str | None = None,
     roots: list[int] = []
     if skeleton is not None:
         names, parents, offsets = skeleton
-        for name, offset in zip(names, offsets):
+        rest_rotations, rest_scales = _rest(asset.source, len(names))
+        for name, offset, rotation, scale in zip(names, offsets, rest_rotations, rest_scales):
             node = {"name": name, "mesh": 0}
             if np.any(offset):
                 node["translation"] = [float(x) for x in offset]
+            if np.any(rotation != (1.0, 0.0, 0.0, 0.0)):
+                node["rotation"] = [float(x) for x in rotation[WXYZ_TO_XYZW]]
+            if np.any(scale != 1.0):
+                node["scale"] = [float(x) for x in scale]
             nodes.append(node)
         for i, parent in enumerate(parents):
             if parent < 0:
@@ -465,6 +483,14 @@ def build_new(asset: Asset, quantize: str | None, compress: str | None = None,
     if not nodes:
         nodes.append({"name": "gizmo", "mesh": 0})
         roots.append(0)
+    axis_root = getattr(asset.source, "axis_root", None)
+    if axis_root is not None:  # a USD stage in other units or Z up: one root shows it in metres, +Y up
+        scale, rotation = axis_root
+        node = {"name": AXIS_ROOT_NAME, "children": roots, "scale": [float(scale)] * 3}
+        if np.any(np.asarray(rotation) != (1.0, 0.0, 0.0, 0.0)):
+            node["rotation"] = [float(x) for x in np.asarray(rotation)[WXYZ_TO_XYZW]]
+        roots = [len(nodes)]
+        nodes.append(node)
 
     document = {
         "asset": {"version": "2.0", "generator": f"quatanim {__version__}"},
