@@ -44,7 +44,7 @@ with open(report, "w") as out:
 
 #: Top-level packages that no command here may load, and those that only some may.
 NUMERICAL = ("numpy",)
-UNUSED_LIBRARIES = ("scipy", "matplotlib", "pygltflib")
+UNUSED_LIBRARIES = ("scipy", "matplotlib", "pygltflib", "pxr")
 NEVER = ("trimesh",)
 
 

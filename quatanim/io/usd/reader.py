@@ -40,6 +40,9 @@ PROBES = (0.25, 0.5, 0.75)
 #: Largest difference of a local matrix entry (relative to max(1, |entry|)) between usd-core and
 #: quatanim's playback inside an interval before it gets keys at every time code.
 PROBE_TOLERANCE = 1e-6
+#: Key intervals whose rotation turns more than this (radians) get keys at every time code too: near a
+#: half turn the way round is not the keys' to say (usd-core interpolates angles, a slerp takes the short way).
+LONG_STEP = np.radians(120.0)
 #: A translation or scale whose keys all lie within this (relative) of the first is held, not a track.
 CONSTANT_TOLERANCE = 1e-7
 
@@ -241,7 +244,7 @@ class _Reader:
 
     def _sampled(self, evaluate, codes, where: str):
         """Codes and ``(t, q, s)`` at them, with whole time codes added where LINEAR playback strays."""
-        from ...quat import unflip
+        from ...quat import angle, unflip
 
         codes = self._bounded(codes)
         matrices = np.stack([evaluate(code) for code in codes])  # (n, J, 4, 4)
@@ -255,7 +258,8 @@ class _Reader:
             played = _played(codes, translation, rotation, scale, probes)
             scale_of = np.maximum(1.0, np.abs(expected))
             bad = (np.abs(played - expected) / scale_of).reshape(codes.size - 1, len(PROBES), -1).max(axis=(1, 2))
-            bad = np.flatnonzero(bad > PROBE_TOLERANCE)
+            steps = angle(rotation[:-1], rotation[1:]).max(axis=-1)
+            bad = np.flatnonzero((bad > PROBE_TOLERANCE) | (steps > LONG_STEP))
             extra = [np.arange(np.floor(codes[k]) + 1, np.ceil(codes[k + 1])) for k in bad]
             extra = np.setdiff1d(np.concatenate(extra) if extra else np.zeros(0), codes)
             if not extra.size:
@@ -329,14 +333,19 @@ class _Reader:
 
 def _played(codes, translation, rotation, scale, probes) -> np.ndarray:
     """Local matrices ``(m, J, 4, 4)`` that quatanim plays from LINEAR keys at ``codes``, at ``probes``."""
+    import warnings
+
     from ...convert import to_transform
+    from ...errors import QuatanimWarning
     from ...resample import play_tracks
 
     joints = translation.shape[1]
     tracks = [Track(str(j), path, codes, values[:, j], "LINEAR")
               for j in range(joints) for path, values in (("translation", translation), ("rotation", rotation),
                                                           ("scale", scale))]
-    played = play_tracks(tracks, probes)
+    with warnings.catch_warnings():  # a probe, not the tracks read: long arcs there get whole time codes
+        warnings.simplefilter("ignore", QuatanimWarning)
+        played = play_tracks(tracks, probes)
     t = np.stack(played[0::3], axis=1)
     q = np.stack(played[1::3], axis=1)
     s = np.stack(played[2::3], axis=1)
