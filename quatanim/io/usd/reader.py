@@ -44,7 +44,7 @@ PROBE_TOLERANCE = 1e-6
 #: half turn the way round is not the keys' to say (usd-core interpolates angles, a slerp takes the short way).
 LONG_STEP = np.radians(120.0)
 #: A translation or scale whose keys all lie within this (relative) of the first is held, not a track.
-CONSTANT_TOLERANCE = 1e-7
+CONSTANT_TOLERANCE = 1e-6
 
 
 @dataclass

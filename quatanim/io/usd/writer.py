@@ -33,9 +33,12 @@ import warnings
 
 import numpy as np
 
+from ..._log import get_logger
 from ...errors import IgnoredDataWarning, InputError
 from ...track import Asset, Clip
 from .stage import UNITS, pxr_modules
+
+logger = get_logger(__name__)
 
 #: A time code this close to a whole number is written as the whole number (frame k of k / fps).
 WHOLE_CODE = 1e-9
@@ -75,7 +78,7 @@ def write(asset: Asset, path: str, fmt: str | None = None, *, units: str | None 
     from ...errors import OptionError
     from ..atomic import write_bytes
 
-    Usd, UsdGeom, UsdSkel, Sdf, Gf, Vt, _ = pxr_modules(path, "writing USD")
+    pxr_modules(path, "writing USD")
     if matrices or compress or quantize:
         given = "--matrices" if matrices else "--compress" if compress else "--quantize"
         raise InputError(f"{given} is not for USD output (a stage holds translate, rotate and scale samples); "
@@ -85,6 +88,21 @@ def write(asset: Asset, path: str, fmt: str | None = None, *, units: str | None 
         raise OptionError("a BVH file's length units are unknown; expected --units m, cm, mm, in or ft for a USD "
                           "output (its metersPerUnit)", asset.path)
     clip = _chosen_clip(asset, path)
+    from pxr import UsdUtils
+
+    delegate = UsdUtils.CoalescingDiagnosticDelegate()  # usd-core's warnings go to the log, not to stderr
+    try:
+        data = _stage_bytes(asset, clip, path, fmt, units)
+    finally:
+        for diagnostic in delegate.TakeUncoalescedDiagnostics():
+            logger.info("%s: usd-core: %s", path, diagnostic.commentary)
+    protected = tuple(inputs) + ((asset.path,) if asset.path and asset.path != "-" else ())
+    write_bytes(path, data, inputs=protected, overwrite=overwrite)
+
+
+def _stage_bytes(asset: Asset, clip: Clip, path: str, fmt: str, units: str | None) -> bytes:
+    """The file's bytes: the stage of ``clip`` built in memory and serialised as ``fmt``."""
+    Usd, UsdGeom = pxr_modules(path, "writing USD")[:2]
     stage = Usd.Stage.CreateInMemory()
     fps = _fps(asset, clip)
     codes = _Stage(stage, fps, path).build(asset, clip)
@@ -100,8 +118,7 @@ def write(asset: Asset, path: str, fmt: str | None = None, *, units: str | None 
     from ... import __version__
 
     stage.GetRootLayer().customLayerData = {"creator": f"quatanim {__version__}"}
-    protected = tuple(inputs) + ((asset.path,) if asset.path and asset.path != "-" else ())
-    write_bytes(path, _serialised(stage, fmt), inputs=protected, overwrite=overwrite)
+    return _serialised(stage, fmt)
 
 
 def _chosen_clip(asset: Asset, path: str) -> Clip:
