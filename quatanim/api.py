@@ -132,15 +132,16 @@ def _written(command: str, input: str, output: str, options: dict):
 
 def load(path: str, format: str | None = _READ["input_format"], *, columns=_READ["columns"],
          frame_rate: float | None = _READ["frame_rate"]):
-    """Read a keyframe file (CSV, OptiTrack Motive CSV, glTF/GLB, BVH) into an :class:`~quatanim.track.Asset`.
+    """Read a keyframe file (CSV, OptiTrack Motive CSV, glTF/GLB, BVH, USD) into an :class:`~quatanim.track.Asset`.
 
     Parameters
     ----------
     path : str or os.PathLike
         The file; ``"-"`` reads standard input (its format sniffed unless ``format`` is given).
-    format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
+    format : {"csv", "motive", "gltf", "glb", "bvh", "usd"}, optional
         Read as this format instead of by the suffix (``--input-format``); a ``.csv`` whose first
-        line is a Motive export's (``Format Version,…``) is read as ``"motive"``.
+        line is a Motive export's (``Format Version,…``) is read as ``"motive"``; ``.usd``,
+        ``.usda``, ``.usdc`` and ``.usdz`` are ``"usd"`` (needs ``quatanim[usd]``).
     columns : mapping or str, optional
         CSV: the header name of a role, ``{"w": "QW", "x": "QX"}`` or ``"w=QW,x=QX"``
         (``--columns``; roles in :data:`quatanim.choices.CSV_COLUMN_ROLES`); other columns are
@@ -185,12 +186,13 @@ def save(asset, path: str, format: str | None = None, **options):
         What to write; a glTF output of an asset read from glTF keeps everything else of that file.
     path : str or os.PathLike
         The output; ``"-"`` writes to standard output.
-    format : {"csv", "npy", "json", "gltf", "glb"}, optional
-        The output format when the suffix does not say it.
+    format : {"csv", "npy", "json", "gltf", "glb", "usda", "usdc", "usdz"}, optional
+        The output format when the suffix does not say it (``.usd`` is ``usdc``).
     **options
         The writer's options: ``overwrite`` (allow ``path`` to be one of ``inputs``), ``inputs``
         (paths that must not be replaced), ``matrices`` (CSV, ``.npy``, ``.json``: 4x4 transforms),
-        ``quantize`` and ``compress`` (glTF, as ``reduce --quantize`` and ``--compress``).
+        ``quantize`` and ``compress`` (glTF, as ``reduce --quantize`` and ``--compress``), ``units``
+        (USD: the input's length unit, ``"cm"``…; required for BVH).
 
     Returns
     -------
