@@ -235,7 +235,8 @@ def test_directory_without_keyframe_files_and_a_corrupt_manifest(run_cli, assets
     (empty / "readme.txt").write_text("x")
     result = run_cli(["resample", empty, "--fps", "30", "--out-dir", tmp_path / "out"])
     assert result.status == 1
-    assert result.stderr_lines == [f"Error: {empty}: no file quatanim reads (.csv, .gltf, .glb, .bvh) in this "
+    assert result.stderr_lines == [f"Error: {empty}: no file quatanim reads (.csv, .gltf, .glb, .bvh, .usd, .usda, "
+                                   ".usdc, .usdz) in this "
                                    "directory or below it; expected a directory of keyframe files"]
     assert not (tmp_path / "out").exists()
     assert run_cli(["resample", assets, "--fps", "30", "--out-dir", tmp_path / "out", "-q"]).status == 0

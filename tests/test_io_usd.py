@@ -488,3 +488,78 @@ def test_help_and_a_gltf_run_import_no_pxr(tmp_path):
         imported = {line.split("|")[-1].strip().split(".")[0] for line in done.stderr.splitlines()
                     if line.startswith("import time:")}
         assert "quatanim" in imported and "pxr" not in imported
+
+
+# -- every command, names, formats ------------------------------------------------------------------
+
+
+def test_every_command_that_reads_animation_reads_a_stage(tmp_path, run_cli):
+    shot = ROOT / "samples" / "shot.usda"
+    glb = tmp_path / "shot.glb"
+    assert run_cli(["resample", shot, "--fps", "24", "-o", glb]).status == 0
+    assert run_cli(["check", shot]).status == 0
+    result = run_cli(["diff", shot, glb, "--tolerance", "0.001deg"])  # the glTF plays the stage's channels
+    assert result.status == 0, result.stdout
+    result = run_cli(["convert", "quat-to-euler", shot, "--order", "ZYX", "-o", tmp_path / "angles.csv"])
+    assert result.status == 0, result.stderr
+    assert (tmp_path / "angles.csv").read_text().startswith("node,time,angle1,angle2,angle3\nTurntable,0.0,")
+    pytest.importorskip("matplotlib")
+    assert run_cli(["plot", shot, "--node", "head", "-o", tmp_path / "head.png"]).status == 0
+
+
+def test_reduce_writes_a_stage_that_plays_within_the_tolerance(tmp_path, run_cli):
+    source = reordered_skeleton(tmp_path / "rig.usda")
+    out = tmp_path / "small.usda"
+    result = run_cli(["reduce", source, "--tolerance", "0.05deg", "-o", out])
+    assert result.status == 0, result.stderr
+    assert compliance_errors(out) == []
+    codes = np.arange(0, 31)
+    before, after = usd_world(source, codes), usd_world(out, codes)
+    stage = Usd.Stage.Open(str(out))
+    skeleton = UsdSkel.Skeleton(stage.GetPrimAtPath("/Root/Skeleton"))
+    tokens = dict(zip(skeleton.GetJointNamesAttr().Get(), skeleton.GetJointsAttr().Get()))
+    for name in ("hip", "spine", "arm", "hand", "leg"):
+        prim = next(key for key in before if key.endswith("/" + name))
+        written = after[f"/Root/Skeleton/{tokens[name]}"]
+        chain = 4 * 2 * 1.0 * math.sin(math.radians(0.05) / 2)  # four joints above, each within 0.05°, levers < 1
+        assert np.abs(written[:, :3, 3] - before[prim][:, :3, 3]).max() <= chain + 1e-6, name
+    assert_reads_as_usd_core(out)
+
+
+def test_usage_errors_of_a_usd_output(tmp_path, run_cli):
+    shot = ROOT / "samples" / "shot.usda"
+    for argv in (["reduce", shot, "--tolerance", "0.1deg", "--method", "squad", "-o", tmp_path / "x.usda"],
+                 ["resample", shot, "--fps", "24", "--matrices", "-o", tmp_path / "x.usdc"],
+                 ["resample", shot, "--fps", "24", "--compress", "meshopt", "-o", tmp_path / "x.usdz"]):
+        result = run_cli(argv)
+        assert result.status == 2, (argv, result.stderr)
+        assert len(result.stderr_lines) == 1 and result.stderr_lines[0].startswith("Error: ")
+    assert not list(tmp_path.iterdir())
+
+
+def test_input_format_usd_reads_a_stage_of_any_suffix(tmp_path, run_cli):
+    for suffix, name in ((".usda", "shot.txt"), (".usdc", "shot.bin")):
+        layer = tmp_path / f"shot{suffix}"
+        opened = Usd.Stage.Open(str(ROOT / "samples" / "shot.usda"))
+        assert opened.GetRootLayer().Export(str(layer))
+        (tmp_path / name).write_bytes(layer.read_bytes())
+        assert_reads_as_usd_core(layer)
+        result = run_cli(["inspect", tmp_path / name, "--input-format", "usd", "--json"])
+        assert result.status == 0, result.stderr
+    result = run_cli(["inspect", ROOT / "samples" / "rig.csv", "--input-format", "usd"])
+    assert result.status == 1 and "does not start as a USD file does" in result.stderr
+
+
+def test_clashing_names_are_full_paths(tmp_path):
+    path = tmp_path / "two.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    for side in ("Left", "Right"):
+        UsdGeom.Xform.Define(stage, f"/{side}")
+        spin = UsdGeom.Xform.Define(stage, f"/{side}/Arm").AddRotateYOp()
+        spin.Set(0.0, 0)
+        spin.Set(40.0, 10)
+    stage.GetRootLayer().Save()
+    asset = quatanim.load(str(path))
+    assert sorted({t.target for t in asset.clips[0].tracks}) == ["/Left/Arm", "/Right/Arm"]
+    assert "Left" in skeleton_of(asset).names
+    assert_reads_as_usd_core(path, codes=np.arange(0, 11))

@@ -2,7 +2,7 @@
 
 :func:`discover` expands the arguments: a file is itself; a directory is every
 file under it, recursively, whose suffix quatanim reads (``.csv``, ``.gltf``,
-``.glb``, ``.bvh``, any case), in sorted order of their relative paths.
+``.glb``, ``.bvh``, ``.usd``, ``.usda``, ``.usdc``, ``.usdz``, any case), in sorted order of their relative paths.
 Hidden files and directories (names starting with ``.``) and the output
 directory itself are skipped, so ``quatanim resample assets/ --out-dir
 assets/60fps`` does not read its own outputs on the next run.
@@ -20,9 +20,10 @@ import os
 from ..errors import InputError, UsageError
 
 #: input suffixes a directory is searched for (lower case)
-READ_SUFFIXES = (".csv", ".gltf", ".glb", ".bvh")
+READ_SUFFIXES = (".csv", ".gltf", ".glb", ".bvh", ".usd", ".usda", ".usdc", ".usdz")
 #: output format -> suffix
-FORMAT_SUFFIXES = {"csv": ".csv", "npy": ".npy", "json": ".json", "gltf": ".gltf", "glb": ".glb"}
+FORMAT_SUFFIXES = {"csv": ".csv", "npy": ".npy", "json": ".json", "gltf": ".gltf", "glb": ".glb", "usda": ".usda",
+                   "usdc": ".usdc", "usdz": ".usdz"}
 
 
 class BatchUsageError(UsageError):

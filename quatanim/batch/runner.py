@@ -26,7 +26,8 @@ MAX_CHUNK = 16
 #: the manifest is saved at most this often while files complete (and always at the end)
 SAVE_INTERVAL = 1.0
 #: input suffix -> the default output format of resample and reduce (BVH cannot be written: CSV)
-DEFAULT_FORMATS = {".csv": "csv", ".gltf": "gltf", ".glb": "glb", ".bvh": "csv"}
+DEFAULT_FORMATS = {".csv": "csv", ".gltf": "gltf", ".glb": "glb", ".bvh": "csv", ".usda": "usda", ".usdc": "usdc",
+                   ".usd": "usdc", ".usdz": "usdz"}
 
 
 class FileResult:
@@ -175,7 +176,7 @@ def default_format(command: str, input: str) -> str:
     Returns
     -------
     str
-        ``csv``, ``gltf`` or ``glb``.
+        ``csv``, ``gltf``, ``glb``, or for a USD stage ``usda``, ``usdc`` (also ``.usd``), ``usdz``.
 
     Raises
     ------

@@ -30,7 +30,7 @@ from ..track import Asset
 from .csv import Table, display_name, read_quats
 
 #: Suffixes read as keyframe files rather than as CSV tables.
-KEYFRAME_SUFFIXES = (".bvh", ".gltf", ".glb")
+KEYFRAME_SUFFIXES = (".bvh", ".gltf", ".glb", ".usd", ".usda", ".usdc", ".usdz")
 
 
 def rotation_table(asset: Asset) -> Table:
@@ -102,7 +102,7 @@ def rotation_table(asset: Asset) -> Table:
 def read_rotations(path: str, transform: bool = False, columns=None) -> Table:
     """Read quaternions for ``convert``: a CSV table, or the rotation tracks of a keyframe file.
 
-    ``.bvh``, ``.gltf`` and ``.glb`` files, and CSV files that are OptiTrack
+    ``.bvh``, ``.gltf``, ``.glb`` and USD files, and CSV files that are OptiTrack
     Motive exports (by their first line, :func:`quatanim.io.is_motive`),
     are read with :func:`quatanim.io.load` and laid out by
     :func:`rotation_table`; any other path (``-`` included) is a CSV table read

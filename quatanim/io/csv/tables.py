@@ -104,7 +104,7 @@ def refuse_keyframe_file(path: str, expected: str) -> None:
         fmt = input_format(path)
     except InputError:  # an unknown suffix: read as CSV
         return
-    kind = {"bvh": "BVH", "gltf": "glTF", "glb": "GLB"}.get(fmt, fmt)
+    kind = {"bvh": "BVH", "gltf": "glTF", "glb": "GLB", "usd": "USD"}.get(fmt, fmt)
     raise InputError(f"a {kind} file (by its suffix) holds keyframes, not a table; expected {expected} in a "
                      f".csv file or '-' ({kind} rotations are read by quat-to-euler, quat-to-matrix and resample)",
                      display_name(path))

@@ -41,15 +41,42 @@ def tf_message(error: Exception) -> str:
     return (reasons[0] if reasons else text)[:300]
 
 
+#: The first bytes of each USD file kind, for a file whose suffix does not say (``--input-format usd``).
+SIGNATURES = {b"#usda": ".usda", b"PXR-USDC": ".usdc", b"PK\x03\x04": ".usdz"}
+
+
 def open_stage(path: str):
-    """The composed stage of the file at ``path``; an unreadable or truncated file is a FormatError naming it."""
+    """The composed stage of the file at ``path``; an unreadable or truncated file is a FormatError naming it.
+
+    usd-core tells a layer's format by its suffix; a file with another suffix (read with
+    ``--input-format usd``) is opened as its first bytes say (:data:`SIGNATURES`).
+    """
+    import shutil
+    import tempfile
+
     from .. import open_input
 
+    with open_input(path, "USD") as stream:  # the usual message for a missing or unreadable file
+        head = stream.read(8)
+    if os.path.splitext(str(path))[1].lower() in SUFFIXES:
+        return _open(path, path)
+    suffix = next((kind for magic, kind in SIGNATURES.items() if head.startswith(magic)), None)
+    if suffix is None:
+        raise FormatError("the file does not start as a USD file does (#usda, PXR-USDC or a zip package); expected "
+                          "a .usd, .usda, .usdc or .usdz stage", path)
+    import atexit
+
+    directory = tempfile.mkdtemp(prefix="quatanim-usd-")  # kept while the process runs: usd-core reads lazily
+    atexit.register(shutil.rmtree, directory, True)
+    copy = os.path.join(directory, "stage" + suffix)
+    shutil.copyfile(path, copy)
+    return _open(copy, path)
+
+
+def _open(actual: str, path: str):
     Usd = pxr_modules(path)[0]
-    with open_input(path, "USD"):  # the usual message for a missing or unreadable file
-        pass
     try:
-        stage = Usd.Stage.Open(os.fspath(path), Usd.Stage.LoadAll)
+        stage = Usd.Stage.Open(os.fspath(actual), Usd.Stage.LoadAll)
     except Exception as error:  # pxr.Tf.ErrorException: not USD, truncated, a parse error
         raise FormatError(f"usd-core cannot open it: {tf_message(error)}; expected a readable .usd, .usda, .usdc "
                           "or .usdz stage", path) from None
