@@ -242,7 +242,7 @@ def resample_file(input: str, output: str, *, fps: float, method: str = _RESAMPL
     Parameters
     ----------
     input : str
-        A CSV, glTF/GLB or BVH file (``"-"``: standard input).
+        A CSV, glTF/GLB, BVH or USD file (``"-"``: standard input, not USD).
     output : str
         ``.csv``, ``.npy``, ``.json``, ``.gltf`` or ``.glb`` (or say ``format``); ``"-"`` is stdout.
     fps : float
@@ -340,7 +340,7 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
     Parameters
     ----------
     input : str
-        A CSV, glTF/GLB or BVH file.
+        A CSV, glTF/GLB, BVH or USD file.
     output : str
         ``.csv``, ``.json``, ``.gltf`` or ``.glb`` (or say ``format``).
     tolerance : float or str
@@ -496,7 +496,7 @@ def check_file(input: str, *, max_step=_CHECK["max_step"], input_format: str | N
     Parameters
     ----------
     input : str
-        A CSV, glTF/GLB or BVH file.
+        A CSV, glTF/GLB, BVH or USD file.
     max_step : float or str
         Report consecutive keys this far apart or more: radians, or ``"180deg"`` (the default, π).
     input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
@@ -544,7 +544,7 @@ def inspect_file(input: str, *, unit_tolerance: float = _INSPECT["unit_tolerance
     Parameters
     ----------
     input : str
-        A CSV, glTF/GLB or BVH file.
+        A CSV, glTF/GLB, BVH or USD file.
     unit_tolerance : float
         Rotation keys with ``| |q| - 1 |`` above this (>= 0) count as not unit length.
     input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
@@ -591,7 +591,7 @@ def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: fl
     Parameters
     ----------
     a, b : str
-        CSV, glTF/GLB or BVH files.
+        CSV, glTF/GLB, BVH or USD files.
     fps : float, optional
         Compare at ``start + k / fps``; by default at every key time of either file and the
         midpoints between them.

@@ -246,9 +246,10 @@ def _usage_line(error: click.UsageError) -> str:
 def cli():
     """Resample, convert, inspect and reduce animation keyframe orientations.
 
-    Reads quaternions, Euler angles or matrices from CSV, glTF/GLB or BVH;
+    Reads quaternions, Euler angles or matrices from CSV, glTF/GLB, BVH or USD;
     builds slerp or squad quaternion curves (or glTF's STEP, LINEAR and
-    CUBICSPLINE); writes glTF channels, CSV, NumPy arrays or 4x4 matrices.
+    CUBICSPLINE); writes glTF channels, USD stages, CSV, NumPy arrays or 4x4
+    matrices.
     """
 
 

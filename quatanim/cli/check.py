@@ -21,7 +21,7 @@ MAX_STEP_DEFAULT = "180deg"
 @global_options
 @click.pass_context
 def check(ctx, inputs, max_step, as_json, input_format, columns, frame_rate, **batch):
-    """Check FILE (CSV, glTF/GLB or BVH) for keyframe problems.
+    """Check FILE (CSV, glTF/GLB, BVH or USD) for keyframe problems.
 
     Reports, each with its location (file:line, or the glTF path and key):
     keys 180 degrees or more apart (--max-step), keys stored in opposite
