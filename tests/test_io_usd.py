@@ -563,3 +563,61 @@ def test_clashing_names_are_full_paths(tmp_path):
     assert sorted({t.target for t in asset.clips[0].tracks}) == ["/Left/Arm", "/Right/Arm"]
     assert "Left" in skeleton_of(asset).names
     assert_reads_as_usd_core(path, codes=np.arange(0, 11))
+
+
+ROTATE_OPS = ("RotateX", "RotateY", "RotateZ", "RotateXYZ", "RotateXZY", "RotateYXZ", "RotateYZX", "RotateZXY",
+              "RotateZYX")
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_random_op_stacks_and_skeletons_read_as_usd_core(tmp_path, seed):
+    """Seeded stages: every rotate order, orients of each precision, a translate before or after the
+    rotations, a uniform scale, random sparse sample times; a skeleton with a shuffled animation."""
+    rng = np.random.default_rng(seed)
+    path = tmp_path / "random.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    stage.SetTimeCodesPerSecond(float(rng.choice([24, 25, 30])))
+    parent = "/"
+    for depth in range(3):
+        xform = UsdGeom.Xform.Define(stage, f"{parent.rstrip('/')}/Node{depth}")
+        parent = str(xform.GetPath())
+        names = list(rng.choice(ROTATE_OPS, size=2, replace=False))
+        ops = [getattr(xform, f"Add{name}Op")() for name in names]
+        precision = [UsdGeom.XformOp.PrecisionHalf, UsdGeom.XformOp.PrecisionFloat,
+                     UsdGeom.XformOp.PrecisionDouble][depth]
+        orient = xform.AddOrientOp(precision)
+        scale = xform.AddScaleOp()
+        translate = xform.AddTranslateOp(opSuffix="last") if depth == 1 else None
+        codes = np.unique(rng.integers(0, 40, size=4))
+        quat_type = {UsdGeom.XformOp.PrecisionHalf: Gf.Quath, UsdGeom.XformOp.PrecisionFloat: Gf.Quatf,
+                     UsdGeom.XformOp.PrecisionDouble: Gf.Quatd}[precision]
+        for code in codes:
+            for name, op in zip(names, ops):
+                values = rng.uniform(-90, 90, size=3 if len(name) > len("RotateX") else 1)  # three-axis ops
+                op.Set(Gf.Vec3f(*values) if values.size == 3 else float(values[0]), float(code))
+            q = Gf.Rotation(Gf.Vec3d(*rng.normal(size=3)), float(rng.uniform(-60, 60))).GetQuat()
+            orient.Set(quat_type(q.GetReal(), *q.GetImaginary()), float(code))
+            scale.Set(Gf.Vec3f(*([float(rng.uniform(0.5, 2))] * 3)), float(code))
+            if translate is not None:
+                translate.Set(Gf.Vec3d(*rng.normal(size=3)), float(code))
+    UsdSkel.Root.Define(stage, "/Rig")
+    skeleton = UsdSkel.Skeleton.Define(stage, "/Rig/Skel")
+    tokens = ["a", "a/b", "a/b/c", "a/d", "a/d/e"]
+    skeleton.CreateJointsAttr(tokens)
+    skeleton.CreateRestTransformsAttr(Vt.Matrix4dArray(
+        [Gf.Matrix4d(1).SetTranslate(Gf.Vec3d(*rng.normal(size=3))) for _ in tokens]))
+    animation = UsdSkel.Animation.Define(stage, "/Rig/Skel/Anim")
+    driven = [tokens[k] for k in rng.permutation(len(tokens))[:4]]
+    animation.CreateJointsAttr(driven)
+    for code in np.unique(rng.integers(0, 40, size=5)):
+        animation.CreateRotationsAttr().Set(Vt.QuatfArray([Gf.Quatf(Gf.Rotation(Gf.Vec3d(*rng.normal(size=3)),
+                                                                                  float(rng.uniform(-150, 150))
+                                                                                  ).GetQuat()) for _ in driven]),
+                                            float(code))
+        animation.CreateTranslationsAttr().Set(Vt.Vec3fArray([Gf.Vec3f(*rng.normal(size=3)) for _ in driven]),
+                                               float(code))
+        animation.CreateScalesAttr().Set(Vt.Vec3hArray([Gf.Vec3h(*rng.uniform(0.5, 2, size=3)) for _ in driven]),
+                                         float(code))
+    UsdSkel.BindingAPI.Apply(skeleton.GetPrim()).CreateAnimationSourceRel().SetTargets([animation.GetPath()])
+    stage.GetRootLayer().Save()
+    assert_reads_as_usd_core(path, codes=np.arange(0, 41))
