@@ -621,3 +621,16 @@ def test_random_op_stacks_and_skeletons_read_as_usd_core(tmp_path, seed):
     UsdSkel.BindingAPI.Apply(skeleton.GetPrim()).CreateAnimationSourceRel().SetTargets([animation.GetPath()])
     stage.GetRootLayer().Save()
     assert_reads_as_usd_core(path, codes=np.arange(0, 41))
+
+
+def test_the_compliance_oracle_finds_errors(tmp_path):
+    """:func:`compliance_errors` is not blind: a skel:animationSource without SkelBindingAPI is an error."""
+    path = tmp_path / "unbound.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdSkel.Root.Define(stage, "/Root")
+    skeleton = UsdSkel.Skeleton.Define(stage, "/Root/Skel")
+    skeleton.GetPrim().CreateRelationship("skel:animationSource").SetTargets([Sdf.Path("/Root/Skel/Anim")])
+    UsdSkel.Animation.Define(stage, "/Root/Skel/Anim")
+    stage.SetDefaultPrim(stage.GetPrimAtPath("/Root"))
+    stage.GetRootLayer().Save()
+    assert compliance_errors(path)
