@@ -116,15 +116,16 @@ def _written(command: str, input: str, output: str, options: dict):
 
 def load(path: str, format: str | None = _READ["input_format"], *, columns=_READ["columns"],
          frame_rate: float | None = _READ["frame_rate"]):
-    """Read a keyframe file (CSV, OptiTrack Motive CSV, glTF/GLB, BVH) into an :class:`~quatanim.track.Asset`.
+    """Read a keyframe file (CSV, OptiTrack Motive CSV, glTF/GLB, BVH, USD) into an :class:`~quatanim.track.Asset`.
 
     Parameters
     ----------
     path : str or os.PathLike
         The file; ``"-"`` reads standard input (its format sniffed unless ``format`` is given).
-    format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
+    format : {"csv", "motive", "gltf", "glb", "bvh", "usd"}, optional
         Read as this format instead of by the suffix (``--input-format``); a ``.csv`` whose first
-        line is a Motive export's (``Format Version,…``) is read as ``"motive"``.
+        line is a Motive export's (``Format Version,…``) is read as ``"motive"``; ``.usd``,
+        ``.usda``, ``.usdc`` and ``.usdz`` are ``"usd"`` (needs ``quatanim[usd]``).
     columns : mapping or str, optional
         CSV: the header name of a role, ``{"w": "QW", "x": "QX"}`` or ``"w=QW,x=QX"``
         (``--columns``; roles in :data:`quatanim.choices.CSV_COLUMN_ROLES`); other columns are
@@ -169,12 +170,13 @@ def save(asset, path: str, format: str | None = None, **options):
         What to write; a glTF output of an asset read from glTF keeps everything else of that file.
     path : str or os.PathLike
         The output; ``"-"`` writes to standard output.
-    format : {"csv", "npy", "json", "gltf", "glb"}, optional
-        The output format when the suffix does not say it.
+    format : {"csv", "npy", "json", "gltf", "glb", "usda", "usdc", "usdz"}, optional
+        The output format when the suffix does not say it (``.usd`` is ``usdc``).
     **options
         The writer's options: ``overwrite`` (allow ``path`` to be one of ``inputs``), ``inputs``
         (paths that must not be replaced), ``matrices`` (CSV, ``.npy``, ``.json``: 4x4 transforms),
-        ``quantize`` and ``compress`` (glTF, as ``reduce --quantize`` and ``--compress``).
+        ``quantize`` and ``compress`` (glTF, as ``reduce --quantize`` and ``--compress``), ``units``
+        (USD: the input's length unit, ``"cm"``…; required for BVH).
 
     Returns
     -------
@@ -213,7 +215,8 @@ def resample_file(input: str, output: str, *, fps: float, method: str = _RESAMPL
                   format: str | None = _RESAMPLE["format"], animations=_RESAMPLE["animations"],
                   to: str = _RESAMPLE["to"], tolerance=_RESAMPLE["tolerance"], compress: str | None = _RESAMPLE["compress"],
                   input_format: str | None = _RESAMPLE["input_format"], columns=_RESAMPLE["columns"],
-                  frame_rate: float | None = _RESAMPLE["frame_rate"], overwrite: bool = _RESAMPLE["overwrite"]):
+                  frame_rate: float | None = _RESAMPLE["frame_rate"], units: str | None = _RESAMPLE["units"],
+                  overwrite: bool = _RESAMPLE["overwrite"]):
     """Resample the keyframes of ``input`` at ``fps`` and write ``output``: ``quatanim resample``.
 
     Frame times are ``start + k / fps`` (start and end default to the first and last key over
@@ -223,7 +226,7 @@ def resample_file(input: str, output: str, *, fps: float, method: str = _RESAMPL
     Parameters
     ----------
     input : str
-        A CSV, glTF/GLB or BVH file (``"-"``: standard input).
+        A CSV, glTF/GLB, BVH or USD file (``"-"``: standard input, not USD).
     output : str
         ``.csv``, ``.npy``, ``.json``, ``.gltf`` or ``.glb`` (or say ``format``); ``"-"`` is stdout.
     fps : float
@@ -246,10 +249,12 @@ def resample_file(input: str, output: str, *, fps: float, method: str = _RESAMPL
         With ``to="cubic"``: the largest rotation error, radians or ``"0.1deg"``.
     compress : {"meshopt"}, optional
         glTF output: store the animation data ``EXT_meshopt_compression``-compressed.
-    input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
+    input_format : {"csv", "motive", "gltf", "glb", "bvh", "usd"}, optional
         Read the input as this format instead of by its suffix.
     columns, frame_rate : optional
         The CSV reader's ``--columns`` and ``--frame-rate``, as :func:`load` takes them.
+    units : {"m", "cm", "mm", "in", "ft"}, optional
+        USD output: the input's length unit (the stage's ``metersPerUnit``); required for BVH.
     overwrite : bool
         Allow ``output`` to be ``input`` (still written atomically).
 
@@ -292,7 +297,9 @@ def resample_file(input: str, output: str, *, fps: float, method: str = _RESAMPL
     chosen = _output_format(output, format, choices.RESAMPLE_FORMATS)
     usage.resample_output(chosen, matrices=options["matrices"], to=options["to"], tolerance=options["tolerance"],
                           method=options["method"], compress=options["compress"])
-    return _written("resample", input, output, {**options, "format": chosen, "overwrite": bool(overwrite)})[0]
+    usage.usd_units(chosen, input, options["input_format"], units)
+    return _written("resample", input, output, {**options, "format": chosen, "units": units,
+                                                "overwrite": bool(overwrite)})[0]
 
 
 def _animations(animations) -> list:
@@ -308,7 +315,7 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
                 format: str | None = _REDUCE["format"], animations=_REDUCE["animations"],
                 compress: str | None = _REDUCE["compress"], input_format: str | None = _REDUCE["input_format"],
                 columns=_REDUCE["columns"], frame_rate: float | None = _REDUCE["frame_rate"],
-                overwrite: bool = _REDUCE["overwrite"]):
+                units: str | None = _REDUCE["units"], overwrite: bool = _REDUCE["overwrite"]):
     """Remove keys of ``input`` while the curve, as played, stays within ``tolerance``: ``quatanim reduce``.
 
     The bound is checked the way ``output`` will be played (slerp for glTF LINEAR, squad, or
@@ -317,7 +324,7 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
     Parameters
     ----------
     input : str
-        A CSV, glTF/GLB or BVH file.
+        A CSV, glTF/GLB, BVH or USD file.
     output : str
         ``.csv``, ``.json``, ``.gltf`` or ``.glb`` (or say ``format``).
     tolerance : float or str
@@ -336,10 +343,12 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
         Reduce only these animations; all when empty.
     compress : {"meshopt"}, optional
         glTF: ``EXT_meshopt_compression`` (its error is kept within the tolerance).
-    input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
+    input_format : {"csv", "motive", "gltf", "glb", "bvh", "usd"}, optional
         Read the input as this format instead of by its suffix.
     columns, frame_rate : optional
         The CSV reader's ``--columns`` and ``--frame-rate``, as :func:`load` takes them.
+    units : {"m", "cm", "mm", "in", "ft"}, optional
+        USD output: the input's length unit (``metersPerUnit``); required for BVH.
     overwrite : bool
         Allow ``output`` to be ``input``.
 
@@ -384,7 +393,9 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
     chosen = _output_format(output, format, choices.REDUCE_FORMATS)
     usage.reduce_output(chosen, method=options["method"], quantize=options["quantize"], tolerance=tolerance,
                         compress=options["compress"])
-    return _written("reduce", input, output, {**options, "format": chosen, "overwrite": bool(overwrite)})[1]
+    usage.usd_units(chosen, input, options["input_format"], units)
+    return _written("reduce", input, output, {**options, "format": chosen, "units": units,
+                                              "overwrite": bool(overwrite)})[1]
 
 
 def convert_file(input: str, output: str, conversion: str, *, order: str | None = _CONVERT["order"],
@@ -470,7 +481,7 @@ def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: fl
     Parameters
     ----------
     a, b : str
-        CSV, glTF/GLB or BVH files.
+        CSV, glTF/GLB, BVH or USD files.
     fps : float, optional
         Compare at ``start + k / fps``; by default at every key time of either file and the
         midpoints between them.

@@ -30,10 +30,10 @@ def check_file(input: str, *, max_step=_CHECK["max_step"], input_format: str | N
     Parameters
     ----------
     input : str
-        A CSV, glTF/GLB or BVH file.
+        A CSV, glTF/GLB, BVH or USD file.
     max_step : float or str
         Report consecutive keys this far apart or more: radians, or ``"180deg"`` (the default, π).
-    input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
+    input_format : {"csv", "motive", "gltf", "glb", "bvh", "usd"}, optional
         Read the input as this format instead of by its suffix.
     columns, frame_rate : optional
         The CSV reader's ``--columns`` and ``--frame-rate``, as :func:`quatanim.load` takes them.
@@ -78,10 +78,10 @@ def inspect_file(input: str, *, unit_tolerance: float = _INSPECT["unit_tolerance
     Parameters
     ----------
     input : str
-        A CSV, glTF/GLB or BVH file.
+        A CSV, glTF/GLB, BVH or USD file.
     unit_tolerance : float
         Rotation keys with ``| |q| - 1 |`` above this (>= 0) count as not unit length.
-    input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
+    input_format : {"csv", "motive", "gltf", "glb", "bvh", "usd"}, optional
         Read the input as this format instead of by its suffix.
     columns, frame_rate : optional
         The CSV reader's ``--columns`` and ``--frame-rate``, as :func:`quatanim.load` takes them.

@@ -6,8 +6,9 @@ writes one. ``-`` as input is standard input, whose format is sniffed
 ``.csv`` file whose first line is a Motive export's (``Format Version,…``) is read by
 :mod:`quatanim.io.motive`. Each format module exposes ``read(path, **options) -> Asset`` and
 ``write(asset, path, **options)``; only :mod:`quatanim.io.gltf` knows glTF's
-``(x, y, z, w)`` order. Modules are imported on first use. What an input is and how it is
-opened (sniffing, Motive's first line, standard input) is :mod:`quatanim.io.inputs`.
+``(x, y, z, w)`` order. Modules are imported on first use; :mod:`quatanim.io.usd` (``.usd``,
+``.usda``, ``.usdc``, ``.usdz``) imports usd-core only when it reads or writes. What an input is and
+how it is opened (sniffing, Motive's first line, standard input) is :mod:`quatanim.io.inputs`.
 """
 
 from __future__ import annotations
@@ -23,16 +24,19 @@ from .inputs import (MOTIVE_SIGNATURE, SNIFF_BYTES, file_is_motive, is_motive, o
                      sniff, stdin_bytes, stdin_is_plain_csv)
 
 #: suffix -> (format name, module)
-READERS = {".csv": ("csv", "csv"), ".gltf": ("gltf", "gltf"), ".glb": ("glb", "gltf"), ".bvh": ("bvh", "bvh")}
+READERS = {".csv": ("csv", "csv"), ".gltf": ("gltf", "gltf"), ".glb": ("glb", "gltf"), ".bvh": ("bvh", "bvh"),
+           ".usd": ("usd", "usd"), ".usda": ("usd", "usd"), ".usdc": ("usd", "usd"), ".usdz": ("usd", "usd")}
 #: format name -> module
-WRITERS = {"csv": "csv", "npy": "arrays", "json": "arrays", "gltf": "gltf", "glb": "gltf"}
+WRITERS = {"csv": "csv", "npy": "arrays", "json": "arrays", "gltf": "gltf", "glb": "gltf", "usda": "usd",
+           "usdc": "usd", "usdz": "usd"}
 #: format name -> reader module
-READER_MODULES = {"csv": "csv", "motive": "motive", "gltf": "gltf", "glb": "gltf", "bvh": "bvh"}
+READER_MODULES = {"csv": "csv", "motive": "motive", "gltf": "gltf", "glb": "gltf", "bvh": "bvh", "usd": "usd"}
 #: Reader options only CSV keyframe files take (``--columns``, ``--frame-rate``); other readers are
 #: not given them (a warning says so when one was set).
 CSV_OPTIONS = ("columns", "frame_rate")
 #: suffix -> format name, for outputs
-OUTPUT_SUFFIXES = {".csv": "csv", ".npy": "npy", ".json": "json", ".gltf": "gltf", ".glb": "glb"}
+OUTPUT_SUFFIXES = {".csv": "csv", ".npy": "npy", ".json": "json", ".gltf": "gltf", ".glb": "glb", ".usda": "usda",
+                   ".usdc": "usdc", ".usd": "usdc", ".usdz": "usdz"}
 
 
 def input_format(path: str, fmt: str | None = None) -> str:
@@ -95,7 +99,8 @@ def _read(fmt: str, path: str, options: dict):
             import warnings
 
             shown = " and ".join("--" + name.replace("_", "-") for name in given)
-            kind = {"motive": "an OptiTrack Motive export", "bvh": "a BVH file"}.get(fmt, f"a {fmt} file")
+            kind = {"motive": "an OptiTrack Motive export", "bvh": "a BVH file", "usd": "a USD stage"}.get(
+                fmt, f"a {fmt} file")
             warnings.warn(f"{_display(path)}: {shown} not used: the input is {kind}; expected them for CSV "
                           "keyframe files", IgnoredDataWarning, stacklevel=3)
         options = {key: value for key, value in options.items() if key not in CSV_OPTIONS}
@@ -113,8 +118,9 @@ def _load_stdin(fmt: str | None, **options):
     fmt = input_format("-", fmt or sniff(data))
     if fmt in ("gltf", "glb"):
         return _module("gltf").parse(data, "-")
-    if fmt == "bvh":
-        raise InputError("BVH is read from files, not from standard input; expected a .bvh path", "-")
+    if fmt in ("bvh", "usd"):
+        kind = {"bvh": "BVH", "usd": "USD"}[fmt]
+        raise InputError(f"{kind} is read from files, not from standard input; expected a file path", "-")
     with stdin_bytes(data):
         return _read(fmt, "-", options)
 
