@@ -337,7 +337,7 @@ def _played(codes, translation, rotation, scale, probes) -> np.ndarray:
 
     from ...convert import to_transform
     from ...errors import QuatanimWarning
-    from ...resample import play_tracks
+    from ...curves.play import play_tracks
 
     joints = translation.shape[1]
     tracks = [Track(str(j), path, codes, values[:, j], "LINEAR")

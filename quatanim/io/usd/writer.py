@@ -115,7 +115,7 @@ def _stage_bytes(asset: Asset, clip: Clip, path: str, fmt: str, units: str | Non
                            else UsdGeom.Tokens.y)
     UsdGeom.SetStageMetersPerUnit(stage, _meters(asset, units))
     stage.SetDefaultPrim(stage.GetPrimAtPath("/Root"))
-    from ... import __version__
+    from ..._version import __version__
 
     stage.GetRootLayer().customLayerData = {"creator": f"quatanim {__version__}"}
     return _serialised(stage, fmt)
@@ -243,7 +243,7 @@ class _Stage:
     # -- a hierarchy: SkelRoot, Skeleton, SkelAnimation
 
     def skeleton(self, skeleton, tracks) -> np.ndarray:
-        from ...resample import play_tracks
+        from ...curves.play import play_tracks
         from ...skeleton import world_transforms
 
         UsdSkel, Vt, Gf = self.UsdSkel, self.Vt, self.Gf
