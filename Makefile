@@ -14,10 +14,6 @@ NODE_BIN := $(VALIDATOR_DIR)/node_modules/.bin
 EDITABLE := --config-settings editable_mode=compat -e
 
 .DEFAULT_GOAL := help
-# The modules of the API reference (make docs); tests/test_doctests.py runs the examples of each.
-DOC_MODULES := quatanim quatanim.api quatanim.batch quatanim.batch.lock quatanim.errors quatanim.choices \
-	quatanim.track quatanim.quat quatanim.convert quatanim.curves quatanim.resample quatanim.reduce \
-	quatanim.check quatanim.inspect quatanim.diff quatanim.skeleton quatanim.compress
 DOCS_STAMP := $(VENV)/.docs-installed
 
 .PHONY: help install demo test bench clean samples docs
@@ -51,16 +47,15 @@ $(DOCS_STAMP): $(STAMP) pyproject.toml
 	$(BIN)/python -m pip install --quiet $(EDITABLE) '.[dev,plot,dask,docs]'
 	@touch $(DOCS_STAMP)
 
-docs: $(DOCS_STAMP) ## Build the HTML API reference from the docstrings (pdoc) into docs/api/; open docs/api/index.html
-	rm -rf docs/api
-	$(BIN)/pdoc --docformat numpy --output-directory docs/api $(DOC_MODULES)
-	@echo "API reference: docs/api/index.html"
+docs: $(DOCS_STAMP) ## Build the manual (mkdocs.yml, docs/) strictly into site/; open site/index.html
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet --site-dir site
+	@echo "The manual: $(CURDIR)/site/index.html"
 
-samples: $(STAMP) ## Regenerate the bundled samples (CSV, glTF/GLB) and the README's pictures from their scripts
+samples: $(STAMP) ## Regenerate the bundled samples (CSV, glTF/GLB) and the manual's pictures from their scripts
 	$(BIN)/python samples/make_csv_samples.py
 	$(BIN)/python samples/make_samples.py
 	$(BIN)/python samples/make_images.py
 
 clean: ## Remove the virtualenv, caches and validator install
-	rm -rf $(VENV) .pytest_cache .hypothesis $(VALIDATOR_DIR)/node_modules bench-results.json docs/api
+	rm -rf $(VENV) .pytest_cache .hypothesis $(VALIDATOR_DIR)/node_modules bench-results.json site
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +

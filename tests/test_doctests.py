@@ -1,12 +1,14 @@
-"""The API reference (issue 23): every public name is documented, and every example in it runs.
+"""The API reference (issues 23, 28): every public name is documented, and every example in it runs.
 
 Public names are ``quatanim.__all__`` and ``quatanim.batch.__all__``. Each function's docstring has
 numpydoc sections Parameters (when it takes any), Returns, Raises and Examples; each class Parameters
 (when its constructor takes any) and Examples; each public method of those classes a docstring.
 
-The examples of every module that ``make docs`` renders (``DOC_MODULES`` in the Makefile, one list)
-run as doctests, in a scratch folder that holds ``samples/`` (the examples read the bundled samples
-and write beside them), so what the reference shows is what the code does.
+The docstring examples of every module of ``MODULES`` (the modules that define the public names, and
+those the manual's Python API page renders, docs/python-api.md) run as doctests, in a scratch folder
+that holds ``samples/`` (the examples read the bundled samples and write beside them), so what the
+reference shows is what the code does. The manual's own examples run through Sybil
+(tests/doc_examples.py).
 """
 
 from __future__ import annotations
@@ -24,14 +26,6 @@ import quatanim
 import quatanim.batch
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def doc_modules() -> list[str]:
-    """``DOC_MODULES`` of the Makefile: the modules the reference is built from."""
-    text = (ROOT / "Makefile").read_text()
-    match = re.search(r"^DOC_MODULES\s*:?=\s*((?:.*\\\n)*.*)$", text, re.M)
-    assert match, "DOC_MODULES not found in the Makefile"
-    return match.group(1).replace("\\\n", " ").split()
 
 
 def public_names():
@@ -86,7 +80,11 @@ def scratch(tmp_path_factory):
     return folder
 
 
-MODULES = doc_modules()
+#: the modules whose docstring examples run (each public name's module is one of them or below one)
+MODULES = ["quatanim", "quatanim.api", "quatanim.batch", "quatanim.batch.lock", "quatanim.errors", "quatanim.choices",
+           "quatanim.track", "quatanim.quat", "quatanim.convert", "quatanim.curves", "quatanim.resample",
+           "quatanim.reduce", "quatanim.check", "quatanim.inspect", "quatanim.diff", "quatanim.skeleton",
+           "quatanim.compress"]
 
 
 @pytest.mark.parametrize("module_name", MODULES)
@@ -119,31 +117,3 @@ def test_skipped_examples_are_few():
     """An example marked +SKIP does not run; the public names' examples all do."""
     for name, value in PUBLIC:
         assert "+SKIP" not in (inspect.getdoc(value) or ""), name
-
-
-def readme_blocks(heading: str) -> list[str]:
-    """The ``python`` code blocks of the README section that starts with ``heading``."""
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    start = text.index(heading + "\n") + len(heading)
-    following = re.search(r"^#{1,3} ", re.sub(r"```.*?```", lambda m: " " * len(m.group()), text[start:], flags=re.S),
-                          re.M)
-    section = text[start:start + following.start()] if following else text[start:]
-    return re.findall(r"```python\n(.*?)```", section, re.S)
-
-
-def test_the_readme_build_script_runs(scratch, capsys):
-    """The build step of the README's "From Python" writes what it says, and its own gate passes."""
-    blocks = readme_blocks("### From Python")
-    assert len(blocks) == 2 and "quatanim.load(" in blocks[0] and "quatanim.save(" in blocks[0]
-    previous = os.getcwd()
-    os.chdir(scratch)
-    try:
-        for block in blocks:
-            exec(compile(block, "README.md", "exec"), {"__name__": "readme"})
-        assert all((scratch / "build" / name).is_file() for name in ("walk60.glb", "walk30.csv", "walk.glb"))
-        reloaded = quatanim.load("build/walk.glb")
-        assert reloaded.clips and all(track.times.size >= 1 for track in reloaded.clips[0].tracks)
-    finally:
-        os.chdir(previous)
-    printed = capsys.readouterr().out
-    assert "keys (" in printed and "fewer); method slerp, tolerance 0.1°" in printed
