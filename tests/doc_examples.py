@@ -141,7 +141,7 @@ def _teardown(namespace: dict) -> None:
     shutil.rmtree(namespace.pop("scratch"), ignore_errors=True)
 
 
-def manual(path: str = str(ROOT), patterns=("docs/**/*.md", "README.md")) -> Sybil:
+def manual(path: str = str(ROOT), patterns=("docs/*.md", "docs/**/*.md", "README.md")) -> Sybil:
     """The Sybil that collects the manual's examples (the root ``conftest.py`` hooks it into pytest)."""
     return Sybil(
         parsers=[
@@ -153,3 +153,51 @@ def manual(path: str = str(ROOT), patterns=("docs/**/*.md", "README.md")) -> Syb
         setup=_setup,
         teardown=_teardown,
     )
+
+
+# --- updating a page's outputs (``python tests/doc_examples.py --update PAGE.md ...``) ----------
+
+_CONSOLE_BLOCK = re.compile(r"^(?P<indent>[ \t]*)```console[ \t]*\n(?P<body>.*?)^(?P=indent)```[ \t]*$", re.M | re.S)
+
+
+def updated_page(text: str) -> tuple[str, int]:
+    """The page with each console step's expected output replaced by what it prints now.
+
+    Steps whose output still matches (``...`` included) are left as they are, so the ellipses a
+    writer chose stay. Returns the new text and how many steps changed. The lines written are
+    what the commands print: read them before committing (they become what the tests expect).
+    """
+    folder = scratch_folder()
+    changed = 0
+
+    def rewrite(match) -> str:
+        nonlocal changed
+        indent = match.group("indent")
+        body = "".join(line[len(indent):] + "\n" for line in match.group("body").splitlines())
+        lines = []
+        for command, expected in parse_session(body):
+            status, output = run_step(command, folder)
+            if status != 0:
+                raise SystemExit(f"$ {command}\nexited with status {status}:\n{output}")
+            if not output_matches(expected, output):
+                expected, changed = _normalised(output.splitlines()), changed + 1
+            lines += [PROMPT + command.replace("\n", "\n" + indent)] + expected
+        return "".join(f"{indent}{line}".rstrip() + "\n" for line in ["```console", *lines]) + f"{indent}```"
+
+    try:
+        return _CONSOLE_BLOCK.sub(rewrite, text), changed
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    import argparse
+
+    parser = argparse.ArgumentParser(description="Rewrite the expected output of the console examples "
+                                     "of PAGEs that no longer match what the commands print.")
+    parser.add_argument("--update", nargs="+", metavar="PAGE", required=True)
+    for page in parser.parse_args().update:
+        path = Path(page)
+        text, changed = updated_page(path.read_text(encoding="utf-8"))
+        path.write_text(text, encoding="utf-8")
+        print(f"{page}: {changed} step(s) updated")
