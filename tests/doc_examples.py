@@ -9,7 +9,8 @@ Sybil (``sybil.parsers.markdown``) finds the fenced blocks of ``docs/**/*.md`` a
   and standard error together as a terminal shows them (trailing spaces and trailing empty lines
   aside). In an expected line, ``...`` stands for any text within that line; a line that is
   ``...`` alone stands for any number of lines (zero or more). A command that ends with ``\\``
-  goes on on the next line. A command that exits with a status other than 0 fails the example,
+  goes on on the next line, and so does a here-document (``cat > keys.csv <<'EOF'``, its lines, then
+  ``EOF``), which writes a small input in the example itself. A command that exits with a status other than 0 fails the example,
   unless the example shows it (``quatanim check bad.csv || echo "exit status $?"``).
 
 The examples of one page run in order, in one scratch folder that holds ``samples/`` (a link to
@@ -39,6 +40,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PROMPT = "$ "
 #: how long one command may take (a generous bound: the whole manual runs in well under a minute)
 COMMAND_TIMEOUT = 300
+#: ``<<'EOF'`` or ``<<EOF`` in a command: the lines up to ``EOF`` are part of it (a file written in the example)
+_HERE_DOCUMENT = re.compile(r"<<-?\s*'?([A-Za-z_]\w*)'?\s*$")
 #: environment variables that would change what a command prints
 _UNSET = ("QUATANIM_DEBUG", "QUATANIM_SCHEDULER", "QUATANIM_THREADS", "PYTHONWARNINGS")
 
@@ -53,17 +56,24 @@ def parse_session(text: str) -> list[tuple[str, list[str]]]:
     """
     steps: list[tuple[str, list[str]]] = []
     continued = False
+    here_document = None  # the delimiter of a here-document being read (``cat > f.csv <<'EOF'``)
     for line in text.splitlines():
-        if continued:
+        if continued or here_document:
             command, expected = steps[-1]
             steps[-1] = (command + "\n" + line, expected)
+            if here_document and line == here_document:
+                here_document = None
         elif line.startswith(PROMPT) or line == PROMPT.strip():
             steps.append((line[len(PROMPT):], []))
+            found = _HERE_DOCUMENT.search(line)
+            here_document = found.group(1) if found else None
         elif not steps:
             raise ValueError(f"a console example must start with a '{PROMPT}' line, got {line!r}")
         else:
             steps[-1][1].append(line)
         continued = bool(steps) and not steps[-1][1] and steps[-1][0].endswith("\\")
+    if here_document:
+        raise ValueError(f"a here-document that never ends (no line {here_document!r})")
     if not steps:
         raise ValueError("a console example with no command")
     for command, _ in steps:

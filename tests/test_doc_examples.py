@@ -51,7 +51,16 @@ def test_a_backslash_continues_the_command():
     assert command == "echo a \\\n  b" and expected == ["a b"]
 
 
-@pytest.mark.parametrize("text", ["no prompt\n", "", "$ \n"])
+def test_a_here_document_is_part_of_its_command(tmp_path):
+    """Its lines, a ``$`` line among them, belong to the command up to the delimiter."""
+    text = "$ cat > a.csv <<'EOF'\ntime,w\n$ 1\nEOF\n$ cat a.csv\ntime,w\n$ 1\n"
+    steps = parse_session(text)
+    assert steps == [("cat > a.csv <<'EOF'\ntime,w\n$ 1\nEOF", []), ("cat a.csv", ["time,w"]), ("1", [])]
+    assert run_page(tmp_path, "```console\n$ cat > a.csv <<'EOF'\ntime,w\n0,1\nEOF\n$ cat a.csv\ntime,w\n0,1\n```\n") \
+        == [None]
+
+
+@pytest.mark.parametrize("text", ["no prompt\n", "", "$ \n", "$ cat > a <<EOF\nline\n"])
 def test_a_block_that_is_not_a_session_is_refused(text):
     with pytest.raises(ValueError):
         parse_session(text)
