@@ -36,7 +36,7 @@ Usage: ``python tests/bench/bench.py [--json PATH] [--runs N] [--quick] [--workl
 [--size full|tiny] [--skip-scale] [--skip-cli] [--skip-batch] [--skip-e2e] [--skip-meshopt] [--skip-reduce]
 [--skip-compress] [--skip-plot] [--profile] [--strict]``; ``--profile`` prints
 the slowest lines of quatanim's code per row (``bench_profile.py``), the scale section
-(``bench_scale.py``) prints the README's "how cost grows" paragraph, and the GLB case
+(``bench_scale.py``) prints the manual's "how cost grows" paragraph (docs/performance.md), and the GLB case
 (``bench_gltf.py``) also reports the reduction row of issue 7; ``bench_reduce.py`` times ``quatanim reduce``
 against glTF-Transform's ``resample`` on a smooth 100-node rig (issue 15); ``bench_compress.py`` measures
 ``quatanim compress``, ``gltfpack -c`` and ``gltf-transform optimize --compress meshopt`` on real CMU

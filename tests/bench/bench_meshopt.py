@@ -3,7 +3,7 @@
 A rotation view of 200,000 keys (``full``; 20,000 with ``tiny``) stored for the QUATERNION filter
 (normalized SHORT, 8-byte elements), compressed by meshoptimizer, is decoded by
 ``quatanim.io.gltf.meshopt`` and by the ``meshopt`` PyPI binding, in the same run, median of a few
-runs each; encoding likewise. The ratio is what README.md quotes to explain the choice of a NumPy
+runs each; encoding likewise. The ratio is what the manual (docs/performance.md) quotes to explain the choice of a NumPy
 decoder. Run alone: ``python tests/bench/bench_meshopt.py [--size tiny]``.
 """
 

@@ -1,4 +1,4 @@
-"""'How cost grows': time and memory per output sample and per key, for the README.
+"""'How cost grows': time and memory per output sample and per key, for the manual (docs/performance.md).
 
 Model: ``cost = fixed + per_sample * (frames x tracks) + per_key * (total keys)``.
 ``per_sample`` comes from one rig at two frame rates (keys fixed), ``per_key``
@@ -70,7 +70,7 @@ def measure(size: str, runs: int, warmup: int, time_runs, peak_memory) -> dict:
 def render(data: dict) -> str:
     cases = data["cases"]
     lines = [f"How cost grows (quatanim.sample_tracks, this machine, median of {data['runs']} interleaved runs; "
-             "paste into the README):", ""]
+             "paste into docs/performance.md):", ""]
     slerp, squad = data["methods"]["slerp"], data["methods"]["squad"]
     base, rig = cases["base"], cases["rig10"]
 
