@@ -1,9 +1,9 @@
-"""Draw the README's pictures of a whole skeleton: docs/images/overview.png and docs/images/diff_overview.png.
+"""Draw the manual's pictures of a whole skeleton: docs/images/overview.png and docs/images/diff_overview.png.
 
 ``make samples`` runs it (``python samples/make_images.py``). The input is the capture-like clip of the
 plot tests (``tests/mocap_sample.py``: 19 joints, 455 frames at 30 fps, deterministic; the wrists add
 quick flicks), written to a temporary folder as ``capture.bvh``. The pictures are what these commands
-draw (run through ``python -m quatanim``, exactly as the README shows them):
+draw (run through ``python -m quatanim``, exactly as the manual shows them, docs/guides/pictures.md):
 
     quatanim plot capture.bvh -o overview.png
     quatanim resample capture.bvh --fps 10 -o capture10.glb
@@ -24,7 +24,7 @@ import tempfile
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 IMAGES = os.path.join(ROOT, "docs", "images")
-#: Largest size of a README picture (bytes).
+#: Largest size of a picture of the manual (bytes).
 MAX_BYTES = 150_000
 
 

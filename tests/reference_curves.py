@@ -1,4 +1,4 @@
-"""Independent curve players for tests: the glTF specification's formulas and the README's squad rule.
+"""Independent curve players for tests: the glTF specification's formulas and the manual's squad rule (docs/math.md).
 
 Test-only, and sharing no code with quatanim (neither ``quatanim.curves`` nor
 ``quatanim.reduce``): plain NumPy, scalar-first quaternions ``(w, x, y, z)``,
@@ -10,7 +10,7 @@ written from the documents rather than from the implementation.
   ``sin(a(1 - t))/sin(a) v_k + s sin(a t)/sin(a) v_{k+1}``; CUBICSPLINE
   ``(2t³ - 3t² + 1) v_k + t_d (t³ - 2t² + t) b_k + (-2t³ + 3t²) v_{k+1} + t_d (t³ - t²) a_{k+1}``,
   normalised for rotations; ``t = (t_c - t_k)/t_d``, clamped outside the keys.
-* The README's squad (``quatanim resample --method squad``): keys unflipped (each
+* The manual's squad (docs/math.md) (``quatanim resample --method squad``): keys unflipped (each
   key's sign makes its dot product with the previous one non-negative);
   ``L_j = log(a_j⁻¹ a_{j+1})``, ``h_j = t_{j+1} - t_j``, inner control points
   ``s_i = a_i exp((h_i L_{i-1} - h_{i-1} L_i) / (2 (h_{i-1} + h_i)))`` (``s = a`` at open
@@ -121,7 +121,7 @@ def unflip(quats):
 
 
 def squad_controls(times, keys):
-    """``s_i`` of the README's rule for unflipped unit keys (open ends ``s = a``)."""
+    """``s_i`` of the manual's rule (docs/math.md) for unflipped unit keys (open ends ``s = a``)."""
     n = keys.shape[0]
     s = keys.copy()
     h = np.diff(times)
@@ -133,7 +133,7 @@ def squad_controls(times, keys):
 
 
 def squad(times, quats, t):
-    """The README's squad through rotation keys, clamped outside them."""
+    """The manual's squad through rotation keys, clamped outside them."""
     times = np.asarray(times, dtype=np.float64)
     keys = unflip(quats)
     if keys.shape[0] == 1:
@@ -146,7 +146,7 @@ def squad(times, quats, t):
 
 
 def c1_cubic(times, values, t):
-    """The README's C1 cubic through vector keys (squad's counterpart for translation and scale)."""
+    """The manual's C1 cubic through vector keys (squad's counterpart for translation and scale)."""
     times, values = np.asarray(times, dtype=np.float64), np.asarray(values, dtype=np.float64)
     n = times.size
     if n == 1:

@@ -287,13 +287,19 @@ def test_node_values_are_checked():
         plot_node_values(["a"], [0], [0.0, 1.0], np.zeros((1, 3)), "x.png", quantity="error", unit="units")
 
 
-def test_readme_pictures_are_there_and_small():
-    """The two pictures the README shows, drawn by `make samples` (samples/make_images.py)."""
+def test_manual_pictures_are_there_and_small():
+    """The two pictures the manual shows (docs/guides/pictures.md; the overview also on its home page and
+    in the README), drawn by `make samples` (samples/make_images.py)."""
     root = os.path.dirname(SAMPLES)
-    readme = open(os.path.join(root, "README.md"), encoding="utf-8").read()
+
+    def page(*parts):
+        return open(os.path.join(root, *parts), encoding="utf-8").read()
+
+    assert "(docs/images/overview.png)" in page("README.md")
+    assert "(images/overview.png)" in page("docs", "index.md")
     for name in ("overview.png", "diff_overview.png"):
         path = os.path.join(root, "docs", "images", name)
-        assert f"(docs/images/{name})" in readme
+        assert f"(../images/{name})" in page("docs", "guides", "pictures.md")
         assert os.path.getsize(path) < 150_000
         width, height = png_size(path)
         assert width == DEFAULTS["width"] and height > 1000

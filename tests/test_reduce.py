@@ -2,7 +2,7 @@
 
 Every reduced curve is evaluated here straight from the formulas a player uses
 (``tests/reference_curves.py``: the glTF specification's slerp and Hermite, the
-README's squad rule; independent of quatanim.curves) on a grid far denser than
+manual's squad rule, docs/math.md; independent of quatanim.curves) on a grid far denser than
 the one the reduction checks, against the original curve evaluated the same
 way, and the geodesic angle is measured with scipy.
 """
@@ -42,7 +42,7 @@ def _rot(q):
 
 def play(track: Track, t, squad=False):
     """A track as a viewer plays it (``squad`` for keys meant for squad playback): the glTF
-    specification's formulas and the README's squad rule (tests/reference_curves.py), so the
+    specification's formulas and the manual's squad rule (docs/math.md) (tests/reference_curves.py), so the
     bound is checked independently of quatanim.curves as well as of the reduction."""
     return reference_curves.play(track, np.asarray(t, dtype=np.float64), squad)
 

@@ -1,7 +1,7 @@
 """The reduction bound, checked by players independent of both quatanim.reduce and quatanim.curves.
 
 The reduced and the original curves are played by ``tests/reference_curves.py`` (the glTF
-specification's STEP / LINEAR / CUBICSPLINE formulas and the README's squad rule, written
+specification's STEP / LINEAR / CUBICSPLINE formulas and the manual's squad rule (docs/math.md), written
 there from the documents) on a grid far denser than the reduction's own checks, and by
 ``tests/gltf_reference.py`` (the specification's evaluator reading the written file) for
 glTF output; the Khronos validator checks the files. Also: a CUBICSPLINE sampler written by

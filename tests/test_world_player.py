@@ -215,7 +215,7 @@ def test_rotation_matrices_and_slerp_match_scipy(tmp_path):
     ("0.0417", np.arange(5) / 24), ("0.0334", np.arange(5) * 0.0334), ("0.5", np.arange(5) * 0.5),
     ("0.04", np.arange(5) / 25), ("0.125", np.arange(5) / 8)])
 def test_bvh_frame_times_follow_the_readme_rule(written, expected):
-    """Frame i at i/N when Frame Time is 1/N rounded to its decimals (README "BVH frame times"), by hand."""
+    """Frame i at i/N when Frame Time is 1/N rounded to its decimals (the manual, docs/formats.md "BVH"), by hand."""
     np.testing.assert_array_equal(wp.bvh_frame_times(5, written), expected)
 
 

@@ -35,7 +35,7 @@ What it does, each step as the glTF 2.0 specification words it:
   axes (three.js's ``BVHLoader`` does the same); between frames rotations slerp and positions lerp
   (the frames played as glTF LINEAR keys). An ``End Site`` is a leaf node named
   :func:`end_site_name` of its joint. Frame ``i`` is at ``i * Frame Time``, or at ``i / N`` when the
-  ``Frame Time`` written is ``1/N`` rounded to its decimals (quatanim's README, "BVH frame times":
+  ``Frame Time`` written is ``1/N`` rounded to its decimals (quatanim's manual, docs/formats.md "BVH":
   capture tools write ``0.0333333`` for 30 fps), :func:`bvh_frame_times`.
 
 The shell error (ACL's metric) of two transforms ``A`` and ``B`` of a node at a time is
