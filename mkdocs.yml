@@ -5,6 +5,9 @@ site_description: Animation keyframes as quaternion curves; glTF, BVH and CSV in
 docs_dir: docs
 site_dir: site
 strict: true
+# docs/griffe_roles.py is a build extension (below), not a page
+exclude_docs: |
+  *.py
 
 theme:
   name: material
@@ -57,6 +60,8 @@ plugins:
         python:
           paths: [.]
           options:
+            extensions:
+              - docs/griffe_roles.py:SphinxRoles
             docstring_style: numpy
             show_source: false
             show_root_heading: true
