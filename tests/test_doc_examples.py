@@ -85,29 +85,25 @@ def test_output_matching(expected, actual, matches):
     assert output_matches(expected, actual) is matches
 
 
+#: a page whose one example holds each key of keys.csv for half a second; ``{middle}`` is its second frame
+STEP_PAGE = """\
+```console
+$ quatanim resample keys.csv --fps 2 --method step
+time,w,x,y,z
+0.0,1.0,0.0,0.0,0.0
+{middle}
+1.0,0.6,0.8,0.0,0.0
+```
+"""
+
+
 def test_a_right_session_passes(tmp_path):
-    assert run_page(tmp_path, """\
-        ```console
-        $ quatanim resample keys.csv --fps 2 --method step
-        time,w,x,y,z
-        0.0,1.0,0.0,0.0,0.0
-        0.5,1.0,0.0,0.0,0.0
-        1.0,0.6,0.8,0.0,0.0
-        ```
-        """) == [None]
+    assert run_page(tmp_path, STEP_PAGE.format(middle="0.5,1.0,0.0,0.0,0.0")) == [None]
 
 
 def test_a_changed_output_fails(tmp_path):
     """One digit of the expected output changed: the example fails and says where."""
-    [failure] = run_page(tmp_path, """\
-        ```console
-        $ quatanim resample keys.csv --fps 2 --method step
-        time,w,x,y,z
-        0.0,1.0,0.0,0.0,0.0
-        0.5,1.0,0.0,0.0,0.1
-        1.0,0.6,0.8,0.0,0.0
-        ```
-        """)
+    [failure] = run_page(tmp_path, STEP_PAGE.format(middle="0.5,1.0,0.0,0.0,0.1"))
     assert isinstance(failure, SybilFailure)
     assert "-0.5,1.0,0.0,0.0,0.1" in str(failure) and "+0.5,1.0,0.0,0.0,0.0" in str(failure)
 
