@@ -21,7 +21,7 @@ from .reader import GltfSource
 # The samplers both this writer and the rewriter write; their names stay importable from here.
 from .samplers import (MESHOPT_QUATERNION_BITS, MESHOPT_ROTATION_ERROR, QUANTIZE, UNIT_TOLERANCE,  # noqa: F401
                        AnimationData, dequantize, output_type, quantize_rotations, quantized)
-from .spec import FLOAT
+from .spec import FLOAT, WXYZ_TO_XYZW
 
 logger = get_logger(__name__)
 
