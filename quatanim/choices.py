@@ -18,6 +18,16 @@ RESAMPLE_METHODS = ("auto", "slerp", "squad", "step")
 #: Defaults of :func:`quatanim.resample.resample_clip`, reused by the ``resample`` command.
 RESAMPLE_DEFAULTS: dict[str, Any] = {"method": "auto", "loop": False}
 
+#: How a file is played (:mod:`quatanim.skeleton`'s ``player``): ``normalised`` as the glTF
+#: specification says (slerp of unit quaternions: Babylon.js, Blender, gltfpack's viewer);
+#: ``three`` as three.js r187 does (its ``slerpFlat`` normalises only nearly equal keys, and
+#: ``Matrix4.compose`` uses the quaternion as decoded, so a key of norm ``s`` scales and shears).
+PLAYERS = ("normalised", "three")
+#: The player of the library's functions when none is named.
+DEFAULT_PLAYER = "normalised"
+#: ``diff --player``: one player, or ``both`` (each error the larger of the two).
+DIFF_PLAYERS = (*PLAYERS, "both")
+
 #: Output interpolations of :func:`quatanim.reduce.reduce_clip`.
 REDUCE_METHODS = ("slerp", "squad", "cubic")
 

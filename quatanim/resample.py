@@ -27,7 +27,7 @@ import numpy as np
 
 from ._log import get_logger
 from . import curves
-from .choices import RESAMPLE_DEFAULTS, RESAMPLE_METHODS
+from .choices import DEFAULT_PLAYER, PLAYERS, RESAMPLE_DEFAULTS, RESAMPLE_METHODS
 from .errors import ClampWarning, InputError, LongArcWarning, RenormalizedWarning
 from .quat import ZERO_NORM
 from .track import Clip, Track
@@ -364,10 +364,15 @@ def _unit_tolerances(tracks: list[Track], offsets: np.ndarray):
     return np.repeat(bounds, np.diff(offsets))
 
 
-def _sample_group(engine: str, tracks: list[Track], frames: np.ndarray, loop: bool) -> np.ndarray:
+def _sample_group(engine: str, tracks: list[Track], frames: np.ndarray, loop: bool,
+                  player: str = DEFAULT_PLAYER) -> np.ndarray:
     """Sample tracks of one engine and one width together: ``(m, len(tracks), k)``."""
     times, offsets = _flatten_times([track.times for track in tracks], "times")
     values = np.ascontiguousarray(np.concatenate([track.values for track in tracks]).T)
+    if player == "three":
+        tangents = {name: np.concatenate([getattr(track, name) for track in tracks]).T
+                    for name in ("in_tangents", "out_tangents")} if engine.startswith("hermite") else {}
+        return curves.three_sample(engine, times, values, offsets, frames, **tangents)
     if engine in ("slerp", "squad"):
         where = tracks[0].where if len({track.where for track in tracks}) == 1 else None
         norms = _check_norms(values, offsets, "rotation values", where, tolerance=_unit_tolerances(tracks, offsets))
@@ -385,7 +390,8 @@ def _sample_group(engine: str, tracks: list[Track], frames: np.ndarray, loop: bo
     return curves.build_batch(engine, times, values, offsets, loop=loop, **tangents).sample(frames)
 
 
-def play_tracks(tracks, times, method: str = DEFAULTS["method"], loop: bool = DEFAULTS["loop"]) -> list[np.ndarray]:
+def play_tracks(tracks, times, method: str = DEFAULTS["method"], loop: bool = DEFAULTS["loop"],
+                player: str = DEFAULT_PLAYER) -> list[np.ndarray]:
     """Evaluate each track at ``times``, played as ``method`` says (default: as its file defines it).
 
     The evaluation behind :func:`resample_clip`, at any times: for ``quatanim diff``
@@ -401,6 +407,10 @@ def play_tracks(tracks, times, method: str = DEFAULTS["method"], loop: bool = DE
         rotations) and CUBICSPLINE (Hermite, normalised for rotations) as glTF does.
     loop : bool
         For ``squad``: tracks are cycles.
+    player : {"normalised", "three"}
+        ``normalised``: rotation keys are normalised (the glTF specification's slerp of unit
+        quaternions). ``three``: the keys as decoded, played as three.js r187 plays them
+        (:func:`quatanim.curves.three_sample`; only with method ``auto``).
 
     Returns
     -------
@@ -410,6 +420,11 @@ def play_tracks(tracks, times, method: str = DEFAULTS["method"], loop: bool = DE
     """
     if method not in METHODS:
         raise InputError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+    if player not in PLAYERS:
+        raise InputError(f"unknown player {player!r}; expected one of {', '.join(PLAYERS)}")
+    if player == "three" and method != "auto":
+        raise InputError(f"the three player plays each track as its file defines it; expected method 'auto', "
+                         f"got {method!r}")
     frames = _as_frames(times)
     groups: dict[tuple[str, int], list[int]] = {}
     for index, track in enumerate(tracks):
@@ -417,7 +432,7 @@ def play_tracks(tracks, times, method: str = DEFAULTS["method"], loop: bool = DE
     sampled: list[np.ndarray | None] = [None] * len(tracks)
     for (engine, width), members in groups.items():
         logger.debug("sampling %d %s track(s) of width %d at %d times", len(members), engine, width, frames.size)
-        values = _sample_group(engine, [tracks[i] for i in members], frames, bool(loop))
+        values = _sample_group(engine, [tracks[i] for i in members], frames, bool(loop), player)
         for column, index in enumerate(members):
             sampled[index] = values[:, column]
     return sampled

@@ -17,6 +17,12 @@ difference of two world transforms is measured; ``quatanim compress``,
   part ``(3, 3)`` and the origin ``(3,)``. The points are the skeleton's nodes
   followed by its End Sites (a site moves with its joint, offset by the site's
   ``OFFSET``).
+- Two players (``player=``, :data:`PLAYERS`): ``normalised`` plays the glTF
+  specification (rotations normalised, then slerped; ``R`` a rotation), ``three``
+  plays as three.js r187 does: keys as decoded (float32), ``slerpFlat``
+  (:func:`quatanim.curves.three_sample`), and ``R`` from ``Matrix4.compose`` of the
+  quaternion as it is (:func:`three_rotation_matrices`: for ``q = s·u`` it is
+  ``s² R(u) + (1 - s²) I``, not a rotation).
 - :func:`shell_error` is ACL's precise metric taken over the whole sphere: for
   each point, the largest distance between the images under the two transforms
   of a point at distance ``D`` from it (see its docstring: exact, closed form
@@ -33,12 +39,13 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .choices import DEFAULT_PLAYER, PLAYERS
 from .errors import InputError
 from .track import Asset, Clip
 
 __all__ = ["Skeleton", "World", "skeleton_of", "local_pose", "world_transforms", "shell_error",
            "shell_error_bound", "world_errors", "WorldCache", "rigid_hierarchy", "chain_levers", "displacement",
-           "descendants", "RIGID_TOLERANCE"]
+           "descendants", "RIGID_TOLERANCE", "PLAYERS", "three_rotation_matrices"]
 
 #: Linear parts whose columns are orthonormal within this (max |LᵀL - I|) are treated as rigid
 #: (rotations), for which :func:`shell_error` has a closed form.
@@ -212,7 +219,8 @@ def descendants(skeleton: Skeleton) -> list[np.ndarray]:
 # Playing and composing
 
 
-def local_pose(skeleton: Skeleton, clip: Clip | None, times, overrides: dict | None = None):
+def local_pose(skeleton: Skeleton, clip: Clip | None, times, overrides: dict | None = None,
+               player: str = DEFAULT_PLAYER):
     """Each node's local translation, rotation and scale at ``times``, as the clip plays them.
 
     Parameters
@@ -225,7 +233,11 @@ def local_pose(skeleton: Skeleton, clip: Clip | None, times, overrides: dict | N
     times : array_like, shape (T,)
     overrides : dict of (str, str) -> ndarray, optional
         ``(node, path) -> values (T, k)`` used instead of playing that track
-        (a candidate encoding, already played at ``times``).
+        (a candidate encoding, already played at ``times`` by ``player``).
+    player : {"normalised", "three"}
+        ``normalised``: every rotation is normalised (rest, played and overridden values).
+        ``three``: the tracks are played as three.js does (``play_tracks(..., player="three")``)
+        and no rotation is normalised (rest rotations as the file writes them).
 
     Returns
     -------
@@ -233,6 +245,8 @@ def local_pose(skeleton: Skeleton, clip: Clip | None, times, overrides: dict | N
         Rest values where no track animates a node.
     """
     from .resample import play_tracks
+
+    _check_player(player)
 
     times = np.asarray(times, dtype=np.float64).reshape(-1)
     index = {name: i for i, name in enumerate(skeleton.names)}
@@ -247,25 +261,58 @@ def local_pose(skeleton: Skeleton, clip: Clip | None, times, overrides: dict | N
         for track in clip.tracks:
             if track.path in arrays and track.target in index and (track.target, track.path) not in overrides:
                 tracks.append(track)
-    for track, values in zip(tracks, play_tracks(tracks, times) if tracks else []):
+    for track, values in zip(tracks, play_tracks(tracks, times, player=player) if tracks else []):
         arrays[track.path][:, index[track.target]] = values
     for (target, path), values in overrides.items():
         if target in index and path in arrays:
             arrays[path][:, index[target]] = values
-    norms = np.linalg.norm(rotation, axis=-1, keepdims=True)
-    rotation /= np.where(norms > 0, norms, 1.0)
+    if player == "normalised":
+        norms = np.linalg.norm(rotation, axis=-1, keepdims=True)
+        rotation /= np.where(norms > 0, norms, 1.0)
     return translation, rotation, scale
 
 
-def _rotation_matrices(quats: np.ndarray) -> np.ndarray:
-    """``(..., 4)`` unit quaternions -> ``(..., 3, 3)`` rotation matrices (active, column vectors)."""
+def _check_player(player: str) -> None:
+    if player not in PLAYERS:
+        raise InputError(f"unknown player {player!r}; expected one of {', '.join(PLAYERS)}")
+
+
+def _rotation_matrices(quats: np.ndarray, player: str = DEFAULT_PLAYER) -> np.ndarray:
+    """``(..., 4)`` quaternions -> ``(..., 3, 3)`` rotation parts (active, column vectors), as ``player`` composes."""
+    if player == "three":
+        return three_rotation_matrices(quats)
     from .convert import to_matrix
 
     return to_matrix(quats)
 
 
+def three_rotation_matrices(quats) -> np.ndarray:
+    """The upper-left ``(..., 3, 3)`` of three.js's ``Matrix4.compose`` of ``(..., 4)`` quaternions as they are.
+
+    three.js r187 writes ``1 - (yy + zz)``, ``xy - wz``, ... with ``yy = y · 2y`` and never
+    normalises, so for ``q = s·u`` (``|u| = 1``) the matrix is ``s² R(u) + (1 - s²) I``: a
+    rotation only when ``s = 1``; otherwise it also scales what it moves by about ``s²``.
+
+    Examples
+    --------
+    >>> m = three_rotation_matrices([0.0, 0.0, 0.0, 1.001])   # 1.001 x (half turn about z)
+    >>> np.round(np.diag(m), 6).tolist()   # s^2 (-1, -1, 1) + (1 - s^2)
+    [-1.004002, -1.004002, 1.0]
+    """
+    q = np.asarray(quats, dtype=np.float64)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    x2, y2, z2 = x + x, y + y, z + z
+    xx, xy, xz = x * x2, x * y2, x * z2
+    yy, yz, zz = y * y2, y * z2, z * z2
+    wx, wy, wz = w * x2, w * y2, w * z2
+    rows = ((1 - (yy + zz), xy - wz, xz + wy),
+            (xy + wz, 1 - (xx + zz), yz - wx),
+            (xz - wy, yz + wx, 1 - (xx + yy)))
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
 def world_transforms(skeleton: Skeleton, clip: Clip | None = None, times=None, *, pose=None,
-                     overrides: dict | None = None) -> World:
+                     overrides: dict | None = None, player: str = DEFAULT_PLAYER) -> World:
     """Every point's world transform at ``times``: ``world = parent_world · T · R · S``.
 
     Parameters
@@ -278,6 +325,9 @@ def world_transforms(skeleton: Skeleton, clip: Clip | None = None, times=None, *
         ``(translation, rotation, scale)`` as :func:`local_pose` returns, instead of ``clip``.
     overrides : dict, optional
         Passed to :func:`local_pose`.
+    player : {"normalised", "three"}
+        Passed to :func:`local_pose`; ``three`` composes ``R`` as three.js does
+        (:func:`three_rotation_matrices`, the quaternion as it is).
 
     Returns
     -------
@@ -293,11 +343,12 @@ def world_transforms(skeleton: Skeleton, clip: Clip | None = None, times=None, *
     [0.0, 0.5, 0.0]
     """
     times = np.zeros(1) if times is None else np.asarray(times, dtype=np.float64).reshape(-1)
+    _check_player(player)
     if pose is None:
-        pose = local_pose(skeleton, clip, times, overrides)
+        pose = local_pose(skeleton, clip, times, overrides, player)
     translation, rotation, scale = pose
     count, n = times.size, len(skeleton.names)
-    local = _rotation_matrices(rotation) * scale[..., None, :]  # R · diag(S): scale the columns
+    local = _rotation_matrices(rotation, player) * scale[..., None, :]  # R · diag(S): scale the columns
     offsets = translation
     for node, matrix in skeleton.matrices.items():
         local[:, node] = matrix[:3, :3]
@@ -554,7 +605,8 @@ CHUNK_POINTS = 400_000
 
 def world_errors(skeleton_a: Skeleton, clip_a: Clip | None, skeleton_b: Skeleton, clip_b: Clip | None, times,
                  shell: float, overrides_b: dict | None = None,
-                 world_a: World | None = None, rigid: bool | None = None) -> tuple[list[str], np.ndarray]:
+                 world_a: World | None = None, rigid: bool | None = None,
+                 player: str = DEFAULT_PLAYER) -> tuple[list[str], np.ndarray]:
     """The shell error (:func:`shell_error`) of every point the two skeletons share, at ``times``.
 
     Each clip is played on its own skeleton (:func:`world_transforms`); points are
@@ -562,7 +614,9 @@ def world_errors(skeleton_a: Skeleton, clip_a: Clip | None, skeleton_b: Skeleton
     of ``skeleton_a`` whose joint is in ``skeleton_b`` but which ``skeleton_b`` lacks
     (a glTF converted from the BVH has no End Site nodes) is placed on ``skeleton_b``'s
     joint at the same offset. ``world_a``, when given, is ``clip_a``'s :class:`World` at ``times``
-    (computed once by a caller that compares many candidates against it).
+    (computed once by a caller that compares many candidates against it). Both clips are
+    played by ``player`` (``clip_a`` only when ``world_a`` is not given); ``rigid`` is ignored
+    for the ``three`` player, whose linear parts are rotations only for unit quaternions.
 
     Returns
     -------
@@ -570,6 +624,8 @@ def world_errors(skeleton_a: Skeleton, clip_a: Clip | None, skeleton_b: Skeleton
         ``errors`` has shape ``(T, len(names))``, in file units.
     """
     times = np.asarray(times, dtype=np.float64).reshape(-1)
+    _check_player(player)
+    rigid = None if player == "three" else rigid
     have = set(skeleton_b.point_names)
     joints_b = {name: i for i, name in enumerate(skeleton_b.names)}
     extra = [(joints_b[skeleton_a.names[p]], offset, name) for p, offset, name in skeleton_a.sites
@@ -586,13 +642,13 @@ def world_errors(skeleton_a: Skeleton, clip_a: Clip | None, skeleton_b: Skeleton
     for first in range(0, times.size, step):
         part = times[first:first + step]
         if world_a is None:
-            world_part = world_transforms(skeleton_a, clip_a, part)
+            world_part = world_transforms(skeleton_a, clip_a, part, player=player)
         else:
             world_part = World(world_a.names, part, world_a.linear[first:first + step],
                                world_a.origin[first:first + step])
         chunk = None if overrides_b is None else {key: np.asarray(values)[first:first + step]
                                                   for key, values in overrides_b.items()}
-        world_b = world_transforms(skeleton_b, clip_b, part, overrides=chunk)
+        world_b = world_transforms(skeleton_b, clip_b, part, overrides=chunk, player=player)
         errors[first:first + step] = shell_error(world_part.linear[:, ia], world_part.origin[:, ia],
                                                  world_b.linear[:, ib], world_b.origin[:, ib], shell, rigid)
     return [skeleton_a.point_names[i] for i in ia], errors
@@ -604,19 +660,24 @@ class WorldCache:
     Holds the pose (local translation, rotation, scale per node at ``times``), its :class:`World`
     and the shell error of every point against ``reference`` (a :class:`World` at the same times).
     :meth:`trial` recomposes only the subtree of the node whose local value changes and returns the
-    largest error anywhere with that change; :meth:`commit` keeps it.
+    largest error anywhere with that change; :meth:`commit` keeps it. ``player`` composes the pose
+    (which it played: :func:`local_pose`) and the trial values; with ``three`` no rotation is
+    normalised and ``rigid`` is ignored.
     """
 
-    def __init__(self, skeleton: Skeleton, pose, reference: World, shell: float, rigid: bool | None = None):
+    def __init__(self, skeleton: Skeleton, pose, reference: World, shell: float, rigid: bool | None = None,
+                 player: str = DEFAULT_PLAYER):
+        _check_player(player)
         self.skeleton = skeleton
         self.translation, self.rotation, self.scale = (np.array(a, dtype=np.float64) for a in pose)
         self.reference = reference
         self.shell = float(shell)
-        self.rigid = rigid
+        self.player = player
+        self.rigid = None if player == "three" else rigid
         self.world = world_transforms(skeleton, None, reference.times,
-                                      pose=(self.translation.copy(), self.rotation, self.scale))
+                                      pose=(self.translation.copy(), self.rotation, self.scale), player=player)
         self.errors = shell_error(reference.linear, reference.origin, self.world.linear, self.world.origin, shell,
-                                  rigid)
+                                  self.rigid)
         self.below = descendants(skeleton)
         order = [node for level in skeleton.levels() for node in level]
         self.rank = np.empty(len(order), dtype=np.int64)
@@ -629,7 +690,7 @@ class WorldCache:
         n = len(skeleton.names)
         nodes = nodes[nodes < n]
         nodes = nodes[np.argsort(self.rank[nodes], kind="stable")]
-        local = _rotation_matrices(rotation) * scale[..., None, :]
+        local = _rotation_matrices(rotation, self.player) * scale[..., None, :]
         offsets = translation.copy()
         slot = {int(node): i for i, node in enumerate(nodes)}
         for node, matrix in skeleton.matrices.items():
@@ -662,7 +723,7 @@ class WorldCache:
         column = int(np.flatnonzero(nodes == node)[0])
         target = {"translation": translation, "rotation": rotation, "scale": scale}[path]
         values = np.asarray(values, dtype=np.float64)
-        if path == "rotation":
+        if path == "rotation" and self.player == "normalised":
             values = values / np.linalg.norm(values, axis=-1, keepdims=True)
         target[:, column] = values
         ordered, slot, linear, origin = self._compose(nodes, translation, rotation, scale)

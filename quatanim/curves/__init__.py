@@ -83,7 +83,9 @@ Modules
 arithmetic, element-wise :func:`slerp` and :func:`squad`), ``batch`` (:class:`Batch`:
 sampling and point evaluation), ``rotations`` (slerp and squad tables and kernels,
 :func:`sample_keys`), ``vectors`` (step, linear, Hermite, C1 cubic), ``build``
-(:func:`build_batch`, :func:`segment_windows`), ``classes`` (the curve classes).
+(:func:`build_batch`, :func:`segment_windows`), ``classes`` (the curve classes), ``three``
+(:func:`three_sample`: the keys as three.js r187 plays them, for the ``three`` player of
+:mod:`quatanim.skeleton`).
 
 Examples
 --------
@@ -102,11 +104,12 @@ from .batch import BLOCK_KEYS, BLOCK_SAMPLES, GATHER_BLOCKS, REPEAT_MIN_SAMPLES,
 from .classes import Cubic, CubicSpline, Linear, Slerp, Squad, Step
 from .keys import UNIT_TOLERANCE, long_arc_message, quat_norms
 from .rotations import GROUP_SAMPLES, LONG_ARC, REPEATED_GROUPS, sample_keys, slerp_batch, squad_batch
+from .three import THREE_KINDS, THREE_LERP_DOT, three_sample
 from .threads import THREAD_MIN_WORK, _run_chunks, _scratch, thread_count
 from .vectors import SAFE_EXPONENT, cubic_batch, hermite_batch, linear_batch, step_batch
 
 __all__ = [
     "Slerp", "Squad", "Step", "Linear", "Cubic", "CubicSpline",
     "slerp", "squad", "Batch", "UNIT_TOLERANCE", "thread_count",
-    "build_batch", "segment_windows", "KINDS",
+    "build_batch", "segment_windows", "KINDS", "three_sample", "THREE_KINDS",
 ]
