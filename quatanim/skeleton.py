@@ -237,7 +237,10 @@ def local_pose(skeleton: Skeleton, clip: Clip | None, times, overrides: dict | N
     player : {"normalised", "three"}
         ``normalised``: every rotation is normalised (rest, played and overridden values).
         ``three``: the tracks are played as three.js does (``play_tracks(..., player="three")``)
-        and no rotation is normalised (rest rotations as the file writes them).
+        and no rotation is normalised (rest rotations as the file writes them); a time before 0
+        plays as 0, as three's ``AnimationAction`` clamps it (a clip played once and held), and
+        ``KHR_animation_pointer`` channels are not played (three's ``GLTFLoader`` skips channels
+        without a target node; a separate plugin plays them).
 
     Returns
     -------
@@ -259,9 +262,11 @@ def local_pose(skeleton: Skeleton, clip: Clip | None, times, overrides: dict | N
     tracks = []
     if clip is not None:
         for track in clip.tracks:
-            if track.path in arrays and track.target in index and (track.target, track.path) not in overrides:
+            if track.path in arrays and track.target in index and (track.target, track.path) not in overrides \
+                    and not (player == "three" and "pointer" in track.meta):
                 tracks.append(track)
-    for track, values in zip(tracks, play_tracks(tracks, times, player=player) if tracks else []):
+    played = np.maximum(times, 0.0) if player == "three" else times
+    for track, values in zip(tracks, play_tracks(tracks, played, player=player) if tracks else []):
         arrays[track.path][:, index[track.target]] = values
     for (target, path), values in overrides.items():
         if target in index and path in arrays:

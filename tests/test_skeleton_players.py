@@ -109,3 +109,16 @@ def test_an_unknown_player_is_an_input_error():
                  lambda: world_errors(skeleton, None, skeleton, None, [0.0], 1.0, player="both")):
         with pytest.raises(InputError, match="expected one of normalised, three"):
             call()
+
+
+def test_the_three_player_plays_times_before_0_at_0_and_skips_pointer_channels():
+    # AnimationAction (played once) clamps its time to [0, duration]: at t < 0 the interpolant runs at 0,
+    # where slerpFlat's lerp branch normalises the first key (the raw key would be held before the keys)
+    skeleton = Skeleton(["hip", "arm"], [-1, 0], [[0, 0, 0], [1, 0, 0]])
+    keys = S * np.array([[1.0, 0, 0, 0], [0.9999, 0.0141418, 0, 0]])
+    clip = Clip("c", [Track("hip", "rotation", [0.0, 1.0], keys),
+                      Track("arm", "rotation", [0.0, 1.0], [[0, 1.0, 0, 0]] * 2, meta={"pointer": "/nodes/1/rotation"})])
+    _, before, _ = local_pose(skeleton, clip, [-1.0, 0.0], player="three")
+    np.testing.assert_array_equal(before[0], before[1])
+    assert np.linalg.norm(before[0, 0]) == pytest.approx(1.0, abs=1e-12)
+    np.testing.assert_array_equal(before[:, 1], [[1.0, 0, 0, 0]] * 2)  # the pointer channel is not played
