@@ -573,8 +573,9 @@ def inspect_file(input: str, *, unit_tolerance: float = _INSPECT["unit_tolerance
 
 
 def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: float | None = _DIFF["distance"],
-               shell: float | None = _DIFF["shell"], input_format: str | None = _DIFF["input_format"],
-               columns=_DIFF["columns"], frame_rate: float | None = _DIFF["frame_rate"]):
+               shell: float | None = _DIFF["shell"], player: str = _DIFF["player"],
+               input_format: str | None = _DIFF["input_format"], columns=_DIFF["columns"],
+               frame_rate: float | None = _DIFF["frame_rate"]):
     """Compare ``a`` and ``b`` channel by channel, each played with its own interpolation: ``quatanim diff``.
 
     Parameters
@@ -591,6 +592,10 @@ def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: fl
         Also compare every node in world space (``--shell``): the largest displacement of a point
         this far from the joint (file units), per node, in ``report.world``; the ``failures``
         gate then holds its largest to ``tolerance_distance``.
+    player : {"normalised", "three", "both"}
+        How ``shell`` plays both files (``--player``): the glTF specification (unit quaternions
+        slerped), three.js r187 (quaternions as decoded), or ``both`` (each error the larger;
+        each node of ``report.world`` names the player that gave its largest).
     input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
         Read both inputs as this format instead of by their suffixes.
     columns, frame_rate : optional
@@ -606,7 +611,8 @@ def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: fl
     Raises
     ------
     UsageError
-        ``fps``, ``distance`` or ``shell`` is not a finite number > 0 (or a reader option is out of range).
+        ``fps``, ``distance`` or ``shell`` is not a finite number > 0, ``player`` is not one of the
+        players (or a reader option is out of range).
     InputError
         A file cannot be read or is not valid.
 
@@ -626,8 +632,9 @@ def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: fl
 
     fps, distance = usage.positive(fps, "--fps"), usage.positive(distance, "--distance")
     shell = usage.positive(shell, "--shell")
+    player = usage.one_of(player, choices.DIFF_PLAYERS, "--player")
     reading = _reading(input_format, columns, frame_rate)
-    return diff_assets(_load(a, reading), _load(b, reading), fps=fps, distance=distance, shell=shell)
+    return diff_assets(_load(a, reading), _load(b, reading), fps=fps, distance=distance, shell=shell, player=player)
 
 
 def compress_file(input: str, output: str, *, error: float, shell: float | None = _COMPRESS["shell"],

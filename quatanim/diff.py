@@ -26,6 +26,11 @@ changes the curves a little; :func:`diff_assets` says how much, per channel:
   weights: the largest absolute difference of a component. Per channel the
   largest value (``max``), the mean over the grid (``mean``) and the time of
   the largest (``at``, the first such time).
+- **World space** (``shell``): every node's world transform in both files, as each of the
+  chosen players plays them (``player``: :data:`quatanim.choices.PLAYERS`, or ``both``: the
+  glTF specification's normalised slerp, and three.js r187, which keeps a decoded
+  quaternion's norm; :mod:`quatanim.skeleton`). Per node and time the larger error of the
+  players; each node says which player gave its largest.
 - **Time ranges.** A channel whose first or last key time differs between the
   files by more than :data:`TIME_TOLERANCE` (relative to the time, at least
   1 s) is listed in ``ranges_differ``; its values are still compared over both
@@ -52,6 +57,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .choices import COMMAND_DEFAULTS, DIFF_PLAYERS, PLAYERS
 from .errors import InputError
 from .track import Asset, Clip, Track
 
@@ -59,7 +65,8 @@ __all__ = ["DEFAULTS", "TIME_TOLERANCE", "UNITS", "ChannelDiff", "WorldDiff", "M
            "compare", "grid"]
 
 #: Defaults of :func:`diff_assets` and of the picture of the worst channels, reused by ``quatanim diff``.
-DEFAULTS = {"fps": None, "distance": None, "shell": None, "plot_channels": 3}
+DEFAULTS = {"fps": None, "distance": None, "shell": None, "player": COMMAND_DEFAULTS["diff"]["player"],
+            "plot_channels": 3}
 
 #: First/last key times closer than this (seconds, times ``max(1, |t|)``) are the same: float32
 #: storage moves a time by at most 6e-8 of it.
@@ -121,7 +128,9 @@ class WorldDiff:
 
     ``max`` and ``p99`` (the 99th percentile over the grid) in file units; ``at``
     is the time (s) of the largest. ``times`` and ``errors`` are the grid and the
-    error at each grid time.
+    error at each grid time: the largest over the players measured. ``player`` is
+    the one that gave ``max`` (the first of :data:`quatanim.choices.PLAYERS` on a
+    tie), ``by_player`` each player's own largest.
     """
 
     animation: str
@@ -132,10 +141,13 @@ class WorldDiff:
     times: np.ndarray = field(repr=False)
     errors: np.ndarray = field(repr=False)
     unit: str = "file units"
+    player: str = PLAYERS[0]
+    by_player: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {"animation": self.animation, "node": self.node, "max": float(self.max), "p99": float(self.p99),
-                "at": float(self.at), "unit": self.unit}
+                "at": float(self.at), "unit": self.unit, "player": self.player,
+                "max_by_player": {name: float(value) for name, value in self.by_player.items()}}
 
 
 @dataclass
@@ -168,18 +180,21 @@ class DiffReport:
     shell: float | None = None
     #: The two assets compared (A, B), for pictures that need their hierarchies.
     assets: tuple = field(default=(), repr=False)
+    #: The players the world errors are the largest of (with ``shell``).
+    players: tuple = PLAYERS
 
     @property
     def world_max(self) -> float | None:
-        """The largest world-space shell error over every node (None without ``shell``)."""
+        """The largest world-space shell error over every node and player (None without ``shell``)."""
         if self.world is None:
             return None
         return max((w.max for w in self.world), default=0.0)
 
     def to_dict(self) -> dict:
         """The ``--json`` document: ``channels``, ``only_in_a``, ``only_in_b``, ``ranges_differ``; with a
-        shell also ``world`` (per node: ``animation``, ``node``, ``max``, ``p99``, ``at``, ``unit``) and
-        ``world_max``."""
+        shell also ``world`` (per node: ``animation``, ``node``, ``max``, ``p99``, ``at``, ``unit``, the
+        ``player`` that gave ``max`` and ``max_by_player``), ``world_max`` (over every node and player),
+        ``shell`` and ``players``."""
         document = {
             "channels": [channel.to_dict() for channel in self.channels],
             "only_in_a": [missing.to_dict() for missing in self.only_in_a],
@@ -192,6 +207,7 @@ class DiffReport:
             document["world"] = [w.to_dict() for w in self.world]
             document["world_max"] = float(self.world_max)
             document["shell"] = float(self.shell)
+            document["players"] = list(self.players)
         return document
 
     def bound(self, channel: ChannelDiff, tolerance: float | None = None,
@@ -223,7 +239,7 @@ class DiffReport:
         if self.world is not None and tolerance_distance is not None and self.world_max > tolerance_distance:
             worst = max(self.world, key=lambda w: w.max)
             reasons.append(f"world {worst.animation} {worst.node}: shell error {worst.max:.7g} at {worst.at:.6g} s "
-                           f"exceeds {tolerance_distance:.7g} (shell {self.shell:g})")
+                           f"in the {worst.player} player exceeds {tolerance_distance:.7g} (shell {self.shell:g})")
         for channel in self.channels:
             bound = self.bound(channel, tolerance, tolerance_distance)
             if bound is not None and channel.max > bound:
@@ -264,12 +280,13 @@ class DiffReport:
         else:
             lines.append("no channel is in both files")
         if self.world is not None:
-            lines.append(f"world space, shell {self.shell:g} (file units):")
-            rows = [(w.animation, w.node, f"{w.max:.4g}", f"{w.p99:.4g}", f"{w.at:.6g}") for w in self.world]
-            headers = ("animation", "node", "max", "p99", "at (s)")
+            lines.append(f"world space, shell {self.shell:g} (file units), the largest of the "
+                         f"{' and '.join(self.players)} player{'s' if len(self.players) > 1 else ''}:")
+            rows = [(w.animation, w.node, f"{w.max:.4g}", f"{w.p99:.4g}", f"{w.at:.6g}", w.player) for w in self.world]
+            headers = ("animation", "node", "max", "p99", "at (s)", "player")
             widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(headers)]
             for cells in (headers, *rows):
-                lines.append("  ".join(cell.rjust(w) if i >= 2 else cell.ljust(w)
+                lines.append("  ".join(cell.rjust(w) if 2 <= i <= 4 else cell.ljust(w)
                                        for i, (cell, w) in enumerate(zip(cells, widths))).rstrip())
         lines += [f"only in {self.a}: {missing.label}" for missing in self.only_in_a]
         lines += [f"only in {self.b}: {missing.label}" for missing in self.only_in_b]
@@ -295,8 +312,8 @@ class DiffReport:
                      f"({worst.animation} {worst.node} at {worst.at:.6g} s)")
         if self.world:
             worst = max(self.world, key=lambda w: w.max)
-            text += (f"; world shell error max {worst.max:.4g} ({worst.animation} {worst.node} at {worst.at:.6g} s), "
-                     f"p99 {max(w.p99 for w in self.world):.4g} at shell {self.shell:g}")
+            text += (f"; world shell error max {worst.max:.4g} ({worst.animation} {worst.node} at {worst.at:.6g} s, "
+                     f"{worst.player} player), p99 {max(w.p99 for w in self.world):.4g} at shell {self.shell:g}")
         missing = len(self.only_in_a) + len(self.only_in_b)
         if missing:
             text += f"; {missing} in one file only"
@@ -421,7 +438,8 @@ def compare(tracks_a, tracks_b, times) -> list[np.ndarray]:
 
 
 def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
-                distance: float | None = DEFAULTS["distance"], shell: float | None = DEFAULTS["shell"]) -> DiffReport:
+                distance: float | None = DEFAULTS["distance"], shell: float | None = DEFAULTS["shell"],
+                player: str = DEFAULTS["player"]) -> DiffReport:
     """Compare two assets channel by channel, as they are played.
 
     Parameters
@@ -441,6 +459,10 @@ def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
         key time of either file, the midpoints between them and, with ``fps``, the
         frames (:attr:`DiffReport.world`). Each file is composed on its own hierarchy
         (a file without one, CSV, on the other's); nodes are matched by name.
+    player : {"normalised", "three", "both"}
+        How both files are played for ``shell`` (:mod:`quatanim.skeleton`): the glTF
+        specification's normalised slerp, three.js r187 (quaternions as decoded), or both,
+        each error the larger of the two.
 
     Returns
     -------
@@ -451,11 +473,14 @@ def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
     Raises
     ------
     InputError
-        ``fps`` or ``distance`` not finite and positive; a channel whose values
-        have a different number of components in the two files (morph weights).
+        ``fps`` or ``distance`` not finite and positive, an unknown ``player``; a channel whose
+        values have a different number of components in the two files (morph weights).
     """
     from .skeleton import chain_levers, displacement, skeleton_of
 
+    if player not in DIFF_PLAYERS:
+        raise InputError(f"unknown player {player!r}; expected one of {', '.join(DIFF_PLAYERS)}")
+    players = PLAYERS if player == "both" else (player,)
     for name, value in (("fps", fps), ("distance", distance), ("shell", shell)):
         if value is not None and not (math.isfinite(value) and value > 0):
             raise InputError(f"expected `{name}` to be finite and positive, got {value!r}")
@@ -506,11 +531,11 @@ def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
             channels.append(ChannelDiff(clip_a.name, node, path, float(errors[worst]), float(np.mean(errors)),
                                         float(times[worst]), unit, tracks_a[key], tracks_b[key], times, errors,
                                         lever))
-    world = None if shell is None else _world(a, b, pairs, fps, float(shell))
-    return DiffReport(channels, only_a, only_b, name_a, name_b, distance, world, shell, (a, b))
+    world = None if shell is None else _world(a, b, pairs, fps, float(shell), players)
+    return DiffReport(channels, only_a, only_b, name_a, name_b, distance, world, shell, (a, b), players)
 
 
-def _world(a: Asset, b: Asset, pairs, fps: float | None, shell: float) -> list[WorldDiff]:
+def _world(a: Asset, b: Asset, pairs, fps: float | None, shell: float, players=PLAYERS) -> list[WorldDiff]:
     """Per paired animation and shared node: the shell error over the world grid (see :func:`diff_assets`)."""
     from .skeleton import skeleton_of, world_errors
 
@@ -528,10 +553,16 @@ def _world(a: Asset, b: Asset, pairs, fps: float | None, shell: float) -> list[W
         times = grid(animated)
         if fps is not None:
             times = np.union1d(times, grid(animated, fps))
-        names, errors = world_errors(skeleton_a, clip_a, skeleton_b, clip_b, times, shell)
+        by_player = {}
+        for player in players:
+            names, by_player[player] = world_errors(skeleton_a, clip_a, skeleton_b, clip_b, times, shell,
+                                                    player=player)
+        errors = np.max(np.stack(list(by_player.values())), axis=0)
         for column, node in enumerate(names):
             series = errors[:, column]
             worst = int(np.argmax(series))
+            largest = {player: float(found_by[:, column].max(initial=0.0)) for player, found_by in by_player.items()}
             found.append(WorldDiff(clip_a.name, node, float(series[worst]), float(np.percentile(series, 99)),
-                                   float(times[worst]), times, series))
+                                   float(times[worst]), times, series, player=max(largest, key=largest.get),
+                                   by_player=largest))
     return found

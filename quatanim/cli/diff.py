@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from ..choices import COMMAND_DEFAULTS, DIFF_PLAYERS
 from .options import (POSITIVE_ANGLE, _finite_positive, global_options, input_format_option, overwrite_option, reading,
                       state)
 
@@ -17,6 +18,7 @@ Examples:
 """
 
 _file = click.Path(dir_okay=False, allow_dash=True)
+DIFF_DEFAULTS = COMMAND_DEFAULTS["diff"]
 
 
 def _image_output(ctx, param, value):
@@ -44,6 +46,11 @@ def _image_output(ctx, param, value):
 @click.option("--shell", type=float, callback=_finite_positive, default=None, metavar="D",
               help="Also compare every node in world space: the largest displacement of a point D (file units) "
                    "from the joint, per node (max, p99, when); with --tolerance-distance a gate on the largest.")
+@click.option("--player", type=click.Choice(DIFF_PLAYERS), default=DIFF_DEFAULTS["player"], show_default=True,
+              help="How --shell plays both files: normalised (the glTF specification: unit quaternions slerped, "
+                   "as Babylon.js and Blender play them), three (three.js r187: quaternions as decoded, normalised "
+                   "only between nearly equal keys, composed without normalising), or both (per node and time the "
+                   "larger error; each node says which player gave its largest).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of the table.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), callback=_image_output, default=None,
               metavar="FILE", help="Also draw the difference of every node over time, one row per node in "
@@ -52,8 +59,8 @@ def _image_output(ctx, param, value):
 @input_format_option
 @overwrite_option
 @global_options
-def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, shell, as_json, plot_path, input_format,
-         columns, frame_rate, overwrite):
+def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, shell, player, as_json, plot_path,
+         input_format, columns, frame_rate, overwrite):
     """Compare A and B (CSV, glTF/GLB, BVH) channel by channel, each played
     with its own interpolation: per channel the largest and mean rotation
     angle between them (degrees), or the largest difference of translation,
@@ -62,7 +69,8 @@ def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, shel
 
     With --shell D, also every node's world transform (composed through the
     hierarchy, BVH End Sites included): the largest displacement of a point D
-    from the joint, per node.
+    from the joint, per node, as the --player plays both files (default both:
+    the glTF specification and three.js, the larger error, and which one).
 
     With --tolerance (and --tolerance-distance) it is a gate: exit status 1
     when a channel differs by more (with --shell: when the largest world
@@ -73,7 +81,8 @@ def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, shel
 
     from ..api import diff_files
 
-    report = diff_files(a, b, fps=fps, distance=distance, shell=shell, **reading(input_format, columns, frame_rate))
+    report = diff_files(a, b, fps=fps, distance=distance, shell=shell, player=player,
+                        **reading(input_format, columns, frame_rate))
     assets = report.assets  # the pictures read the hierarchy from them
     failures = report.failures(tolerance, tolerance_distance, allow_missing)
     if plot_path and report.world:
