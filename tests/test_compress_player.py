@@ -91,7 +91,9 @@ def test_diff_shell_agrees_with_the_player(tmp_path, run_cli):
     # a coarse bound, so that the differences are far above rounding
     data, _ = compress_asset(io.load(str(base)), 0.5, 3.0)
     out.write_bytes(data)
-    report = diff_assets(io.load(str(base)), io.load(str(out)), shell=3.0)
+    # the independent player plays the glTF specification: the normalised player (diff's default, both, also
+    # takes three.js's errors, which on keys this coarse are larger)
+    report = diff_assets(io.load(str(base)), io.load(str(out)), shell=3.0, player="normalised")
     a, b = world_player.load_player(base), world_player.load_player(out)
     for entry in report.world:
         errors = world_player.shell_error(a, b, entry.times, 3.0)
