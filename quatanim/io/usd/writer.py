@@ -194,7 +194,7 @@ class _Stage:
         return np.where(np.abs(codes - whole) <= WHOLE_CODE * np.maximum(1.0, np.abs(codes)), whole, codes)
 
     def build(self, asset: Asset, clip: Clip) -> np.ndarray:
-        from ...skeleton import skeleton_of
+        from ..hierarchy import skeleton_of
 
         skeleton = skeleton_of(asset)
         tracks = [t for t in clip.tracks if t.path in PATHS]
@@ -244,7 +244,6 @@ class _Stage:
 
     def skeleton(self, skeleton, tracks) -> np.ndarray:
         from ...curves.play import play_tracks
-        from ...skeleton import world_transforms
 
         UsdSkel, Vt, Gf = self.UsdSkel, self.Vt, self.Gf
         order = _depth_first(skeleton.parents)
@@ -256,18 +255,14 @@ class _Stage:
         for k, node in enumerate(order):
             parent = skeleton.parents[node]
             tokens.append(identifiers[k] if parent < 0 else f"{tokens[position[parent]]}/{identifiers[k]}")
-        rest = world_transforms(skeleton, None, [0.0])
-        local = _local_rest(skeleton)
-        world = np.zeros((len(names), 4, 4))
-        world[:, :3, :3] = rest.linear[0, :len(skeleton.names)]
-        world[:, :3, 3] = rest.origin[0, :len(skeleton.names)]
-        world[:, 3, 3] = 1.0
+        local = _matrices(Vt, _local_rest(skeleton)[order])
         UsdSkel.Root.Define(self.stage, "/Root")
         skel = UsdSkel.Skeleton.Define(self.stage, "/Root/Skeleton")
         skel.CreateJointsAttr(tokens)
         skel.CreateJointNamesAttr([str(n) for n in names])
-        skel.CreateRestTransformsAttr(_matrices(Vt, local[order]))
-        skel.CreateBindTransformsAttr(_matrices(Vt, world[order]))
+        skel.CreateRestTransformsAttr(local)
+        # the bind pose is the rest pose in world space, composed down the joint paths by usd-core
+        skel.CreateBindTransformsAttr(UsdSkel.ConcatJointTransforms(UsdSkel.Topology(tokens), local))
         binding = UsdSkel.BindingAPI.Apply(skel.GetPrim())
 
         animated = [node for node in order if any(t.target == skeleton.names[node] for t in tracks)]
