@@ -358,8 +358,9 @@ def shell_error(a_linear, a_origin, b_linear, b_origin, shell: float, rigid: boo
     ----------
     a_linear, b_linear : array_like, shape (..., 3, 3)
     a_origin, b_origin : array_like, shape (..., 3)
-    shell : float
-        The radius ``D`` (file units); 0 gives the distance of the origins.
+    shell : float or array_like, shape broadcastable to (...)
+        The radius ``D`` (file units), one for all or one per point (per-node shells); 0 gives the
+        distance of the origins.
     rigid : bool, optional
         True when the caller knows every linear part is a rotation (a hierarchy without scale):
         the check is skipped. By default each pair is checked.
@@ -380,14 +381,17 @@ def shell_error(a_linear, a_origin, b_linear, b_origin, shell: float, rigid: boo
     la, lb = np.broadcast_arrays(la, lb)
     delta = np.broadcast_to(delta, la.shape[:-1])
     shape = la.shape[:-2]
+    shells = np.broadcast_to(np.asarray(shell, dtype=np.float64), shape).reshape(-1)
     la, lb, delta = la.reshape(-1, 3, 3), lb.reshape(-1, 3, 3), delta.reshape(-1, 3)
     out = np.empty(la.shape[0])
     rigid = np.full(la.shape[0], True) if rigid else _rigid(la) & _rigid(lb)
-    if rigid.any():
-        out[rigid] = _rigid_shell(la[rigid], lb[rigid], delta[rigid], float(shell))
+    if rigid.all():
+        out[:] = _rigid_shell(la, lb, delta, shells)
+    elif rigid.any():
+        out[rigid] = _rigid_shell(la[rigid], lb[rigid], delta[rigid], shells[rigid])
     if not rigid.all():
         general = ~rigid
-        out[general] = _general_shell(float(shell) * (la[general] - lb[general]), delta[general])
+        out[general] = _general_shell(shells[general, None, None] * (la[general] - lb[general]), delta[general])
     return out.reshape(shape)
 
 
@@ -403,7 +407,7 @@ def _rigid(linear: np.ndarray) -> np.ndarray:
     return np.abs(gram).reshape(-1, 9).max(axis=1) <= RIGID_TOLERANCE
 
 
-def _rigid_shell(la: np.ndarray, lb: np.ndarray, delta: np.ndarray, shell: float) -> np.ndarray:
+def _rigid_shell(la: np.ndarray, lb: np.ndarray, delta: np.ndarray, shell) -> np.ndarray:
     relative = _transposed_product(la, lb)  # R = L_Aᵀ L_B
     sine_axis = _vee(relative)
     sine = np.linalg.norm(sine_axis, axis=-1)
@@ -561,7 +565,8 @@ def world_errors(skeleton_a: Skeleton, clip_a: Clip | None, skeleton_b: Skeleton
     matched by name (nodes, then End Sites, in ``skeleton_a``'s order). An End Site
     of ``skeleton_a`` whose joint is in ``skeleton_b`` but which ``skeleton_b`` lacks
     (a glTF converted from the BVH has no End Site nodes) is placed on ``skeleton_b``'s
-    joint at the same offset. ``world_a``, when given, is ``clip_a``'s :class:`World` at ``times``
+    joint at the same offset. ``shell`` is one radius, or one per point of ``skeleton_a`` (nodes, then
+    End Sites). ``world_a``, when given, is ``clip_a``'s :class:`World` at ``times``
     (computed once by a caller that compares many candidates against it).
 
     Returns
@@ -581,6 +586,8 @@ def world_errors(skeleton_a: Skeleton, clip_a: Clip | None, skeleton_b: Skeleton
     ia = np.array([i for i, _ in shared], dtype=np.int64)
     ib = np.array([j for _, j in shared], dtype=np.int64)
     errors = np.empty((times.size, len(shared)))
+    shell = np.asarray(shell, dtype=np.float64)
+    shell = shell[ia] if shell.ndim else shell
     points = max(len(skeleton_a.point_names), len(skeleton_b.point_names), 1)
     step = max(1, CHUNK_POINTS // points)
     for first in range(0, times.size, step):
@@ -604,19 +611,24 @@ class WorldCache:
     Holds the pose (local translation, rotation, scale per node at ``times``), its :class:`World`
     and the shell error of every point against ``reference`` (a :class:`World` at the same times).
     :meth:`trial` recomposes only the subtree of the node whose local value changes and returns the
-    largest error anywhere with that change; :meth:`commit` keeps it.
+    largest error anywhere with that change; :meth:`commit` keeps it. ``shell`` is one radius or one per
+    point; ``weights`` (one per point, default 1) scale each point's error before the maximum (a per-node
+    bound ``b`` gives weight ``1 / b``: the maximum is then the largest share of its bound).
     """
 
-    def __init__(self, skeleton: Skeleton, pose, reference: World, shell: float, rigid: bool | None = None):
+    def __init__(self, skeleton: Skeleton, pose, reference: World, shell, rigid: bool | None = None,
+                 weights=None):
         self.skeleton = skeleton
         self.translation, self.rotation, self.scale = (np.array(a, dtype=np.float64) for a in pose)
         self.reference = reference
-        self.shell = float(shell)
+        points = len(skeleton.point_names)
+        self.shell = np.broadcast_to(np.asarray(shell, dtype=np.float64), (points,))
+        self.weights = np.ones(points) if weights is None else np.broadcast_to(np.asarray(weights, float), (points,))
         self.rigid = rigid
         self.world = world_transforms(skeleton, None, reference.times,
                                       pose=(self.translation.copy(), self.rotation, self.scale))
-        self.errors = shell_error(reference.linear, reference.origin, self.world.linear, self.world.origin, shell,
-                                  rigid)
+        self.errors = shell_error(reference.linear, reference.origin, self.world.linear, self.world.origin,
+                                  self.shell, rigid) * self.weights
         self.below = descendants(skeleton)
         order = [node for level in skeleton.levels() for node in level]
         self.rank = np.empty(len(order), dtype=np.int64)
@@ -680,7 +692,7 @@ class WorldCache:
                 all_linear[:, index[point]] = joint_linear
                 all_origin[:, index[point]] = origin[:, slot[joint]] + joint_linear @ offset
         errors = shell_error(self.reference.linear[:, points], self.reference.origin[:, points], all_linear,
-                             all_origin, self.shell, self.rigid)
+                             all_origin, self.shell[points], self.rigid) * self.weights[points]
         rest = np.delete(self.errors, points, axis=1)
         self._pending = (node, path, values, points, all_linear, all_origin, errors)
         return float(max(errors.max(initial=0.0), rest.max(initial=0.0)))

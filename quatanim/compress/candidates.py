@@ -4,16 +4,22 @@ For a track resampled at the clip's shared frames, :func:`candidates` lists ever
 storage ``quatanim compress`` may choose, from the most exact to the cheapest:
 
 - rotations: float32 (16 bytes a key); with meshopt, the ``QUATERNION`` filter at
-  16 down to 4 bits; without, normalized SHORT and BYTE;
+  16 down to 4 bits; without, normalized SHORT and BYTE; every key's integers rounded for a
+  decoded norm nearest 1 within the angle plain rounding allows
+  (:func:`quatanim.io.gltf.meshopt_filters.filter_quaternions_unit`,
+  :func:`quatanim.quantize.quantize_rotations`), so that a player that does not normalise
+  (three.js) sees near-rotations;
 - translations and scales: float32; with meshopt, the ``EXPONENTIAL`` filter with one
   exponent per component, from float32's precision up to steps of the error bound;
 - one key holding a constant value (the middle of the track's range);
 - no track at all: the node's rest value, or (when the file allows it) the constant
-  written into the node as its rest value.
+  written into the node as its rest value;
+- the track as the input stores it (its own keys, interpolation and tangents, float32:
+  :func:`input_candidate`), so that nothing is ever stored larger than it came.
 
 Each candidate carries the values a viewer decodes from it at the frames, its size in
 bytes (meshopt-encoded when compressed: measured with the encoder the file is written
-with, not estimated) and its local error at the dense grid: for rotations the chord
+with, not estimated; rotations as decoded, not normalised) and its local error at the dense grid: for rotations the chord
 ``2 sin(θ/2)`` of the angle to the input's curve (a point ``r`` away moves by ``chord · r``),
 for vectors the Euclidean distance (scale: the largest component difference).
 """
@@ -25,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..io.gltf import meshopt
+from ..io.gltf.meshopt_filters import filter_quaternions_unit
 from ..io.gltf.spec import FLOAT, WXYZ_TO_XYZW, XYZW_TO_WXYZ
 from ..io.gltf.writer import dequantize, quantize_rotations
 from ..track import Track
@@ -50,6 +57,7 @@ class Candidate:
     error: np.ndarray | None = field(default=None, repr=False)  # local error at the dense grid
     constant: np.ndarray | None = None  # the value held (constant, rest, rest-write)
     times: np.ndarray | None = None  # key times when not the clip's frames (every n-th frame)
+    track: Track | None = field(default=None, repr=False)  # what plays it, when not keys at ``times`` (input)
 
     @property
     def keeps_track(self) -> bool:
@@ -61,7 +69,8 @@ class Candidate:
         return {"storage": self.kind, "bits": self.bits, "keys": keys}
 
 
-def _encoded_size(data: np.ndarray, use_meshopt: bool) -> int:
+def encoded_size(data: np.ndarray, use_meshopt: bool) -> int:
+    """Bytes of ``data`` (rows of one accessor) as stored: meshopt-encoded, or raw."""
     raw = np.ascontiguousarray(data).reshape(data.shape[0], -1).view(np.uint8)
     return len(meshopt.encode_attributes(raw)) if use_meshopt else int(raw.nbytes)
 
@@ -69,34 +78,34 @@ def _encoded_size(data: np.ndarray, use_meshopt: bool) -> int:
 def _rotation_candidates(frames: np.ndarray, use_meshopt: bool) -> list[Candidate]:
     xyzw = frames[:, WXYZ_TO_XYZW]
     stored32 = xyzw.astype(np.float32)
-    found = [Candidate("float", 32, _encoded_size(stored32, use_meshopt), _unit(stored32[:, XYZW_TO_WXYZ]),
+    found = [Candidate("float", 32, encoded_size(stored32, use_meshopt), stored32[:, XYZW_TO_WXYZ].astype(np.float64),
                        {"data": stored32, "component": FLOAT, "normalized": False, "filter": "NONE"})]
     if use_meshopt:
         # between float32 and 16 bits: the components as floats with one exponent per column (EXPONENTIAL)
         for bits in ROTATION_EXPONENT_BITS:
             words, decoded = _exponential(xyzw, bits)
-            found.append(Candidate("exponential", bits, _encoded_size(words, True), _unit(decoded[:, XYZW_TO_WXYZ]),
+            found.append(Candidate("exponential", bits, encoded_size(words, True), decoded[:, XYZW_TO_WXYZ],
                                    {"data": words.view("<f4"), "component": FLOAT, "normalized": False,
                                     "filter": "EXPONENTIAL"}))
         found += quaternion_candidates(frames, QUATERNION_BITS)
     else:
         for name, component in (("int16", 5122), ("int8", 5120)):
             ints = quantize_rotations(xyzw, name)
-            found.append(Candidate(name, 16 if name == "int16" else 8, _encoded_size(ints, False),
-                                   _unit(dequantize(ints, component)[:, XYZW_TO_WXYZ]),
+            found.append(Candidate(name, 16 if name == "int16" else 8, encoded_size(ints, False),
+                                   dequantize(ints, component)[:, XYZW_TO_WXYZ],
                                    {"data": ints, "component": component, "normalized": True, "filter": "NONE"}))
     return found
 
 
 def _vector_candidates(frames: np.ndarray, use_meshopt: bool, coarsest: float) -> list[Candidate]:
     stored32 = frames.astype(np.float32)
-    found = [Candidate("float", 32, _encoded_size(stored32, use_meshopt), stored32.astype(np.float64),
+    found = [Candidate("float", 32, encoded_size(stored32, use_meshopt), stored32.astype(np.float64),
                        {"data": stored32, "component": FLOAT, "normalized": False, "filter": "NONE"})]
     if not use_meshopt:
         return found
     for bits in range(24, 0, -1):
         words, decoded = _exponential(frames, bits)
-        found.append(Candidate("exponential", bits, _encoded_size(words, True), decoded,
+        found.append(Candidate("exponential", bits, encoded_size(words, True), decoded,
                                {"data": words.view("<f4"), "component": FLOAT, "normalized": False,
                                 "filter": "EXPONENTIAL"}))
         if np.max(np.abs(decoded - frames)) > coarsest:
@@ -133,10 +142,10 @@ def quaternion_candidates(frames_values: np.ndarray, bits) -> list[Candidate]:
     xyzw = unflip(frames_values, axis=0)[:, WXYZ_TO_XYZW]
     found = []
     for depth in bits:
-        ints = meshopt.filter_quaternions(xyzw, depth)
+        ints = filter_quaternions_unit(xyzw, depth)
         decoded = meshopt.unfilter(ints.view(np.uint8).reshape(-1, 8), "QUATERNION").view("<i2").reshape(-1, 4)
-        values = _unit(dequantize(decoded, 5122)[:, XYZW_TO_WXYZ])
-        found.append(Candidate("quaternion", depth, _encoded_size(ints, True), values,
+        values = dequantize(decoded, 5122)[:, XYZW_TO_WXYZ]
+        found.append(Candidate("quaternion", depth, encoded_size(ints, True), values,
                                {"data": ints, "component": 5122, "normalized": True, "filter": "QUATERNION"}))
     return found
 
@@ -174,3 +183,34 @@ def candidates(track: Track, frames_values: np.ndarray, rest: np.ndarray, use_me
     else:  # scale: exact storage, or held
         found = _vector_candidates(frames_values, False, coarsest)
     return found + held_candidates(track, frames_values, rest, rest_write)
+
+
+def decimated_candidates(frames: np.ndarray, values: np.ndarray, step: int, bits) -> list[Candidate]:
+    """``QUATERNION`` storages of every ``step``-th frame (and the last), their own time accessor counted."""
+    pick = np.unique(np.append(np.arange(0, frames.size, step), frames.size - 1))
+    keys = encoded_size(frames[pick].astype(np.float32)[:, None], True)
+    found = quaternion_candidates(values[pick], bits)
+    for option in found:
+        option.times, option.bytes = frames[pick], option.bytes + keys
+    return found
+
+
+def stored32(track: Track) -> Track:
+    """``track`` with its times and values as float32 would store them (a glTF input's already are)."""
+    f = (lambda a: None if a is None else np.asarray(a, dtype=np.float32).astype(np.float64))
+    return track.replace(times=f(track.times), values=f(track.values), in_tangents=f(track.in_tangents),
+                         out_tangents=f(track.out_tangents), meta={})
+
+
+def input_candidate(track: Track, frames: np.ndarray, use_meshopt: bool) -> Candidate:
+    """The track as it is (its own keys, interpolation and tangents, float32; ``track`` plays it); its bytes
+    count its own time accessor unless its times are the frames."""
+    as_stored = stored32(track)
+    values = as_stored.values.astype(np.float32)
+    if track.interpolation == "CUBICSPLINE":
+        values = np.stack((as_stored.in_tangents, as_stored.values, as_stored.out_tangents), axis=1).reshape(
+            -1, track.values.shape[1]).astype(np.float32)
+    size = encoded_size(values, use_meshopt)
+    if not np.array_equal(as_stored.times, frames):
+        size += encoded_size(as_stored.times.astype(np.float32)[:, None], use_meshopt)
+    return Candidate("input", 32, size, as_stored.values, track=as_stored)

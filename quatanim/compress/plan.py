@@ -15,7 +15,7 @@ candidate) that saves the most measured bytes per unit of budget it uses, among 
 moves that keep every point's sum within the budget. A joint with a deep subtree uses
 budget at every point below it, a leaf only at its own: the split follows from the
 bytes and the levers, not from a formula. The sum is an upper bound: errors of
-different joints rarely line up, so :func:`quatanim.compress.compress_clip` searches
+different joints rarely line up, so :func:`.search.inflate` searches
 for the largest factor by which the budget can be inflated while the *exact* world error
 (every point composed through the hierarchy, :func:`quatanim.skeleton.world_errors`) of
 the chosen storages stays within the bound.
@@ -27,6 +27,41 @@ import numpy as np
 
 #: A move must save at least this many bytes to be taken.
 MIN_SAVING = 1
+
+
+def contributions(skeleton, world, tracks, lists, bounds) -> tuple[np.ndarray, np.ndarray]:
+    """``C[track, candidate, point]`` as shares of each point's bound, and the candidates' bytes ``(K, S)``.
+
+    ``world`` is the input's :class:`quatanim.skeleton.World` on the grid; each candidate's
+    ``error`` is its local error there (:func:`.measure.local_error`). A rotation's lever to a point is
+    its distance plus the point's shell; a translation's is the parent's largest stretch (1 when rigid).
+    """
+    from ..skeleton import descendants
+
+    index = {name: i for i, name in enumerate(skeleton.names)}
+    below, parents = descendants(skeleton), np.asarray(skeleton.parents)
+    widest = max(len(options) for options in lists)
+    found = np.full((len(lists), widest, len(world.names)), np.inf)
+    sizes = np.full((len(lists), widest), np.inf)
+    for k, (track, options) in enumerate(zip(tracks, lists)):
+        node = index[track.target]
+        points = below[node]
+        if track.path == "translation":
+            parent = parents[node]
+            scale = np.ones(world.times.size)
+            if parent >= 0:
+                gram = np.einsum("tji,tjk->tik", world.linear[:, parent], world.linear[:, parent])
+                scale = np.sqrt(np.linalg.eigvalsh(gram)[:, -1])
+            lever = np.broadcast_to(scale, (points.size, world.times.size))
+        else:
+            distance = np.linalg.norm(world.origin[:, points] - world.origin[:, node][:, None], axis=-1).T
+            lever = distance + bounds.shell[points][:, None]
+        lever = lever / bounds.error[points][:, None]
+        for s, option in enumerate(options):
+            found[k, s] = 0.0
+            found[k, s, points] = np.max(option.error[None, :] * lever, axis=1)
+            sizes[k, s] = option.bytes
+    return found, sizes
 
 
 def allocate(contributions: np.ndarray, sizes: np.ndarray, budget: float,

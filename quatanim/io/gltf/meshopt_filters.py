@@ -227,6 +227,43 @@ def filter_quaternions(quats: np.ndarray, bits: int = 16) -> np.ndarray:
     return out
 
 
+def filter_quaternions_unit(quats: np.ndarray, bits: int = 16, budget=None) -> np.ndarray:
+    """:func:`filter_quaternions`, each key's three components rounded for a decoded norm nearest 1.
+
+    The decoder rebuilds the fourth component and rounds all four to 1/32767, so the decoded
+    quaternion is ``1 ± ~2e-5`` off unit length; a viewer that does not normalise (three.js) plays
+    that as world error. Among the 8 roundings (floor or ceil) of the three stored components,
+    :func:`quatanim.quantize.unit_rounding` picks the one whose decoded quaternion (decoded as
+    :func:`unfilter` decodes it, bit for bit with meshoptimizer) is nearest unit length, while its
+    rotation stays within ``budget`` (radians; default: the worst angle of plain rounding over the
+    keys) of the input's. Same input, output and errors as :func:`filter_quaternions`.
+    """
+    from ...quantize import unit_rounding
+
+    plain = filter_quaternions(quats, bits)  # validates; its fourth word (top | index) is kept
+    q = np.asarray(quats, dtype=np.float64).astype(_F32)
+    largest = plain[:, 3].astype(np.int64) & 3
+    rows = np.arange(q.shape[0])
+    sign = np.where(q[rows, largest] < 0, _F32(-1), _F32(1))
+    top = _F32((1 << (int(bits) - 1)) - 1)
+    scaled = np.stack([np.minimum(np.maximum(q[rows, (largest + k + 1) & 3] * np.sqrt(_F32(2)) * sign, _F32(-1)),
+                                  _F32(1)) * top for k in range(3)], axis=1).astype(np.float64)
+    words = np.repeat(plain[:, 3], 9)  # unit_rounding tries 9 roundings per key (plain and 8 corners)
+    exact = q.astype(np.float64)
+    exact /= np.linalg.norm(exact, axis=1, keepdims=True)
+
+    def decode(ints: np.ndarray) -> np.ndarray:
+        stored = np.empty((ints.shape[0], 4), dtype=np.int16)
+        stored[:, :3] = np.clip(ints, -top, top)
+        stored[:, 3] = words
+        return unfilter(stored.view(np.uint8).reshape(-1, 8), "QUATERNION").view("<i2").astype(np.float64) / 32767.0
+
+    ints = unit_rounding(scaled, decode, exact, budget)
+    out = plain.copy()
+    out[:, :3] = np.clip(ints, -top, top).astype(np.int16)
+    return out
+
+
 def _exponents(values: np.ndarray) -> np.ndarray:
     """meshoptimizer's optlog2: the float32 exponent field minus 126 (zeros and denormals: -126)."""
     return ((values.view(np.uint32) >> np.uint32(23)) & np.uint32(0xFF)).astype(np.int32) - 126
