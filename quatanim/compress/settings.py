@@ -6,7 +6,7 @@ from __future__ import annotations
 DEFAULTS = {"shell": 0.03, "subdivisions": 3, "meshopt": True}
 #: The players the bound is measured with, the max kept (:mod:`quatanim.skeleton`): the glTF spec's
 #: (normalised slerp, what Babylon.js, Blender and gltfpack's viewer do) and three.js r187's.
-PLAYERS = ("normalised",)
+PLAYERS = ("normalised", "three")
 #: The inflation search: growth factor, its largest value, and bisection steps.
 INFLATE_GROWTH = 2.0
 INFLATE_MAX = 1024.0
