@@ -64,6 +64,8 @@ def unit_rounding(scaled, decode, exact, budget=None) -> np.ndarray:
     angles = np.where(norms > 0, _angles(unit, exact[:, None, :]), np.inf)
     if budget is None:
         budget = float(angles[:, 0].max(initial=0.0))
+    elif isinstance(budget, str):  # "key": no key turned farther than plain rounding turns it
+        budget = angles[:, 0]
     allowed = angles <= np.broadcast_to(np.asarray(budget, dtype=np.float64), (count,))[:, None]
     allowed[:, 0] |= ~allowed.any(axis=1)
     choice = np.argmin(np.where(allowed, np.abs(norms - 1.0), np.inf), axis=1)

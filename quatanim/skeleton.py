@@ -50,6 +50,10 @@ __all__ = ["Skeleton", "World", "skeleton_of", "local_pose", "world_transforms",
 #: Linear parts whose columns are orthonormal within this (max |LᵀL - I|) are treated as rigid
 #: (rotations), for which :func:`shell_error` has a closed form.
 RIGID_TOLERANCE = 1e-9
+#: Linear parts this close to rotations (max |LᵀL - I|) may take :func:`shell_error`'s cheap upper bound.
+NEAR_RIGID = 1e-2
+#: ... where the bound's slack is at most this share of it (else the exact maximum is computed).
+NEAR_RIGID_SLACK = 0.02
 #: Bisection steps of the general (non-rigid) shell error: the multiplier is found to the last bit.
 _BISECTIONS = 80
 
@@ -384,7 +388,8 @@ def _vee(m: np.ndarray) -> np.ndarray:
                           axis=-1)
 
 
-def shell_error(a_linear, a_origin, b_linear, b_origin, shell: float, rigid: bool | None = None) -> np.ndarray:
+def shell_error(a_linear, a_origin, b_linear, b_origin, shell: float, rigid: bool | None = None,
+                upper: bool = False) -> np.ndarray:
     """The largest distance between the images under two transforms of a point at ``shell`` from the origin.
 
     For transforms ``A(p) = L_A p + o_A`` and ``B(p) = L_B p + o_B`` (a joint's
@@ -415,6 +420,12 @@ def shell_error(a_linear, a_origin, b_linear, b_origin, shell: float, rigid: boo
     rigid : bool, optional
         True when the caller knows every linear part is a rotation (a hierarchy without scale):
         the check is skipped. By default each pair is checked.
+    upper : bool
+        Searches that only compare the error with a bound may take, for pairs that are nearly but not
+        exactly rigid (``|LᵀL - I|`` within :data:`NEAR_RIGID`: three.js's compose of a quaternion a
+        few 1e-5 off unit length), the cheap upper bound of :func:`_near_rigid_shell` instead of the
+        exact maximum where it is tight (never below it; above it by at most :data:`NEAR_RIGID_SLACK`
+        of itself).
 
     Returns
     -------
@@ -440,10 +451,38 @@ def shell_error(a_linear, a_origin, b_linear, b_origin, shell: float, rigid: boo
         out[:] = _rigid_shell(la, lb, delta, shells)
     elif rigid.any():
         out[rigid] = _rigid_shell(la[rigid], lb[rigid], delta[rigid], shells[rigid])
-    if not rigid.all():
-        general = ~rigid
+    general = ~rigid
+    if upper and general.any():
+        near = np.flatnonzero(general)
+        near = near[_rigid(la[near], NEAR_RIGID) & _rigid(lb[near], NEAR_RIGID)]
+        bound, slack = _near_rigid_shell(la[near], lb[near], delta[near], shells[near])
+        tight = slack <= NEAR_RIGID_SLACK * bound  # else the exact maximum (a real scale, say)
+        out[near[tight]] = bound[tight]
+        general[near[tight]] = False
+    if general.any():
         out[general] = _general_shell(shells[general, None, None] * (la[general] - lb[general]), delta[general])
     return out.reshape(shape)
+
+
+def _near_rigid_shell(la: np.ndarray, lb: np.ndarray, delta: np.ndarray, shell) -> tuple[np.ndarray, np.ndarray]:
+    """An upper bound of the shell error of nearly rigid pairs, and its slack: the rigid formula on their
+    nearest rotations, plus (the slack) ``D`` times what the linear parts differ from them.
+
+    ``Q = L (3 I - LᵀL) / 2`` (one Newton–Schulz step: ``QᵀQ - I = O(|LᵀL - I|²)``) and
+    ``|M u + b| <= |D (Q_A - Q_B) u + b| + D (|L_A - Q_A| + |L_B - Q_B|)`` (Frobenius norms bound the
+    spectral ones); the first term by :func:`_rigid_shell`, with ``D |QᵀQ - I|`` (twice, and ``|δ|``
+    times it) added for what ``Q`` is not a rotation.
+    """
+    parts = []
+    for linear in (la, lb):
+        gram = _transposed_product(linear, linear)
+        q = np.matmul(linear, 1.5 * np.eye(3) - 0.5 * gram)
+        off = _transposed_product(q, q) - np.eye(3)
+        parts.append((q, np.linalg.norm((linear - q).reshape(-1, 9), axis=1), np.linalg.norm(off.reshape(-1, 9),
+                                                                                             axis=1)))
+    (qa, da, fa), (qb, db, fb) = parts
+    slack = shell * (da + db + 2.0 * (fa + fb)) + np.linalg.norm(delta, axis=1) * fa
+    return _rigid_shell(qa, qb, delta, shell) + slack, slack
 
 
 def _transposed_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -451,11 +490,11 @@ def _transposed_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.matmul(np.swapaxes(a, -1, -2), b)
 
 
-def _rigid(linear: np.ndarray) -> np.ndarray:
-    """Which ``(n, 3, 3)`` linear parts are rotations within :data:`RIGID_TOLERANCE`."""
+def _rigid(linear: np.ndarray, tolerance: float = RIGID_TOLERANCE) -> np.ndarray:
+    """Which ``(n, 3, 3)`` linear parts are rotations within ``tolerance`` (max ``|LᵀL - I|``)."""
     gram = _transposed_product(linear, linear)
     gram[:, [0, 1, 2], [0, 1, 2]] -= 1.0
-    return np.abs(gram).reshape(-1, 9).max(axis=1) <= RIGID_TOLERANCE
+    return np.abs(gram).reshape(-1, 9).max(axis=1) <= tolerance
 
 
 def _rigid_shell(la: np.ndarray, lb: np.ndarray, delta: np.ndarray, shell) -> np.ndarray:
@@ -610,7 +649,7 @@ CHUNK_POINTS = 400_000
 def world_errors(skeleton_a: Skeleton, clip_a: Clip | None, skeleton_b: Skeleton, clip_b: Clip | None, times,
                  shell: float, overrides_b: dict | None = None,
                  world_a: World | None = None, rigid: bool | None = None,
-                 player: str = DEFAULT_PLAYER) -> tuple[list[str], np.ndarray]:
+                 player: str = DEFAULT_PLAYER, upper: bool = False) -> tuple[list[str], np.ndarray]:
     """The shell error (:func:`shell_error`) of every point the two skeletons share, at ``times``.
 
     Each clip is played on its own skeleton (:func:`world_transforms`); points are
@@ -621,7 +660,8 @@ def world_errors(skeleton_a: Skeleton, clip_a: Clip | None, skeleton_b: Skeleton
     End Sites). ``world_a``, when given, is ``clip_a``'s :class:`World` at ``times``
     (computed once by a caller that compares many candidates against it). Both clips are
     played by ``player`` (``clip_a`` only when ``world_a`` is not given); ``rigid`` is ignored
-    for the ``three`` player, whose linear parts are rotations only for unit quaternions.
+    for the ``three`` player, whose linear parts are rotations only for unit quaternions. ``upper``
+    is passed to :func:`shell_error` (a search's cheap upper bound for nearly rigid pairs).
 
     Returns
     -------
@@ -657,7 +697,8 @@ def world_errors(skeleton_a: Skeleton, clip_a: Clip | None, skeleton_b: Skeleton
                                                   for key, values in overrides_b.items()}
         world_b = world_transforms(skeleton_b, clip_b, part, overrides=chunk, player=player)
         errors[first:first + step] = shell_error(world_part.linear[:, ia], world_part.origin[:, ia],
-                                                 world_b.linear[:, ib], world_b.origin[:, ib], shell, rigid)
+                                                 world_b.linear[:, ib], world_b.origin[:, ib], shell, rigid,
+                                                 upper)
     return [skeleton_a.point_names[i] for i in ia], errors
 
 
@@ -671,11 +712,12 @@ class WorldCache:
     (which it played: :func:`local_pose`) and the trial values; with ``three`` no rotation is
     normalised and ``rigid`` is ignored. ``shell`` is one radius or one per point; ``weights`` (one per
     point, default 1) scale each point's error before the maximum (a per-node bound ``b`` gives weight
-    ``1 / b``: the maximum is then the largest share of its bound).
+    ``1 / b``: the maximum is then the largest share of its bound); ``upper`` is passed to
+    :func:`shell_error`.
     """
 
     def __init__(self, skeleton: Skeleton, pose, reference: World, shell, rigid: bool | None = None,
-                 player: str = DEFAULT_PLAYER, weights=None):
+                 player: str = DEFAULT_PLAYER, weights=None, upper: bool = False):
         _check_player(player)
         self.skeleton = skeleton
         self.translation, self.rotation, self.scale = (np.array(a, dtype=np.float64) for a in pose)
@@ -685,10 +727,11 @@ class WorldCache:
         self.weights = np.ones(points) if weights is None else np.broadcast_to(np.asarray(weights, float), (points,))
         self.player = player
         self.rigid = None if player == "three" else rigid
+        self.upper = upper
         self.world = world_transforms(skeleton, None, reference.times,
                                       pose=(self.translation.copy(), self.rotation, self.scale), player=player)
         self.errors = shell_error(reference.linear, reference.origin, self.world.linear, self.world.origin,
-                                  self.shell, self.rigid) * self.weights
+                                  self.shell, self.rigid, upper) * self.weights
         self.below = descendants(skeleton)
         order = [node for level in skeleton.levels() for node in level]
         self.rank = np.empty(len(order), dtype=np.int64)
@@ -752,7 +795,7 @@ class WorldCache:
                 all_linear[:, index[point]] = joint_linear
                 all_origin[:, index[point]] = origin[:, slot[joint]] + joint_linear @ offset
         errors = shell_error(self.reference.linear[:, points], self.reference.origin[:, points], all_linear,
-                             all_origin, self.shell[points], self.rigid) * self.weights[points]
+                             all_origin, self.shell[points], self.rigid, self.upper) * self.weights[points]
         rest = np.delete(self.errors, points, axis=1)
         self._pending = (node, path, values, points, all_linear, all_origin, errors)
         return float(max(errors.max(initial=0.0), rest.max(initial=0.0)))

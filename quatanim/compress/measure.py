@@ -73,7 +73,8 @@ class Measure:
 
     def shares(self, overrides: dict) -> np.ndarray:
         """``(T, P)``: the largest share of each point's bound over the players, with ``overrides[player]``
-        (``(node, path) -> values at the grid``) instead of the input's tracks."""
+        (``(node, path) -> values at the grid``) instead of the input's tracks (an upper bound where
+        three.js's near-rotations make the exact maximum costly: :func:`quatanim.skeleton.shell_error`)."""
         from ..skeleton import world_errors
 
         worst = None
@@ -84,7 +85,7 @@ class Measure:
                 warnings.simplefilter("ignore", RenormalizedWarning)
                 errors = world_errors(self.skeleton, self.reference, self.skeleton, None, self.grid,
                                       self.bounds.shell, overrides_b=overrides[player], world_a=self.worlds[player],
-                                      rigid=self.rigid, **_player(player))[1]
+                                      rigid=self.rigid, upper=True, **_player(player))[1]
             shares = self.bounds.share(errors)
             worst = shares if worst is None else np.maximum(worst, shares)
         return worst
@@ -95,7 +96,7 @@ class Measure:
 
         return [WorldCache(self.skeleton, local_pose(self.skeleton, None, self.grid, overrides[p], **_player(p)),
                            self.worlds[p], self.bounds.shell, self.rigid, weights=1.0 / self.bounds.error,
-                           **_player(p)) for p in self.players]
+                           upper=True, **_player(p)) for p in self.players]
 
 
 def output_frames(skeleton, reference, tracks, bounds, subdivisions: int) -> np.ndarray:
