@@ -301,3 +301,64 @@ def test_a_batch_prints_one_line_per_file_and_its_report_has_the_records(tmp_pat
     assert all(r["max_error"] <= 0.0001 and r["bytes_out"] > 0 for r in records)
     quiet = run_cli(["compress", str(folder), "--out-dir", str(tmp_path / "out"), "--error", "0.0001", "--force", "-q"])
     assert quiet.status == 0 and quiet.stderr == ""
+
+
+def animated_triangle_like(folder: Path) -> Path:
+    """The Khronos AnimatedTriangle's animation, from its JSON's values: one node, 5 LINEAR float32 rotation
+    keys at 0, .25, .5, .75, 1 s (a quarter turn at a time about z, stored as 0.707: norm 0.99985), 100 bytes."""
+    import base64
+    import struct
+
+    times = [0.0, 0.25, 0.5, 0.75, 1.0]
+    half = 0.707
+    rotations = [[0, 0, 0, 1], [0, 0, half, half], [0, 0, 1, 0], [0, 0, half, -half], [0, 0, 0, 1]]
+    data = struct.pack("<25f", *times, *[v for row in rotations for v in row])
+    document = {
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+        "nodes": [{"rotation": [0.0, 0.0, 0.0, 1.0]}],
+        "animations": [{"samplers": [{"input": 0, "interpolation": "LINEAR", "output": 1}],
+                        "channels": [{"sampler": 0, "target": {"node": 0, "path": "rotation"}}]}],
+        "buffers": [{"uri": "data:application/octet-stream;base64," + base64.b64encode(data).decode(),
+                     "byteLength": len(data)}],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": len(data)}],
+        "accessors": [{"bufferView": 0, "byteOffset": 0, "componentType": 5126, "count": 5, "type": "SCALAR",
+                       "min": [0.0], "max": [1.0]},
+                      {"bufferView": 0, "byteOffset": 20, "componentType": 5126, "count": 5, "type": "VEC4"}]}
+    path = folder / "triangle.gltf"
+    path.write_text(json.dumps(document))
+    return path
+
+
+def khronos_dir() -> Path | None:
+    import os
+
+    if os.environ.get("QUATANIM_KHRONOS_DIR"):
+        return Path(os.environ["QUATANIM_KHRONOS_DIR"])
+    found = [parent / "shared" / "khronos" for parent in Path(__file__).resolve().parents[1].parents]
+    return next((folder for folder in found if folder.is_dir()), None)
+
+
+@pytest.mark.parametrize("source", ["built", "khronos"])
+@pytest.mark.parametrize("use_meshopt", [True, False])
+def test_a_tiny_animation_is_never_written_larger(tmp_path, source, use_meshopt):
+    """AnimatedTriangle: 100 bytes of animation in; compress wrote 103 (meshopt's headers outweigh 5 keys)."""
+    import warnings
+
+    import world_player
+
+    if source == "built":
+        path = animated_triangle_like(tmp_path)
+    else:
+        folder = khronos_dir()
+        if folder is None or not (folder / "AnimatedTriangle.gltf").exists():
+            pytest.skip("no Khronos AnimatedTriangle.gltf in ../shared/khronos or $QUATANIM_KHRONOS_DIR")
+        path = folder / "AnimatedTriangle.gltf"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # its keys are 0.99985 long: the reader says so
+        data, report = compress_asset(io.load(str(path)), 0.0001, use_meshopt=use_meshopt)
+    out = tmp_path / "out.glb"
+    out.write_bytes(data)
+    assert report.bytes_in == 100 and report.bytes_out <= report.bytes_in
+    a, b = world_player.load_player(path), world_player.load_player(out)
+    errors = world_player.shell_error(a, b, world_player.dense_times(a.key_times(0)), 0.03)
+    assert world_player.max_error(errors)[1] <= 0.0001

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import replace
 from typing import Mapping
 
@@ -88,6 +89,27 @@ def compress_clips(asset, work, skeleton, bounds, animations, use_meshopt, subdi
     return results, clips
 
 
+def smallest(asset, work, skeleton, bounds, animations, use_meshopt, subdivisions, players, fmt, path,
+             bytes_in: int):
+    """``(data, stats, results)`` of the smallest file found: with meshopt (when asked), else without it (a tiny
+    animation: meshopt's headers can outweigh it), else the input's storage as it was (``stats["kept"]``)."""
+    from ..io.gltf.spec import animation_bytes
+    from ..io.gltf.writer import encode
+
+    for meshopt in (True, False) if use_meshopt else (False,):
+        with warnings.catch_warnings():
+            if not meshopt and use_meshopt:
+                warnings.simplefilter("ignore")  # the second pass: what the input warns of, it said already
+            results, clips = compress_clips(asset, work, skeleton, bounds, animations, meshopt, subdivisions,
+                                            players)
+        output = replace(work, clips=clips, source=with_rest_writes(work, results))
+        data, stats = encode(output, path, fmt, None, "meshopt" if meshopt else None, group_views=True)
+        if animation_bytes(stats["document"]) <= bytes_in:
+            return data, stats, results
+    data, stats = encode(work, path, fmt)
+    return data, {**stats, "kept": True}, results
+
+
 def compress_asset(asset: Asset, error: float, shell: float | None = None, *, animations=(),
                    use_meshopt: bool = DEFAULTS["meshopt"], fmt: str = "glb", path: str = "out.glb",
                    subdivisions: int = DEFAULTS["subdivisions"], error_for: Mapping[str, float] | None = None,
@@ -134,7 +156,6 @@ def compress_asset(asset: Asset, error: float, shell: float | None = None, *, an
     True
     """
     from ..io.gltf.spec import animation_bytes
-    from ..io.gltf.writer import encode
     from .bounds import check_length, resolve
     from .report import CompressReport, measure_written
 
@@ -147,15 +168,11 @@ def compress_asset(asset: Asset, error: float, shell: float | None = None, *, an
     work = working_asset(asset)
     skeleton = working_skeleton(asset, work)
     bounds = resolve(skeleton, error, shell, error_for, shell_for)
-    results, clips = compress_clips(asset, work, skeleton, bounds, animations, use_meshopt, subdivisions, players)
-    output = replace(work, clips=clips, source=with_rest_writes(work, results))
-    data, stats = encode(output, path, fmt, None, "meshopt" if use_meshopt else None, group_views=True)
     bytes_in = animation_bytes(work.source.json)
-    kept = animation_bytes(stats["document"]) > bytes_in
-    if kept:  # nothing smaller holds: the input's storage, as it was
-        data, stats = encode(work, path, fmt)
+    data, stats, results = smallest(asset, work, skeleton, bounds, animations, use_meshopt, subdivisions, players,
+                                    fmt, path, bytes_in)
     values, nodes = measure_written(data, path, skeleton, results, bounds, players)
-    for entry in nodes.values() if kept else ():
+    for entry in nodes.values() if stats.get("kept") else ():
         entry.update({key: {"storage": "input", "bits": 32, "keys": None} for key in ("rotation", "translation",
                                                                                        "scale") if key in entry})
     over = [entry for entry in nodes.values() if entry["max_error"] > entry["bound"]]
