@@ -4,8 +4,8 @@ glTF 2.0 allows rotation sampler outputs as normalized BYTE or SHORT, decoded
 as ``max(c / 127, -1)`` or ``max(c / 32767, -1)``. A viewer then normalises the
 decoded quaternion. :func:`quantize_rotations` picks, per key, the integer
 rounding (floor or ceil per component) whose decoded length is nearest 1 among
-those that turn the key no farther than plain rounding turns the track's worst
-key (:func:`unit_rounding`: a viewer that does not normalise, three.js, then
+those that turn the key no farther than plain rounding may, ``2 asin(1 / scale)``
+(:func:`unit_rounding`: a viewer that does not normalise, three.js, then
 plays near-rotations, and the Khronos validator's unit-length check passes);
 :func:`decoded_rotations` is what a viewer reads back. The writer stores the
 first and reduction measures its error on the second, so the error bound a
@@ -23,7 +23,7 @@ QUANTIZE_SCALES = {"int16": 32767.0, "int8": 127.0}
 QUANTIZED_UNIT_TOLERANCE = 0.005
 
 
-def unit_rounding(scaled, decode, exact, budget=None) -> np.ndarray:
+def unit_rounding(scaled, decode, exact, budget="key") -> np.ndarray:
     """Per key, the floor/ceil rounding of ``scaled`` whose decoded quaternion is nearest unit length.
 
     A viewer that does not normalise (three.js composes the quaternion as decoded) turns a
@@ -41,10 +41,12 @@ def unit_rounding(scaled, decode, exact, budget=None) -> np.ndarray:
         the component order of ``exact``.
     exact : ndarray, shape (n, 4)
         The unit quaternions being stored.
-    budget : float or ndarray of shape (n,), optional
-        Largest angle (radians) to the exact key. Default: the largest angle of plain rounding
-        (round half away from zero) over all keys, so that the worst key is no worse than plain
-        rounding makes it (the track's budget).
+    budget : float, ndarray of shape (n,) or {"key", "track"}
+        Largest angle (radians) to the exact key. ``"key"`` (default): each key's own angle under
+        plain rounding (round half away from zero), so that no key turns farther than plain rounding
+        turns it and each key's rounding depends on that key alone (a reduction that quantises
+        candidate keys one subset at a time sees the same integers as the writer); ``"track"``: the
+        largest such angle over all the keys (the worst key is no worse than plain rounding makes it).
 
     Returns
     -------
@@ -62,10 +64,8 @@ def unit_rounding(scaled, decode, exact, budget=None) -> np.ndarray:
     norms = np.sqrt(np.sum(decoded**2, axis=-1))
     unit = decoded / np.where(norms > 0, norms, 1.0)[..., None]
     angles = np.where(norms > 0, _angles(unit, exact[:, None, :]), np.inf)
-    if budget is None:
-        budget = float(angles[:, 0].max(initial=0.0))
-    elif isinstance(budget, str):  # "key": no key turned farther than plain rounding turns it
-        budget = angles[:, 0]
+    if isinstance(budget, str):
+        budget = angles[:, 0] if budget == "key" else float(angles[:, 0].max(initial=0.0))
     allowed = angles <= np.broadcast_to(np.asarray(budget, dtype=np.float64), (count,))[:, None]
     allowed[:, 0] |= ~allowed.any(axis=1)
     choice = np.argmin(np.where(allowed, np.abs(norms - 1.0), np.inf), axis=1)
@@ -87,8 +87,10 @@ def quantize_rotations(quats, quantize: str, budget=None) -> np.ndarray:
     quats : array_like, shape (n, 4)
         Unit quaternions (any component order: each component is rounded alike).
     quantize : {"int16", "int8"}
-    budget : float, optional
-        Largest angle (radians) of a key to its rounding (default: plain rounding's worst over the keys).
+    budget : float or {"key", "track"}, optional
+        Largest angle (radians) of a key to its rounding (:func:`unit_rounding`). Default: ``2 asin(1 /
+        scale)``, the bound plain rounding keeps (each component within ``1 / (2 scale)``, the 4-vector
+        within ``1 / scale``), the same for every key: the integers of a key depend on that key alone.
 
     Returns
     -------
@@ -106,6 +108,7 @@ def quantize_rotations(quats, quantize: str, budget=None) -> np.ndarray:
     scale = QUANTIZE_SCALES[quantize]
     quats = np.asarray(quats, dtype=np.float64).reshape(-1, 4)
     scaled = np.clip(quats, -1.0, 1.0) * scale
+    budget = 2.0 * np.arcsin(1.0 / scale) if budget is None else budget
     ints = unit_rounding(scaled, lambda c: np.maximum(np.clip(c, -scale, scale) / scale, -1.0), quats, budget)
     return np.clip(ints, -scale, scale)
 

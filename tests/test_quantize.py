@@ -98,19 +98,23 @@ def test_meshoptimizer_decodes_the_best_norm_words_as_quatanim_does_and_nearer_u
         expected, = reference.decode_views([request])
         theirs = np.frombuffer(expected, "<i2").reshape(-1, 4) / 32767.0
         assert np.array_equal(theirs, decode(words))
-        plain = decode(filter_quaternions(quats, bits))
-        assert np.mean(np.abs(np.linalg.norm(theirs, axis=1) - 1)) < 0.6 * np.mean(np.abs(np.linalg.norm(plain,
-                                                                                                   axis=1) - 1))
+        off = lambda decoded: np.mean(np.abs(np.linalg.norm(decoded, axis=1) - 1))  # noqa: E731
+        plain = off(decode(filter_quaternions(quats, bits)))
+        assert off(theirs) < plain  # each key's own angle as the budget (the default)
+        assert off(decode(filter_quaternions_unit(quats, bits, "track"))) < 0.6 * plain  # the track's worst
 
 
 @pytest.mark.parametrize("kind", ["int16", "int8"])
-def test_default_budget_keeps_the_worst_key_no_worse_than_plain_rounding(kind):
+def test_default_budget_keeps_plain_roundings_bound_and_depends_on_that_key_alone(kind):
     rng = np.random.default_rng(3)
     quats = rng.normal(size=(300, 4))
     quats /= np.linalg.norm(quats, axis=1, keepdims=True)
     scale = {"int16": 32767.0, "int8": 127.0}[kind]
     plain = np.round(quats * scale) / scale
     chosen = quantize_rotations(quats, kind) / scale
-    worst = max(scipy_angle(p, q) for p, q in zip(plain, quats))
-    assert max(scipy_angle(c, q) for c, q in zip(chosen, quats)) <= worst + 1e-12
-    assert np.abs(np.linalg.norm(chosen, axis=1) - 1).mean() < np.abs(np.linalg.norm(plain, axis=1) - 1).mean()
+    for c, q in zip(chosen, quats):  # the bound plain rounding keeps: each component within 1 / (2 scale)
+        assert scipy_angle(c, q) <= 2 * np.arcsin(1 / scale) + 1e-12
+    assert np.abs(np.linalg.norm(chosen, axis=1) - 1).mean() < 0.7 * np.abs(np.linalg.norm(plain, axis=1) - 1).mean()
+    assert np.array_equal(quantize_rotations(quats[7:40], kind), quantize_rotations(quats, kind)[7:40])
+    track = quantize_rotations(quats, kind, "track") / scale  # the track's budget: the worst key no worse
+    assert max(scipy_angle(c, q) for c, q in zip(track, quats)) <= max(scipy_angle(p, q) for p, q in zip(plain, quats))

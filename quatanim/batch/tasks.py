@@ -122,11 +122,12 @@ def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=N
     tolerance, quantize, storage_error = options["tolerance"], options.get("quantize"), 0.0
     if options.get("compress") and quantize != "int8":
         # The QUATERNION filter stores the keys (as normalized SHORT) and may move each by up to
-        # MESHOPT_ROTATION_ERROR: the reduction keeps that much of every joint's bound free for it
-        # (with --distance, of each joint's share of its chains' budget).
-        from ..io.gltf.writer import MESHOPT_ROTATION_ERROR
+        # MESHOPT_ROTATION_ERROR, and a player that does not normalise (three.js) by MESHOPT_NORM_ERROR
+        # more: the reduction keeps that much of every joint's bound free for it (with --distance, of
+        # each joint's share of its chains' budget; a joint whose share cannot hold it stays float32).
+        from ..io.gltf.writer import MESHOPT_NORM_ERROR, MESHOPT_ROTATION_ERROR
 
-        quantize, storage_error = None, MESHOPT_ROTATION_ERROR
+        quantize, storage_error = None, MESHOPT_ROTATION_ERROR + MESHOPT_NORM_ERROR
     reduced, summary = reduce_asset(
         asset, tolerance, options.get("method", "slerp"), animations=options.get("animations") or (),
         distance=options.get("distance"), position_tolerance=options.get("position_tolerance"),

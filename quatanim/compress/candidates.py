@@ -142,7 +142,7 @@ def quaternion_candidates(frames_values: np.ndarray, bits) -> list[Candidate]:
     xyzw = unflip(frames_values, axis=0)[:, WXYZ_TO_XYZW]
     found = []
     for depth in bits:
-        ints = filter_quaternions_unit(xyzw, depth, "key")
+        ints = filter_quaternions_unit(xyzw, depth)
         decoded = meshopt.unfilter(ints.view(np.uint8).reshape(-1, 8), "QUATERNION").view("<i2").reshape(-1, 4)
         values = dequantize(decoded, 5122)[:, XYZW_TO_WXYZ]
         found.append(Candidate("quaternion", depth, encoded_size(ints, True), values,

@@ -257,7 +257,9 @@ def reduce_asset(asset: Asset, tolerance: float, method: str = DEFAULTS["method"
     progress bar). ``storage_error`` (radians) is how far the output's storage may
     move each rotation key after the reduction (meshopt's QUATERNION filter): every
     joint's bound, its share of a chain's budget with ``distance``, is reduced by it,
-    so the chain ends keep the bound in world space. The other parameters are those
+    so the chain ends keep the bound in world space; a joint whose share cannot hold it
+    (at most :data:`quatanim.reduce.pipeline.STORAGE_SHARE_LIMIT` times it: the root of a long
+    chain) keeps its rotations as float32 instead (``meta["stored"]``). The other parameters are those
     of :func:`reduce_clip`.
 
     Parameters

@@ -131,6 +131,22 @@ def _scaled(track: Track, scale: float) -> Track:
     return track.replace(values=f(track.values), in_tangents=f(track.in_tangents), out_tangents=f(track.out_tangents))
 
 
+#: A rotation joint whose share of the bound is at most this many times the storage's error is stored as
+#: float32 (the root of a long chain, at a small distance): the storage would leave its share no room.
+STORAGE_SHARE_LIMIT = 2.0
+#: A bound on the angle float32 storage moves a unit quaternion (each component within 2^-24 relative).
+FLOAT32_ROTATION_ERROR = 4.0 * 2.0**-24
+
+
+def float32_rotations(values: np.ndarray) -> dict:
+    """The writer's ``meta["stored"]`` for rotations ``(n, 4)`` (w, x, y, z) kept as unit float32."""
+    from ..io.gltf.spec import FLOAT, WXYZ_TO_XYZW
+
+    unit = values / np.linalg.norm(values, axis=1, keepdims=True)
+    return {"data": unit[:, WXYZ_TO_XYZW].astype(np.float32), "component": FLOAT, "normalized": False,
+            "filter": "NONE"}
+
+
 def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, scale_tolerance, quantize,
             float32, reference, skeleton, shared_keys, samples, segment_samples, loop=False, knots=None,
             clip_names=None, keep_smaller=True, progress=None, storage_error=0.0):
@@ -145,6 +161,7 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
     passthrough: list[tuple[int, int]] = []
     placement: list[list] = []
     chain_data = []
+    exact: set[tuple[int, str]] = set()  # (clip, joint) stored as float32: its share cannot hold the storage's error
     for c, clip in enumerate(clips):
         chains = counts = budget = None
         if distance is not None:
@@ -169,12 +186,11 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
                 if chains is not None:
                     tol, lever, _ = chains[track.target]
                 if storage_error:  # the storage moves every key by up to this, in every joint's share
-                    if tol <= storage_error:
-                        raise InputError(
-                            f"{track.where or track.target}: the rotation bound for joint {track.target!r} is "
-                            f"{math.degrees(tol):.3g}°, within what the storage may move a key "
-                            f"({math.degrees(storage_error):.3g}°); expected a larger tolerance or distance")
-                    tol -= storage_error
+                    if tol <= STORAGE_SHARE_LIMIT * storage_error:
+                        exact.add((c, track.target))  # a joint whose share cannot hold it: float32 storage
+                        tol -= FLOAT32_ROTATION_ERROR
+                    else:
+                        tol -= storage_error
                 if tol <= quantization_error(quantize):
                     raise InputError(
                         f"{track.where or track.target}: the share of the chain budget for joint {track.target!r} "
@@ -257,6 +273,8 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
                 interpolation, tin, tout = "LINEAR", None, None
             meta = dict(track.meta)
             meta["reduced"] = {"method": job.mode, "tolerance": job.tolerance, "max_error": max_error}
+            if track.path == "rotation" and (c, track.target) in exact and interpolation != "CUBICSPLINE":
+                meta["stored"] = float32_rotations(values)
             built.append(track.replace(times=times, values=values, interpolation=interpolation,
                                        in_tangents=tin, out_tangents=tout, meta=meta))
             channels.append(ChannelReport(name, track.target, track.path, interpolation, track.times.size,
@@ -267,7 +285,9 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
         out_clips.append(replace(clip, tracks=built, meta={**clip.meta, "reduced": True}))
     chain_error = displacement = None
     if distance is not None:
-        chain_error = max((_chain_error(chains, {ch.target: ch.max_error + storage_error for ch in channels
+        chain_error = max((_chain_error(chains, {ch.target: ch.max_error + (FLOAT32_ROTATION_ERROR if (c, ch.target)
+                                                                         in exact else storage_error)
+                                                 for ch in channels
                                                  if ch.clip == (clip_names[c] if clip_names else clips[c].name)
                                                  and ch.path == "rotation"}, counts)
                            for c, (chains, counts, _) in enumerate(chain_data)), default=0.0)

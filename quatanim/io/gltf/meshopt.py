@@ -35,6 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from .meshopt_filters import (EXP_MODES, EXT_FILTERS, FILTERS, filter_exponential, filter_quaternions,  # noqa: F401
+                              filter_quaternions_unit,
                               unfilter)
 
 #: Header byte of attribute bitstream version 0 (EXT_meshopt_compression); version v is ``0xa0 | v``.

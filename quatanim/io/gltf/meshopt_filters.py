@@ -227,7 +227,7 @@ def filter_quaternions(quats: np.ndarray, bits: int = 16) -> np.ndarray:
     return out
 
 
-def filter_quaternions_unit(quats: np.ndarray, bits: int = 16, budget=None) -> np.ndarray:
+def filter_quaternions_unit(quats: np.ndarray, bits: int = 16, budget="key") -> np.ndarray:
     """:func:`filter_quaternions`, each key's three components rounded for a decoded norm nearest 1.
 
     The decoder rebuilds the fourth component and rounds all four to 1/32767, so the decoded
@@ -235,8 +235,8 @@ def filter_quaternions_unit(quats: np.ndarray, bits: int = 16, budget=None) -> n
     that as world error. Among the 8 roundings (floor or ceil) of the three stored components,
     :func:`quatanim.quantize.unit_rounding` picks the one whose decoded quaternion (decoded as
     :func:`unfilter` decodes it, bit for bit with meshoptimizer) is nearest unit length, while its
-    rotation stays within ``budget`` (radians; default: the worst angle of plain rounding over the
-    keys) of the input's. Same input, output and errors as :func:`filter_quaternions`.
+    rotation stays within ``budget`` of the input's (radians, or ``"key"``: each key's own angle under
+    plain rounding, the default; ``"track"``: the worst over the keys). Same input, output and errors as :func:`filter_quaternions`.
     """
     from ...quantize import unit_rounding
 

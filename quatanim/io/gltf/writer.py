@@ -33,6 +33,10 @@ MESHOPT_QUATERNION_BITS = 16
 #: components rounded to 16-bit integers scaled by sqrt(2), the fourth recomputed, all four
 #: rounded again to normalized SHORT (chord < 2/32767 including the renormalisation players do).
 MESHOPT_ROTATION_ERROR = 4.0 * float(np.arcsin(1.0 / 32767.0))
+#: What a decoded key's norm ``s`` adds for a player that composes it as decoded (three.js: ``s² R + (1 - s²) I``,
+#: which moves a point ``r`` away by up to ``|1 - s²| |R - I| r <= 2 |1 - s²| r``): the four components are
+#: rounded to 1/32767 each, so ``|s - 1| <= 1/32767`` and ``2 |1 - s²| <= 4.0001 / 32767``.
+MESHOPT_NORM_ERROR = 4.0001 / 32767.0
 
 #: ``quantize`` option -> (componentType, dtype, largest magnitude).
 QUANTIZE = {"int16": (5122, "<i2", 32767), "int8": (5120, "<i1", 127)}
@@ -246,7 +250,7 @@ class AnimationData:
         if (self.compress and track.path == "rotation" and track.interpolation != "CUBICSPLINE"
                 and self.quantize != "int8"):
             xyzw = _unit_rotations(track.values, track)[:, WXYZ_TO_XYZW]
-            stored = meshopt.filter_quaternions(xyzw, MESHOPT_QUATERNION_BITS)
+            stored = meshopt.filter_quaternions_unit(xyzw, MESHOPT_QUATERNION_BITS)
             decoded = dequantize(meshopt.unfilter(stored.view(np.uint8).reshape(-1, 8), "QUATERNION")
                                  .view("<i2").reshape(-1, 4), 5122)
             decoded /= np.linalg.norm(decoded, axis=1, keepdims=True)
