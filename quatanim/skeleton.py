@@ -446,16 +446,20 @@ def shell_error(a_linear, a_origin, b_linear, b_origin, shell: float, rigid: boo
     shells = np.broadcast_to(np.asarray(shell, dtype=np.float64), shape).reshape(-1)
     la, lb, delta = la.reshape(-1, 3, 3), lb.reshape(-1, 3, 3), delta.reshape(-1, 3)
     out = np.empty(la.shape[0])
-    rigid = np.full(la.shape[0], True) if rigid else _rigid(la) & _rigid(lb)
+    if rigid:
+        out[:] = _rigid_shell(la, lb, delta, shells)
+        return out.reshape(shape)
+    deviations = [_gram_deviation(linear) for linear in (la, lb)]  # (E = LᵀL - I, max |E|) per side
+    rigid = (deviations[0][1] <= RIGID_TOLERANCE) & (deviations[1][1] <= RIGID_TOLERANCE)
     if rigid.all():
         out[:] = _rigid_shell(la, lb, delta, shells)
     elif rigid.any():
         out[rigid] = _rigid_shell(la[rigid], lb[rigid], delta[rigid], shells[rigid])
     general = ~rigid
     if upper and general.any():
-        near = np.flatnonzero(general)
-        near = near[_rigid(la[near], NEAR_RIGID) & _rigid(lb[near], NEAR_RIGID)]
-        bound, slack = _near_rigid_shell(la[near], lb[near], delta[near], shells[near])
+        near = np.flatnonzero(general & (deviations[0][1] <= NEAR_RIGID) & (deviations[1][1] <= NEAR_RIGID))
+        bound, slack = _near_rigid_shell(la[near], lb[near], deviations[0][0][near], deviations[1][0][near],
+                                         delta[near], shells[near])
         tight = slack <= NEAR_RIGID_SLACK * bound  # else the exact maximum (a real scale, say)
         out[near[tight]] = bound[tight]
         general[near[tight]] = False
@@ -464,22 +468,28 @@ def shell_error(a_linear, a_origin, b_linear, b_origin, shell: float, rigid: boo
     return out.reshape(shape)
 
 
-def _near_rigid_shell(la: np.ndarray, lb: np.ndarray, delta: np.ndarray, shell) -> tuple[np.ndarray, np.ndarray]:
+def _gram_deviation(linear: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``E = LᵀL - I`` of ``(n, 3, 3)`` linear parts and ``max |E|`` (0 for a rotation)."""
+    gram = _transposed_product(linear, linear)
+    gram[:, [0, 1, 2], [0, 1, 2]] -= 1.0
+    return gram, np.abs(gram).reshape(-1, 9).max(axis=1)
+
+
+def _near_rigid_shell(la, lb, ea, eb, delta, shell) -> tuple[np.ndarray, np.ndarray]:
     """An upper bound of the shell error of nearly rigid pairs, and its slack: the rigid formula on their
     nearest rotations, plus (the slack) ``D`` times what the linear parts differ from them.
 
-    ``Q = L (3 I - LᵀL) / 2`` (one Newton–Schulz step: ``QᵀQ - I = O(|LᵀL - I|²)``) and
+    ``Q = L (I - E / 2)`` with ``E = LᵀL - I`` (one Newton–Schulz step) and
     ``|M u + b| <= |D (Q_A - Q_B) u + b| + D (|L_A - Q_A| + |L_B - Q_B|)`` (Frobenius norms bound the
-    spectral ones); the first term by :func:`_rigid_shell`, with ``D |QᵀQ - I|`` (twice, and ``|δ|``
-    times it) added for what ``Q`` is not a rotation.
+    spectral ones), where ``|L - Q| = |L E| / 2 <= sqrt(1 + |E|) |E| / 2``; the first term by
+    :func:`_rigid_shell`, with ``D |QᵀQ - I|`` (twice, and ``|δ|`` times it) added for what ``Q`` is not a
+    rotation: ``QᵀQ - I = -3/4 E² + 1/4 E³`` (``E`` symmetric), at most ``3/4 |E|² + 1/4 |E|³``.
     """
     parts = []
-    for linear in (la, lb):
-        gram = _transposed_product(linear, linear)
-        q = np.matmul(linear, 1.5 * np.eye(3) - 0.5 * gram)
-        off = _transposed_product(q, q) - np.eye(3)
-        parts.append((q, np.linalg.norm((linear - q).reshape(-1, 9), axis=1), np.linalg.norm(off.reshape(-1, 9),
-                                                                                             axis=1)))
+    for linear, e in ((la, ea), (lb, eb)):
+        size = np.linalg.norm(e.reshape(-1, 9), axis=1)
+        q = linear - 0.5 * np.matmul(linear, e)
+        parts.append((q, 0.5 * np.sqrt(1.0 + size) * size, 0.75 * size**2 + 0.25 * size**3))
     (qa, da, fa), (qb, db, fb) = parts
     slack = shell * (da + db + 2.0 * (fa + fb)) + np.linalg.norm(delta, axis=1) * fa
     return _rigid_shell(qa, qb, delta, shell) + slack, slack
@@ -800,9 +810,14 @@ class WorldCache:
         self._pending = (node, path, values, points, all_linear, all_origin, errors)
         return float(max(errors.max(initial=0.0), rest.max(initial=0.0)))
 
-    def commit(self) -> None:
-        """Keep the change of the last :meth:`trial`."""
-        node, path, values, points, linear, origin, errors = self._pending
+    @property
+    def pending(self):
+        """The change of the last :meth:`trial` (to :meth:`commit` later, after other trials)."""
+        return self._pending
+
+    def commit(self, pending=None) -> None:
+        """Keep the change of the last :meth:`trial` (or ``pending``, one :attr:`pending` kept earlier)."""
+        node, path, values, points, linear, origin, errors = self._pending if pending is None else pending
         {"translation": self.translation, "rotation": self.rotation, "scale": self.scale}[path][:, node] = values
         self.world.linear[:, points] = linear
         self.world.origin[:, points] = origin

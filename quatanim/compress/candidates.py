@@ -141,8 +141,8 @@ def quaternion_candidates(frames_values: np.ndarray, bits) -> list[Candidate]:
 
     xyzw = unflip(frames_values, axis=0)[:, WXYZ_TO_XYZW]
     found = []
-    for depth in bits:
-        ints = filter_quaternions_unit(xyzw, depth)
+    depths = list(bits)
+    for depth, ints in zip(depths, filter_quaternions_unit(xyzw, depths) if depths else []):
         decoded = meshopt.unfilter(ints.view(np.uint8).reshape(-1, 8), "QUATERNION").view("<i2").reshape(-1, 4)
         values = dequantize(decoded, 5122)[:, XYZW_TO_WXYZ]
         found.append(Candidate("quaternion", depth, encoded_size(ints, True), values,

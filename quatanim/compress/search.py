@@ -72,26 +72,31 @@ def refine(tracks, node_index, lists, played, sizes, choice, caches) -> tuple[np
     choice = np.array(choice, dtype=np.int64)
     players = list(played)
 
-    def trial(k: int, s: int) -> float:
+    def trial(k: int, s: int):
+        """The caches' pending changes if candidate ``s`` of track ``k`` keeps the bound for every player (the
+        first player over it ends the trial), else None."""
         node, path = node_index[tracks[k].target], tracks[k].path
-        return max(cache.trial(node, path, played[p][k, s]) for cache, p in zip(caches, players))
+        for cache, player in zip(caches, players):
+            if cache.trial(node, path, played[player][k, s]) > SAFETY:
+                return None
+        return [cache.pending for cache in caches]
 
     for _ in range(REFINE_PASSES):
         changed = False
         for k in sorted(range(len(tracks)), key=lambda k: -sizes[k, choice[k]]):
             cheaper = sorted((s for s in range(len(lists[k])) if sizes[k, s] <= sizes[k, choice[k]] - 1),
                              key=lambda s: (sizes[k, s], s))
-            low, high = 0, len(cheaper)
+            low, high, kept = 0, len(cheaper), None
             while low < high:
                 middle = (low + high) // 2
-                if trial(k, cheaper[middle]) <= SAFETY:
-                    high = middle
+                pending = trial(k, cheaper[middle])
+                if pending is not None:
+                    high, kept = middle, pending
                 else:
                     low = middle + 1
-            if high < len(cheaper):
-                trial(k, cheaper[high])
-                for cache in caches:
-                    cache.commit()
+            if kept is not None:
+                for cache, pending in zip(caches, kept):
+                    cache.commit(pending)
                 choice[k] = cheaper[high]
                 changed = True
         if not changed:

@@ -227,7 +227,7 @@ def filter_quaternions(quats: np.ndarray, bits: int = 16) -> np.ndarray:
     return out
 
 
-def filter_quaternions_unit(quats: np.ndarray, bits: int = 16, budget="key") -> np.ndarray:
+def filter_quaternions_unit(quats: np.ndarray, bits=16, budget="key"):
     """:func:`filter_quaternions`, each key's three components rounded for a decoded norm nearest 1.
 
     The decoder rebuilds the fourth component and rounds all four to 1/32767, so the decoded
@@ -236,32 +236,42 @@ def filter_quaternions_unit(quats: np.ndarray, bits: int = 16, budget="key") -> 
     :func:`quatanim.quantize.unit_rounding` picks the one whose decoded quaternion (decoded as
     :func:`unfilter` decodes it, bit for bit with meshoptimizer) is nearest unit length, while its
     rotation stays within ``budget`` of the input's (radians, or ``"key"``: each key's own angle under
-    plain rounding, the default; ``"track"``: the worst over the keys). Same input, output and errors as :func:`filter_quaternions`.
+    plain rounding, the default; ``"track"``: the worst over the keys). Same input, output and errors
+    as :func:`filter_quaternions`; ``bits`` may be a sequence of depths (a list of arrays is returned,
+    all rounded in one pass).
     """
     from ...quantize import unit_rounding
 
-    plain = filter_quaternions(quats, bits)  # validates; its fourth word (top | index) is kept
+    depths = [int(bits)] if np.ndim(bits) == 0 else [int(b) for b in bits]
+    plains = [filter_quaternions(quats, depth) for depth in depths]  # validates; fourth words (top | index) kept
     q = np.asarray(quats, dtype=np.float64).astype(_F32)
-    largest = plain[:, 3].astype(np.int64) & 3
+    largest = plains[0][:, 3].astype(np.int64) & 3
     rows = np.arange(q.shape[0])
     sign = np.where(q[rows, largest] < 0, _F32(-1), _F32(1))
-    top = _F32((1 << (int(bits) - 1)) - 1)
-    scaled = np.stack([np.minimum(np.maximum(q[rows, (largest + k + 1) & 3] * np.sqrt(_F32(2)) * sign, _F32(-1)),
-                                  _F32(1)) * top for k in range(3)], axis=1).astype(np.float64)
-    words = np.repeat(plain[:, 3], 9)  # unit_rounding tries 9 roundings per key (plain and 8 corners)
+    unit = np.stack([np.minimum(np.maximum(q[rows, (largest + k + 1) & 3] * np.sqrt(_F32(2)) * sign, _F32(-1)),
+                                _F32(1)) for k in range(3)], axis=1)
+    tops = np.repeat(np.array([(1 << (d - 1)) - 1 for d in depths], dtype=np.float64), q.shape[0])[:, None]
+    scaled = np.concatenate([(unit * _F32((1 << (d - 1)) - 1)).astype(np.float64) for d in depths])
+    words = np.repeat(np.concatenate([plain[:, 3] for plain in plains]), 9)  # 9 roundings tried per key
+    limits = np.repeat(tops, 9, axis=0)
     exact = q.astype(np.float64)
-    exact /= np.linalg.norm(exact, axis=1, keepdims=True)
+    exact = np.tile(exact / np.linalg.norm(exact, axis=1, keepdims=True), (len(depths), 1))
 
     def decode(ints: np.ndarray) -> np.ndarray:
         stored = np.empty((ints.shape[0], 4), dtype=np.int16)
-        stored[:, :3] = np.clip(ints, -top, top)
+        stored[:, :3] = np.clip(ints, -limits, limits)
         stored[:, 3] = words
         return unfilter(stored.view(np.uint8).reshape(-1, 8), "QUATERNION").view("<i2").astype(np.float64) / 32767.0
 
-    ints = unit_rounding(scaled, decode, exact, budget)
-    out = plain.copy()
-    out[:, :3] = np.clip(ints, -top, top).astype(np.int16)
-    return out
+    if isinstance(budget, str) and budget == "track" and len(depths) > 1:
+        return [filter_quaternions_unit(quats, depth, budget) for depth in depths]
+    ints = np.clip(unit_rounding(scaled, decode, exact, budget), -tops, tops).astype(np.int16)
+    found = []
+    for i, plain in enumerate(plains):
+        out = plain.copy()
+        out[:, :3] = ints[i * q.shape[0]:(i + 1) * q.shape[0]]
+        found.append(out)
+    return found[0] if np.ndim(bits) == 0 else found
 
 
 def _exponents(values: np.ndarray) -> np.ndarray:
