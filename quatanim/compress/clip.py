@@ -103,9 +103,11 @@ def play_candidates(tracks, lists, frames, grid, at_grid, players) -> dict:
                     values[k, s] = np.broadcast_to(option.constant, at_grid[k].shape)
         played[player] = values
     for k, options in enumerate(lists):
-        for s, option in enumerate(options):
-            errors = [local_error(tracks[k].path, at_grid[k], played[p][k, s], p != "normalised") for p in players]
-            option.error = np.max(errors, axis=0)
+        for s, option in enumerate(options):  # the chord as the first player plays it, the norm as the others do
+            option.error = local_error(tracks[k].path, at_grid[k], played[players[0]][k, s])
+            for player in players[1:] if tracks[k].path == "rotation" else ():
+                squared = np.sum(np.asarray(played[player][k, s], dtype=np.float64) ** 2, axis=-1)
+                option.error = option.error + np.abs(1.0 - squared)
     return played
 
 

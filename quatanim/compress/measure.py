@@ -26,17 +26,14 @@ def dense(times: np.ndarray, subdivisions: int) -> np.ndarray:
     return np.append(inside.ravel(), times[-1])
 
 
-def local_error(path: str, reference: np.ndarray, played: np.ndarray, unnormalised: bool = False) -> np.ndarray:
-    """How far one local value moves a point at unit lever: rotations the chord ``2 sin(θ/2)`` (plus, for
-    a player that does not normalise, the norm error ``|1 - |q|²|``: it composes ``s u`` as
-    ``s² R + (1 - s²) I``), vectors the distance (scale: the largest component difference)."""
+def local_error(path: str, reference: np.ndarray, played: np.ndarray) -> np.ndarray:
+    """How far one local value moves a point at unit lever: rotations the chord ``2 sin(θ/2)`` (a player
+    that does not normalise adds the norm error ``|1 - |q|²|``: it composes ``s u`` as ``s² R + (1 - s²) I``;
+    :func:`.clip.play_candidates` adds it), vectors the distance (scale: the largest component difference)."""
     if path == "rotation":
         from ..quat import angle
 
-        chord = 2.0 * np.sin(0.5 * angle(reference, played))
-        if not unnormalised:
-            return chord
-        return chord + np.abs(1.0 - np.sum(np.asarray(played, dtype=np.float64) ** 2, axis=-1))
+        return 2.0 * np.sin(0.5 * angle(reference, played))
     if path == "translation":
         return np.linalg.norm(reference - played, axis=-1)
     return np.max(np.abs(reference - played), axis=-1)

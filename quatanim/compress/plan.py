@@ -100,24 +100,22 @@ def allocate(contributions: np.ndarray, sizes: np.ndarray, budget: float,
     best_score = np.full(count, -np.inf)
     best_option = np.zeros(count, dtype=np.int64)
 
-    def evaluate(k: int) -> None:
-        points = own[k]
-        options_k = contributions[k][:, points]  # (S, p)
-        current = options_k[chosen[k]]
+    def evaluate(tracks: np.ndarray) -> None:
+        """Each track's best move from the current state, all at once: the points a track does not move
+        add 0 to every one of its candidates, so the whole point axis gives the same answer."""
+        options_k = contributions[tracks]  # (A, S, P)
+        current = options_k[np.arange(tracks.size), chosen[tracks]]  # (A, P)
         with np.errstate(invalid="ignore"):
-            feasible = finite[k] & np.all(total[points] - current + options_k <= budget, axis=1)
-        saved = sizes[k, chosen[k]] - sizes[k]
-        feasible &= saved >= MIN_SAVING
-        if not feasible.any():
-            best_score[k] = -np.inf
-            return
-        used = np.max(np.where(np.isfinite(options_k), options_k - current, 0.0), axis=1, initial=0.0)
-        score = np.where(feasible, saved / np.maximum(used / budget, 1e-12), -np.inf)
-        best_option[k] = int(np.argmax(score))
-        best_score[k] = score[best_option[k]]
+            feasible = finite[tracks] & np.all(total - current[:, None, :] + options_k <= budget, axis=2)
+            saved = sizes[tracks, chosen[tracks]][:, None] - sizes[tracks]
+            feasible &= saved >= MIN_SAVING
+            used = np.max(np.where(np.isfinite(options_k), options_k - current[:, None, :], 0.0), axis=2,
+                          initial=0.0)
+            score = np.where(feasible, saved / np.maximum(used / budget, 1e-12), -np.inf)
+        best_option[tracks] = np.argmax(score, axis=1)
+        best_score[tracks] = score[np.arange(tracks.size), best_option[tracks]]
 
-    for k in range(count):
-        evaluate(k)
+    evaluate(rows)
     for _ in range(count * options + 1):
         k = int(np.argmax(best_score))
         if not np.isfinite(best_score[k]):
@@ -125,6 +123,5 @@ def allocate(contributions: np.ndarray, sizes: np.ndarray, budget: float,
         s = best_option[k]
         total = total - contributions[k, chosen[k]] + contributions[k, s]
         chosen[k] = s
-        for other in {k, *np.flatnonzero(moves[:, own[k]].any(axis=1)).tolist()}:  # it, and tracks sharing a point
-            evaluate(int(other))
+        evaluate(np.union1d([k], np.flatnonzero(moves[:, own[k]].any(axis=1))))  # it, and tracks sharing a point
     return chosen
