@@ -51,28 +51,62 @@ def every_animation_within(source: Path, out: Path, error: float, shell: float) 
     return True
 
 
-def clips():
-    names = [("generated", None)]
-    if mocap_sample.mocap_dir() is not None:
-        names += [(name, name) for name in mocap_sample.cmu_clip_names()]
-    return names
-
-
-@pytest.mark.parametrize("label, clip", clips())
-def test_bound_holds_for_the_independent_player(tmp_path, run_cli, label, clip):
-    if clip is None:
-        bvh = tmp_path / "generated.bvh"
-        bvh.write_text(mocap_sample.mocap_bvh(frames=120))
-        error, shell = 0.01, 3.0  # centimetres
-    else:
-        bvh = mocap_sample.write_cmu_clip(clip, tmp_path)
-        error, shell = mocap_sample.CMU_CLIP_ERROR, mocap_sample.CMU_CLIP_SHELL
+def test_bound_holds_for_the_independent_player(tmp_path, run_cli):
+    bvh = tmp_path / "generated.bvh"
+    bvh.write_text(mocap_sample.mocap_bvh(frames=120))
+    error, shell = 0.01, 3.0  # centimetres
     base = base_of(bvh, tmp_path, run_cli)
     data, report = compress_asset(io.load(str(base)), error, shell)
     out = tmp_path / "out.glb"
     out.write_bytes(data)
     check_with_player(base, out, error, shell, report.max_error)
     assert report.bytes_out < report.bytes_in
+
+
+#: three.js plays in float32: its world positions are a few 1e-8 m off quatanim's float64 three player (metres).
+THREE_FLOAT32 = 2e-7
+
+
+@pytest.mark.skipif(mocap_sample.mocap_dir() is None, reason=mocap_sample.MOCAP_HOW)
+def test_every_cmu_clip_keeps_the_bound_in_both_players_and_the_report_is_never_below_either(tmp_path, run_cli):
+    """All 24 CMU clips in one batch (resample, then compress DIR --out-dir): each output, against its base,
+    within the bound as the tests' own player (glTF spec, meshoptimizer's decoder) and as three.js r187 itself
+    play it (tests/three_node.py), at and between keys; --report's max_error at least what either sees."""
+    import json
+
+    import three_node
+
+    bvh, base, out = tmp_path / "bvh", tmp_path / "base", tmp_path / "out"
+    bvh.mkdir()
+    names = mocap_sample.cmu_clip_names()
+    for name in names:
+        mocap_sample.write_cmu_clip(name, bvh)
+    error, shell = mocap_sample.CMU_CLIP_ERROR, mocap_sample.CMU_CLIP_SHELL
+    assert run_cli(["resample", str(bvh), "--fps", "30", "--out-dir", str(base), "--format", "glb", "-q"]).status == 0
+    report_path = tmp_path / "report.json"
+    result = run_cli(["compress", str(base), "--out-dir", str(out), "--error", str(error), "--shell", str(shell),
+                      "--report", str(report_path), "-q"])
+    assert result.status == 0, result.stderr
+    records = {Path(r["input"]).stem: r for r in json.loads(report_path.read_text())["files"]}
+    requests, checks = [], []
+    for name in names:
+        a, b = world_player.load_player(base / f"{name}.glb"), world_player.load_player(out / f"{name}.glb")
+        times = world_player.dense_times(a.key_times(0), inner=3)
+        worst = world_player.max_error(world_player.shell_error(a, b, times, shell))[1]
+        record = records[name]
+        assert worst <= error, (name, worst)
+        assert worst <= record["max_error"] * (1 + 1e-5) + 1e-12, name
+        assert record["bytes_out"] < record["bytes_in"] and set(record["players"]) == {"normalised", "three"}
+        requests += [(str(base / f"{name}.glb"), 0, times), (str(out / f"{name}.glb"), 0, times)]
+        checks.append((name, three_node.node_names(base / f"{name}.glb"), three_node.node_names(out / f"{name}.glb")))
+    played = three_node.play_many(requests)
+    for k, (name, names_a, names_b) in enumerate(checks):
+        by_a = {names_a[i]: m for i, m in played[2 * k].items()}
+        by_b = {names_b[i]: m for i, m in played[2 * k + 1].items()}
+        shared = [n for n in by_a if n in by_b]
+        worst = max(float(world_player.shell_distance(by_a[n], by_b[n], shell).max()) for n in shared)
+        assert worst <= error + THREE_FLOAT32, (name, worst)
+        assert worst <= records[name]["max_error"] * (1 + 1e-5) + THREE_FLOAT32, name
 
 
 def test_no_meshopt_and_samples_for_the_independent_player(tmp_path):

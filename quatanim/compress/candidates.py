@@ -46,18 +46,34 @@ ROTATION_EXPONENT_BITS = tuple(range(22, 15, -1))
 
 
 @dataclass
+class Lazy:
+    """A size measured when first asked for (:attr:`Candidate.bytes`): most candidates are pruned unmeasured."""
+
+    data: np.ndarray
+    use_meshopt: bool
+    extra: int = 0
+
+
+@dataclass
 class Candidate:
     """One way to store a track (see the module docstring)."""
 
     kind: str  # float, quaternion, exponential, int16, int8, constant, rest, rest-write
     bits: int | None
-    bytes: int
+    size: "int | Lazy"  # bytes, or what to encode to know them
     values: np.ndarray | None  # decoded at the frames (constant: one row); None for rest
     stored: dict | None = field(default=None, repr=False)  # what the writer stores (data, component, ...)
     error: np.ndarray | None = field(default=None, repr=False)  # local error at the dense grid
     constant: np.ndarray | None = None  # the value held (constant, rest, rest-write)
     times: np.ndarray | None = None  # key times when not the clip's frames (every n-th frame)
     track: Track | None = field(default=None, repr=False)  # what plays it, when not keys at ``times`` (input)
+
+    @property
+    def bytes(self) -> int:
+        """Bytes as stored (the encoder's, measured on first use)."""
+        if isinstance(self.size, Lazy):
+            self.size = encoded_size(self.size.data, self.size.use_meshopt) + self.size.extra
+        return self.size
 
     @property
     def keeps_track(self) -> bool:
@@ -78,13 +94,13 @@ def encoded_size(data: np.ndarray, use_meshopt: bool) -> int:
 def _rotation_candidates(frames: np.ndarray, use_meshopt: bool) -> list[Candidate]:
     xyzw = frames[:, WXYZ_TO_XYZW]
     stored32 = xyzw.astype(np.float32)
-    found = [Candidate("float", 32, encoded_size(stored32, use_meshopt), stored32[:, XYZW_TO_WXYZ].astype(np.float64),
+    found = [Candidate("float", 32, Lazy(stored32, use_meshopt), stored32[:, XYZW_TO_WXYZ].astype(np.float64),
                        {"data": stored32, "component": FLOAT, "normalized": False, "filter": "NONE"})]
     if use_meshopt:
         # between float32 and 16 bits: the components as floats with one exponent per column (EXPONENTIAL)
         for bits in ROTATION_EXPONENT_BITS:
             words, decoded = _exponential(xyzw, bits)
-            found.append(Candidate("exponential", bits, encoded_size(words, True), decoded[:, XYZW_TO_WXYZ],
+            found.append(Candidate("exponential", bits, Lazy(words, True), decoded[:, XYZW_TO_WXYZ],
                                    {"data": words.view("<f4"), "component": FLOAT, "normalized": False,
                                     "filter": "EXPONENTIAL"}))
         found += quaternion_candidates(frames, QUATERNION_BITS)
@@ -99,13 +115,13 @@ def _rotation_candidates(frames: np.ndarray, use_meshopt: bool) -> list[Candidat
 
 def _vector_candidates(frames: np.ndarray, use_meshopt: bool, coarsest: float) -> list[Candidate]:
     stored32 = frames.astype(np.float32)
-    found = [Candidate("float", 32, encoded_size(stored32, use_meshopt), stored32.astype(np.float64),
+    found = [Candidate("float", 32, Lazy(stored32, use_meshopt), stored32.astype(np.float64),
                        {"data": stored32, "component": FLOAT, "normalized": False, "filter": "NONE"})]
     if not use_meshopt:
         return found
     for bits in range(24, 0, -1):
         words, decoded = _exponential(frames, bits)
-        found.append(Candidate("exponential", bits, encoded_size(words, True), decoded,
+        found.append(Candidate("exponential", bits, Lazy(words, True), decoded,
                                {"data": words.view("<f4"), "component": FLOAT, "normalized": False,
                                 "filter": "EXPONENTIAL"}))
         if np.max(np.abs(decoded - frames)) > coarsest:
@@ -145,7 +161,7 @@ def quaternion_candidates(frames_values: np.ndarray, bits) -> list[Candidate]:
     for depth, ints in zip(depths, filter_quaternions_unit(xyzw, depths) if depths else []):
         decoded = meshopt.unfilter(ints.view(np.uint8).reshape(-1, 8), "QUATERNION").view("<i2").reshape(-1, 4)
         values = dequantize(decoded, 5122)[:, XYZW_TO_WXYZ]
-        found.append(Candidate("quaternion", depth, encoded_size(ints, True), values,
+        found.append(Candidate("quaternion", depth, Lazy(ints, True), values,
                                {"data": ints, "component": 5122, "normalized": True, "filter": "QUATERNION"}))
     return found
 
@@ -191,7 +207,8 @@ def decimated_candidates(frames: np.ndarray, values: np.ndarray, step: int, bits
     keys = encoded_size(frames[pick].astype(np.float32)[:, None], True)
     found = quaternion_candidates(values[pick], bits)
     for option in found:
-        option.times, option.bytes = frames[pick], option.bytes + keys
+        option.times = frames[pick]
+        option.size = Lazy(option.size.data, True, option.size.extra + keys)
     return found
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..track import Clip, Track
-from .settings import DECIMATION, DECIMATION_BITS, DEFAULTS, PATHS, PLAYERS, STATIC_SHARE
+from .settings import DECIMATION, DECIMATION_BITS, DEFAULTS, PATHS, PLAYERS, PRUNE_SHARE, STATIC_SHARE
 
 
 @dataclass
@@ -70,45 +70,68 @@ def track_candidates(skeleton, world, tracks, frames, at_frames, at_grid, bounds
         if (use_meshopt and track.path == "rotation" and track.interpolation != "STEP"
                 and frames.size >= 4 * max(DECIMATION, default=1)):
             for step in DECIMATION:  # every n-th frame (and the last): fewer keys where the budget allows
-                options += decimated_candidates(frames, values, step, range(DECIMATION_BITS, 3, -1))
+                if decimation_share(track, frames, values, step) * bounds.shell[node] / bounds.error[node] <= 1.0:
+                    options += decimated_candidates(frames, values, step, range(DECIMATION_BITS, 3, -1))
         if track.times.size != frames.size or track.interpolation == "CUBICSPLINE":
             options.insert(0, input_candidate(track, frames, use_meshopt))  # its own keys, as it is
         lists.append(options)
     return lists
 
 
-def play_candidates(tracks, lists, frames, grid, at_grid, players) -> dict:
-    """``played[player][k, s]``: candidate ``s`` of track ``k`` played on the grid; sets each one's ``error``."""
-    from .candidates import FRAME_KINDS
+def decimation_share(track, frames: np.ndarray, values: np.ndarray, step: int) -> float:
+    """The largest chord between ``values`` at ``frames`` and every ``step``-th of them slerped: a track whose
+    own shell this moves beyond the bound is not worth storing at fewer keys."""
     from .measure import local_error, play
 
-    played = {}
-    for player in players:
-        owners, keyed = [], []
-        for k, (track, options) in enumerate(zip(tracks, lists)):
-            interpolation = "STEP" if track.interpolation == "STEP" else "LINEAR"
-            for s, option in enumerate(options):
-                if option.track is not None:
-                    keyed.append(option.track)
-                elif option.kind in FRAME_KINDS:
-                    keyed.append(Track(track.target, track.path, frames if option.times is None else option.times,
-                                       option.values, interpolation))
-                else:
-                    continue
-                owners.append((k, s))
-        values = dict(zip(owners, play(keyed, grid, player)))
-        for k, options in enumerate(lists):
-            for s, option in enumerate(options):
-                if (k, s) not in values:
-                    values[k, s] = np.broadcast_to(option.constant, at_grid[k].shape)
-        played[player] = values
+    pick = np.unique(np.append(np.arange(0, frames.size, step), frames.size - 1))
+    sparse = Track(track.target, track.path, frames[pick], values[pick], "LINEAR")
+    return float(local_error(track.path, values, play([sparse], frames)[0]).max(initial=0.0))
+
+
+def play_candidates(tracks, lists, frames, grid, at_grid, player) -> dict:
+    """``{(k, s): values}``: candidate ``s`` of track ``k`` played on the grid by ``player``."""
+    from .candidates import FRAME_KINDS
+    from .measure import play
+
+    owners, keyed = [], []
+    for k, (track, options) in enumerate(zip(tracks, lists)):
+        interpolation = "STEP" if track.interpolation == "STEP" else "LINEAR"
+        for s, option in enumerate(options):
+            if option.track is not None:
+                keyed.append(option.track)
+            elif option.kind in FRAME_KINDS:
+                keyed.append(Track(track.target, track.path, frames if option.times is None else option.times,
+                                   option.values, interpolation))
+            else:
+                continue
+            owners.append((k, s))
+    values = dict(zip(owners, play(keyed, grid, player)))
     for k, options in enumerate(lists):
-        for s, option in enumerate(options):  # the chord as the first player plays it, the norm as the others do
-            option.error = local_error(tracks[k].path, at_grid[k], played[players[0]][k, s])
-            for player in players[1:] if tracks[k].path == "rotation" else ():
-                squared = np.sum(np.asarray(played[player][k, s], dtype=np.float64) ** 2, axis=-1)
-                option.error = option.error + np.abs(1.0 - squared)
-    return played
+        for s, option in enumerate(options):
+            if (k, s) not in values:
+                values[k, s] = np.broadcast_to(option.constant, at_grid[k].shape)
+    return values
+
+
+def prune(skeleton, tracks, lists, played, at_grid, bounds) -> tuple[list, dict]:
+    """Each candidate's local error (:func:`.measure.local_error`, as ``played`` plays it), and the lists without
+    the candidates that alone move their own node's shell by more than :data:`.settings.PRUNE_SHARE` of its bound
+    (rotations: chord times the shell; translations: the distance); the most exact candidate always stays."""
+    from .measure import local_error
+
+    index = {name: i for i, name in enumerate(skeleton.names)}
+    kept_lists, kept_played = [], {}
+    for k, (track, options) in enumerate(zip(tracks, lists)):
+        node = index[track.target]
+        lever = {"rotation": bounds.shell[node], "translation": 1.0}.get(track.path, 0.0) / bounds.error[node]
+        kept = []
+        for s, option in enumerate(options):
+            option.error = local_error(track.path, at_grid[k], played[k, s])
+            if not kept or float(option.error.max(initial=0.0)) * lever <= PRUNE_SHARE:
+                kept_played[k, len(kept)] = played[k, s]
+                kept.append(option)
+        kept_lists.append(kept)
+    return kept_lists, kept_played
 
 
 def compress_clip(skeleton, reference: Clip, template: Clip, bounds, *, use_meshopt: bool = DEFAULTS["meshopt"],
@@ -150,7 +173,15 @@ def compress_clip(skeleton, reference: Clip, template: Clip, bounds, *, use_mesh
     at_frames, at_grid = play(tracks, frames), play(tracks, grid)
     world = measure.worlds[players[0]]
     lists = track_candidates(skeleton, world, tracks, frames, at_frames, at_grid, bounds, use_meshopt, rest_write)
-    played = play_candidates(tracks, lists, frames, grid, at_grid, players)
+    lists, first = prune(skeleton, tracks, lists, play_candidates(tracks, lists, frames, grid, at_grid, players[0]),
+                         at_grid, bounds)
+    played = {players[0]: first}
+    for player in players[1:]:  # the others add the norm error a player that does not normalise sees
+        played[player] = play_candidates(tracks, lists, frames, grid, at_grid, player)
+        for (k, s), values in played[player].items():
+            if tracks[k].path == "rotation":
+                squared = np.sum(np.asarray(values, dtype=np.float64) ** 2, axis=-1)
+                lists[k][s].error = lists[k][s].error + np.abs(1.0 - squared)
     levers, sizes = contributions(skeleton, world, tracks, lists, bounds)
 
     def overrides(choice) -> dict:
