@@ -148,7 +148,7 @@ def test_bench_script_runs_end_to_end_at_tiny_sizes(tmp_path):
 
     # 12 + reduce vs glTF-Transform (bench_reduce.py) + the end-to-end rows + compress (bench_compress.py)
     compress = document["compress"]
-    assert len(document["targets"]) == 13 + len(bench_e2e.TARGETS) + len(compress["targets"]) == 16 + len(
+    assert len(document["targets"]) == 13 + len(bench_e2e.TARGETS) + len(compress["targets"]) == 20 + len(
         bench_e2e.TARGETS)
     for tool in ("gltfpack", "gltf-transform"):      # the peers were measured by the independent player
         rig = compress["tools"][tool]["rig"]

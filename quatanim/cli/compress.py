@@ -80,9 +80,13 @@ def compress(ctx, inputs, output, error, shell, no_meshopt, fmt, animations, inp
     it, stays within --error of the input's in world space, at a shell of
     radius --shell around every joint (ACL's error metric): measured through
     the hierarchy on a dense grid, at and between keys, on the file as
-    written. Per track it chooses float32, meshopt's QUATERNION filter at 4-16
-    bits or its EXPONENTIAL filter, one held key, or no track (the rest value),
-    splitting the budget over the hierarchy by measured bytes.
+    written. The bound holds for both ways viewers play glTF: the spec's
+    (normalised slerp: Babylon.js, Blender, gltfpack's viewer) and three.js
+    r187's (keys as decoded, slerpFlat, compose without normalising); the
+    reported errors are the max over both. Per track it chooses float32,
+    meshopt's QUATERNION filter at 4-16 bits or its EXPONENTIAL filter, one
+    held key, or no track (the rest value), splitting the budget over the
+    hierarchy by measured bytes; never more animation bytes than the input.
 
     \b
     Example:

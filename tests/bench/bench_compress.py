@@ -28,9 +28,16 @@ Measured per file, the same way for every tool:
   own decoder for the compressed views), at the base's frames and 3 points inside each frame
   interval; worst is the maximum over nodes and times, p99 the 99th percentile of all (node, time)
   values; per tool the worst over files and the median of the files' p99.
+- **worst error per player**: the same measure as three.js r187 plays both files (``tests/three_node.py``:
+  GLTFLoader, meshoptimizer's decoder, an AnimationMixer; float32), beside the spec player's;
 - **time**: wall time of the whole process, median of ``runs`` interleaved runs after one untimed run
   (which also writes quatanim's bytecode cache; the timed processes run without
-  ``PYTHONDONTWRITEBYTECODE``, as a user's install).
+  ``PYTHONDONTWRITEBYTECODE``, as a user's install); and the batch, ``quatanim compress DIR --out-dir OUT``
+  over the CMU bases, against gltfpack's processes per file added up, interleaved with them in the same run
+  (issue 26), and per clip against ACL's 6.6 ms (:data:`ACL_SECONDS`).
+
+ACL's ratio, 19.72:1 on the same clips, is the figure ACL 2.1's own ``acl_compressor -stats`` gives (issue 26,
+:data:`ACL_RATIO`); ACL writes its own format, not glTF, so it is cited, not run here.
 
 Printed per tool: median and total (sum raw / sum bytes) ratio, worst error, median p99, median and
 total time; then quatanim / gltfpack for size (total ratio) and time (median per file).
@@ -74,6 +81,12 @@ TOOLS = ("quatanim", "gltfpack", "gltf-transform",
 UNTIMED = {"reduce 0.1deg", "reduce 0.1deg int16 meshopt", "reduce 0.19deg distance int16 meshopt"}
 #: Issue 20's targets: quatanim's total ratio at least this times gltfpack's; time per file at most gltfpack's.
 RATIO_TARGET, TIME_TARGET = 1.5, 1.0
+#: ACL 2.1 (Unreal Engine's animation codec) on the same 24 CMU clips, as its own tool measures it
+#: (``acl_compressor -stats``, built from source; issue 26): ratio raw / compressed and time per clip.
+ACL_RATIO, ACL_SECONDS = 19.72, 0.0066
+#: Issue 26's targets: ratio at least this times ACL's; a batch no slower than gltfpack's processes added up;
+#: one process at most this times gltfpack's.
+ACL_RATIO_TARGET, BATCH_TARGET, PROCESS_TARGET = 1.25, 1.0, 2.0
 SIZES = {"full": dict(clips=None, rig=bench_e2e.RIG, runs=3),
          "tiny": dict(clips=2, rig=dict(bench_e2e.RIG, nodes=4, keys=50, duration=2.0), runs=1)}
 
@@ -217,6 +230,8 @@ def measure(size: str = "full", runs: int | None = None, command: list | None = 
             records[name] = (record, base_path)
             result["files"].append(record)
             log(f"  compress: {name} measured")
+        three_errors(records, folder)
+        batch = batch_times(records, folder, command, env, runs, missing)
         for _ in range(runs):
             for name, (record, base_path) in records.items():
                 for tool in active:
@@ -230,9 +245,63 @@ def measure(size: str = "full", runs: int | None = None, command: list | None = 
                 if entry.get("times_s"):
                     entry["seconds"] = statistics.median(entry["times_s"])
     result["tools"] = {tool: summarise(result["files"], tool, missing[tool]) for tool in TOOLS}
+    result["batch"] = batch
     result["comparison"] = compare(result["tools"])
     result["targets"] = targets(result)
     return result
+
+
+def three_errors(records: dict, folder: Path) -> None:
+    """Each output's worst error as three.js plays it and its base (one node process for all): ``three_max_error``."""
+    import three_node
+
+    reason = three_node.missing_reason()
+    pending = []
+    for name, (record, base_path) in records.items():
+        base = world_player.load_player(base_path)
+        times = world_player.dense_times(base.key_times(0), INNER_POINTS)
+        for tool, entry in record["tools"].items():
+            out = folder / f"{name}-{tool}.glb"
+            if "max_error" in entry and out.exists():
+                if reason:
+                    entry["three_note"] = reason
+                else:
+                    pending.append((entry, base_path, out, times))
+    if not pending:
+        return
+    played = three_node.play_many([request for _, base, out, times in pending
+                                   for request in ((str(base), 0, times), (str(out), 0, times))])
+    for k, (entry, base, out, _) in enumerate(pending):
+        names_a, names_b = three_node.node_names(base), three_node.node_names(out)
+        a = {names_a[i]: m for i, m in played[2 * k].items()}
+        b = {names_b[i]: m for i, m in played[2 * k + 1].items()}
+        entry["three_max_error"] = max((float(world_player.shell_distance(a[n], b[n], SHELL_M).max())
+                                        for n in a if n in b), default=0.0)
+
+
+def batch_times(records: dict, folder: Path, command: list, env: dict, runs: int, missing: dict) -> dict:
+    """``quatanim compress DIR --out-dir OUT`` over the CMU bases against gltfpack's processes on the same files
+    added up, interleaved (median of ``runs``; issue 26)."""
+    import shutil
+
+    clips = [(name, base) for name, (_, base) in records.items() if name != "rig"]
+    if not clips or missing["quatanim"] or missing["gltfpack"]:
+        return {"note": "no CMU clips, quatanim compress or gltfpack"}
+    inputs = folder / "batch-in"
+    inputs.mkdir(exist_ok=True)
+    for name, base in clips:
+        shutil.copyfile(base, inputs / f"{name}.glb")
+    argv = command + ["compress", inputs, "--out-dir", folder / "batch-out", "--error", f"{ERROR_M:g}", "--shell",
+                      f"{SHELL_M:g}", "--force", "-q"]
+    run(argv, env, folder)  # untimed
+    quatanim, gltfpack = [], []
+    for _ in range(runs):
+        quatanim.append(run(argv, env, folder))
+        gltfpack.append(sum(run([GLTFPACK, "-i", base, "-o", folder / f"{name}-batch-gltfpack.glb", "-c"], env, folder)
+                            for name, base in clips))
+    q, g = statistics.median(quatanim), statistics.median(gltfpack)
+    return dict(files=len(clips), quatanim_s=q, gltfpack_s=g, ratio=q / g, per_clip_s=q / len(clips),
+                vs_acl=q / len(clips) / ACL_SECONDS, command=" ".join(str(a) for a in argv).replace(str(folder) + "/", ""))
 
 
 def summarise(files: list, tool: str, missing: str | None) -> dict:
@@ -255,6 +324,7 @@ def summarise(files: list, tool: str, missing: str | None) -> dict:
             total_ratio=sum(f["raw_bytes"] for f, _ in chosen) / sum(e["bytes"] for _, e in chosen),
             raw_bytes=sum(f["raw_bytes"] for f, _ in chosen), bytes=sum(e["bytes"] for _, e in chosen),
             worst_error=max(e["max_error"] for _, e in chosen),
+            worst_three=max((e["three_max_error"] for _, e in chosen if "three_max_error" in e), default=None),
             worst_file=max(chosen, key=lambda item: item[1]["max_error"])[0]["file"],
             median_p99=statistics.median(e["p99_error"] for _, e in chosen),
             max_p99=max(e["p99_error"] for _, e in chosen),
@@ -285,7 +355,17 @@ def targets(result: dict) -> list:
             ("`quatanim compress` worst world error / bound (CMU clips, independent player)", "<= 1x",
              quatanim and quatanim["worst_error"] / result["error"], lambda r: r <= 1.0),
             ("`quatanim compress` time per file vs `gltfpack -c` (median, whole process)", f"<= {TIME_TARGET:g}x",
-             comparison and comparison["time"], lambda r: r <= TIME_TARGET)):
+             comparison and comparison["time"], lambda r: r <= TIME_TARGET),
+            (f"`quatanim compress` ratio vs ACL 2.1's {ACL_RATIO} (total over the CMU clips; acl_compressor -stats, "
+             "issue 26)", f">= {ACL_RATIO_TARGET:g}x", quatanim and quatanim["total_ratio"] / ACL_RATIO,
+             lambda r: r >= ACL_RATIO_TARGET),
+            ("`quatanim compress` worst world error / bound as three.js r187 plays it (CMU clips)", "<= 1x",
+             quatanim and quatanim.get("worst_three") is not None and quatanim["worst_three"] / result["error"] or None,
+             lambda r: r <= 1.0),
+            ("`quatanim compress DIR --out-dir` vs gltfpack's processes per file added up (CMU clips)",
+             f"<= {BATCH_TARGET:g}x", result.get("batch", {}).get("ratio"), lambda r: r <= BATCH_TARGET),
+            ("`quatanim compress` one process vs gltfpack's (median per file)", f"<= {PROCESS_TARGET:g}x",
+             comparison and comparison["time"], lambda r: r <= PROCESS_TARGET)):
         status = "n/a" if value is None else ("PASS" if ok(value) else "FAIL")
         rows.append(dict(what=what, target=goal, ratio=value, status=status, note="" if value is not None else note))
     return rows
@@ -301,7 +381,7 @@ def describe(result: dict) -> list:
              f"(0.01 cm at 3 cm, file units: metres); errors by tests/world_player.py at the base's frames and "
              f"{INNER_POINTS} points between; time: median of {result['runs']} whole-process runs after one untimed run."]
     header = (f"  {'tool':38s} {'set':6s} {'files':>5s} {'ratio med':>9s} {'ratio tot':>9s} {'worst':>12s} "
-              f"{'p99 med':>12s} {'time med':>9s} {'time tot':>9s}")
+              f"{'worst three':>12s} {'p99 med':>12s} {'time med':>9s} {'time tot':>9s} {'bytes':>9s}")
     lines.append(header)
     for tool in TOOLS:
         summary = result["tools"][tool]
@@ -315,13 +395,24 @@ def describe(result: dict) -> list:
             med = "n/a" if row["median_seconds"] is None else f"{row['median_seconds'] * 1e3:.0f} ms"
             tot = "n/a" if row["total_seconds"] is None else f"{row['total_seconds']:.2f} s"
             lines.append(f"  {tool:38s} {label:6s} {row['files']:5d} {row['median_ratio']:9.2f} {row['total_ratio']:9.2f} "
-                         f"{_cm(row['worst_error']):>12s} {_cm(row['median_p99']):>12s} {med:>9s} {tot:>9s}")
+                         f"{_cm(row['worst_error']):>12s} {_cm(row.get('worst_three')):>12s} "
+                         f"{_cm(row['median_p99']):>12s} {med:>9s} {tot:>9s} {row['bytes']:9d}")
         if summary.get("failed"):
             lines.append(f"  {tool:38s} failed on: {', '.join(summary['failed'][:4])}"
                          f"{' ...' if len(summary['failed']) > 4 else ''} ({len(summary['failed'])} files)")
     for label, values in result["comparison"].items():
         time_text = "n/a" if values["time"] is None else f"{values['time']:.2f}x"
         lines.append(f"  quatanim / gltfpack ({label}): size (total ratio) {values['size']:.2f}x, time per file {time_text}")
+    quatanim = result["tools"].get("quatanim", {}).get("mocap")
+    if quatanim:
+        lines.append(f"  quatanim / ACL 2.1 ({ACL_RATIO}:1, acl_compressor -stats, issue 26): size "
+                     f"{quatanim['total_ratio'] / ACL_RATIO:.2f}x")
+    batch = result.get("batch") or {}
+    if "ratio" in batch:
+        lines.append(f"  batch `{batch['command']}`: {batch['quatanim_s']:.2f} s for {batch['files']} clips "
+                     f"({batch['per_clip_s'] * 1e3:.0f} ms per clip, {batch['vs_acl']:.0f}x ACL's "
+                     f"{ACL_SECONDS * 1e3:.1f} ms); gltfpack's processes added up {batch['gltfpack_s']:.2f} s: "
+                     f"{batch['ratio']:.2f}x")
     for key in ("quatanim", "mocap"):
         if key in result["notes"]:
             lines.append(f"  {key}: {result['notes'][key]}")
