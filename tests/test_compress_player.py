@@ -125,8 +125,10 @@ def test_diff_shell_agrees_with_the_player(tmp_path, run_cli):
     # a coarse bound, so that the differences are far above rounding
     data, _ = compress_asset(io.load(str(base)), 0.5, 3.0)
     out.write_bytes(data)
-    report = diff_assets(io.load(str(base)), io.load(str(out)), shell=3.0)
+    # the spec player's errors (diff's default, both, is the max with three.js's: tests/test_three_player.py)
+    report = diff_assets(io.load(str(base)), io.load(str(out)), shell=3.0, player="normalised")
     a, b = world_player.load_player(base), world_player.load_player(out)
+    assert diff_assets(io.load(str(base)), io.load(str(out)), shell=3.0).world_max >= report.world_max
     for entry in report.world:
         errors = world_player.shell_error(a, b, entry.times, 3.0)
         assert entry.node in errors

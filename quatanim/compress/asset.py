@@ -178,7 +178,8 @@ def compress_asset(asset: Asset, error: float, shell: float | None = None, *, an
     over = [entry for entry in nodes.values() if entry["max_error"] > entry["bound"]]
     if over:
         raise InputError(f"internal check failed: the written file moves {over[0]['node']!r} by "
-                         f"{over[0]['max_error']:.6g}, more than its bound {over[0]['bound']:g}; please report this file")
+                         f"{over[0]['max_error']:.6g}, more than its bound {over[0]['bound']:g}; please report "
+                         "this file")
     raw = sum(40 * result.animated * result.frames for _, result in results)
     return data, CompressReport(
         bytes_in=bytes_in, bytes_out=animation_bytes(stats["document"]), raw_bytes=raw, error_bound=error,

@@ -19,8 +19,9 @@ storage ``quatanim compress`` may choose, from the most exact to the cheapest:
 
 Each candidate carries the values a viewer decodes from it at the frames, its size in
 bytes (meshopt-encoded when compressed: measured with the encoder the file is written
-with, not estimated; rotations as decoded, not normalised) and its local error at the dense grid: for rotations the chord
-``2 sin(θ/2)`` of the angle to the input's curve (a point ``r`` away moves by ``chord · r``),
+with, not estimated; rotations as decoded, not normalised) and its local error at the dense
+grid: for rotations the chord ``2 sin(θ/2)`` of the angle to the input's curve (a point ``r``
+away moves by ``chord · r``),
 for vectors the Euclidean distance (scale: the largest component difference).
 """
 
@@ -38,6 +39,9 @@ from ..track import Track
 
 #: Storages that keep one key per frame (and can keep one per n-th frame).
 FRAME_KINDS = ("float", "quaternion", "exponential", "int16", "int8")
+#: Also the encoder's plain rounding of each depth beside the best-norm one (smoother integers, which meshopt's
+#: codec stores in fewer bytes; the search keeps it where both players allow).
+PLAIN_QUATERNIONS = True
 #: QUATERNION filter bit depths tried, most exact first.
 QUATERNION_BITS = tuple(range(16, 3, -1))
 #: EXPONENTIAL filter mantissa bits tried for rotations (between float32 and the 16-bit QUATERNION filter);
@@ -158,11 +162,15 @@ def quaternion_candidates(frames_values: np.ndarray, bits) -> list[Candidate]:
     xyzw = unflip(frames_values, axis=0)[:, WXYZ_TO_XYZW]
     found = []
     depths = list(bits)
-    for depth, ints in zip(depths, filter_quaternions_unit(xyzw, depths) if depths else []):
-        decoded = meshopt.unfilter(ints.view(np.uint8).reshape(-1, 8), "QUATERNION").view("<i2").reshape(-1, 4)
-        values = dequantize(decoded, 5122)[:, XYZW_TO_WXYZ]
-        found.append(Candidate("quaternion", depth, Lazy(ints, True), values,
-                               {"data": ints, "component": 5122, "normalized": True, "filter": "QUATERNION"}))
+    roundings = [filter_quaternions_unit(xyzw, depths) if depths else []]
+    if PLAIN_QUATERNIONS:
+        roundings.append([meshopt.filter_quaternions(xyzw, depth) for depth in depths])
+    for words in roundings:
+        for depth, ints in zip(depths, words):
+            decoded = meshopt.unfilter(ints.view(np.uint8).reshape(-1, 8), "QUATERNION").view("<i2").reshape(-1, 4)
+            values = dequantize(decoded, 5122)[:, XYZW_TO_WXYZ]
+            found.append(Candidate("quaternion", depth, Lazy(ints, True), values,
+                                   {"data": ints, "component": 5122, "normalized": True, "filter": "QUATERNION"}))
     return found
 
 

@@ -301,7 +301,8 @@ def batch_times(records: dict, folder: Path, command: list, env: dict, runs: int
                             for name, base in clips))
     q, g = statistics.median(quatanim), statistics.median(gltfpack)
     return dict(files=len(clips), quatanim_s=q, gltfpack_s=g, ratio=q / g, per_clip_s=q / len(clips),
-                vs_acl=q / len(clips) / ACL_SECONDS, command=" ".join(str(a) for a in argv).replace(str(folder) + "/", ""))
+                vs_acl=q / len(clips) / ACL_SECONDS,
+                command=" ".join(str(a) for a in argv).replace(str(folder) + "/", ""))
 
 
 def summarise(files: list, tool: str, missing: str | None) -> dict:
