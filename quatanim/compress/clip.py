@@ -178,6 +178,11 @@ def compress_clip(skeleton, reference: Clip, template: Clip, bounds, *, use_mesh
     played = {players[0]: first}
     for player in players[1:]:  # the others add the norm error a player that does not normalise sees
         played[player] = play_candidates(tracks, lists, frames, grid, at_grid, player)
+        for (k, s) in played[player] if player == "three" else ():
+            if "pointer" in tracks[k].meta:  # three.js plays no KHR_animation_pointer channel: the rest value
+                node = skeleton.names.index(tracks[k].target)
+                rest = {"rotation": skeleton.rotations, "translation": skeleton.offsets, "scale": skeleton.scales}
+                played[player][k, s] = np.broadcast_to(rest[tracks[k].path][node], at_grid[k].shape)
         for (k, s), values in played[player].items():
             if tracks[k].path == "rotation":
                 squared = np.sum(np.asarray(values, dtype=np.float64) ** 2, axis=-1)
