@@ -15,7 +15,7 @@ candidate) that saves the most measured bytes per unit of budget it uses, among 
 moves that keep every point's sum within the budget. A joint with a deep subtree uses
 budget at every point below it, a leaf only at its own: the split follows from the
 bytes and the levers, not from a formula. The sum is an upper bound: errors of
-different joints rarely line up, so :func:`quatanim.compress.compress_clip` searches
+different joints rarely line up, so :func:`.search.inflate` searches
 for the largest factor by which the budget can be inflated while the *exact* world error
 (every point composed through the hierarchy, :func:`quatanim.skeleton.world_errors`) of
 the chosen storages stays within the bound.
@@ -27,6 +27,41 @@ import numpy as np
 
 #: A move must save at least this many bytes to be taken.
 MIN_SAVING = 1
+
+
+def contributions(skeleton, world, tracks, lists, bounds) -> tuple[np.ndarray, np.ndarray]:
+    """``C[track, candidate, point]`` as shares of each point's bound, and the candidates' bytes ``(K, S)``.
+
+    ``world`` is the input's :class:`quatanim.skeleton.World` on the grid; each candidate's
+    ``error`` is its local error there (:func:`.measure.local_error`). A rotation's lever to a point is
+    its distance plus the point's shell; a translation's is the parent's largest stretch (1 when rigid).
+    """
+    from ..skeleton import descendants
+
+    index = {name: i for i, name in enumerate(skeleton.names)}
+    below, parents = descendants(skeleton), np.asarray(skeleton.parents)
+    widest = max(len(options) for options in lists)
+    found = np.full((len(lists), widest, len(world.names)), np.inf)
+    sizes = np.full((len(lists), widest), np.inf)
+    for k, (track, options) in enumerate(zip(tracks, lists)):
+        node = index[track.target]
+        points = below[node]
+        if track.path == "translation":
+            parent = parents[node]
+            scale = np.ones(world.times.size)
+            if parent >= 0:
+                gram = np.einsum("tji,tjk->tik", world.linear[:, parent], world.linear[:, parent])
+                scale = np.sqrt(np.linalg.eigvalsh(gram)[:, -1])
+            lever = np.broadcast_to(scale, (points.size, world.times.size))
+        else:
+            distance = np.linalg.norm(world.origin[:, points] - world.origin[:, node][:, None], axis=-1).T
+            lever = distance + bounds.shell[points][:, None]
+        lever = lever / bounds.error[points][:, None]
+        for s, option in enumerate(options):
+            found[k, s] = 0.0
+            found[k, s, points] = np.max(option.error[None, :] * lever, axis=1)
+            sizes[k, s] = option.bytes
+    return found, sizes
 
 
 def allocate(contributions: np.ndarray, sizes: np.ndarray, budget: float,
@@ -65,24 +100,22 @@ def allocate(contributions: np.ndarray, sizes: np.ndarray, budget: float,
     best_score = np.full(count, -np.inf)
     best_option = np.zeros(count, dtype=np.int64)
 
-    def evaluate(k: int) -> None:
-        points = own[k]
-        options_k = contributions[k][:, points]  # (S, p)
-        current = options_k[chosen[k]]
+    def evaluate(tracks: np.ndarray) -> None:
+        """Each track's best move from the current state, all at once: the points a track does not move
+        add 0 to every one of its candidates, so the whole point axis gives the same answer."""
+        options_k = contributions[tracks]  # (A, S, P)
+        current = options_k[np.arange(tracks.size), chosen[tracks]]  # (A, P)
         with np.errstate(invalid="ignore"):
-            feasible = finite[k] & np.all(total[points] - current + options_k <= budget, axis=1)
-        saved = sizes[k, chosen[k]] - sizes[k]
-        feasible &= saved >= MIN_SAVING
-        if not feasible.any():
-            best_score[k] = -np.inf
-            return
-        used = np.max(np.where(np.isfinite(options_k), options_k - current, 0.0), axis=1, initial=0.0)
-        score = np.where(feasible, saved / np.maximum(used / budget, 1e-12), -np.inf)
-        best_option[k] = int(np.argmax(score))
-        best_score[k] = score[best_option[k]]
+            feasible = finite[tracks] & np.all(total - current[:, None, :] + options_k <= budget, axis=2)
+            saved = sizes[tracks, chosen[tracks]][:, None] - sizes[tracks]
+            feasible &= saved >= MIN_SAVING
+            used = np.max(np.where(np.isfinite(options_k), options_k - current[:, None, :], 0.0), axis=2,
+                          initial=0.0)
+            score = np.where(feasible, saved / np.maximum(used / budget, 1e-12), -np.inf)
+        best_option[tracks] = np.argmax(score, axis=1)
+        best_score[tracks] = score[np.arange(tracks.size), best_option[tracks]]
 
-    for k in range(count):
-        evaluate(k)
+    evaluate(rows)
     for _ in range(count * options + 1):
         k = int(np.argmax(best_score))
         if not np.isfinite(best_score[k]):
@@ -90,6 +123,5 @@ def allocate(contributions: np.ndarray, sizes: np.ndarray, budget: float,
         s = best_option[k]
         total = total - contributions[k, chosen[k]] + contributions[k, s]
         chosen[k] = s
-        for other in {k, *np.flatnonzero(moves[:, own[k]].any(axis=1)).tolist()}:  # it, and tracks sharing a point
-            evaluate(int(other))
+        evaluate(np.union1d([k], np.flatnonzero(moves[:, own[k]].any(axis=1))))  # it, and tracks sharing a point
     return chosen
