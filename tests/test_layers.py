@@ -39,9 +39,7 @@ The checks
     (b) no import from a lower row (each arrow is reported with its line);
     (c) every package's ``__init__.py`` is a front door: a docstring, imports, ``__all__``,
         constants and thin entry points (functions of at most :data:`MAX_ENTRY_LINES` lines
-        of code, their docstring not counted); no class, no other statement. Packages in
-        :data:`PENDING` are expected to fail (c) until their split lands; the entry must be
-        removed then (the test fails while a listed package already passes).
+        of code, their docstring not counted); no class, no other statement.
 """
 
 from __future__ import annotations
@@ -77,10 +75,6 @@ LAYERS = (
 
 #: Names of :data:`LAYERS` that STYLE.md does not list (placed as the module docstring says).
 PLACED = ("_lazy", "_log", "_version", "_feedback", "quantize", "usage", "examine", "", "__main__")
-
-#: Packages whose ``__init__.py`` is not a front door yet, with who splits it. TEMPORARY: the
-#: lead empties this at merge (the test fails while a listed package already passes).
-PENDING = {"quatanim.compress": "split by the compress helper (issue 26/28)"}
 
 #: "About 15 lines": the longest function a front door may define (code lines, without docstring).
 MAX_ENTRY_LINES = 15
@@ -326,17 +320,11 @@ def test_no_import_goes_up_a_layer():
     assert not found, "imports from a lower row of STYLE.md's layout:\n" + "\n".join(found)
 
 
-@pytest.mark.parametrize("package", [
-    pytest.param(name, marks=pytest.mark.xfail(strict=True, reason=PENDING[name])) if name in PENDING else name
-    for name in packages()])
+@pytest.mark.parametrize("package", packages())
 def test_a_package_init_is_a_front_door(package):
     path, _ = module_files()[package]
     problems = front_door_problems(path.read_text(encoding="utf-8"))
     assert not problems, f"{path.relative_to(ROOT)} is more than a front door:\n" + "\n".join(problems)
-
-
-def test_pending_lists_only_packages_that_exist():
-    assert set(PENDING) <= set(packages()), "remove from PENDING: " + ", ".join(sorted(set(PENDING) - set(packages())))
 
 
 def style_layout() -> list[tuple[str, ...]] | None:
