@@ -441,3 +441,31 @@ def test_row_of_takes_the_longest_name_and_the_top_level_package():
     assert row_of("quatanim.io.gltf.writer") == row_of("quatanim.io")
     assert row_of("quatanim.batch.tasks") == row_of("quatanim.batch") > row_of("quatanim.check")
     assert row_of("quatanim.elsewhere") is None
+
+
+#: "About 80 lines": the longest function in quatanim.compress (issue 28: its rooms say what they do,
+#: no function holds the engine room), docstring included.
+MAX_COMPRESS_FUNCTION_LINES = 80
+
+
+def long_functions(source: str, limit: int) -> list[str]:
+    """``name (lines)`` of every function or method in ``source`` longer than ``limit`` lines."""
+    return [f"{node.name} ({node.end_lineno - node.lineno + 1} lines, line {node.lineno})"
+            for node in ast.walk(ast.parse(source))
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+            and node.end_lineno - node.lineno + 1 > limit]
+
+
+def test_long_functions_are_found():
+    body = "\n".join(f"    x{i} = {i}" for i in range(90))
+    assert long_functions(f"def engine_room():\n{body}\n", MAX_COMPRESS_FUNCTION_LINES) == [
+        "engine_room (91 lines, line 1)"]
+    assert long_functions("def door():\n    return 1\n", MAX_COMPRESS_FUNCTION_LINES) == []
+
+
+def test_no_compress_function_is_longer_than_about_80_lines():
+    found = []
+    for path in sorted((ROOT / "quatanim" / "compress").glob("*.py")):
+        found += [f"{path.name}: {entry}" for entry in long_functions(path.read_text(encoding="utf-8"),
+                                                                        MAX_COMPRESS_FUNCTION_LINES)]
+    assert not found, "functions of quatanim.compress over ~80 lines:\n" + "\n".join(found)
