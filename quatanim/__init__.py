@@ -42,7 +42,7 @@ _EXPORTS = {
     "QuatanimError": "errors", "InputError": "errors", "FormatError": "errors", "UsageError": "errors",
     "OutputError": "errors", "QuatanimWarning": "errors", "GimbalLockWarning": "errors",
     "RenormalizedWarning": "errors", "LongArcWarning": "errors", "ClampWarning": "errors",
-    "IgnoredDataWarning": "errors",
+    "IgnoredDataWarning": "errors", "SkinWeightWarning": "errors",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

@@ -207,6 +207,14 @@ class ClampWarning(QuatanimWarning):
     """
 
 
+class SkinWeightWarning(QuatanimWarning):
+    """A skinned vertex's weights do not sum to 1 within 2e-3 (:data:`quatanim.skeleton.WEIGHT_SUM_TOLERANCE`).
+
+    glTF requires them to; the skin bound of ``compress --shell skin`` then uses the actual sum
+    (:func:`quatanim.skeleton.skin_bounds`).
+    """
+
+
 class IgnoredDataWarning(QuatanimWarning):
     """Input data that quatanim does not use (unknown columns, extension channels) was kept or skipped.
 

@@ -80,6 +80,7 @@ class GltfSource:
     untouched: dict[int, list[int]] = field(default_factory=dict)
     _loader: Any = None
     _document: Any = None
+    _geometry: Any = None
 
     @property
     def resources(self) -> tuple[str, ...]:
@@ -107,6 +108,16 @@ class GltfSource:
     def buffer(self, index: int) -> bytes:
         """The bytes of ``buffers[index]`` (read on first use)."""
         return self._loader.buffer(index)
+
+    @property
+    def geometry(self):
+        """The file's meshes, skins and morph targets as plain arrays (:func:`.meshes.read_geometry`,
+        read on first use; None for a source without a document loader)."""
+        if self._geometry is None and self._loader is not None:
+            from .meshes import read_geometry
+
+            self._geometry = read_geometry(self._loader)
+        return self._geometry
 
     def __getattr__(self, name):
         if name.startswith("_"):
