@@ -573,8 +573,9 @@ def inspect_file(input: str, *, unit_tolerance: float = _INSPECT["unit_tolerance
 
 
 def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: float | None = _DIFF["distance"],
-               shell: float | None = _DIFF["shell"], input_format: str | None = _DIFF["input_format"],
-               columns=_DIFF["columns"], frame_rate: float | None = _DIFF["frame_rate"]):
+               shell: float | None = _DIFF["shell"], skin: bool = _DIFF["skin"],
+               input_format: str | None = _DIFF["input_format"], columns=_DIFF["columns"],
+               frame_rate: float | None = _DIFF["frame_rate"]):
     """Compare ``a`` and ``b`` channel by channel, each played with its own interpolation: ``quatanim diff``.
 
     Parameters
@@ -591,6 +592,10 @@ def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: fl
         Also compare every node in world space (``--shell``): the largest displacement of a point
         this far from the joint (file units), per node, in ``report.world``; the ``failures``
         gate then holds its largest to ``tolerance_distance``.
+    skin : bool
+        Also draw every vertex of every mesh (skinned or rigid) with both files' animations and both
+        players (``--skin``): per mesh the largest displacement, in ``report.skin``; the gate then holds
+        ``report.skin_max`` to ``tolerance_distance``.
     input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
         Read both inputs as this format instead of by their suffixes.
     columns, frame_rate : optional
@@ -627,7 +632,7 @@ def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: fl
     fps, distance = usage.positive(fps, "--fps"), usage.positive(distance, "--distance")
     shell = usage.positive(shell, "--shell")
     reading = _reading(input_format, columns, frame_rate)
-    return diff_assets(_load(a, reading), _load(b, reading), fps=fps, distance=distance, shell=shell)
+    return diff_assets(_load(a, reading), _load(b, reading), fps=fps, distance=distance, shell=shell, skin=bool(skin))
 
 
 def compress_file(input: str, output: str, *, error: float, shell: float | None = _COMPRESS["shell"],

@@ -80,7 +80,7 @@ COMMAND_DEFAULTS: dict[str, dict[str, Any]] = {
     # quatanim.inspect.UNIT_TOLERANCE
     "inspect": {"unit_tolerance": 1e-3, **READ_DEFAULTS},
     # quatanim.diff.DEFAULTS
-    "diff": {"fps": None, "distance": None, "shell": None, **READ_DEFAULTS},
+    "diff": {"fps": None, "distance": None, "shell": None, "skin": False, **READ_DEFAULTS},
     # quatanim.compress.DEFAULTS: the shell is 0.03 for glTF input when not given (required for BVH)
     "compress": {"shell": None, "meshopt": True, "animations": (), "format": None, **READ_DEFAULTS,
                  "overwrite": False},

@@ -55,11 +55,11 @@ import numpy as np
 from .errors import InputError
 from .track import Asset, Clip, Track
 
-__all__ = ["DEFAULTS", "TIME_TOLERANCE", "UNITS", "ChannelDiff", "WorldDiff", "Missing", "DiffReport", "diff_assets",
+__all__ = ["DEFAULTS", "TIME_TOLERANCE", "UNITS", "ChannelDiff", "WorldDiff", "SkinDiff", "Missing", "DiffReport", "diff_assets",
            "compare", "grid"]
 
 #: Defaults of :func:`diff_assets` and of the picture of the worst channels, reused by ``quatanim diff``.
-DEFAULTS = {"fps": None, "distance": None, "shell": None, "plot_channels": 3}
+DEFAULTS = {"fps": None, "distance": None, "shell": None, "skin": False, "plot_channels": 3}
 
 #: First/last key times closer than this (seconds, times ``max(1, |t|)``) are the same: float32
 #: storage moves a time by at most 6e-8 of it.
@@ -139,6 +139,33 @@ class WorldDiff:
 
 
 @dataclass
+class SkinDiff:
+    """How far apart two animations draw the vertices of one mesh (``diff --skin``).
+
+    ``max`` and ``p99`` (the 99th percentile over every vertex and grid time) in file units (glTF:
+    metres); ``at`` the time (s) and ``vertex`` the index (primitives concatenated) of the largest;
+    ``player`` the player that gave the largest (``normalised``: the glTF specification's; ``three``:
+    three.js r187's). ``times`` and ``errors`` are the grid and the largest displacement of any
+    vertex at each grid time (that player's).
+    """
+
+    animation: str
+    mesh: str
+    max: float
+    p99: float
+    at: float
+    vertex: int
+    player: str
+    times: np.ndarray = field(repr=False)
+    errors: np.ndarray = field(repr=False)
+    unit: str = "file units"
+
+    def to_dict(self) -> dict:
+        return {"animation": self.animation, "mesh": self.mesh, "max": float(self.max), "p99": float(self.p99),
+                "at": float(self.at), "vertex": int(self.vertex), "unit": self.unit, "player": self.player}
+
+
+@dataclass
 class Missing:
     """An animation (``node`` and ``path`` None) or a channel found in one file only."""
 
@@ -168,6 +195,14 @@ class DiffReport:
     shell: float | None = None
     #: The two assets compared (A, B), for pictures that need their hierarchies.
     assets: tuple = field(default=(), repr=False)
+    skin: list[SkinDiff] | None = None
+
+    @property
+    def skin_max(self) -> float | None:
+        """The largest vertex displacement over every mesh and player (None without ``skin``)."""
+        if self.skin is None:
+            return None
+        return max((s.max for s in self.skin), default=0.0)
 
     @property
     def world_max(self) -> float | None:
@@ -192,6 +227,9 @@ class DiffReport:
             document["world"] = [w.to_dict() for w in self.world]
             document["world_max"] = float(self.world_max)
             document["shell"] = float(self.shell)
+        if self.skin is not None:
+            document["skin"] = [s.to_dict() for s in self.skin]
+            document["skin_max"] = float(self.skin_max)
         return document
 
     def bound(self, channel: ChannelDiff, tolerance: float | None = None,
@@ -224,6 +262,10 @@ class DiffReport:
             worst = max(self.world, key=lambda w: w.max)
             reasons.append(f"world {worst.animation} {worst.node}: shell error {worst.max:.7g} at {worst.at:.6g} s "
                            f"exceeds {tolerance_distance:.7g} (shell {self.shell:g})")
+        if self.skin is not None and tolerance_distance is not None and self.skin_max > tolerance_distance:
+            worst = max(self.skin, key=lambda s: s.max)
+            reasons.append(f"skin {worst.animation} {worst.mesh}: vertex {worst.vertex} moves {worst.max:.7g} at "
+                           f"{worst.at:.6g} s ({worst.player} player), more than {tolerance_distance:.7g}")
         for channel in self.channels:
             bound = self.bound(channel, tolerance, tolerance_distance)
             if bound is not None and channel.max > bound:
@@ -271,6 +313,15 @@ class DiffReport:
             for cells in (headers, *rows):
                 lines.append("  ".join(cell.rjust(w) if i >= 2 else cell.ljust(w)
                                        for i, (cell, w) in enumerate(zip(cells, widths))).rstrip())
+        if self.skin is not None:
+            lines.append("meshes as drawn, vertex displacement (file units):")
+            rows = [(s.animation, s.mesh, f"{s.max:.4g}", f"{s.p99:.4g}", f"{s.at:.6g}", str(s.vertex), s.player)
+                    for s in self.skin]
+            headers = ("animation", "mesh", "max", "p99", "at (s)", "vertex", "player")
+            widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(headers)]
+            for cells in (headers, *rows):
+                lines.append("  ".join(cell.rjust(w) if 2 <= i <= 5 else cell.ljust(w)
+                                       for i, (cell, w) in enumerate(zip(cells, widths))).rstrip())
         lines += [f"only in {self.a}: {missing.label}" for missing in self.only_in_a]
         lines += [f"only in {self.b}: {missing.label}" for missing in self.only_in_b]
         groups: dict[tuple, list[ChannelDiff]] = {}  # one line for an animation whose channels all moved alike
@@ -297,6 +348,10 @@ class DiffReport:
             worst = max(self.world, key=lambda w: w.max)
             text += (f"; world shell error max {worst.max:.4g} ({worst.animation} {worst.node} at {worst.at:.6g} s), "
                      f"p99 {max(w.p99 for w in self.world):.4g} at shell {self.shell:g}")
+        if self.skin:
+            worst = max(self.skin, key=lambda s: s.max)
+            text += (f"; vertices max {worst.max:.4g} ({worst.animation} {worst.mesh} vertex {worst.vertex} at "
+                     f"{worst.at:.6g} s, {worst.player} player)")
         missing = len(self.only_in_a) + len(self.only_in_b)
         if missing:
             text += f"; {missing} in one file only"
@@ -421,7 +476,8 @@ def compare(tracks_a, tracks_b, times) -> list[np.ndarray]:
 
 
 def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
-                distance: float | None = DEFAULTS["distance"], shell: float | None = DEFAULTS["shell"]) -> DiffReport:
+                distance: float | None = DEFAULTS["distance"], shell: float | None = DEFAULTS["shell"],
+                skin: bool = DEFAULTS["skin"], players=None) -> DiffReport:
     """Compare two assets channel by channel, as they are played.
 
     Parameters
@@ -441,6 +497,13 @@ def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
         key time of either file, the midpoints between them and, with ``fps``, the
         frames (:attr:`DiffReport.world`). Each file is composed on its own hierarchy
         (a file without one, CSV, on the other's); nodes are matched by name.
+    skin : bool
+        Also draw every vertex of every mesh (skinned or rigid) with both animations, on the same grid,
+        with each player (:attr:`DiffReport.skin`, :func:`quatanim.skeleton.skin_errors`). The meshes
+        are A's (B's when A has none); the joints are matched by name in B's hierarchy, so a file whose
+        mesh was re-encoded is measured on its animation.
+    players : sequence of str, optional
+        The players for ``skin`` (default: every player :func:`quatanim.skeleton.available_players` has).
 
     Returns
     -------
@@ -507,7 +570,8 @@ def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
                                         float(times[worst]), unit, tracks_a[key], tracks_b[key], times, errors,
                                         lever))
     world = None if shell is None else _world(a, b, pairs, fps, float(shell))
-    return DiffReport(channels, only_a, only_b, name_a, name_b, distance, world, shell, (a, b))
+    skins = _skin(a, b, pairs, fps, players) if skin else None
+    return DiffReport(channels, only_a, only_b, name_a, name_b, distance, world, shell, (a, b), skins)
 
 
 def _world(a: Asset, b: Asset, pairs, fps: float | None, shell: float) -> list[WorldDiff]:
@@ -534,4 +598,43 @@ def _world(a: Asset, b: Asset, pairs, fps: float | None, shell: float) -> list[W
             worst = int(np.argmax(series))
             found.append(WorldDiff(clip_a.name, node, float(series[worst]), float(np.percentile(series, 99)),
                                    float(times[worst]), times, series))
+    return found
+
+
+def _skin(a: Asset, b: Asset, pairs, fps: float | None, players=None) -> list[SkinDiff]:
+    """Per paired animation and mesh: the vertex displacement over the world grid (see :func:`diff_assets`)."""
+    from .skeleton import available_players, meshes_of, skeleton_of, skin_errors
+
+    meshes = meshes_of(a) or meshes_of(b)
+    if not meshes:
+        raise InputError(f"--skin draws the meshes of the files; neither {a.path or 'A'} nor {b.path or 'B'} has a "
+                         "mesh (expected a glTF with a mesh on a node: skinned or under an animated node)")
+    skeleton_a, skeleton_b = skeleton_of(a), skeleton_of(b)
+    if skeleton_a is None or skeleton_b is None:
+        raise InputError("--skin needs both files' node hierarchies; expected two glTF files (a BVH or CSV has no "
+                         "mesh to match)")
+    players = tuple(players) if players else available_players()
+    found = []
+    for i, j in pairs:
+        clip_a, clip_b = a.clips[i], b.clips[j]
+        animated = [t for t in (*clip_a.tracks, *clip_b.tracks) if t.path in ("rotation", "translation", "scale",
+                                                                            "weights")]
+        if not animated:
+            continue
+        times = grid(animated)
+        if fps is not None:
+            times = np.union1d(times, grid(animated, fps))
+        for mesh in meshes:
+            best, p99 = None, 0.0
+            for player in players:  # the max over the players, and so is the p99
+                errors = skin_errors(skeleton_a, clip_a, skeleton_b, clip_b, mesh, times, player)
+                flat = int(np.argmax(errors))
+                worst = float(errors.ravel()[flat])
+                p99 = max(p99, float(np.percentile(errors, 99)))
+                if best is None or worst > best.max:
+                    t, v = np.unravel_index(flat, errors.shape)
+                    best = SkinDiff(clip_a.name, mesh.name, worst, 0.0, float(times[t]), int(v), player, times,
+                                    errors.max(axis=1))
+            best.p99 = p99
+            found.append(best)
     return found

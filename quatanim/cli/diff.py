@@ -14,6 +14,7 @@ Examples:
   quatanim diff mocap.bvh mocap.glb --distance 0.1 --tolerance-distance 0.002 --json
   quatanim diff rig60.glb rig_packed.glb --tolerance 0.1deg --plot diff.png
   quatanim diff base.glb small.glb --shell 0.03 --tolerance-distance 0.0001 --allow-missing
+  quatanim diff character.glb small.glb --skin --tolerance-distance 0.0001 --plot skin.png
 """
 
 _file = click.Path(dir_okay=False, allow_dash=True)
@@ -44,6 +45,10 @@ def _image_output(ctx, param, value):
 @click.option("--shell", type=float, callback=_finite_positive, default=None, metavar="D",
               help="Also compare every node in world space: the largest displacement of a point D (file units) "
                    "from the joint, per node (max, p99, when); with --tolerance-distance a gate on the largest.")
+@click.option("--skin", is_flag=True,
+              help="Also draw every vertex of every mesh (skinned or rigid) with both files' animations, with the "
+                   "glTF spec's and three.js's players: per mesh the largest displacement (max, p99, when, which "
+                   "vertex; file units, glTF: metres); with --tolerance-distance a gate on the largest.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of the table.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), callback=_image_output, default=None,
               metavar="FILE", help="Also draw the difference of every node over time, one row per node in "
@@ -52,8 +57,8 @@ def _image_output(ctx, param, value):
 @input_format_option
 @overwrite_option
 @global_options
-def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, shell, as_json, plot_path, input_format,
-         columns, frame_rate, overwrite):
+def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, shell, skin, as_json, plot_path,
+         input_format, columns, frame_rate, overwrite):
     """Compare A and B (CSV, glTF/GLB, BVH) channel by channel, each played
     with its own interpolation: per channel the largest and mean rotation
     angle between them (degrees), or the largest difference of translation,
@@ -62,21 +67,28 @@ def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, shel
 
     With --shell D, also every node's world transform (composed through the
     hierarchy, BVH End Sites included): the largest displacement of a point D
-    from the joint, per node.
+    from the joint, per node. With --skin, every vertex of every mesh as
+    drawn (linear blend skinning), per mesh.
 
     With --tolerance (and --tolerance-distance) it is a gate: exit status 1
     when a channel differs by more (with --shell: when the largest world
-    error exceeds --tolerance-distance), or a channel is in one file only
+    error exceeds --tolerance-distance; with --skin: when a vertex moves by
+    more), or a channel is in one file only
     (unless --allow-missing); 0 otherwise.
     """
     import json
 
     from ..api import diff_files
 
-    report = diff_files(a, b, fps=fps, distance=distance, shell=shell, **reading(input_format, columns, frame_rate))
+    report = diff_files(a, b, fps=fps, distance=distance, shell=shell, skin=skin,
+                        **reading(input_format, columns, frame_rate))
     assets = report.assets  # the pictures read the hierarchy from them
     failures = report.failures(tolerance, tolerance_distance, allow_missing)
-    if plot_path and report.world:
+    if plot_path and report.skin:
+        from ..plot.overview import plot_skin_diff
+
+        plot_skin_diff(report, plot_path, tolerance=tolerance_distance, inputs=[a, b], overwrite=overwrite)
+    elif plot_path and report.world:
         from ..plot.overview import plot_world_diff
 
         plot_world_diff(report, plot_path, assets=assets, tolerance=tolerance_distance, inputs=[a, b],

@@ -354,6 +354,17 @@ def plot_world_diff(report, output: str, *, assets=(), tolerance: float | None =
                              tolerance=tolerance, title=f"{report.a} -> {report.b}: {worst.animation}", **options)
 
 
+def plot_skin_diff(report, output: str, *, tolerance: float | None = None, **options) -> Overview:
+    """``quatanim diff A B --skin --plot OUT``: per mesh of the animation whose vertices move most, the largest
+    vertex displacement at each time (file units), with a line at ``tolerance`` (``--tolerance-distance``)."""
+    worst = max(report.skin, key=lambda s: s.max)
+    rows = [s for s in report.skin if s.animation == worst.animation]
+    values = np.stack([s.errors for s in rows])
+    return plot_node_values([s.mesh for s in rows], [0] * len(rows), rows[0].times, values, output,
+                            quantity="vertex displacement", unit="file units", tolerance=tolerance,
+                            title=f"{report.a} -> {report.b}: {worst.animation}", **options)
+
+
 # ---------------------------------------------------------------------------
 # Drawing
 
