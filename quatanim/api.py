@@ -322,7 +322,8 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
                 position_tolerance: float | None = _REDUCE["position_tolerance"],
                 scale_tolerance: float | None = _REDUCE["scale_tolerance"], quantize: str | None = _REDUCE["quantize"],
                 format: str | None = _REDUCE["format"], animations=_REDUCE["animations"],
-                compress: str | None = _REDUCE["compress"], input_format: str | None = _REDUCE["input_format"],
+                compress: str | None = _REDUCE["compress"], error_for=_REDUCE["error_for"],
+                shell_for=_REDUCE["shell_for"], input_format: str | None = _REDUCE["input_format"],
                 columns=_REDUCE["columns"], frame_rate: float | None = _REDUCE["frame_rate"],
                 overwrite: bool = _REDUCE["overwrite"]):
     """Remove keys of ``input`` while the curve, as played, stays within ``tolerance``: ``quatanim reduce``.
@@ -352,6 +353,10 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
         Reduce only these animations; all when empty.
     compress : {"meshopt"}, optional
         glTF: ``EXT_meshopt_compression`` (its error is kept within the tolerance).
+    error_for, shell_for : sequence of str or mapping, optional
+        With ``distance``: per node, the displacement bound of its chains and the distance beyond a
+        chain's end (file units), as ``PATTERN=VALUE`` strings or ``{pattern: value}`` (case-sensitive
+        globs on node names, the first match wins; a pattern that matches no node is a UsageError).
     input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
         Read the input as this format instead of by its suffix.
     columns, frame_rate : optional
@@ -394,8 +399,11 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
                "quantize": usage.one_of(quantize, choices.QUANTIZATIONS, "--quantize"),
                "animations": _animations(animations), "format": format,
                **_reading(input_format, columns, frame_rate),
-               "compress": usage.one_of(compress, choices.COMPRESSIONS, "--compress")}
+               "compress": usage.one_of(compress, choices.COMPRESSIONS, "--compress"),
+               "error_for": usage.node_values(error_for, "--error-for"),
+               "shell_for": usage.node_values(shell_for, "--shell-for")}
     input, output = os.fspath(input), os.fspath(output)
+    usage.node_bounds_need_distance(options["distance"], options["error_for"], options["shell_for"])
     usage.reduce_quantize(options["quantize"], tolerance)
     chosen = _output_format(output, format, choices.REDUCE_FORMATS)
     usage.reduce_output(chosen, method=options["method"], quantize=options["quantize"], tolerance=tolerance,

@@ -71,7 +71,8 @@ COMMAND_DEFAULTS: dict[str, dict[str, Any]] = {
     "reduce": {"method": REDUCE_DEFAULTS["method"], "distance": REDUCE_DEFAULTS["distance"],
                "position_tolerance": REDUCE_DEFAULTS["position_tolerance"],
                "scale_tolerance": REDUCE_DEFAULTS["scale_tolerance"], "quantize": REDUCE_DEFAULTS["quantize"],
-               "format": None, "animations": (), "compress": None, **READ_DEFAULTS, "overwrite": False},
+               "format": None, "animations": (), "compress": None, "error_for": (), "shell_for": (),
+               **READ_DEFAULTS, "overwrite": False},
     # --columns: quat-to-euler and quat-to-matrix (the CSV tables whose quaternion columns are found by name)
     "convert": {"order": None, "degrees": True, "continuous": True, "columns": READ_DEFAULTS["columns"],
                 "overwrite": False},
@@ -82,6 +83,7 @@ COMMAND_DEFAULTS: dict[str, dict[str, Any]] = {
     # quatanim.diff.DEFAULTS
     "diff": {"fps": None, "distance": None, "shell": None, "skin": False, **READ_DEFAULTS},
     # quatanim.compress.DEFAULTS: the shell is 0.03 for glTF input when not given (required for BVH)
-    "compress": {"shell": None, "meshopt": True, "animations": (), "format": None, **READ_DEFAULTS,
-                 "overwrite": False},
+    # shell: a length, or "skin" (each node's radius from the meshes); error_for / shell_for: per-node bounds
+    "compress": {"shell": None, "meshopt": True, "animations": (), "format": None, "error_for": (), "shell_for": (),
+                 **READ_DEFAULTS, "overwrite": False},
 }

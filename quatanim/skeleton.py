@@ -468,7 +468,8 @@ def shell_error_bound(angle, offset, lever, shell: float) -> np.ndarray:
 # Chains: the static-offset levers of ``reduce --distance``
 
 
-def chains(clip: Clip, tolerance: float, distance: float, skeleton: Skeleton | None):
+def chains(clip: Clip, tolerance: float, distance: float, skeleton: Skeleton | None,
+           errors: dict[str, float] | None = None, distances: dict[str, float] | None = None):
     """Per rotation target: (angle tolerance, lever, [(chain id, r_iC)]), the chain counts and the budget.
 
     ``reduce --distance`` (see :mod:`quatanim.reduce`, "Distance and hierarchies"):
@@ -476,12 +477,25 @@ def chains(clip: Clip, tolerance: float, distance: float, skeleton: Skeleton | N
     the chain's animated rotation joints, each joint taking the smallest angle its chains
     allow. Bone lengths are the rest offsets (the longest key where a translation track
     animates one).
+
+    Per node (``--shell-for``, ``--error-for``): ``distances`` gives a chain's ``D`` by its end
+    node (the chain's leaf), and its default budget becomes ``2 D_C sin(θ/2)``; ``errors`` gives
+    budgets in file units, and a chain takes the smallest of those of the nodes on it (a joint's
+    error moves everything below it, so the tightest node on the chain decides). The returned
+    budget is then the list of every chain's budget.
     """
-    budget = 2.0 * distance * math.sin(tolerance / 2.0)
+    errors, distances = errors or {}, distances or {}
+    default = 2.0 * distance * math.sin(tolerance / 2.0)
     rotated = {t.target for t in clip.tracks if t.path == "rotation"}
     joints: dict[str, list[tuple[int, float]]] = {name: [] for name in rotated}
     counts: list[int] = []
+    budgets: list[float] = []
     index = {name: i for i, name in enumerate(skeleton.names)} if skeleton is not None else {}
+
+    def budget_of(path_names, end_distance):
+        explicit = [errors[name] for name in path_names if name in errors]
+        return min(explicit) if explicit else 2.0 * end_distance * math.sin(tolerance / 2.0)
+
     if skeleton is not None:
         n = len(skeleton.names)
         lengths = np.linalg.norm(skeleton.offsets, axis=1)
@@ -504,20 +518,25 @@ def chains(clip: Clip, tolerance: float, distance: float, skeleton: Skeleton | N
                 continue
             chain = len(counts)
             counts.append(len(animated))
-            reach = distance + skeleton.ends.get(leaf, 0.0)  # from joint path[i] to the chain end
+            end_distance = distances.get(skeleton.names[leaf], distance)
+            budgets.append(budget_of([skeleton.names[k] for k in path], end_distance))
+            reach = end_distance + skeleton.ends.get(leaf, 0.0)  # from joint path[i] to the chain end
             for k in path:  # leaf first, going up
                 if skeleton.names[k] in rotated:
                     joints[skeleton.names[k]].append((chain, reach))
                 reach += lengths[k]
     for name in rotated:  # not in the hierarchy: a chain of its own
         if not joints[name]:
-            joints[name].append((len(counts), distance))
+            end_distance = distances.get(name, distance)
+            joints[name].append((len(counts), end_distance))
             counts.append(1)
+            budgets.append(budget_of([name], end_distance))
     result = {}
     for name, links in joints.items():
-        angles = [2.0 * math.asin(min(1.0, budget / (2.0 * counts[c] * r))) for c, r in links]
+        angles = [2.0 * math.asin(min(1.0, budgets[c] / (2.0 * counts[c] * r))) if r > 0 else math.pi
+                  for c, r in links]
         result[name] = (min(angles), max(r for _, r in links), links)
-    return result, counts, budget
+    return result, counts, (budgets if errors or distances else default)
 
 
 def chain_levers(clip: Clip, distance: float, skeleton: Skeleton | None) -> dict[str, float]:

@@ -217,3 +217,80 @@ def angle_option(value, option: str, *, required: bool = False):
         except ValueError as error:
             raise UsageError(f"{option}: {error}", (option,)) from None
     return positive(value, option, required=True)
+
+
+#: How many node names a "matches no node" message lists.
+LISTED_NAMES = 8
+
+
+def node_values(items, option: str) -> tuple[tuple[str, float], ...]:
+    """``--error-for PATTERN=E`` / ``--shell-for PATTERN=D`` items (repeatable) as ``((pattern, value), ...)``.
+
+    ``items`` is the command line's strings, or a mapping ``pattern -> value`` from Python. The value
+    follows the last ``=``; it must be a finite number >= 0 (a shell may be 0, an error must be > 0 when
+    ``option`` is an error: checked by :func:`per_node`'s caller through ``positive``). Order is kept:
+    the first pattern that matches a node wins (:func:`per_node`).
+
+    >>> node_values(["*Foot*=0.00002", "*Hand*=5e-5"], "--error-for")
+    (('*Foot*', 2e-05), ('*Hand*', 5e-05))
+    """
+    if not items:
+        return ()
+    if hasattr(items, "items"):
+        pairs = [(str(pattern), value, f"{pattern}={value}") for pattern, value in items.items()]
+    else:
+        pairs = []
+        for item in [items] if isinstance(items, str) else items:
+            if isinstance(item, tuple) and len(item) == 2:  # already parsed (the CLI's callback)
+                pairs.append((str(item[0]), item[1], f"{item[0]}={item[1]}"))
+                continue
+            pattern, equals, value = str(item).rpartition("=")
+            if not equals or not pattern:
+                raise UsageError(f"expected {option} PATTERN=VALUE (a glob on node names, e.g. '*Foot*=0.00002'), "
+                                 f"got {item!r}", (option,))
+            pairs.append((pattern, value, item))
+    found = []
+    for pattern, value, item in pairs:
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            number = math.nan
+        if isinstance(value, bool) or not math.isfinite(number) or number < 0 or (number == 0 and "error" in option):
+            raise UsageError(f"expected {option} PATTERN=VALUE with a finite number {'> 0' if 'error' in option else '>= 0'} "
+                             f"(file units), got {item!r}", (option,))
+        found.append((pattern, number))
+    return tuple(found)
+
+
+def per_node(rules, names, option: str) -> dict[str, float]:
+    """The value of each node that a pattern of ``rules`` (:func:`node_values`) matches: shell-style globs
+    (:func:`fnmatch.fnmatchcase`: case-sensitive), the first match wins.
+
+    A pattern that matches no node of ``names`` is a usage error naming it and listing some nodes.
+
+    >>> per_node((("*Foot*", 1e-5), ("*", 1e-4)), ["LeftFoot", "Hips"], "--error-for")
+    {'LeftFoot': 1e-05, 'Hips': 0.0001}
+    """
+    from fnmatch import fnmatchcase
+
+    names = list(names)
+    found: dict[str, float] = {}
+    for pattern, _ in rules:
+        if not any(fnmatchcase(name, pattern) for name in names):
+            shown = ", ".join(names[:LISTED_NAMES]) + (", ..." if len(names) > LISTED_NAMES else "")
+            raise UsageError(f"{option} {pattern!r} matches no node; the nodes are {shown or '(none)'} "
+                             "(patterns are case-sensitive globs: * ? [abc])", (option,))
+    for name in names:
+        for pattern, value in rules:
+            if fnmatchcase(name, pattern):
+                found[name] = value
+                break
+    return found
+
+
+def node_bounds_need_distance(distance, error_for, shell_for) -> None:
+    """``reduce``'s ``--error-for`` / ``--shell-for`` set the chain bounds of ``--distance``: they need it."""
+    given = [name for name, value in (("--error-for", error_for), ("--shell-for", shell_for)) if value]
+    if given and distance is None:
+        raise UsageError(f"{' and '.join(given)} set per-node bounds of the chains that --distance measures; "
+                         "expected --distance D too", tuple(given))

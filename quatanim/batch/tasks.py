@@ -109,6 +109,22 @@ def _resources(asset) -> list:
     return [os.path.abspath(path) for path in getattr(asset.source, "resources", ())]
 
 
+def node_rules(asset, options: dict, names=None) -> tuple[dict, dict]:
+    """``--error-for`` / ``--shell-for`` patterns resolved to ``{node: value}`` on ``asset``'s node names
+    (:func:`quatanim.usage.per_node`: a pattern that matches no node is a usage error)."""
+    from .. import usage
+
+    if not options.get("error_for") and not options.get("shell_for"):
+        return {}, {}
+    if names is None:
+        from ..skeleton import skeleton_of
+
+        skeleton = skeleton_of(asset)
+        names = skeleton.names if skeleton is not None else sorted({t.target for c in asset.clips for t in c.tracks})
+    return (usage.per_node(usage.node_values(options.get("error_for"), "--error-for"), names, "--error-for"),
+            usage.per_node(usage.node_values(options.get("shell_for"), "--shell-for"), names, "--shell-for"))
+
+
 def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:
     """``quatanim reduce`` of one file; the record carries the reduction summary (``reduce``)."""
     from dataclasses import replace
@@ -127,11 +143,13 @@ def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=N
         from ..io.gltf.writer import MESHOPT_ROTATION_ERROR
 
         quantize, storage_error = None, MESHOPT_ROTATION_ERROR
+    error_for, shell_for = node_rules(asset, options)
     reduced, summary = reduce_asset(
         asset, tolerance, options.get("method", "slerp"), animations=options.get("animations") or (),
         distance=options.get("distance"), position_tolerance=options.get("position_tolerance"),
         scale_tolerance=options.get("scale_tolerance"), quantize=quantize, float32=gltf,
-        shared_keys=not gltf, progress=progress, storage_error=storage_error,
+        shared_keys=not gltf, progress=progress, storage_error=storage_error, error_for=error_for or None,
+        shell_for=shell_for or None,
     )
     if not gltf:  # a CSV / JSON output holds the reduced clips only
         reduced = replace(reduced, clips=[clip for clip in reduced.clips if clip.meta.get("reduced")])

@@ -161,6 +161,33 @@ compress_option = click.option(
 )
 
 
+def _node_values(ctx, param, value):
+    """``--error-for`` / ``--shell-for`` PATTERN=VALUE items, by :func:`quatanim.usage.node_values`."""
+    from .. import usage as checks
+    from ..errors import UsageError
+
+    try:
+        return checks.node_values(value, f"--{param.name.replace('_', '-')}")
+    except UsageError as error:
+        raise click.BadParameter(str(error), ctx=ctx, param=param) from None
+
+
+def node_bounds_options(function):
+    """``--error-for PATTERN=E`` and ``--shell-for PATTERN=D`` (repeatable): per-node bounds (compress,
+    reduce --distance). The command receives ``error_for`` and ``shell_for`` as ``((pattern, value), ...)``."""
+    decorators = [
+        click.option("--error-for", "error_for", multiple=True, callback=_node_values, metavar="PATTERN=E",
+                     help="The bound for the nodes whose name matches PATTERN (a case-sensitive glob: * ? [..]), "
+                          "file units, e.g. --error-for '*Foot*=0.00002' (repeatable; the first match wins)."),
+        click.option("--shell-for", "shell_for", multiple=True, callback=_node_values, metavar="PATTERN=D",
+                     help="The shell radius (reduce: the distance beyond the chain's end) for the nodes matching "
+                          "PATTERN, file units (repeatable; the first match wins)."),
+    ]
+    for decorator in reversed(decorators):
+        function = decorator(function)
+    return function
+
+
 def usage(ctx, check, *args, **kwargs):
     """Run a check of :mod:`quatanim.usage`; its :class:`~quatanim.errors.UsageError` becomes click's (exit 2)."""
     from ..errors import UsageError

@@ -15,13 +15,15 @@ import click
 from .batching import batch_options, check_single_output, inputs_argument
 from .. import choices
 from .options import (POSITIVE_ANGLE, LibraryChoice, LibraryDefault, chosen_output_format, compress_option,
-                      global_options, input_format_option, output_option, overwrite_option, state, usage)
+                      global_options, input_format_option, node_bounds_options, output_option, overwrite_option,
+                      state, usage)
 
 EPILOG = """\b
 Examples:
   quatanim reduce rig60.glb --tolerance 0.1deg -o rig_small.glb
   quatanim reduce rig60.glb --tolerance 0.05deg --method cubic --quantize int16 -o rig_tiny.glb
   quatanim reduce mocap.bvh --tolerance 0.5deg --distance 0.1 --report report.json -o mocap.glb
+  quatanim reduce mocap.bvh --tolerance 0.5deg --distance 0.1 --error-for '*Foot*=0.0005' -o mocap.glb
   quatanim reduce walk30.csv --tolerance 0.2deg --method squad -o walk_keys.csv
   quatanim reduce build/60fps/ --tolerance 0.1deg --out-dir build/small --report build/small.json
 """
@@ -102,13 +104,14 @@ def _check_options(ctx, output, fmt, method, quantize, tolerance, report, compre
 @click.option("--animation", "animations", multiple=True, metavar="NAME|INDEX",
               help="Reduce only this animation (repeatable) [default: all].")
 @compress_option
+@node_bounds_options
 @input_format_option
 @batch_options(report=False)
 @overwrite_option
 @global_options
 @click.pass_context
 def reduce(ctx, inputs, output, tolerance, method, distance, position_tolerance, scale_tolerance, quantize, report,
-           fmt, animations, compress, input_format, columns, frame_rate, overwrite, **batch):
+           fmt, animations, compress, error_for, shell_for, input_format, columns, frame_rate, overwrite, **batch):
     """Remove keys while staying within a rotation error bound.
 
     The bound is checked the way the output will be played (slerp for glTF
@@ -125,12 +128,15 @@ def reduce(ctx, inputs, output, tolerance, method, distance, position_tolerance,
       quatanim reduce rig60.glb --tolerance 0.1deg -o rig_small.glb
     """
     many = check_single_output(ctx, inputs, batch["out_dir"])
+    from .. import usage as checks
+
+    usage(ctx, checks.node_bounds_need_distance, distance, error_for, shell_for)
     _check_options(ctx, None if many else output, fmt, method, quantize, tolerance, report, compress)
     options = {"tolerance": tolerance, "method": method, "distance": distance,
                "position_tolerance": position_tolerance, "scale_tolerance": scale_tolerance, "quantize": quantize,
                "animations": list(animations), "format": fmt, "input_format": input_format,
                "columns": columns, "frame_rate": frame_rate,
-               "compress": compress}
+               "compress": compress, "error_for": error_for, "shell_for": shell_for}
     from . import batching
 
     if many:

@@ -245,7 +245,8 @@ def reduce_asset(asset: Asset, tolerance: float, method: str = DEFAULTS["method"
                  reference: str = DEFAULTS["reference"], shared_keys: bool = False,
                  samples: int = DEFAULTS["samples"], segment_samples: int = DEFAULTS["segment_samples"],
                  never_larger: bool = True, storage_error: float = 0.0,
-                 progress: Callable[[int, int], None] | None = None) -> tuple[Asset, ReduceReport]:
+                 progress: Callable[[int, int], None] | None = None, error_for: dict[str, float] | None = None,
+                 shell_for: dict[str, float] | None = None) -> tuple[Asset, ReduceReport]:
     """Reduce the clips of ``asset`` chosen by ``animations`` (names or indices; all when empty).
 
     All tracks of all chosen clips are reduced in one pass. The hierarchy for
@@ -257,7 +258,11 @@ def reduce_asset(asset: Asset, tolerance: float, method: str = DEFAULTS["method"
     progress bar). ``storage_error`` (radians) is how far the output's storage may
     move each rotation key after the reduction (meshopt's QUATERNION filter): every
     joint's bound, its share of a chain's budget with ``distance``, is reduced by it,
-    so the chain ends keep the bound in world space. The other parameters are those
+    so the chain ends keep the bound in world space. With ``distance``, ``error_for`` and
+    ``shell_for`` (node name -> file units; ``--error-for`` / ``--shell-for`` resolved by
+    :func:`quatanim.usage.per_node`) set per node the displacement bound of the chains through
+    it and the distance beyond a chain's end node (:func:`quatanim.skeleton.chains`); the report's
+    ``settings["node_bounds"]`` gives each joint's bound. The other parameters are those
     of :func:`reduce_clip`.
 
     Parameters
@@ -304,7 +309,7 @@ def reduce_asset(asset: Asset, tolerance: float, method: str = DEFAULTS["method"
     reduced, report = _reduce([clips[i] for i in chosen], tolerance, method, distance, position_tolerance,
                               scale_tolerance, quantize, float32, reference, skeleton, shared_keys, samples,
                               segment_samples, keep_smaller=never_larger, progress=progress,
-                              storage_error=storage_error)
+                              storage_error=storage_error, error_for=error_for, shell_for=shell_for)
     for i, clip in zip(chosen, reduced):
         clips[i] = replace(clip, meta={**clip.meta, "index": clip.meta.get("index", i)})
     return replace(asset, clips=clips), report

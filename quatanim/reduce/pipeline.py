@@ -133,7 +133,7 @@ def _scaled(track: Track, scale: float) -> Track:
 
 def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, scale_tolerance, quantize,
             float32, reference, skeleton, shared_keys, samples, segment_samples, loop=False, knots=None,
-            clip_names=None, keep_smaller=True, progress=None, storage_error=0.0):
+            clip_names=None, keep_smaller=True, progress=None, storage_error=0.0, error_for=None, shell_for=None):
     """Shared body of :func:`reduce_clip`, :func:`reduce_asset` and :func:`bake_cubic`."""
     import time as _time
 
@@ -148,7 +148,7 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
     for c, clip in enumerate(clips):
         chains = counts = budget = None
         if distance is not None:
-            chains, counts, budget = _chains(clip, tolerance, float(distance), skeleton)
+            chains, counts, budget = _chains(clip, tolerance, float(distance), skeleton, error_for, shell_for)
         chain_data.append((chains, counts, budget))
         slots = []
         for k, track in enumerate(clip.tracks):
@@ -276,6 +276,13 @@ def _reduce(clips: list[Clip], tolerance, method, distance, position_tolerance, 
                 "position_tolerance": position_tolerance, "scale_tolerance": scale_tolerance,
                 "quantize": quantize, "reference": reference, "samples": int(samples),
                 "segment_samples": int(segment_samples)}
+    if distance is not None and (error_for or shell_for):  # each node's bound: the tightest of its chains
+        settings["error_for"], settings["shell_for"] = dict(error_for or {}), dict(shell_for or {})
+        bounds: dict[str, float] = {}
+        for chains, _, budgets in chain_data:
+            for name, (_, _, links) in chains.items():
+                bounds[name] = min([bounds.get(name, math.inf)] + [budgets[c] for c, _ in links])
+        settings["node_bounds"] = bounds
     report = ReduceReport(channels, settings, chain_error, displacement, _time.perf_counter() - began)
     unmet = [c for c in channels if not c.within_tolerance]
     if unmet:
