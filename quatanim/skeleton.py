@@ -790,11 +790,9 @@ def rigid_hierarchy(skeleton: Skeleton, *clips) -> bool:
 # ---------------------------------------------------------------------------
 # Meshes as drawn: skinning, rigid meshes, morph targets, and the radii of ``compress --shell skin``
 
-__all__ += ["PLAYERS", "Mesh", "meshes_of", "morph_weights", "skin_vertices", "skin_errors", "SkinBounds",
+__all__ += ["Mesh", "meshes_of", "morph_weights", "skin_vertices", "skin_errors", "SkinBounds",
             "skin_bounds", "available_players"]
 
-#: Players a mesh can be drawn with: the glTF specification's, and three.js r187's.
-PLAYERS = ("normalised", "three")
 #: Vertex weights whose sum differs from 1 by more than this get a :class:`SkinWeightWarning`.
 WEIGHT_SUM_TOLERANCE = 2e-3
 #: Vertices skinned at once: (times x vertices) of one chunk (bounded memory).
@@ -893,9 +891,9 @@ def _node_index(skeleton: Skeleton, name: str, mesh: Mesh) -> int:
                          "expected both files to share the mesh's joints") from None
 
 
-def morph_weights(mesh: Mesh, clip: Clip | None, times) -> np.ndarray:
-    """The morph target weights of ``mesh`` at ``times``, shape (T, K): its node's ``weights`` track as played,
-    else the default weights."""
+def morph_weights(mesh: Mesh, clip: Clip | None, times, player: str = DEFAULT_PLAYER) -> np.ndarray:
+    """The morph target weights of ``mesh`` at ``times``, shape (T, K): its node's ``weights`` track as
+    ``player`` plays it, else the default weights."""
     from .resample import play_tracks
 
     times = np.asarray(times, dtype=np.float64).reshape(-1)
@@ -904,22 +902,12 @@ def morph_weights(mesh: Mesh, clip: Clip | None, times) -> np.ndarray:
                                             and t.values.shape[1] == count), None)
     if track is None:
         return np.broadcast_to(mesh.default_weights[:count], (times.size, count))
-    return play_tracks([track], times)[0]
-
-
-def _player_world(skeleton: Skeleton, clip: Clip | None, times, player: str) -> World:
-    if player not in PLAYERS:
-        raise InputError(f"unknown player {player!r}; expected one of {', '.join(PLAYERS)}")
-    if player == "normalised":
-        return world_transforms(skeleton, clip, times)
-    return world_transforms(skeleton, clip, times, player=player)
+    return play_tracks([track], times, player=player)[0]
 
 
 def available_players() -> tuple[str, ...]:
-    """The players :func:`world_transforms` can play (``three`` once it takes a ``player``)."""
-    import inspect
-
-    return PLAYERS if "player" in inspect.signature(world_transforms).parameters else PLAYERS[:1]
+    """The players a mesh can be drawn with (:data:`PLAYERS`): the glTF specification's and three.js r187's."""
+    return tuple(PLAYERS)
 
 
 def skin_vertices(skeleton: Skeleton, mesh: Mesh, clip: Clip | None, times, player: str = "normalised",
@@ -948,10 +936,10 @@ def skin_vertices(skeleton: Skeleton, mesh: Mesh, clip: Clip | None, times, play
     """
     times = np.asarray(times, dtype=np.float64).reshape(-1)
     if world is None:
-        world = _player_world(skeleton, clip, times, player)
+        world = world_transforms(skeleton, clip, times, player=player)
     count = mesh.positions.shape[0]
     morphed = mesh.targets.shape[0] > 0 and mesh.targets.shape[1] == count
-    weights_k = morph_weights(mesh, clip, times) if morphed else None
+    weights_k = morph_weights(mesh, clip, times, player) if morphed else None
     if mesh.skinned:
         nodes = np.array([_node_index(skeleton, name, mesh) for name in mesh.joints], dtype=np.int64)
         blend = mesh.blend(player)  # (V, J)
