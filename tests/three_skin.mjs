@@ -17,6 +17,17 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 
+// three's FileLoader (data: URIs of an embedded .gltf, through fetch) reports progress with the browser's
+// ProgressEvent, which node lacks.
+if (typeof globalThis.ProgressEvent === 'undefined') {
+  globalThis.ProgressEvent = class ProgressEvent extends Event {
+    constructor(type, init = {}) {
+      super(type);
+      Object.assign(this, { lengthComputable: false, loaded: 0, total: 0, ...init });
+    }
+  };
+}
+
 const here = path.dirname(fileURLToPath(import.meta.url));
 const three = path.join(here, 'validator', 'node_modules', 'three');
 const THREE = await import(path.join(three, 'build', 'three.module.js'));
