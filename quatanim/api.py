@@ -645,7 +645,8 @@ def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: fl
 
 def compress_file(input: str, output: str, *, error: float, shell: float | None = _COMPRESS["shell"],
                   meshopt: bool = _COMPRESS["meshopt"], animations=_COMPRESS["animations"],
-                  format: str | None = _COMPRESS["format"], input_format: str | None = _COMPRESS["input_format"],
+                  format: str | None = _COMPRESS["format"], error_for=_COMPRESS["error_for"],
+                  shell_for=_COMPRESS["shell_for"], input_format: str | None = _COMPRESS["input_format"],
                   columns=_COMPRESS["columns"], frame_rate: float | None = _COMPRESS["frame_rate"],
                   overwrite: bool = _COMPRESS["overwrite"]):
     """Write the smallest glTF animation of ``input`` within a world-space bound: ``quatanim compress``.
@@ -662,14 +663,20 @@ def compress_file(input: str, output: str, *, error: float, shell: float | None 
         The ``.glb`` or ``.gltf`` written (atomically).
     error : float
         The bound, file units (glTF: metres; 0.0001 is ACL's 0.01 cm).
-    shell : float, optional
+    shell : float or "skin", optional
         Shell radius, file units: 0.03 for glTF input when not given; required for BVH and CSV.
+        ``"skin"``: each node's radius from the meshes the file draws (the farthest vertex it moves,
+        :func:`quatanim.skeleton.skin_bounds`), so that every drawn vertex stays within ``error``.
     meshopt : bool
         EXT_meshopt_compression (``--no-meshopt`` is False: quantisation only).
     animations : sequence of str or int
         The animations to compress (default all).
     format : {"glb", "gltf"}, optional
         Output format when the suffix does not say.
+    error_for, shell_for : sequence of str or mapping, optional
+        Per node, the bound and the shell radius (file units), as ``PATTERN=VALUE`` strings or
+        ``{pattern: value}`` (case-sensitive globs on node names, the first match wins; a pattern that
+        matches no node is a UsageError). With ``shell="skin"``, ``shell_for`` replaces a node's radius.
     input_format, columns, frame_rate : optional
         Reader options, as :func:`load` takes them.
     overwrite : bool
@@ -701,14 +708,18 @@ def compress_file(input: str, output: str, *, error: float, shell: float | None 
     error = usage.positive(error, "--error")
     if error is None:
         raise UsageError("expected `error`: the world-space bound (file units)")
-    shell = usage.positive(shell, "--shell")
+    shell = usage.shell_option(shell)
     input, output = os.fspath(input), os.fspath(output)
     reading = _reading(input_format, columns, frame_rate)
     kind = reading.get("input_format") or os.path.splitext(input)[1].lower().lstrip(".")
+    if shell == usage.SKIN_SHELL and kind in ("bvh", "csv", "motive"):
+        raise usage.no_mesh(input)
     if shell is None and kind == "bvh":
         raise UsageError(f"{input}: a BVH file's length units are unknown; --shell D is required (the shell radius "
                          "in the file's units; glTF defaults to 0.03 m)")
     chosen = _output_format(output, format, ("gltf", "glb"))
     options = {"error": error, "shell": shell, "meshopt": bool(meshopt), "animations": _animations(animations),
-               "format": chosen, **reading, "overwrite": bool(overwrite)}
+               "format": chosen, **reading, "overwrite": bool(overwrite),
+               "error_for": usage.node_values(error_for, "--error-for"),
+               "shell_for": usage.node_values(shell_for, "--shell-for")}
     return _written("compress", input, output, options)[1]

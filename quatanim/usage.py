@@ -294,3 +294,30 @@ def node_bounds_need_distance(distance, error_for, shell_for) -> None:
     if given and distance is None:
         raise UsageError(f"{' and '.join(given)} set per-node bounds of the chains that --distance measures; "
                          "expected --distance D too", tuple(given))
+
+
+#: ``compress --shell skin``: each node's radius from the meshes the file draws.
+SKIN_SHELL = "skin"
+
+
+def shell_option(value, option: str = "--shell"):
+    """``--shell``: a length > 0 (file units), or ``"skin"`` (each node's radius from the file's meshes); None
+    passes (the default)."""
+    if value is None:
+        return None
+    if isinstance(value, str):
+        if value.strip().lower() == SKIN_SHELL:
+            return SKIN_SHELL
+        try:
+            value = float(value)
+        except ValueError:
+            raise UsageError(f"expected {option} to be a length > 0 (file units) or 'skin', got {value!r}",
+                             (option,)) from None
+    return positive(value, option)
+
+
+def no_mesh(path, option: str = "--shell") -> UsageError:
+    """The usage error of ``--shell skin`` on a file that draws no mesh."""
+    return UsageError(f"{path}: {option} skin takes each joint's radius from the meshes the file draws, and this file "
+                      "has none (no node with a mesh: a BVH, a CSV or an animation-only glTF); give a length, e.g. "
+                      f"{option} 0.03", (option,))

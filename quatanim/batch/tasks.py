@@ -231,21 +231,47 @@ def inspect_file(input: str, output, options: dict, *, progress=None, echo=None)
 
 def compress_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:
     """``quatanim compress`` of one file: the record carries the measured sizes and errors (``compress``)."""
+    from ..errors import InputError
     from .. import io
     from ..compress import compress_asset
     from ..io.atomic import open_output
 
+    from .. import usage
+    from ..compress.skin import node_bounds, skin_check
+
     fmt = io.output_format(output, options.get("format"))
     asset = load_input(input, options)
-    data, report = compress_asset(asset, options["error"], options.get("shell"),
+    error, shell = options["error"], options.get("shell")
+    error_for, shell_for = node_rules(asset, options)
+    error_for, shell_for, bounds = node_bounds(asset, error, shell, error_for, shell_for)
+    per_node = {"error_for": error_for, "shell_for": shell_for} if error_for or shell_for else {}
+    data, report = compress_asset(asset, error, None if shell == usage.SKIN_SHELL else shell,
                                   animations=options.get("animations") or (), use_meshopt=options.get("meshopt", True),
-                                  fmt=fmt, path=output)
+                                  fmt=fmt, path=output, **per_node)
+    checked = None
+    if bounds is not None:  # the bound is on the mesh: measure the file as drawn, once, before writing it
+        from ..io.gltf import parse
+        from ..track import select_clips
+
+        checked = skin_check(asset, parse(data, output), set(select_clips(asset, options.get("animations") or ())))
+        if checked["skin_max"] > error:
+            raise InputError(f"internal check failed: the written file moves vertex {checked['vertex']} of mesh "
+                             f"{checked['mesh']!r} by {checked['skin_max']:.6g} ({checked['player']} player), more "
+                             f"than the bound {error:g}; please report this file")
     protected = [input, *getattr(asset.source, "resources", ())]
     with open_output(output, "wb", inputs=protected, overwrite=options.get("overwrite", False)) as stream:
         stream.write(data)
     if echo is not None:
-        echo(report.summary())
+        echo(report.summary() + (f"; vertices as drawn max {checked['skin_max']:.4g}" if checked else ""))
     record = report.to_dict()
+    if per_node:  # each node's bound and shell, as used
+        default_shell = report.shell
+        for entry in record["nodes"]:
+            entry["error_bound"] = float(error_for.get(entry["node"], error))
+            entry["shell"] = float(shell_for.get(entry["node"], default_shell))
+    if checked is not None:
+        record["shell_mode"] = "skin"
+        record["skin"] = checked
     tracks = sum(1 for node in record["nodes"] for key in ("rotation", "translation", "scale") if key in node)
     return {"tracks": tracks, "keys_in": None, "compress": record, "resources": _resources(asset), "_summary": report}
 

@@ -14,8 +14,8 @@ import math
 import click
 
 from .batching import batch_options, check_single_output, inputs_argument
-from .options import (chosen_output_format, global_options, input_format_option, output_option, overwrite_option,
-                      reading, state)
+from .options import (chosen_output_format, global_options, input_format_option, node_bounds_options, output_option,
+                      overwrite_option, reading, state)
 
 EPILOG = """\b
 Examples:
@@ -23,6 +23,8 @@ Examples:
   quatanim compress mocap.bvh -o mocap.glb --error 0.01 --shell 3        # BVH in centimetres
   quatanim compress rig.glb -o rig_q.glb --error 0.0001 --no-meshopt     # for viewers without meshopt
   quatanim compress clips/ --out-dir build/small --error 0.0001 --report build/small.json
+  quatanim compress character.glb -o small.glb --error 0.0001 --shell skin     # every drawn vertex within 0.01 cm
+  quatanim compress character.glb -o small.glb --error 0.0001 --error-for '*Foot*=0.00002'
 """
 
 #: Output formats: glTF only.
@@ -41,16 +43,30 @@ def _check_output(ctx, chosen) -> None:
                                "or --format glb)", ctx=ctx)
 
 
+def _shell(ctx, param, value):
+    """``--shell D`` or ``--shell skin`` (:func:`quatanim.usage.shell_option`)."""
+    from .. import usage as checks
+    from ..errors import UsageError
+
+    try:
+        return checks.shell_option(value)
+    except UsageError as error:
+        raise click.BadParameter(str(error), ctx=ctx, param=param) from None
+
+
 def _check_shell(ctx, inputs, shell, input_format) -> None:
-    """``--shell`` is required for BVH (its units are unknown): a usage error before anything is read. (A CSV
-    without it is refused by the library, exit 1: it has no hierarchy either.)"""
-    if shell is not None:
-        return
+    """``--shell`` is required for BVH (its units are unknown), and ``--shell skin`` needs a mesh (BVH and CSV
+    have none): usage errors before anything is read. (A CSV without it is refused by the library, exit 1: it
+    has no hierarchy either; a glTF without a mesh is refused once read, exit 2.)"""
     import os
+
+    from .. import usage as checks
 
     for path in inputs:
         kind = (input_format or os.path.splitext(path)[1].lower().lstrip(".")) if path != "-" else input_format
-        if kind == "bvh":
+        if shell == checks.SKIN_SHELL and kind in ("bvh", "csv", "motive"):
+            raise click.UsageError(str(checks.no_mesh(path)), ctx=ctx)
+        if shell is None and kind == "bvh":
             raise click.UsageError(f"{path}: a {kind.upper()} file's length units are unknown; --shell D is "
                                    "required (the shell radius in the file's units; glTF defaults to 0.03 m)", ctx=ctx)
 
@@ -61,21 +77,24 @@ def _check_shell(ctx, inputs, shell, input_format) -> None:
 @click.option("--error", "error", type=float, required=True, callback=_length, metavar="E",
               help="World-space bound: no point at the shell around any joint moves by more (file units; glTF: "
                    "metres, so 0.0001 = 0.01 cm).")
-@click.option("--shell", type=float, callback=_length, default=None, metavar="D",
-              help="Shell radius around every joint, file units [default: 0.03 for glTF; required for BVH/CSV].")
+@click.option("--shell", type=str, callback=_shell, default=None, metavar="D|skin",
+              help="Shell radius around every joint, file units [default: 0.03 for glTF; required for BVH/CSV]; "
+                   "'skin': each joint's radius from the meshes it moves (the farthest vertex), so that every "
+                   "vertex as drawn (linear blend skinning) stays within --error.")
 @click.option("--no-meshopt", "no_meshopt", is_flag=True,
               help="Quantisation only (normalized integers, held values): for viewers without the meshopt decoder.")
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default=None,
               help="Output format when the suffix does not say (needed for '-').")
 @click.option("--animation", "animations", multiple=True, metavar="NAME|INDEX",
               help="Compress only this animation (repeatable) [default: all].")
+@node_bounds_options
 @input_format_option
 @batch_options()
 @overwrite_option
 @global_options
 @click.pass_context
-def compress(ctx, inputs, output, error, shell, no_meshopt, fmt, animations, input_format, columns, frame_rate,
-             overwrite, **batch):
+def compress(ctx, inputs, output, error, shell, no_meshopt, fmt, animations, error_for, shell_for, input_format,
+             columns, frame_rate, overwrite, **batch):
     """Write the smallest glTF animation whose every node, as a viewer plays
     it, stays within --error of the input's in world space, at a shell of
     radius --shell around every joint (ACL's error metric): measured through
@@ -84,6 +103,13 @@ def compress(ctx, inputs, output, error, shell, no_meshopt, fmt, animations, inp
     bits or its EXPONENTIAL filter, one held key, or no track (the rest value),
     splitting the budget over the hierarchy by measured bytes.
 
+    With --shell skin the bound is on the mesh: each joint's shell is the
+    farthest vertex it moves (in its own frame), so no vertex, as a viewer
+    skins it, moves by more than --error (the weights summing to 1); the
+    written file is then checked by skinning every vertex on the grid.
+    --error-for and --shell-for set the bound and the shell of the nodes a
+    glob matches (the first match wins).
+
     \b
     Example:
       quatanim compress walk.glb -o walk_small.glb --error 0.0001
@@ -91,7 +117,8 @@ def compress(ctx, inputs, output, error, shell, no_meshopt, fmt, animations, inp
     many = check_single_output(ctx, inputs, batch["out_dir"])
     _check_shell(ctx, inputs, shell, input_format)
     options = {"error": error, "shell": shell, "meshopt": not no_meshopt, "animations": list(animations),
-               "format": fmt, **reading(input_format, columns, frame_rate)}
+               "format": fmt, "error_for": error_for, "shell_for": shell_for,
+               **reading(input_format, columns, frame_rate)}
     from . import batching
 
     if many:
