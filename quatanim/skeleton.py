@@ -801,6 +801,8 @@ def rigid_hierarchy(skeleton: Skeleton, *clips) -> bool:
 # ---------------------------------------------------------------------------
 # Meshes as drawn: skinning, rigid meshes, morph targets, and the radii of ``compress --shell skin``
 
+from .errors import SkinWeightWarning  # noqa: E402  (beside the skinning code that warns with it)
+
 __all__ += ["Mesh", "meshes_of", "morph_weights", "skin_vertices", "skin_errors", "SkinBounds",
             "skin_bounds", "available_players"]
 
@@ -1096,8 +1098,6 @@ def skin_bounds(skeleton: Skeleton, meshes: list[Mesh], clips=(), path: str | No
         Every skeleton node is in ``radii`` and ``shares``.
     """
     import warnings
-
-    from .errors import SkinWeightWarning
 
     radii = {name: 0.0 for name in skeleton.names}
     sums = {name: 1.0 for name in skeleton.names}

@@ -305,15 +305,17 @@ def shell_option(value, option: str = "--shell"):
     passes (the default)."""
     if value is None:
         return None
+    text = value
     if isinstance(value, str):
         if value.strip().lower() == SKIN_SHELL:
             return SKIN_SHELL
         try:
             value = float(value)
         except ValueError:
-            raise UsageError(f"expected {option} to be a length > 0 (file units) or 'skin', got {value!r}",
-                             (option,)) from None
-    return positive(value, option)
+            value = math.nan
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise UsageError(f"expected a finite length > 0 (file units) or 'skin' for {option}, got {text!r}", (option,))
+    return float(value)
 
 
 def no_mesh(path, option: str = "--shell") -> UsageError:

@@ -245,9 +245,11 @@ def compress_file(input: str, output: str, options: dict, *, progress=None, echo
     error_for, shell_for = node_rules(asset, options)
     error_for, shell_for, bounds = node_bounds(asset, error, shell, error_for, shell_for)
     per_node = {"error_for": error_for, "shell_for": shell_for} if error_for or shell_for else {}
+    # the bound at the mesh holds for both players (issue 27): the glTF spec's and three.js's
+    players = {"players": choices.PLAYERS} if bounds is not None else {}
     data, report = compress_asset(asset, error, None if shell == usage.SKIN_SHELL else shell,
                                   animations=options.get("animations") or (), use_meshopt=options.get("meshopt", True),
-                                  fmt=fmt, path=output, **per_node)
+                                  fmt=fmt, path=output, **per_node, **players)
     checked = None
     if bounds is not None:  # the bound is on the mesh: measure the file as drawn, once, before writing it
         from ..io.gltf import parse
@@ -264,11 +266,6 @@ def compress_file(input: str, output: str, options: dict, *, progress=None, echo
     if echo is not None:
         echo(report.summary() + (f"; vertices as drawn max {checked['skin_max']:.4g}" if checked else ""))
     record = report.to_dict()
-    if per_node:  # each node's bound and shell, as used
-        default_shell = report.shell
-        for entry in record["nodes"]:
-            entry["error_bound"] = float(error_for.get(entry["node"], error))
-            entry["shell"] = float(shell_for.get(entry["node"], default_shell))
     if checked is not None:
         record["shell_mode"] = "skin"
         record["skin"] = checked
