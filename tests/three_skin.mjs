@@ -3,7 +3,8 @@
 // node tests/three_skin.mjs FILE.glb|FILE.gltf TIMES.json OUT.bin
 //
 // TIMES.json: {"animations": [[t0, t1, ...], ...]} (one list of times per animation, in file order).
-// The file is loaded with three's own GLTFLoader.parse; each animation is played by an AnimationMixer
+// The file is loaded with three's own GLTFLoader.parse (meshopt-compressed views decoded by the
+// MeshoptDecoder three ships in examples/jsm/libs); each animation is played by an AnimationMixer
 // (LoopOnce, clampWhenFinished: glTF holds the last key), and at each time the scene's world matrices
 // are updated and every vertex is taken from three's own Mesh/SkinnedMesh.getVertexPosition (morph
 // targets, then bone transforms for a SkinnedMesh), then mesh.matrixWorld (what three draws: for a
@@ -32,6 +33,8 @@ const here = path.dirname(fileURLToPath(import.meta.url));
 const three = path.join(here, 'validator', 'node_modules', 'three');
 const THREE = await import(path.join(three, 'build', 'three.module.js'));
 const { GLTFLoader } = await import(path.join(three, 'examples', 'jsm', 'loaders', 'GLTFLoader.js'));
+// meshoptimizer's decoder as three ships it (what a three.js page sets for EXT_meshopt_compression)
+const { MeshoptDecoder } = await import(path.join(three, 'examples', 'jsm', 'libs', 'meshopt_decoder.module.js'));
 
 const [file, timesFile, outFile] = process.argv.slice(2);
 const bytes = fs.readFileSync(file);
@@ -39,6 +42,7 @@ const data = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteL
 const wanted = JSON.parse(fs.readFileSync(timesFile, 'utf8')).animations;
 
 const loader = new GLTFLoader();
+loader.setMeshoptDecoder(MeshoptDecoder);
 const gltf = await new Promise((resolve, reject) =>
   loader.parse(data, path.dirname(path.resolve(file)) + '/', resolve, reject));
 
