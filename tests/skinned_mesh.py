@@ -21,7 +21,6 @@ becomes a metre glTF.
 from __future__ import annotations
 
 import json
-import struct
 from pathlib import Path
 
 import numpy as np
@@ -218,7 +217,10 @@ def skinned_glb(bvh_path, out_path=None, *, metres_per_unit: float = 1.0, radius
     return out
 
 
-def _check_glb(data: bytes) -> None:
-    """The GLB header is sane (a quick self-check for the builder)."""
-    magic, version, length = struct.unpack_from("<4sII", data)
-    assert magic == b"glTF" and version == 2 and length == len(data)
+def trim_bvh(text: str, frames: int) -> str:
+    """A BVH's text with its first ``frames`` frames only (a shorter real clip for quick tests)."""
+    head, _, motion = text.partition("MOTION")
+    lines = motion.strip().splitlines()
+    count = next(i for i, line in enumerate(lines) if line.strip().lower().startswith("frame time")) + 1
+    body = lines[count:count + frames]
+    return f"{head}MOTION\nFrames: {len(body)}\n{lines[count - 1]}\n" + "\n".join(body) + "\n"

@@ -25,7 +25,7 @@ sys.path.insert(0, str(HERE))
 import mocap_sample  # noqa: E402
 import world_player  # noqa: E402
 from khronos_assets import khronos  # noqa: E402
-from skinned_mesh import skinned_glb  # noqa: E402
+from skinned_mesh import skinned_glb, trim_bvh  # noqa: E402
 
 SAMPLES = HERE.parent / "samples"
 ERROR = 0.0001  # ACL's 0.01 cm, in metres
@@ -42,7 +42,8 @@ def cmu_character(folder: Path) -> Path:
     names = mocap_sample.cmu_clip_names()
     if not names:
         pytest.skip(mocap_sample.MOCAP_HOW)
-    bvh = mocap_sample.write_cmu_clip(names[len(names) // 2], folder)
+    bvh = folder / "cmu.bvh"  # one second of a real clip (120 frames): the test's time goes to three.js
+    bvh.write_text(trim_bvh(mocap_sample.cmu_clip_text(names[len(names) // 2]), 120))
     base = folder / "cmu_base.glb"
     skinned_glb(bvh, base)
     return base

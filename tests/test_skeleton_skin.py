@@ -27,7 +27,7 @@ sys.path.insert(0, str(HERE))
 import mocap_sample  # noqa: E402
 import world_player  # noqa: E402
 from khronos_assets import khronos  # noqa: E402
-from skinned_mesh import skinned_glb  # noqa: E402
+from skinned_mesh import skinned_glb, trim_bvh  # noqa: E402
 
 SAMPLES = HERE.parent / "samples"
 
@@ -37,7 +37,8 @@ def cmu_character(folder: Path, **options) -> Path:
     names = mocap_sample.cmu_clip_names()
     if not names:
         pytest.skip(mocap_sample.MOCAP_HOW)
-    bvh = mocap_sample.write_cmu_clip(names[0], folder)
+    bvh = folder / "cmu.bvh"
+    bvh.write_text(trim_bvh(mocap_sample.cmu_clip_text(names[0]), 120))
     out = folder / "cmu_character.glb"
     skinned_glb(bvh, out, **options)
     return out
