@@ -98,13 +98,21 @@ def _scaled_asset(bvh_path, metres_per_unit: float):
 
 
 def skinned_glb(bvh_path, out_path=None, *, metres_per_unit: float = 1.0, radius: float = 0.03,
-                weights: str = "float", morph: bool = False, second_animation: bool = False) -> bytes:
+                weights: str = "float", morph: bool = False, second_animation: bool = False,
+                fps: float | None = None) -> bytes:
     """The GLB bytes of a skinned character around ``bvh_path`` (see the module docstring); written to
-    ``out_path`` when given. ``radius`` is the tubes' radius in metres (file units after scaling)."""
+    ``out_path`` when given. ``radius`` is the tubes' radius in metres (file units after scaling); ``fps``
+    resamples the clip first (``quatanim resample --fps``)."""
     from quatanim.io.gltf.container import serialise, split_glb
     from quatanim.io.gltf.writer import encode
 
     asset = _scaled_asset(bvh_path, metres_per_unit)
+    if fps is not None:
+        from dataclasses import replace
+
+        import quatanim
+
+        asset = replace(asset, clips=[quatanim.resample_clip(clip, fps) for clip in asset.clips])
     if second_animation:
         from dataclasses import replace
 

@@ -147,9 +147,14 @@ def test_bench_script_runs_end_to_end_at_tiny_sizes(tmp_path):
     import bench_e2e
 
     # 12 + reduce vs glTF-Transform (bench_reduce.py) + the end-to-end rows + compress (bench_compress.py)
+    # + the skinned characters (bench_skin.py: ratio at gltfpack's vertex error, every output within it)
     compress = document["compress"]
-    assert len(document["targets"]) == 13 + len(bench_e2e.TARGETS) + len(compress["targets"]) == 16 + len(
+    assert len(document["targets"]) == 13 + len(bench_e2e.TARGETS) + len(compress["targets"]) + 2 == 18 + len(
         bench_e2e.TARGETS)
+    skin = document["skin"]
+    assert skin["files"] or skin["notes"]
+    for record in skin["files"]:  # measured at gltfpack's own error, quatanim within it
+        assert "note" in record or record["quatanim_error"] <= record["gltfpack_error"]
     for tool in ("gltfpack", "gltf-transform"):      # the peers were measured by the independent player
         rig = compress["tools"][tool]["rig"]
         assert rig["files"] == 1 and rig["total_ratio"] > 1 and 0 <= rig["worst_error"] < bench_compress.ERROR_M

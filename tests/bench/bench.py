@@ -34,13 +34,15 @@ script re-executes itself without them (``--keep-openblas-env`` to keep them).
 
 Usage: ``python tests/bench/bench.py [--json PATH] [--runs N] [--quick] [--workloads W1,W2]
 [--size full|tiny] [--skip-scale] [--skip-cli] [--skip-batch] [--skip-e2e] [--skip-meshopt] [--skip-reduce]
-[--skip-compress] [--skip-plot] [--profile] [--strict]``; ``--profile`` prints
+[--skip-compress] [--skip-skin] [--skip-plot] [--profile] [--strict]``; ``--profile`` prints
 the slowest lines of quatanim's code per row (``bench_profile.py``), the scale section
 (``bench_scale.py``) prints the README's "how cost grows" paragraph, and the GLB case
 (``bench_gltf.py``) also reports the reduction row of issue 7; ``bench_reduce.py`` times ``quatanim reduce``
 against glTF-Transform's ``resample`` on a smooth 100-node rig (issue 15); ``bench_compress.py`` measures
 ``quatanim compress``, ``gltfpack -c`` and ``gltf-transform optimize --compress meshopt`` on real CMU
 motion capture and the rig: ratio to raw, world error by an independent player, time (issue 20);
+``bench_skin.py`` compares ``quatanim compress --shell skin`` with ``gltfpack -c`` on skinned characters (the Khronos
+RiggedFigure and RiggedSimple, a character around each CMU clip) at gltfpack's own vertex error (issue 27);
 ``bench_plot.py`` draws the overview pictures of 100 nodes x 100,000 frames (issue 22: time and memory). Exit status 0 unless an agreement
 check fails (or, with ``--strict``, a target fails).
 """
@@ -89,6 +91,7 @@ import bench_batch  # noqa: E402
 import bench_e2e  # noqa: E402
 import bench_meshopt  # noqa: E402
 import bench_compress  # noqa: E402
+import bench_skin  # noqa: E402
 import bench_plot  # noqa: E402
 
 #: Agreement expected between quatanim slerp and scipy Slerp (radians).
@@ -522,6 +525,8 @@ def main(argv=None) -> int:
     parser.add_argument("--skip-reduce", action="store_true", help="skip `quatanim reduce` vs glTF-Transform")
     parser.add_argument("--skip-compress", action="store_true",
                         help="skip `quatanim compress` vs gltfpack -c and gltf-transform optimize (bench_compress.py)")
+    parser.add_argument("--skip-skin", action="store_true",
+                        help="skip `compress --shell skin` vs gltfpack -c on skinned characters (bench_skin.py)")
     parser.add_argument("--skip-plot", action="store_true",
                         help="skip the overview pictures: 100 nodes x 100,000 frames, time and memory (bench_plot.py)")
     parser.add_argument("--profile", action="store_true",
@@ -584,6 +589,11 @@ def main(argv=None) -> int:
         log("world-space compression vs gltfpack and glTF-Transform ...")
         compress_result = bench_compress.measure(args.size, 1 if args.size != "full" else None, quatanim_command(),
                                                  clean_environment())
+    skin_result = None
+    if not args.skip_cli and not args.skip_skin:
+        log("skinned characters: compress --shell skin vs gltfpack ...")
+        skin_result = bench_skin.measure(1, 1 if args.size != "full" else None, quatanim_command(),
+                                         clean_environment())
     scale_result = None
     if not args.skip_scale and have_quatanim:
         log("scale ...")
@@ -594,6 +604,7 @@ def main(argv=None) -> int:
     targets += e2e_result["targets"] if e2e_result else []
     targets.append(reduce_case.target(reduce_result))
     targets += compress_result["targets"] if compress_result else []
+    targets += bench_skin.targets(skin_result) if skin_result else []
 
     print("quatanim benchmark", file=out)
     print(f"  python {env_info['python']}, numpy {env_info['numpy']}, scipy {env_info['scipy']}, "
@@ -661,6 +672,8 @@ def main(argv=None) -> int:
         print(f"Reduce vs glTF-Transform: {reduce_result.get('summary', reduce_result.get('note', ''))}", file=out)
     if compress_result:
         print("\n".join(bench_compress.describe(compress_result)), file=out)
+    if skin_result:
+        print("\n".join(bench_skin.describe(skin_result)), file=out)
     print("", file=out)
     print("Targets:", file=out)
     print_targets(targets, out)
@@ -692,6 +705,7 @@ def main(argv=None) -> int:
             given={f"{method}/{name}": given for method, peers in PEERS.items() for name, given, _ in peers},
             rows=[row.as_dict() for row in rows], agreement=checks, startup=startup_result,
             gltf=gltf_result, batch=batch_result, e2e=e2e_result, reduce=reduce_result, compress=compress_result,
+            skin=skin_result,
             plot=plot_result,
             targets=targets, scale=scale_result)
         Path(args.json).write_text(json.dumps(document, indent=2, default=_json_default) + "\n")
