@@ -59,6 +59,7 @@ docs: $(DOCS_STAMP) ## Build the HTML API reference from the docstrings (pdoc) i
 samples: $(STAMP) ## Regenerate the bundled samples (CSV, glTF/GLB) and the README's pictures from their scripts
 	$(BIN)/python samples/make_csv_samples.py
 	$(BIN)/python samples/make_samples.py
+	$(BIN)/python samples/make_skinned.py
 	$(BIN)/python samples/make_images.py
 
 clean: ## Remove the virtualenv, caches and validator install

@@ -149,8 +149,10 @@ def skinned_glb(bvh_path, out_path=None, *, metres_per_unit: float = 1.0, radius
             points, fractions, ring_normals, triangles = _tube(start, end, radius)
             positions.append(points)
             normals.append(ring_normals)
-            joints.append(np.tile([parent, far, 0, 0], (points.shape[0], 1)))
             share = BLEND * fractions if far != parent else np.zeros_like(fractions)
+            influence = np.tile([parent, far, 0, 0], (points.shape[0], 1))
+            influence[share == 0, 1] = 0  # the validator: a joint with zero weight is joint 0
+            joints.append(influence)
             blend.append(np.stack([1 - share, share, 0 * share, 0 * share], axis=1))
             faces.append(triangles + base)
             base += points.shape[0]
@@ -219,10 +221,74 @@ def skinned_glb(bvh_path, out_path=None, *, metres_per_unit: float = 1.0, radius
                                       "output": add(values[:, None], 5126, "SCALAR"), "interpolation": "LINEAR"})
         animation["channels"].append({"sampler": len(animation["samplers"]) - 1,
                                       "target": {"node": len(nodes) - 1, "path": "weights"}})
-    out = serialise(document, bytes(binary), "glb")
+    document, binary = _compact(document, bytes(binary))
+    out = serialise(document, binary, "glb")
     if out_path is not None:
         Path(out_path).write_bytes(out)
     return out
+
+
+def _compact(document: dict, binary: bytes) -> tuple[dict, bytes]:
+    """Drop the accessors and views nothing uses any more (the joints' gizmo mesh), renumbering the rest."""
+    used: list[int] = []
+
+    def use(index):
+        if index not in used:
+            used.append(index)
+        return index
+
+    for animation in document.get("animations", []):
+        for sampler in animation["samplers"]:
+            use(sampler["input"]), use(sampler["output"])
+    for mesh in document.get("meshes", []):
+        for primitive in mesh["primitives"]:
+            for value in primitive["attributes"].values():
+                use(value)
+            if "indices" in primitive:
+                use(primitive["indices"])
+            for target in primitive.get("targets", []):
+                for value in target.values():
+                    use(value)
+    for skin in document.get("skins", []):
+        if "inverseBindMatrices" in skin:
+            use(skin["inverseBindMatrices"])
+    accessors = {old: new for new, old in enumerate(sorted(used))}
+    views, out = {}, bytearray()
+    new_views = []
+    for old in sorted(used):
+        view_index = document["accessors"][old]["bufferView"]
+        if view_index in views:
+            continue
+        view = dict(document["bufferViews"][view_index])
+        start = view.get("byteOffset", 0)
+        chunk = binary[start:start + view["byteLength"]]
+        while len(out) % 4:
+            out.append(0)
+        view["byteOffset"] = len(out)
+        out.extend(chunk)
+        views[view_index] = len(new_views)
+        new_views.append(view)
+    document["accessors"] = [dict(document["accessors"][old], bufferView=views[document["accessors"][old]["bufferView"]])
+                             for old in sorted(used)]
+    document["bufferViews"] = new_views
+    for animation in document.get("animations", []):
+        for sampler in animation["samplers"]:
+            sampler["input"], sampler["output"] = accessors[sampler["input"]], accessors[sampler["output"]]
+    for mesh in document.get("meshes", []):
+        for primitive in mesh["primitives"]:
+            primitive["attributes"] = {k: accessors[v] for k, v in primitive["attributes"].items()}
+            if "indices" in primitive:
+                primitive["indices"] = accessors[primitive["indices"]]
+            primitive["targets"] = [{k: accessors[v] for k, v in t.items()} for t in primitive.get("targets", [])]
+            if not primitive["targets"]:
+                del primitive["targets"]
+    for skin in document.get("skins", []):
+        if "inverseBindMatrices" in skin:
+            skin["inverseBindMatrices"] = accessors[skin["inverseBindMatrices"]]
+    for key in ("materials", "textures", "images", "samplers"):
+        if key in document and not any("material" in p for m in document.get("meshes", []) for p in m["primitives"]):
+            del document[key]
+    return document, bytes(out)
 
 
 def trim_bvh(text: str, frames: int) -> str:

@@ -308,3 +308,12 @@ def test_a_joint_missing_in_the_other_file_is_named():
     mesh = Mesh("m", "elsewhere", np.zeros((1, 3)))
     with pytest.raises(InputError, match="'elsewhere'"):
         skin_vertices(skeleton, mesh, None, [0.0])
+
+
+def test_the_skinned_sample_is_what_its_script_writes_and_valid(tmp_path):
+    from gltf_validator import assert_valid
+
+    out = tmp_path / "skinned_walk.glb"
+    skinned_glb(SAMPLES / "walk.bvh", out, metres_per_unit=0.01, weights="uint8", morph=True)
+    assert out.read_bytes() == (SAMPLES / "skinned_walk.glb").read_bytes()
+    assert_valid(str(SAMPLES / "skinned_walk.glb"))

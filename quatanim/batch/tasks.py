@@ -264,7 +264,11 @@ def compress_file(input: str, output: str, options: dict, *, progress=None, echo
     with open_output(output, "wb", inputs=protected, overwrite=options.get("overwrite", False)) as stream:
         stream.write(data)
     if echo is not None:
-        echo(report.summary() + (f"; vertices as drawn max {checked['skin_max']:.4g}" if checked else ""))
+        line = report.summary()
+        if checked is not None:  # the shells are the meshes' radii, and the vertices were measured
+            line = line.replace(f" at shell {report.shell:g})", " at each joint's mesh radius)")
+            line += f"; vertices as drawn max {checked['skin_max']:.4g}"
+        echo(line)
     record = report.to_dict()
     if checked is not None:
         record["shell_mode"] = "skin"
