@@ -212,6 +212,19 @@ class SkinWeightWarning(QuatanimWarning):
 
     glTF requires them to; the skin bound of ``compress --shell skin`` then uses the actual sum
     (:func:`quatanim.skeleton.skin_bounds`).
+
+    Examples
+    --------
+    >>> import warnings, numpy as np
+    >>> from quatanim.skeleton import Mesh, Skeleton, skin_bounds
+    >>> skeleton = Skeleton(["bone"], [-1], [[0.0, 0.0, 0.0]])
+    >>> mesh = Mesh("m", "bone", np.array([[1.0, 0, 0]]), joints=["bone"], inverse_binds=np.eye(4)[None],
+    ...             influences=np.array([[0]]), weights=np.array([[1.2]]))
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     bounds = skin_bounds(skeleton, [mesh])
+    >>> caught[0].category.__name__, round(bounds.shares["bone"], 4)
+    ('SkinWeightWarning', 0.8333)
     """
 
 
