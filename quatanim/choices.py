@@ -91,7 +91,7 @@ COMMAND_DEFAULTS: dict[str, dict[str, Any]] = {
     # quatanim.inspect.UNIT_TOLERANCE
     "inspect": {"unit_tolerance": 1e-3, **READ_DEFAULTS},
     # quatanim.diff.DEFAULTS
-    "diff": {"fps": None, "distance": None, "shell": None, "skin": False, **READ_DEFAULTS},
+    "diff": {"fps": None, "distance": None, "shell": None, "player": "both", "skin": False, **READ_DEFAULTS},
     # quatanim.compress.DEFAULTS: the shell is 0.03 for glTF input when not given (required for BVH)
     # shell: a length, or "skin" (each node's radius from the meshes); error_for / shell_for: per-node bounds
     "compress": {"shell": None, "meshopt": True, "animations": (), "format": None, "error_for": (), "shell_for": (),

@@ -149,7 +149,7 @@ def test_bench_script_runs_end_to_end_at_tiny_sizes(tmp_path):
     # 12 + reduce vs glTF-Transform (bench_reduce.py) + the end-to-end rows + compress (bench_compress.py)
     # + the skinned characters (bench_skin.py: ratio at gltfpack's vertex error, every output within it)
     compress = document["compress"]
-    assert len(document["targets"]) == 13 + len(bench_e2e.TARGETS) + len(compress["targets"]) + 2 == 18 + len(
+    assert len(document["targets"]) == 13 + len(bench_e2e.TARGETS) + len(compress["targets"]) + 2 == 22 + len(
         bench_e2e.TARGETS)
     skin = document["skin"]
     assert skin["files"] or skin["notes"]

@@ -59,7 +59,7 @@ def three_max(a: Path, b: Path, report) -> dict:
 
 def _agrees_with_three(a: Path, b: Path):
     both = diff_assets(quatanim.load(str(a)), quatanim.load(str(b)), skin=True)
-    three_only = diff_assets(quatanim.load(str(a)), quatanim.load(str(b)), skin=True, players=("three",))
+    three_only = diff_assets(quatanim.load(str(a)), quatanim.load(str(b)), skin=True, player="three")
     seen = three_max(a, b, both)
     assert seen
     for entry, alone in zip(both.skin, three_only.skin):

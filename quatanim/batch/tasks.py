@@ -138,11 +138,12 @@ def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=N
     tolerance, quantize, storage_error = options["tolerance"], options.get("quantize"), 0.0
     if options.get("compress") and quantize != "int8":
         # The QUATERNION filter stores the keys (as normalized SHORT) and may move each by up to
-        # MESHOPT_ROTATION_ERROR: the reduction keeps that much of every joint's bound free for it
-        # (with --distance, of each joint's share of its chains' budget).
-        from ..io.gltf.writer import MESHOPT_ROTATION_ERROR
+        # MESHOPT_ROTATION_ERROR, and a player that does not normalise (three.js) by MESHOPT_NORM_ERROR
+        # more: the reduction keeps that much of every joint's bound free for it (with --distance, of
+        # each joint's share of its chains' budget; a joint whose share cannot hold it stays float32).
+        from ..io.gltf.writer import MESHOPT_NORM_ERROR, MESHOPT_ROTATION_ERROR
 
-        quantize, storage_error = None, MESHOPT_ROTATION_ERROR
+        quantize, storage_error = None, MESHOPT_ROTATION_ERROR + MESHOPT_NORM_ERROR
     error_for, shell_for = node_rules(asset, options)
     reduced, summary = reduce_asset(
         asset, tolerance, options.get("method", "slerp"), animations=options.get("animations") or (),
@@ -245,11 +246,9 @@ def compress_file(input: str, output: str, options: dict, *, progress=None, echo
     error_for, shell_for = node_rules(asset, options)
     error_for, shell_for, bounds = node_bounds(asset, error, shell, error_for, shell_for)
     per_node = {"error_for": error_for, "shell_for": shell_for} if error_for or shell_for else {}
-    # the bound at the mesh holds for both players (issue 27): the glTF spec's and three.js's
-    players = {"players": choices.PLAYERS} if bounds is not None else {}
     data, report = compress_asset(asset, error, None if shell == usage.SKIN_SHELL else shell,
                                   animations=options.get("animations") or (), use_meshopt=options.get("meshopt", True),
-                                  fmt=fmt, path=output, **per_node, **players)
+                                  fmt=fmt, path=output, **per_node)
     checked = None
     if bounds is not None:  # the bound is on the mesh: measure the file as drawn, once, before writing it
         from ..io.gltf import parse

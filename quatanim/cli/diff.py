@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from ..choices import COMMAND_DEFAULTS, DIFF_PLAYERS
 from .options import (POSITIVE_ANGLE, _finite_positive, global_options, input_format_option, overwrite_option, reading,
                       state)
 
@@ -18,6 +19,7 @@ Examples:
 """
 
 _file = click.Path(dir_okay=False, allow_dash=True)
+DIFF_DEFAULTS = COMMAND_DEFAULTS["diff"]
 
 
 def _image_output(ctx, param, value):
@@ -46,9 +48,14 @@ def _image_output(ctx, param, value):
               help="Also compare every node in world space: the largest displacement of a point D (file units) "
                    "from the joint, per node (max, p99, when); with --tolerance-distance a gate on the largest.")
 @click.option("--skin", is_flag=True,
-              help="Also draw every vertex of every mesh (skinned or rigid) with both files' animations, with the "
-                   "glTF spec's and three.js's players: per mesh the largest displacement (max, p99, when, which "
-                   "vertex; file units, glTF: metres); with --tolerance-distance a gate on the largest.")
+              help="Also draw every vertex of every mesh (skinned or rigid) with both files' animations, as the "
+                   "--player draws them: per mesh the largest displacement (max, p99, when, which vertex, which "
+                   "player; file units, glTF: metres); with --tolerance-distance a gate on the largest.")
+@click.option("--player", type=click.Choice(DIFF_PLAYERS), default=DIFF_DEFAULTS["player"], show_default=True,
+              help="How --shell and --skin play both files: normalised (the glTF specification: unit quaternions "
+                   "slerped, as Babylon.js and Blender play them), three (three.js r187: quaternions as decoded, "
+                   "normalised only between nearly equal keys, composed without normalising), or both (per node "
+                   "and time the larger error; each node says which player gave its largest).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of the table.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), callback=_image_output, default=None,
               metavar="FILE", help="Also draw the difference of every node over time, one row per node in "
@@ -57,7 +64,7 @@ def _image_output(ctx, param, value):
 @input_format_option
 @overwrite_option
 @global_options
-def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, shell, skin, as_json, plot_path,
+def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, shell, skin, player, as_json, plot_path,
          input_format, columns, frame_rate, overwrite):
     """Compare A and B (CSV, glTF/GLB, BVH) channel by channel, each played
     with its own interpolation: per channel the largest and mean rotation
@@ -67,8 +74,10 @@ def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, shel
 
     With --shell D, also every node's world transform (composed through the
     hierarchy, BVH End Sites included): the largest displacement of a point D
-    from the joint, per node. With --skin, every vertex of every mesh as
-    drawn (linear blend skinning), per mesh.
+    from the joint, per node, as the --player plays both files (default both:
+    the glTF specification and three.js, the larger error, and which one).
+    With --skin, every vertex of every mesh as drawn (linear blend
+    skinning), per mesh.
 
     With --tolerance (and --tolerance-distance) it is a gate: exit status 1
     when a channel differs by more (with --shell: when the largest world
@@ -80,7 +89,7 @@ def diff(a, b, fps, tolerance, tolerance_distance, allow_missing, distance, shel
 
     from ..api import diff_files
 
-    report = diff_files(a, b, fps=fps, distance=distance, shell=shell, skin=skin,
+    report = diff_files(a, b, fps=fps, distance=distance, shell=shell, player=player, skin=skin,
                         **reading(input_format, columns, frame_rate))
     assets = report.assets  # the pictures read the hierarchy from them
     failures = report.failures(tolerance, tolerance_distance, allow_missing)

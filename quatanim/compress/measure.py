@@ -26,17 +26,14 @@ def dense(times: np.ndarray, subdivisions: int) -> np.ndarray:
     return np.append(inside.ravel(), times[-1])
 
 
-def local_error(path: str, reference: np.ndarray, played: np.ndarray, unnormalised: bool = False) -> np.ndarray:
-    """How far one local value moves a point at unit lever: rotations the chord ``2 sin(θ/2)`` (plus, for
-    a player that does not normalise, the norm error ``|1 - |q|²|``: it composes ``s u`` as
-    ``s² R + (1 - s²) I``), vectors the distance (scale: the largest component difference)."""
+def local_error(path: str, reference: np.ndarray, played: np.ndarray) -> np.ndarray:
+    """How far one local value moves a point at unit lever: rotations the chord ``2 sin(θ/2)`` (a player
+    that does not normalise adds the norm error ``|1 - |q|²|``: it composes ``s u`` as ``s² R + (1 - s²) I``;
+    :func:`.clip.play_candidates` adds it), vectors the distance (scale: the largest component difference)."""
     if path == "rotation":
         from ..quat import angle
 
-        chord = 2.0 * np.sin(0.5 * angle(reference, played))
-        if not unnormalised:
-            return chord
-        return chord + np.abs(1.0 - np.sum(np.asarray(played, dtype=np.float64) ** 2, axis=-1))
+        return 2.0 * np.sin(0.5 * angle(reference, played))
     if path == "translation":
         return np.linalg.norm(reference - played, axis=-1)
     return np.max(np.abs(reference - played), axis=-1)
@@ -73,7 +70,8 @@ class Measure:
 
     def shares(self, overrides: dict) -> np.ndarray:
         """``(T, P)``: the largest share of each point's bound over the players, with ``overrides[player]``
-        (``(node, path) -> values at the grid``) instead of the input's tracks."""
+        (``(node, path) -> values at the grid``) instead of the input's tracks (an upper bound where
+        three.js's near-rotations make the exact maximum costly: :func:`quatanim.skeleton.shell_error`)."""
         from ..skeleton import world_errors
 
         worst = None
@@ -84,7 +82,7 @@ class Measure:
                 warnings.simplefilter("ignore", RenormalizedWarning)
                 errors = world_errors(self.skeleton, self.reference, self.skeleton, None, self.grid,
                                       self.bounds.shell, overrides_b=overrides[player], world_a=self.worlds[player],
-                                      rigid=self.rigid, **_player(player))[1]
+                                      rigid=self.rigid, upper=True, **_player(player))[1]
             shares = self.bounds.share(errors)
             worst = shares if worst is None else np.maximum(worst, shares)
         return worst
@@ -95,7 +93,7 @@ class Measure:
 
         return [WorldCache(self.skeleton, local_pose(self.skeleton, None, self.grid, overrides[p], **_player(p)),
                            self.worlds[p], self.bounds.shell, self.rigid, weights=1.0 / self.bounds.error,
-                           **_player(p)) for p in self.players]
+                           upper=True, **_player(p)) for p in self.players]
 
 
 def output_frames(skeleton, reference, tracks, bounds, subdivisions: int) -> np.ndarray:

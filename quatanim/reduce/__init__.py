@@ -258,8 +258,10 @@ def reduce_asset(asset: Asset, tolerance: float, method: str = DEFAULTS["method"
     progress bar). ``storage_error`` (radians) is how far the output's storage may
     move each rotation key after the reduction (meshopt's QUATERNION filter): every
     joint's bound, its share of a chain's budget with ``distance``, is reduced by it,
-    so the chain ends keep the bound in world space. With ``distance``, ``error_for`` and
-    ``shell_for`` (node name -> file units; ``--error-for`` / ``--shell-for`` resolved by
+    so the chain ends keep the bound in world space; a joint whose share cannot hold it
+    (at most :data:`quatanim.reduce.pipeline.STORAGE_SHARE_LIMIT` times it: the root of a long
+    chain) keeps its rotations as float32 instead (``meta["stored"]``). With ``distance``, ``error_for``
+    and ``shell_for`` (node name -> file units; ``--error-for`` / ``--shell-for`` resolved by
     :func:`quatanim.usage.per_node`) set per node the displacement bound of the chains through
     it and the distance beyond a chain's end node (:func:`quatanim.skeleton.chains`); the report's
     ``settings["node_bounds"]`` gives each joint's bound. The other parameters are those
