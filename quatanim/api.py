@@ -673,7 +673,7 @@ def compress_file(input: str, output: str, *, error: float, shell: float | None 
     shell : float or "skin", optional
         Shell radius, file units: 0.03 for glTF input when not given; required for BVH and CSV.
         ``"skin"``: each node's radius from the meshes the file draws (the farthest vertex it moves,
-        :func:`quatanim.skeleton.skin_bounds`), so that every drawn vertex stays within ``error``.
+        :func:`quatanim.skinning.skin_bounds`), so that every drawn vertex stays within ``error``.
     meshopt : bool
         EXT_meshopt_compression (``--no-meshopt`` is False: quantisation only).
     animations : sequence of str or int

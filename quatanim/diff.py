@@ -61,8 +61,8 @@ from .choices import COMMAND_DEFAULTS, DIFF_PLAYERS, PLAYERS
 from .errors import InputError
 from .track import Asset, Clip, Track
 
-__all__ = ["DEFAULTS", "TIME_TOLERANCE", "UNITS", "ChannelDiff", "WorldDiff", "SkinDiff", "Missing", "DiffReport", "diff_assets",
-           "compare", "grid"]
+__all__ = ["DEFAULTS", "TIME_TOLERANCE", "UNITS", "ChannelDiff", "WorldDiff", "SkinDiff", "Missing", "DiffReport",
+           "diff_assets", "compare", "grid"]
 
 #: Defaults of :func:`diff_assets` and of the picture of the worst channels, reused by ``quatanim diff``.
 DEFAULTS = {"fps": None, "distance": None, "shell": None, "player": COMMAND_DEFAULTS["diff"]["player"],
@@ -521,7 +521,7 @@ def diff_assets(a: Asset, b: Asset, fps: float | None = DEFAULTS["fps"],
         each error the larger of the two.
     skin : bool
         Also draw every vertex of every mesh (skinned or rigid) with both animations, on the same grid,
-        with each player (:attr:`DiffReport.skin`, :func:`quatanim.skeleton.skin_errors`). The meshes
+        with each player (:attr:`DiffReport.skin`, :func:`quatanim.skinning.skin_errors`). The meshes
         are A's (B's when A has none); the joints are matched by name in B's hierarchy, so a file whose
         mesh was re-encoded is measured on its animation.
 
@@ -632,7 +632,8 @@ def _world(a: Asset, b: Asset, pairs, fps: float | None, shell: float, players=P
 
 def _skin(a: Asset, b: Asset, pairs, fps: float | None, players=None) -> list[SkinDiff]:
     """Per paired animation and mesh: the vertex displacement over the world grid (see :func:`diff_assets`)."""
-    from .skeleton import meshes_of, skeleton_of, skin_errors
+    from .skeleton import skeleton_of
+    from .skinning import meshes_of, skin_errors
 
     meshes = meshes_of(a) or meshes_of(b)
     if not meshes:

@@ -208,15 +208,16 @@ class ClampWarning(QuatanimWarning):
 
 
 class SkinWeightWarning(QuatanimWarning):
-    """A skinned vertex's weights do not sum to 1 within 2e-3 (:data:`quatanim.skeleton.WEIGHT_SUM_TOLERANCE`).
+    """A skinned vertex's weights do not sum to 1 within 2e-3 (:data:`quatanim.skinning.WEIGHT_SUM_TOLERANCE`).
 
     glTF requires them to; the skin bound of ``compress --shell skin`` then uses the actual sum
-    (:func:`quatanim.skeleton.skin_bounds`).
+    (:func:`quatanim.skinning.skin_bounds`).
 
     Examples
     --------
     >>> import warnings, numpy as np
-    >>> from quatanim.skeleton import Mesh, Skeleton, skin_bounds
+    >>> from quatanim.skeleton import Skeleton
+    >>> from quatanim.skinning import Mesh, skin_bounds
     >>> skeleton = Skeleton(["bone"], [-1], [[0.0, 0.0, 0.0]])
     >>> mesh = Mesh("m", "bone", np.array([[1.0, 0, 0]]), joints=["bone"], inverse_binds=np.eye(4)[None],
     ...             influences=np.array([[0]]), weights=np.array([[1.2]]))

@@ -256,7 +256,8 @@ def node_values(items, option: str) -> tuple[tuple[str, float], ...]:
         except (TypeError, ValueError):
             number = math.nan
         if isinstance(value, bool) or not math.isfinite(number) or number < 0 or (number == 0 and "error" in option):
-            raise UsageError(f"expected {option} PATTERN=VALUE with a finite number {'> 0' if 'error' in option else '>= 0'} "
+            least = "> 0" if "error" in option else ">= 0"
+            raise UsageError(f"expected {option} PATTERN=VALUE with a finite number {least} "
                              f"(file units), got {item!r}", (option,))
         found.append((pattern, number))
     return tuple(found)

@@ -268,8 +268,8 @@ def _compact(document: dict, binary: bytes) -> tuple[dict, bytes]:
         out.extend(chunk)
         views[view_index] = len(new_views)
         new_views.append(view)
-    document["accessors"] = [dict(document["accessors"][old], bufferView=views[document["accessors"][old]["bufferView"]])
-                             for old in sorted(used)]
+    document["accessors"] = [dict(accessor, bufferView=views[accessor["bufferView"]])
+                             for accessor in (document["accessors"][old] for old in sorted(used))]
     document["bufferViews"] = new_views
     for animation in document.get("animations", []):
         for sampler in animation["samplers"]:

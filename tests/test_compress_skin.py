@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import quatanim
-from quatanim.skeleton import meshes_of
+from quatanim.skinning import meshes_of
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -70,7 +70,8 @@ def spec_vertices(path: Path, times, animation: int) -> dict[int, np.ndarray]:
             weights = world_player.read_accessor(document, buffers, views, attributes["WEIGHTS_0"])
             skinning = worlds[:, np.asarray(skin["joints"])] @ inverse  # (T, J, 4, 4)
             blended = np.einsum("vk,tvkab->tvab", weights, skinning[:, joints])
-            parts.append(np.einsum("tvab,vb->tva", blended, np.hstack([positions, np.ones((len(positions), 1))]))[..., :3])
+            homogeneous = np.hstack([positions, np.ones((len(positions), 1))])
+            parts.append(np.einsum("tvab,vb->tva", blended, homogeneous)[..., :3])
         found[index] = np.concatenate(parts, axis=1)
     return found
 

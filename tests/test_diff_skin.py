@@ -16,6 +16,7 @@ import pytest
 
 import quatanim
 from quatanim.diff import diff_assets
+from quatanim.skinning import meshes_of
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -51,7 +52,7 @@ def three_max(a: Path, b: Path, report) -> dict:
     found = {}
     for index, name in enumerate(names):
         for node, vertices in drawn_a[index].items():
-            label = next(m.name for m in quatanim.skeleton.meshes_of(asset) if
+            label = next(m.name for m in meshes_of(asset) if
                          asset.source.node_names.index(m.node) == node)
             found[name, label] = float(np.linalg.norm(vertices - drawn_b[index][node], axis=-1).max())
     return found

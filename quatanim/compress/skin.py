@@ -4,10 +4,10 @@
 takes per node: ``shell_for`` (node -> shell radius) and ``error_for`` (node -> bound).
 
 - ``--shell skin``: the radius of each node is the farthest vertex it moves, in its frame
-  (:func:`quatanim.skeleton.skin_bounds`: ``max |IBM_j · v|`` over the vertices a joint influences,
+  (:func:`quatanim.skinning.skin_bounds`: ``max |IBM_j · v|`` over the vertices a joint influences,
   ``max |v|`` for a rigid mesh, 0 for a node that moves none), and its bound is ``E`` times its share
   (``1 / max(1, s)`` for weight sums ``s`` above 1). The proof that every drawn vertex then stays within
-  ``E`` is in :func:`~quatanim.skeleton.skin_bounds`; ``compress`` keeps morph weight tracks as stored, so
+  ``E`` is in :func:`~quatanim.skinning.skin_bounds`; ``compress`` keeps morph weight tracks as stored, so
   the weights take no part of ``E`` and the joints all of it. A vertex that several joints move is
   bounded by the weighted mean of their bounds (``Σ_j w_j E_j``), so ``--error-for`` on a hand bounds the
   vertices the hand moves alone, and those it shares with the forearm in proportion.
@@ -35,7 +35,7 @@ def node_bounds(asset, error: float, shell, error_for: dict | None = None, shell
     """``(error_for, shell_for, bounds)`` for :func:`~quatanim.compress.compress_asset` (see the module docstring).
 
     ``shell`` is a length or ``"skin"``; ``error_for`` / ``shell_for`` are the user's, resolved to node
-    names. ``bounds`` is the :class:`~quatanim.skeleton.SkinBounds` with ``"skin"`` (else None).
+    names. ``bounds`` is the :class:`~quatanim.skinning.SkinBounds` with ``"skin"`` (else None).
 
     Raises
     ------
@@ -43,7 +43,8 @@ def node_bounds(asset, error: float, shell, error_for: dict | None = None, shell
         ``shell="skin"`` on a file that draws no mesh.
     """
     from .. import usage
-    from ..skeleton import meshes_of, skeleton_of, skin_bounds
+    from ..skeleton import skeleton_of
+    from ..skinning import meshes_of, skin_bounds
 
     error_for, shell_for = dict(error_for or {}), dict(shell_for or {})
     if shell != usage.SKIN_SHELL:
@@ -65,7 +66,8 @@ def skin_check(source, written, animations=None) -> dict:
     mesh of ``source`` and every animation both files have (``animations``: the indices to check).
     """
     from ..choices import PLAYERS
-    from ..skeleton import meshes_of, skeleton_of, skin_errors
+    from ..skeleton import skeleton_of
+    from ..skinning import meshes_of, skin_errors
 
     meshes = meshes_of(source)
     skeleton_a, skeleton_b = skeleton_of(source), skeleton_of(written)

@@ -1,4 +1,4 @@
-"""Meshes as drawn (quatanim.skeleton: skin_vertices, skin_errors, skin_bounds) and the glTF reader's mesh arrays.
+"""Meshes as drawn (quatanim.skinning: skin_vertices, skin_errors, skin_bounds) and the glTF reader's mesh arrays.
 
 References: three.js r187's own ``SkinnedMesh.getVertexPosition`` (tests/three_skin.mjs) on the Khronos
 skinned assets and on a character built around a real CMU clip; the spec written out by hand (a
@@ -18,8 +18,8 @@ from hypothesis import given, settings, strategies as st
 
 import quatanim
 from quatanim.errors import InputError, SkinWeightWarning
-from quatanim.skeleton import (Mesh, Skeleton, meshes_of, shell_error, skeleton_of, skin_bounds, skin_errors,
-                               skin_vertices, world_transforms)
+from quatanim.skeleton import Skeleton, shell_error, skeleton_of, world_transforms
+from quatanim.skinning import Mesh, meshes_of, skin_bounds, skin_errors, skin_vertices
 from quatanim.track import Clip, Track
 
 HERE = Path(__file__).resolve().parent
@@ -94,7 +94,8 @@ def _document(joints_type=5121, weights_type=5126, normalized=False, second_set=
                       {"bufferView": 4, "componentType": 5126, "count": 3, "type": "VEC4"}]
         attributes.update(JOINTS_1=3, WEIGHTS_1=4)
     document = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0, 2, 3]}],
-                "nodes": [{"name": "a", "translation": [0, 1, 0], "children": [1]}, {"name": "b", "translation": [0, 1, 0]},
+                "nodes": [{"name": "a", "translation": [0, 1, 0], "children": [1]},
+                          {"name": "b", "translation": [0, 1, 0]},
                           {"name": "skinned", "mesh": 0, "skin": 0, "translation": [5, 5, 5]},
                           {"name": "rigid", "mesh": 1, "translation": [0, 0, 2]}],
                 "meshes": [{"name": "tri", "primitives": [{"attributes": attributes}]},
