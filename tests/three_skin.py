@@ -3,39 +3,23 @@
 :func:`three_vertices` runs the node script on a glTF/GLB and returns, per animation, per mesh node,
 the vertices ``(T, V, 3)`` (world space; a mesh's primitives concatenated in primitive order, as
 :mod:`quatanim.io.gltf.meshes` numbers them). Skips the test when node or three is missing
-(:func:`node_tools.node_tool`'s rule: locally skip, in CI fail).
+(``three_node.require_three``: locally skip, in CI fail).
 """
 
 from __future__ import annotations
 
 import json
 import os
-import shutil
 import struct
 import subprocess
 import tempfile
 from pathlib import Path
 
 import numpy as np
-import pytest
 
-HERE = Path(__file__).resolve().parent
-SCRIPT = HERE / "three_skin.mjs"
-THREE = HERE / "validator" / "node_modules" / "three" / "build" / "three.module.js"
+from three_node import require_three
 
-
-def require_three() -> None:
-    from gltf_validator import in_ci
-
-    reason = None
-    if shutil.which("node") is None:
-        reason = "node is not installed (needed for three.js)"
-    elif not THREE.exists():
-        reason = "three is not installed in tests/validator/node_modules; run `make test`"
-    if reason is not None:
-        if in_ci():
-            pytest.fail(f"CI must have three.js: {reason}")
-        pytest.skip(reason)
+SCRIPT = Path(__file__).resolve().parent / "three_skin.mjs"
 
 
 def three_vertices(path, times_per_animation) -> list[dict[int, np.ndarray]]:
