@@ -355,14 +355,15 @@ def skin_bounds(skeleton: Skeleton, meshes: list[Mesh], clips=(), path: str | No
             radius = float(np.max(np.linalg.norm(local, axis=1) + sigma * spread[members]))
             radii[name] = max(radii.get(name, 0.0), radius)
             sums[name] = max(sums.get(name, 1.0), float(total[members].max()))
+        largest = 1.0
         for clip in clips or [None]:  # the stretch of a skinning matrix, over the poses
             world = world_transforms(skeleton, clip, _pose_times(clip))
             pairs = [(skeleton.names.index(name), j) for j, name in enumerate(mesh.joints) if name in skeleton.names]
             if pairs:
                 nodes, joints = (np.array(column, dtype=np.int64) for column in zip(*pairs))
                 linear = world.linear[:, nodes] @ mesh.inverse_binds[joints, :3, :3]
-                stretch = max(stretch, float(np.linalg.norm(linear, 2, axis=(-2, -1)).max()))
-        stretch *= max(1.0, float(total.max(initial=1.0)))
+                largest = max(largest, float(np.linalg.norm(linear, 2, axis=(-2, -1)).max()))
+        stretch = max(stretch, largest * max(1.0, float(total.max(initial=1.0))))  # times the weight sum
     shares = {name: 1.0 / max(1.0, value) for name, value in sums.items()}
     return SkinBounds(radii, shares, morph, stretch)
 

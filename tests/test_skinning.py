@@ -318,3 +318,29 @@ def test_the_skinned_sample_is_what_its_script_writes_and_valid(tmp_path):
     skinned_glb(SAMPLES / "walk.bvh", out, metres_per_unit=0.01, weights="uint8", morph=True)
     assert out.read_bytes() == (SAMPLES / "skinned_walk.glb").read_bytes()
     assert_valid(str(SAMPLES / "skinned_walk.glb"))
+
+
+def test_the_morph_split_of_the_bound():
+    """A weight error Δw on a target whose largest delta is 0.1 moves a vertex by at most 0.1 · Δw (rigid joints:
+    gain 1); the joints share what is left of E."""
+    skeleton = Skeleton(["bone"], [-1], [[0.0, 0.0, 0.0]])
+    targets = np.zeros((1, 2, 3))
+    targets[0, 1] = [0.0, 0.1, 0.0]
+    mesh = Mesh("m", "bone", np.array([[1.0, 0, 0], [0, 0, 1.0]]), joints=["bone"],
+                inverse_binds=np.eye(4)[None], influences=np.array([[0], [0]]), weights=np.array([[1.0], [1.0]]),
+                targets=targets, default_weights=np.array([1.0]))
+    bounds = skin_bounds(skeleton, [mesh])
+    assert bounds.gain == pytest.approx(1.0)
+    assert bounds.radii["bone"] == pytest.approx(1.1)  # |v| + |w| |δ| at the second vertex
+    used = bounds.morph_displacement({"m": np.array([0.5])})
+    assert used == pytest.approx(0.05)
+    assert bounds.errors(0.1, used)["bone"] == pytest.approx(0.05)
+    with pytest.raises(InputError, match="whole bound"):
+        bounds.errors(0.05, used)
+    # and the drawn vertex moves by exactly |Δw| · |δ| when only the weight changes
+    weights = Track("m", "weights", [0.0], [[1.0]])
+    other = Track("m", "weights", [0.0], [[0.5]])
+    mesh.node = "bone"
+    a = skin_vertices(skeleton, mesh, Clip("a", [weights.replace(target="bone")]), [0.0])
+    b = skin_vertices(skeleton, mesh, Clip("b", [other.replace(target="bone")]), [0.0])
+    assert float(np.linalg.norm(a - b, axis=-1).max()) == pytest.approx(used)
