@@ -238,7 +238,7 @@ def compress_file(input: str, output: str, options: dict, *, progress=None, echo
     from ..io.atomic import open_output
 
     from .. import usage
-    from ..compress.skin import node_bounds, skin_check
+    from ..compress.skin import node_bounds, skin_check, summary as skin_summary
 
     fmt = io.output_format(output, options.get("format"))
     asset = load_input(input, options)
@@ -263,11 +263,7 @@ def compress_file(input: str, output: str, options: dict, *, progress=None, echo
     with open_output(output, "wb", inputs=protected, overwrite=options.get("overwrite", False)) as stream:
         stream.write(data)
     if echo is not None:
-        line = report.summary()
-        if checked is not None:  # the shells are the meshes' radii, and the vertices were measured
-            line = line.replace(f" at shell {report.shell:g})", " at each joint's mesh radius)")
-            line += f"; vertices as drawn max {checked['skin_max']:.4g}"
-        echo(line)
+        echo(skin_summary(report, checked))
     record = report.to_dict()
     if checked is not None:
         record["shell_mode"] = "skin"

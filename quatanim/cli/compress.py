@@ -130,9 +130,11 @@ def compress(ctx, inputs, output, error, shell, no_meshopt, fmt, animations, err
                              check_format=lambda chosen: _check_output(ctx, chosen))
         def show(result) -> None:  # the line a single file prints, per file written
             from ..compress import CompressReport
+            from ..compress.skin import summary
 
             if not state.quiet and "compress" in result.data:
-                click.echo(f"{result.input}: {CompressReport.from_dict(result.data['compress']).summary()}", err=True)
+                record = result.data["compress"]
+                click.echo(f"{result.input}: {summary(CompressReport.from_dict(record), record.get('skin'))}", err=True)
 
         if not batching.run(ctx, "compress", jobs, options, label="Compressing", overwrite=overwrite, show=show,
                             **batch).ok:

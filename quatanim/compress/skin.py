@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["node_bounds", "skin_check", "INNER_POINTS"]
+__all__ = ["node_bounds", "skin_check", "summary", "INNER_POINTS"]
 
 #: Points between two key times where :func:`skin_check` skins the vertices.
 INNER_POINTS = 3
@@ -100,3 +100,13 @@ def _dense(times: np.ndarray) -> np.ndarray:
     steps = np.arange(INNER_POINTS + 1) / (INNER_POINTS + 1)
     inside = times[:-1, None] + np.diff(times)[:, None] * steps[None, :]
     return np.append(inside.ravel(), times[-1])
+
+
+def summary(report, checked: dict | None) -> str:
+    """The line ``compress`` prints for one file: the report's, saying with ``--shell skin`` that the shells are
+    the meshes' radii and how far the vertices moved (``checked``: :func:`skin_check`'s, or None)."""
+    line = report.summary()
+    if checked is None:
+        return line
+    return (line.replace(f" at shell {report.shell:g})", " at each joint's mesh radius)")
+            + f"; vertices as drawn max {checked['skin_max']:.4g}")
