@@ -54,6 +54,7 @@ docs: $(DOCS_STAMP) ## Build the manual (mkdocs.yml, docs/) strictly into site/;
 samples: $(STAMP) ## Regenerate the bundled samples (CSV, glTF/GLB) and the manual's pictures from their scripts
 	$(BIN)/python samples/make_csv_samples.py
 	$(BIN)/python samples/make_samples.py
+	$(BIN)/python samples/make_skinned.py
 	$(BIN)/python samples/make_images.py
 
 clean: ## Remove the virtualenv, caches and validator install

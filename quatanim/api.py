@@ -313,7 +313,8 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
                 position_tolerance: float | None = _REDUCE["position_tolerance"],
                 scale_tolerance: float | None = _REDUCE["scale_tolerance"], quantize: str | None = _REDUCE["quantize"],
                 format: str | None = _REDUCE["format"], animations=_REDUCE["animations"],
-                compress: str | None = _REDUCE["compress"], input_format: str | None = _REDUCE["input_format"],
+                compress: str | None = _REDUCE["compress"], error_for=_REDUCE["error_for"],
+                shell_for=_REDUCE["shell_for"], input_format: str | None = _REDUCE["input_format"],
                 columns=_REDUCE["columns"], frame_rate: float | None = _REDUCE["frame_rate"],
                 units: str | None = _REDUCE["units"], overwrite: bool = _REDUCE["overwrite"]):
     """Remove keys of ``input`` while the curve, as played, stays within ``tolerance``: ``quatanim reduce``.
@@ -343,6 +344,10 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
         Reduce only these animations; all when empty.
     compress : {"meshopt"}, optional
         glTF: ``EXT_meshopt_compression`` (its error is kept within the tolerance).
+    error_for, shell_for : sequence of str or mapping, optional
+        With ``distance``: per node, the displacement bound of its chains and the distance beyond a
+        chain's end (file units), as ``PATTERN=VALUE`` strings or ``{pattern: value}`` (case-sensitive
+        globs on node names, the first match wins; a pattern that matches no node is a UsageError).
     input_format : {"csv", "motive", "gltf", "glb", "bvh", "usd"}, optional
         Read the input as this format instead of by its suffix.
     columns, frame_rate : optional
@@ -387,8 +392,11 @@ def reduce_file(input: str, output: str, *, tolerance, method: str = _REDUCE["me
                "quantize": usage.one_of(quantize, choices.QUANTIZATIONS, "--quantize"),
                "animations": _animations(animations), "format": format,
                **_reading(input_format, columns, frame_rate),
-               "compress": usage.one_of(compress, choices.COMPRESSIONS, "--compress")}
+               "compress": usage.one_of(compress, choices.COMPRESSIONS, "--compress"),
+               "error_for": usage.node_values(error_for, "--error-for"),
+               "shell_for": usage.node_values(shell_for, "--shell-for")}
     input, output = os.fspath(input), os.fspath(output)
+    usage.node_bounds_need_distance(options["distance"], options["error_for"], options["shell_for"])
     usage.reduce_quantize(options["quantize"], tolerance)
     chosen = _output_format(output, format, choices.REDUCE_FORMATS)
     usage.reduce_output(chosen, method=options["method"], quantize=options["quantize"], tolerance=tolerance,
@@ -474,7 +482,7 @@ def convert_file(input: str, output: str, conversion: str, *, order: str | None 
 
 
 def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: float | None = _DIFF["distance"],
-               shell: float | None = _DIFF["shell"], player: str = _DIFF["player"],
+               shell: float | None = _DIFF["shell"], player: str = _DIFF["player"], skin: bool = _DIFF["skin"],
                input_format: str | None = _DIFF["input_format"], columns=_DIFF["columns"],
                frame_rate: float | None = _DIFF["frame_rate"]):
     """Compare ``a`` and ``b`` channel by channel, each played with its own interpolation: ``quatanim diff``.
@@ -494,9 +502,13 @@ def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: fl
         this far from the joint (file units), per node, in ``report.world``; the ``failures``
         gate then holds its largest to ``tolerance_distance``.
     player : {"normalised", "three", "both"}
-        How ``shell`` plays both files (``--player``): the glTF specification (unit quaternions
-        slerped), three.js r187 (quaternions as decoded), or ``both`` (each error the larger;
-        each node of ``report.world`` names the player that gave its largest).
+        How ``shell`` and ``skin`` play both files (``--player``): the glTF specification (unit
+        quaternions slerped), three.js r187 (quaternions as decoded), or ``both`` (each error the
+        larger; each node of ``report.world`` names the player that gave its largest).
+    skin : bool
+        Also draw every vertex of every mesh (skinned or rigid) with both files' animations
+        (``--skin``): per mesh the largest displacement, in ``report.skin``; the gate then holds
+        ``report.skin_max`` to ``tolerance_distance``.
     input_format : {"csv", "motive", "gltf", "glb", "bvh"}, optional
         Read both inputs as this format instead of by their suffixes.
     columns, frame_rate : optional
@@ -535,12 +547,14 @@ def diff_files(a: str, b: str, *, fps: float | None = _DIFF["fps"], distance: fl
     shell = usage.positive(shell, "--shell")
     player = usage.one_of(player, choices.DIFF_PLAYERS, "--player")
     reading = _reading(input_format, columns, frame_rate)
-    return diff_assets(_load(a, reading), _load(b, reading), fps=fps, distance=distance, shell=shell, player=player)
+    return diff_assets(_load(a, reading), _load(b, reading), fps=fps, distance=distance, shell=shell, player=player,
+                       skin=bool(skin))
 
 
 def compress_file(input: str, output: str, *, error: float, shell: float | None = _COMPRESS["shell"],
                   meshopt: bool = _COMPRESS["meshopt"], animations=_COMPRESS["animations"],
-                  format: str | None = _COMPRESS["format"], input_format: str | None = _COMPRESS["input_format"],
+                  format: str | None = _COMPRESS["format"], error_for=_COMPRESS["error_for"],
+                  shell_for=_COMPRESS["shell_for"], input_format: str | None = _COMPRESS["input_format"],
                   columns=_COMPRESS["columns"], frame_rate: float | None = _COMPRESS["frame_rate"],
                   overwrite: bool = _COMPRESS["overwrite"]):
     """Write the smallest glTF animation of ``input`` within a world-space bound: ``quatanim compress``.
@@ -557,14 +571,20 @@ def compress_file(input: str, output: str, *, error: float, shell: float | None 
         The ``.glb`` or ``.gltf`` written (atomically).
     error : float
         The bound, file units (glTF: metres; 0.0001 is ACL's 0.01 cm).
-    shell : float, optional
+    shell : float or "skin", optional
         Shell radius, file units: 0.03 for glTF input when not given; required for BVH and CSV.
+        ``"skin"``: each node's radius from the meshes the file draws (the farthest vertex it moves,
+        :func:`quatanim.skinning.skin_bounds`), so that every drawn vertex stays within ``error``.
     meshopt : bool
         EXT_meshopt_compression (``--no-meshopt`` is False: quantisation only).
     animations : sequence of str or int
         The animations to compress (default all).
     format : {"glb", "gltf"}, optional
         Output format when the suffix does not say.
+    error_for, shell_for : sequence of str or mapping, optional
+        Per node, the bound and the shell radius (file units), as ``PATTERN=VALUE`` strings or
+        ``{pattern: value}`` (case-sensitive globs on node names, the first match wins; a pattern that
+        matches no node is a UsageError). With ``shell="skin"``, ``shell_for`` replaces a node's radius.
     input_format, columns, frame_rate : optional
         Reader options, as :func:`load` takes them.
     overwrite : bool
@@ -596,14 +616,18 @@ def compress_file(input: str, output: str, *, error: float, shell: float | None 
     error = usage.positive(error, "--error")
     if error is None:
         raise UsageError("expected `error`: the world-space bound (file units)")
-    shell = usage.positive(shell, "--shell")
+    shell = usage.shell_option(shell)
     input, output = os.fspath(input), os.fspath(output)
     reading = _reading(input_format, columns, frame_rate)
     kind = reading.get("input_format") or os.path.splitext(input)[1].lower().lstrip(".")
+    if shell == usage.SKIN_SHELL and kind in ("bvh", "csv", "motive"):
+        raise usage.no_mesh(input)
     if shell is None and kind == "bvh":
         raise UsageError(f"{input}: a BVH file's length units are unknown; --shell D is required (the shell radius "
                          "in the file's units; glTF defaults to 0.03 m)")
     chosen = _output_format(output, format, ("gltf", "glb"))
     options = {"error": error, "shell": shell, "meshopt": bool(meshopt), "animations": _animations(animations),
-               "format": chosen, **reading, "overwrite": bool(overwrite)}
+               "format": chosen, **reading, "overwrite": bool(overwrite),
+               "error_for": usage.node_values(error_for, "--error-for"),
+               "shell_for": usage.node_values(shell_for, "--shell-for")}
     return _written("compress", input, output, options)[1]

@@ -85,8 +85,8 @@ COMMAND_DEFAULTS: dict[str, dict[str, Any]] = {
     "reduce": {"method": REDUCE_DEFAULTS["method"], "distance": REDUCE_DEFAULTS["distance"],
                "position_tolerance": REDUCE_DEFAULTS["position_tolerance"],
                "scale_tolerance": REDUCE_DEFAULTS["scale_tolerance"], "quantize": REDUCE_DEFAULTS["quantize"],
-               "format": None, "animations": (), "compress": None, "units": None, **READ_DEFAULTS,
-               "overwrite": False},
+               "format": None, "animations": (), "compress": None, "units": None, "error_for": (), "shell_for": (),
+               **READ_DEFAULTS, "overwrite": False},
     # --columns: quat-to-euler and quat-to-matrix (the CSV tables whose quaternion columns are found by name)
     "convert": {"order": None, "degrees": True, "continuous": True, "columns": READ_DEFAULTS["columns"],
                 "overwrite": False},
@@ -95,8 +95,9 @@ COMMAND_DEFAULTS: dict[str, dict[str, Any]] = {
     # quatanim.inspect.UNIT_TOLERANCE
     "inspect": {"unit_tolerance": 1e-3, **READ_DEFAULTS},
     # quatanim.diff.DEFAULTS
-    "diff": {"fps": None, "distance": None, "shell": None, "player": "both", **READ_DEFAULTS},
+    "diff": {"fps": None, "distance": None, "shell": None, "player": "both", "skin": False, **READ_DEFAULTS},
     # quatanim.compress.DEFAULTS: the shell is 0.03 for glTF input when not given (required for BVH)
-    "compress": {"shell": None, "meshopt": True, "animations": (), "format": None, **READ_DEFAULTS,
-                 "overwrite": False},
+    # shell: a length, or "skin" (each node's radius from the meshes); error_for / shell_for: per-node bounds
+    "compress": {"shell": None, "meshopt": True, "animations": (), "format": None, "error_for": (), "shell_for": (),
+                 **READ_DEFAULTS, "overwrite": False},
 }

@@ -220,6 +220,28 @@ class ClampWarning(QuatanimWarning):
     """
 
 
+class SkinWeightWarning(QuatanimWarning):
+    """A skinned vertex's weights do not sum to 1 within 2e-3 (:data:`quatanim.skinning.WEIGHT_SUM_TOLERANCE`).
+
+    glTF requires them to; the skin bound of ``compress --shell skin`` then uses the actual sum
+    (:func:`quatanim.skinning.skin_bounds`).
+
+    Examples
+    --------
+    >>> import warnings, numpy as np
+    >>> from quatanim.skeleton import Skeleton
+    >>> from quatanim.skinning import Mesh, skin_bounds
+    >>> skeleton = Skeleton(["bone"], [-1], [[0.0, 0.0, 0.0]])
+    >>> mesh = Mesh("m", "bone", np.array([[1.0, 0, 0]]), joints=["bone"], inverse_binds=np.eye(4)[None],
+    ...             influences=np.array([[0]]), weights=np.array([[1.2]]))
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     bounds = skin_bounds(skeleton, [mesh])
+    >>> caught[0].category.__name__, round(bounds.shares["bone"], 4)
+    ('SkinWeightWarning', 0.8333)
+    """
+
+
 class IgnoredDataWarning(QuatanimWarning):
     """Input data that quatanim does not use (unknown columns, extension channels) was kept or skipped.
 

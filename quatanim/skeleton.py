@@ -29,7 +29,8 @@ difference of two world transforms is measured; ``quatanim compress``,
   for rigid transforms).
 
 The chain levers of ``reduce --distance`` (:func:`chain_levers`) are
-computed here too, from the same skeleton.
+computed here too, from the same skeleton. Meshes drawn on these world transforms (linear
+blend skinning, the radii of ``compress --shell skin``) are :mod:`quatanim.skinning`.
 """
 
 from __future__ import annotations
@@ -450,7 +451,7 @@ def shell_error_bound(angle, offset, lever, shell: float) -> np.ndarray:
 # Chains: the static-offset levers of ``reduce --distance``
 
 
-def chains(clip: Clip, tolerance: float, distance: float, skeleton: Skeleton | None):
+def chains(clip: Clip, tolerance: float, distance: float, skeleton: Skeleton | None, errors=None, distances=None):
     """Per rotation target: (angle tolerance, lever, [(chain id, r_iC)]), the chain counts and the budget.
 
     ``reduce --distance`` (see :mod:`quatanim.reduce`, "Distance and hierarchies"):
@@ -460,6 +461,7 @@ def chains(clip: Clip, tolerance: float, distance: float, skeleton: Skeleton | N
     animates one).
     """
     budget = 2.0 * distance * math.sin(tolerance / 2.0)
+    errors, distances, budgets = errors or {}, distances or {}, []  # per node (reduce: "Per-node bounds")
     rotated = {t.target for t in clip.tracks if t.path == "rotation"}
     joints: dict[str, list[tuple[int, float]]] = {name: [] for name in rotated}
     counts: list[int] = []
@@ -486,20 +488,25 @@ def chains(clip: Clip, tolerance: float, distance: float, skeleton: Skeleton | N
                 continue
             chain = len(counts)
             counts.append(len(animated))
-            reach = distance + skeleton.ends.get(leaf, 0.0)  # from joint path[i] to the chain end
+            end = distances.get(skeleton.names[leaf], distance)
+            budgets.append(min((errors[skeleton.names[k]] for k in path if skeleton.names[k] in errors),
+                               default=2.0 * end * math.sin(tolerance / 2.0)))
+            reach = end + skeleton.ends.get(leaf, 0.0)  # from joint path[i] to the chain end
             for k in path:  # leaf first, going up
                 if skeleton.names[k] in rotated:
                     joints[skeleton.names[k]].append((chain, reach))
                 reach += lengths[k]
     for name in rotated:  # not in the hierarchy: a chain of its own
         if not joints[name]:
-            joints[name].append((len(counts), distance))
+            end = distances.get(name, distance)
+            joints[name].append((len(counts), end))
+            budgets.append(errors.get(name, 2.0 * end * math.sin(tolerance / 2.0)))
             counts.append(1)
     result = {}
     for name, links in joints.items():
-        angles = [2.0 * math.asin(min(1.0, budget / (2.0 * counts[c] * r))) for c, r in links]
+        angles = [2.0 * math.asin(min(1.0, budgets[c] / (2.0 * counts[c] * max(r, 1e-300)))) for c, r in links]
         result[name] = (min(angles), max(r for _, r in links), links)
-    return result, counts, budget
+    return result, counts, (budgets if errors or distances else budget)
 
 
 def chain_levers(clip: Clip, distance: float, skeleton: Skeleton | None) -> dict[str, float]:

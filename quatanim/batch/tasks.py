@@ -114,6 +114,22 @@ def _resources(asset) -> list:
     return [os.path.abspath(path) for path in getattr(asset.source, "resources", ())]
 
 
+def node_rules(asset, options: dict, names=None) -> tuple[dict, dict]:
+    """``--error-for`` / ``--shell-for`` patterns resolved to ``{node: value}`` on ``asset``'s node names
+    (:func:`quatanim.usage.per_node`: a pattern that matches no node is a usage error)."""
+    from .. import usage
+
+    if not options.get("error_for") and not options.get("shell_for"):
+        return {}, {}
+    if names is None:
+        from ..skeleton import skeleton_of
+
+        skeleton = skeleton_of(asset)
+        names = skeleton.names if skeleton is not None else sorted({t.target for c in asset.clips for t in c.tracks})
+    return (usage.per_node(usage.node_values(options.get("error_for"), "--error-for"), names, "--error-for"),
+            usage.per_node(usage.node_values(options.get("shell_for"), "--shell-for"), names, "--shell-for"))
+
+
 def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:
     """``quatanim reduce`` of one file; the record carries the reduction summary (``reduce``)."""
     from dataclasses import replace
@@ -134,11 +150,13 @@ def reduce_file(input: str, output: str, options: dict, *, progress=None, echo=N
         from ..io.gltf.writer import MESHOPT_NORM_ERROR, MESHOPT_ROTATION_ERROR
 
         quantize, storage_error = None, MESHOPT_ROTATION_ERROR + MESHOPT_NORM_ERROR
+    error_for, shell_for = node_rules(asset, options)
     reduced, summary = reduce_asset(
         asset, tolerance, options.get("method", "slerp"), animations=options.get("animations") or (),
         distance=options.get("distance"), position_tolerance=options.get("position_tolerance"),
         scale_tolerance=options.get("scale_tolerance"), quantize=quantize, float32=stored32,
-        shared_keys=not gltf, progress=progress, storage_error=storage_error,
+        shared_keys=not gltf, progress=progress, storage_error=storage_error, error_for=error_for or None,
+        shell_for=shell_for or None,
     )
     if not gltf:  # a CSV / JSON output holds the reduced clips only
         reduced = replace(reduced, clips=[clip for clip in reduced.clips if clip.meta.get("reduced")])
@@ -220,21 +238,42 @@ def inspect_file(input: str, output, options: dict, *, progress=None, echo=None)
 
 def compress_file(input: str, output: str, options: dict, *, progress=None, echo=None) -> dict:
     """``quatanim compress`` of one file: the record carries the measured sizes and errors (``compress``)."""
+    from ..errors import InputError
     from .. import io
     from ..compress import compress_asset
     from ..io.atomic import open_output
 
+    from .. import usage
+    from ..compress.skin import node_bounds, skin_check, summary as skin_summary
+
     fmt = io.output_format(output, options.get("format"))
     asset = load_input(input, options)
-    data, report = compress_asset(asset, options["error"], options.get("shell"),
+    error, shell = options["error"], options.get("shell")
+    error_for, shell_for = node_rules(asset, options)
+    error_for, shell_for, bounds = node_bounds(asset, error, shell, error_for, shell_for)
+    per_node = {"error_for": error_for, "shell_for": shell_for} if error_for or shell_for else {}
+    data, report = compress_asset(asset, error, None if shell == usage.SKIN_SHELL else shell,
                                   animations=options.get("animations") or (), use_meshopt=options.get("meshopt", True),
-                                  fmt=fmt, path=output)
+                                  fmt=fmt, path=output, **per_node)
+    checked = None
+    if bounds is not None:  # the bound is on the mesh: measure the file as drawn, once, before writing it
+        from ..io.gltf import parse
+        from ..track import select_clips
+
+        checked = skin_check(asset, parse(data, output), set(select_clips(asset, options.get("animations") or ())))
+        if checked["skin_max"] > error:
+            raise InputError(f"internal check failed: the written file moves vertex {checked['vertex']} of mesh "
+                             f"{checked['mesh']!r} by {checked['skin_max']:.6g} ({checked['player']} player), more "
+                             f"than the bound {error:g}; please report this file")
     protected = [input, *getattr(asset.source, "resources", ())]
     with open_output(output, "wb", inputs=protected, overwrite=options.get("overwrite", False)) as stream:
         stream.write(data)
     if echo is not None:
-        echo(report.summary())
+        echo(skin_summary(report, checked))
     record = report.to_dict()
+    if checked is not None:
+        record["shell_mode"] = "skin"
+        record["skin"] = checked
     tracks = sum(1 for node in record["nodes"] for key in ("rotation", "translation", "scale") if key in node)
     return {"tracks": tracks, "keys_in": None, "compress": record, "resources": _resources(asset), "_summary": report}
 
