@@ -101,3 +101,6 @@ COMMAND_DEFAULTS: dict[str, dict[str, Any]] = {
     "compress": {"shell": None, "meshopt": True, "animations": (), "format": None, "error_for": (), "shell_for": (),
                  **READ_DEFAULTS, "overwrite": False},
 }
+
+#: ``compress --shell skin``: each node's radius from the meshes the file draws.
+SKIN_SHELL = "skin"

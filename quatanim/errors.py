@@ -104,6 +104,24 @@ class UsageError(QuatanimError, ValueError):
         super().__init__(message)
 
 
+class NoMeshError(UsageError):
+    """``--shell skin`` on a file that draws no mesh (a usage error, exit status 2).
+
+    Raised before anything is written: the radii of ``--shell skin`` come from the meshes the file
+    draws, so a BVH, a CSV or an animation-only glTF has none to give.
+
+    Examples
+    --------
+    >>> print(NoMeshError("walk.bvh"))  # doctest: +ELLIPSIS
+    walk.bvh: --shell skin takes each joint's radius from the meshes the file draws, and this file has none ...
+    """
+
+    def __init__(self, path, option: str = "--shell"):
+        super().__init__(f"{path}: {option} skin takes each joint's radius from the meshes the file draws, and this "
+                         "file has none (no node with a mesh: a BVH, a CSV or an animation-only glTF); give a length, "
+                         f"e.g. {option} 0.03", (option,))
+
+
 class OutputError(QuatanimError, OSError):
     """An output could not be written (permission, full device, missing directory).
 

@@ -128,7 +128,7 @@ def _node_index(skeleton: Skeleton, name: str, mesh: Mesh) -> int:
 def morph_weights(mesh: Mesh, clip: Clip | None, times, player: str = DEFAULT_PLAYER) -> np.ndarray:
     """The morph target weights of ``mesh`` at ``times``, shape (T, K): its node's ``weights`` track as
     ``player`` plays it, else the default weights."""
-    from .resample import play_tracks
+    from .curves.play import play_tracks
 
     times = np.asarray(times, dtype=np.float64).reshape(-1)
     count = mesh.targets.shape[0]

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import math
 
-from .choices import LENGTH_UNITS, USD_FORMATS
-from .errors import UsageError
+from .choices import LENGTH_UNITS, SKIN_SHELL, USD_FORMATS  # noqa: F401 - SKIN_SHELL: compress --shell skin
+from .errors import NoMeshError, UsageError
 
 
 def _library():
@@ -320,8 +320,6 @@ def node_bounds_need_distance(distance, error_for, shell_for) -> None:
                          "expected --distance D too", tuple(given))
 
 
-#: ``compress --shell skin``: each node's radius from the meshes the file draws.
-SKIN_SHELL = "skin"
 
 
 def shell_option(value, option: str = "--shell"):
@@ -342,8 +340,5 @@ def shell_option(value, option: str = "--shell"):
     return float(value)
 
 
-def no_mesh(path, option: str = "--shell") -> UsageError:
-    """The usage error of ``--shell skin`` on a file that draws no mesh."""
-    return UsageError(f"{path}: {option} skin takes each joint's radius from the meshes the file draws, and this file "
-                      "has none (no node with a mesh: a BVH, a CSV or an animation-only glTF); give a length, e.g. "
-                      f"{option} 0.03", (option,))
+#: The usage error of ``--shell skin`` on a file that draws no mesh.
+no_mesh = NoMeshError

@@ -63,7 +63,7 @@ LAYERS = (
     ("track",),
     ("curves",),
     ("io",),
-    ("skeleton",),
+    ("skeleton", "skinning"),
     ("resample",),
     ("reduce",),
     ("compress",),
@@ -74,7 +74,7 @@ LAYERS = (
 )
 
 #: Names of :data:`LAYERS` that STYLE.md does not list (placed as the module docstring says).
-PLACED = ("_lazy", "_log", "_version", "_feedback", "quantize", "usage", "examine", "", "__main__")
+PLACED = ("_lazy", "_log", "_version", "_feedback", "quantize", "skinning", "usage", "examine", "", "__main__")
 
 #: "About 15 lines": the longest function a front door may define (code lines, without docstring).
 MAX_ENTRY_LINES = 15

@@ -42,16 +42,17 @@ def node_bounds(asset, error: float, shell, error_for: dict | None = None, shell
     UsageError
         ``shell="skin"`` on a file that draws no mesh.
     """
-    from .. import usage
+    from ..choices import SKIN_SHELL
+    from ..errors import NoMeshError
     from ..skeleton import skeleton_of
     from ..skinning import meshes_of, skin_bounds
 
     error_for, shell_for = dict(error_for or {}), dict(shell_for or {})
-    if shell != usage.SKIN_SHELL:
+    if shell != SKIN_SHELL:
         return error_for, shell_for, None
     meshes = meshes_of(asset)
     if not meshes:
-        raise usage.no_mesh(asset.path or "-")
+        raise NoMeshError(asset.path or "-")
     skeleton = skeleton_of(asset)
     bounds = skin_bounds(skeleton, meshes, asset.clips, asset.path)
     shells = {**bounds.radii, **shell_for}
