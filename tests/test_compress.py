@@ -329,15 +329,6 @@ def animated_triangle_like(folder: Path) -> Path:
     return path
 
 
-def khronos_dir() -> Path | None:
-    import os
-
-    if os.environ.get("QUATANIM_KHRONOS_DIR"):
-        return Path(os.environ["QUATANIM_KHRONOS_DIR"])
-    found = [parent / "shared" / "khronos" for parent in Path(__file__).resolve().parents[1].parents]
-    return next((folder for folder in found if folder.is_dir()), None)
-
-
 @pytest.mark.parametrize("source", ["built", "khronos"])
 @pytest.mark.parametrize("use_meshopt", [True, False])
 def test_a_tiny_animation_is_never_written_larger(tmp_path, source, use_meshopt):
@@ -349,10 +340,9 @@ def test_a_tiny_animation_is_never_written_larger(tmp_path, source, use_meshopt)
     if source == "built":
         path = animated_triangle_like(tmp_path)
     else:
-        folder = khronos_dir()
-        if folder is None or not (folder / "AnimatedTriangle.gltf").exists():
-            pytest.skip("no Khronos AnimatedTriangle.gltf in ../shared/khronos or $QUATANIM_KHRONOS_DIR")
-        path = folder / "AnimatedTriangle.gltf"
+        from khronos_assets import khronos
+
+        path = khronos("AnimatedTriangle")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # its keys are 0.99985 long: the reader says so
         data, report = compress_asset(io.load(str(path)), 0.0001, use_meshopt=use_meshopt)

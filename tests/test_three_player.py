@@ -14,7 +14,6 @@ the normalised player could not pass for the three one.
 
 from __future__ import annotations
 
-import os
 import warnings
 from pathlib import Path
 
@@ -27,20 +26,13 @@ from quatanim import io
 from quatanim.skeleton import skeleton_of, world_transforms
 
 ROOT = Path(__file__).resolve().parents[1]
-KHRONOS_VARIABLE = "QUATANIM_KHRONOS_DIR"
+from khronos_assets import VARIABLE as KHRONOS_VARIABLE, khronos_dir  # noqa: E402
 #: Agreement asked of the three player, relative to the skeleton's size (origins) and absolute (linear parts).
 TOLERANCE = 1e-8
 #: float32's machine epsilon: the noise of keys stored as float32.
 FLOAT32_EPSILON = float(np.finfo(np.float32).eps)
 #: CMU clips compressed here, and how.
 COMPRESSED = [(0, True), (0, False), (1, True)]
-
-
-def khronos_dir() -> Path | None:
-    """``$QUATANIM_KHRONOS_DIR``, else the first ``shared/khronos`` beside or above the repository."""
-    candidates = [Path(os.environ[KHRONOS_VARIABLE])] if os.environ.get(KHRONOS_VARIABLE) else []
-    candidates += [parent / "shared" / "khronos" for parent in ROOT.parents]
-    return next((folder for folder in candidates if folder.is_dir() and any(folder.glob("*.gl*"))), None)
 
 
 def gltf_files(folder: Path) -> list[Path]:
@@ -107,7 +99,7 @@ def repository_files():
 def khronos_files():
     three_node.require_three()
     folder = khronos_dir()
-    if folder is None:
+    if folder is None or not gltf_files(folder):
         pytest.skip(f"no Khronos sample assets: lay them in ../shared/khronos or set {KHRONOS_VARIABLE}")
     return play_files(gltf_files(folder))
 
