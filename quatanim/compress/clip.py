@@ -193,7 +193,7 @@ def compress_clip(skeleton, reference: Clip, template: Clip, bounds, *, use_mesh
         return {p: {(t.target, t.path): played[p][k, int(s)] for k, (t, s) in enumerate(zip(tracks, choice))}
                 for p in players}
 
-    best = inflate(levers, sizes, lambda choice: measure.shares(overrides(choice)))
+    best = inflate(levers, sizes, lambda choice, limit: measure.shares(overrides(choice), limit))
     if best is None:
         worst = float(measure.shares(overrides(np.zeros(len(lists), dtype=np.int64))).max(initial=0.0))
         raise InputError(f"animation {reference.name!r}: even the input's own storage moves a point by "

@@ -68,10 +68,12 @@ class Measure:
         self.rigid = rigid_hierarchy(skeleton, reference) or None
         self.worlds = {p: world_transforms(skeleton, reference, grid, **_player(p)) for p in self.players}
 
-    def shares(self, overrides: dict) -> np.ndarray:
+    def shares(self, overrides: dict, limit: float | None = None) -> np.ndarray:
         """``(T, P)``: the largest share of each point's bound over the players, with ``overrides[player]``
         (``(node, path) -> values at the grid``) instead of the input's tracks (an upper bound where
-        three.js's near-rotations make the exact maximum costly: :func:`quatanim.skeleton.shell_error`)."""
+        three.js's near-rotations make the exact maximum costly: :func:`quatanim.skeleton.shell_error`).
+        With ``limit``, the first player whose share exceeds it ends the measure: the shares so far (their
+        max is over ``limit`` already, which is all a search that fails there needs)."""
         from ..skeleton import world_errors
 
         worst = None
@@ -85,6 +87,8 @@ class Measure:
                                       rigid=self.rigid, upper=True, **_player(player))[1]
             shares = self.bounds.share(errors)
             worst = shares if worst is None else np.maximum(worst, shares)
+            if limit is not None and float(worst.max(initial=0.0)) > limit:
+                break
         return worst
 
     def caches(self, overrides: dict) -> list:

@@ -19,16 +19,21 @@ from .settings import INFLATE_GROWTH, INFLATE_MAX, INFLATE_STEPS, REFINE_PASSES,
 def inflate(contributions: np.ndarray, sizes: np.ndarray, exact) -> tuple | None:
     """``(bytes, choice, shares, factor)`` of the smallest choice found within the bound, or None.
 
-    ``exact(choice)`` is the ``(T, P)`` share of the bound of a choice (one candidate index per track).
+    ``exact(choice, limit)`` is the ``(T, P)`` share of the bound of a choice (one candidate index per track),
+    or any shares whose max is over ``limit`` when the choice's is. A choice met again (two factors can
+    allocate the same) is not measured again.
     The factor grows (or shrinks) by :data:`.settings.INFLATE_GROWTH` until the exact error decides,
     then :data:`.settings.INFLATE_STEPS` bisections.
     """
-    best = None
+    best, measured = None, {}
 
     def attempt(factor: float) -> bool:
         nonlocal best
         choice = allocate(contributions, sizes, SAFETY * factor)
-        shares = exact(choice)
+        key = choice.tobytes()
+        if key not in measured:
+            measured[key] = exact(choice, SAFETY)
+        shares = measured[key]
         if float(shares.max(initial=0.0)) > SAFETY:
             return False
         size = float(sizes[np.arange(choice.size), choice].sum())
