@@ -125,8 +125,9 @@ def prune(skeleton, tracks, lists, played, at_grid, bounds) -> tuple[list, dict]
         node = index[track.target]
         lever = {"rotation": bounds.shell[node], "translation": 1.0}.get(track.path, 0.0) / bounds.error[node]
         kept = []
+        errors = local_error(track.path, at_grid[k][None], np.stack([played[k, s] for s in range(len(options))]))
         for s, option in enumerate(options):
-            option.error = local_error(track.path, at_grid[k], played[k, s])
+            option.error = errors[s]
             if not kept or float(option.error.max(initial=0.0)) * lever <= PRUNE_SHARE:
                 kept_played[k, len(kept)] = played[k, s]
                 kept.append(option)
