@@ -54,6 +54,13 @@ def test_meshoptimizer_decodes_what_quatanim_encodes(count, stride):
     np.testing.assert_array_equal(codec.decode_attributes(encoded, count, stride), data)
     # Within a few bytes of meshoptimizer's own (level 0, which makes the same per-group choices).
     assert len(encoded) <= len(meshopt.encode_vertex_buffer_level(data, 0, version=0)) + 8
+    # The size a search compares, without the stream: the length of the stream meshoptimizer decoded.
+    assert codec.attributes_size(data) == len(encoded)
+
+
+def test_the_size_of_an_empty_stream_is_its_header_and_tail():
+    empty = np.zeros((0, 8), dtype=np.uint8)
+    assert codec.attributes_size(empty) == len(codec.encode_attributes(empty)) == 1 + 32
 
 
 def test_quaternion_filter_matches_meshoptimizer():

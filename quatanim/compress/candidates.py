@@ -92,7 +92,7 @@ class Candidate:
 def encoded_size(data: np.ndarray, use_meshopt: bool) -> int:
     """Bytes of ``data`` (rows of one accessor) as stored: meshopt-encoded, or raw."""
     raw = np.ascontiguousarray(data).reshape(data.shape[0], -1).view(np.uint8)
-    return len(meshopt.encode_attributes(raw)) if use_meshopt else int(raw.nbytes)
+    return meshopt.attributes_size(raw) if use_meshopt else int(raw.nbytes)
 
 
 def _rotation_candidates(frames: np.ndarray, use_meshopt: bool) -> list[Candidate]:

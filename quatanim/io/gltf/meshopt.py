@@ -344,13 +344,10 @@ def _undelta(codes: np.ndarray, baseline: np.ndarray, modes: np.ndarray) -> np.n
 # --------------------------------------------------------------------------- encoding
 
 
-def encode_attributes(data: np.ndarray) -> bytes:
-    """Encode ``(count, stride)`` bytes as an ``ATTRIBUTES`` version-0 stream (inverse of :func:`decode_attributes`).
-
-    Each group takes the shortest of its four encodings (ties to the lower mode); the baseline is
-    the first element, so its own deltas are zero. Vectorised: the length of every group is known
-    from its deltas, so every header and group is written at its offset in one pass.
-    """
+def _attribute_groups(data: np.ndarray) -> tuple:
+    """``(data, tail, groups)`` of ``(count, stride)`` bytes: the checked bytes, the stream's tail and, for
+    ``count > 0``, ``(lanes, mode, length, groups_per_block)``: every group's 16 zigzagged delta codes in
+    stream order (block, byte, group), its shortest mode (ties to the lower) and its length in bytes."""
     data = np.ascontiguousarray(data, dtype=np.uint8)
     count, stride = data.shape
     if stride <= 0 or stride > 256 or stride % 4:
@@ -358,7 +355,7 @@ def encode_attributes(data: np.ndarray) -> bytes:
     baseline = data[0] if count else np.zeros(stride, dtype=np.uint8)
     tail = (bytes(max(0, TAIL - stride)) + baseline.tobytes())
     if not count:
-        return bytes([ATTRIBUTES_HEADER]) + tail
+        return data, tail, None
     per_block = block_elements(stride)
     previous = np.vstack((data[:1], data[:-1]))
     delta = data - previous
@@ -378,6 +375,31 @@ def encode_attributes(data: np.ndarray) -> bytes:
     cost = np.stack((np.where(lanes.any(axis=1), 1 << 20, 0), 4 + over2, 8 + over4, np.full(over2.shape, 16)), axis=1)
     mode = np.argmin(cost, axis=1)
     length = cost[np.arange(mode.size), mode]
+    return data, tail, (lanes, mode, length, groups_per_block)
+
+
+def attributes_size(data: np.ndarray) -> int:
+    """``len(encode_attributes(data))``, without writing the stream (a search that compares sizes)."""
+    data, tail, groups = _attribute_groups(data)
+    if groups is None:
+        return 1 + len(tail)
+    _, _, length, groups_per_block = groups
+    header_bytes = (np.repeat(groups_per_block, data.shape[1]) + 3) // 4
+    return 1 + int(length.sum() + header_bytes.sum()) + len(tail)
+
+
+def encode_attributes(data: np.ndarray) -> bytes:
+    """Encode ``(count, stride)`` bytes as an ``ATTRIBUTES`` version-0 stream (inverse of :func:`decode_attributes`).
+
+    Each group takes the shortest of its four encodings (ties to the lower mode); the baseline is
+    the first element, so its own deltas are zero. Vectorised: the length of every group is known
+    from its deltas, so every header and group is written at its offset in one pass.
+    """
+    data, tail, groups = _attribute_groups(data)
+    if groups is None:
+        return bytes([ATTRIBUTES_HEADER]) + tail
+    lanes, mode, length, groups_per_block = groups
+    stride = data.shape[1]
     # Items in stream order: per data block (block, byte) a header of ceil(groups / 4) bytes, then its groups.
     data_blocks = np.repeat(groups_per_block, stride)  # groups of each data block
     header_bytes = (data_blocks + 3) // 4
