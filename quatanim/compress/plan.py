@@ -90,12 +90,10 @@ def allocate(contributions: np.ndarray, sizes: np.ndarray, budget: float,
     total = contributions[rows, chosen].sum(axis=0)  # (P,)
     if np.any(total > budget):
         return chosen
-    # each track's own points (where it adds anything), and which tracks share a point with it
-    own = [np.flatnonzero(np.any((contributions[k] != 0) & np.isfinite(contributions[k]), axis=0))
-           for k in range(count)]
-    moves = np.zeros((count, total.size), dtype=bool)
-    for k, points in enumerate(own):
-        moves[k, points] = True
+    # the points each track moves (where it adds anything), and each track with those sharing a point with it
+    exists = np.isfinite(contributions)
+    moves = np.any((contributions != 0) & exists, axis=1)  # (K, P)
+    sharing = (moves.astype(np.int64) @ moves.T.astype(np.int64) > 0) | np.eye(count, dtype=bool)
     finite = np.isfinite(sizes)
     best_score = np.full(count, -np.inf)
     best_option = np.zeros(count, dtype=np.int64)
@@ -109,7 +107,7 @@ def allocate(contributions: np.ndarray, sizes: np.ndarray, budget: float,
             feasible = finite[tracks] & np.all(total - current[:, None, :] + options_k <= budget, axis=2)
             saved = sizes[tracks, chosen[tracks]][:, None] - sizes[tracks]
             feasible &= saved >= MIN_SAVING
-            used = np.max(np.where(np.isfinite(options_k), options_k - current[:, None, :], 0.0), axis=2,
+            used = np.max(np.where(exists[tracks], options_k - current[:, None, :], 0.0), axis=2,
                           initial=0.0)
             score = np.where(feasible, saved / np.maximum(used / budget, 1e-12), -np.inf)
         best_option[tracks] = np.argmax(score, axis=1)
@@ -123,5 +121,5 @@ def allocate(contributions: np.ndarray, sizes: np.ndarray, budget: float,
         s = best_option[k]
         total = total - contributions[k, chosen[k]] + contributions[k, s]
         chosen[k] = s
-        evaluate(np.union1d([k], np.flatnonzero(moves[:, own[k]].any(axis=1))))  # it, and tracks sharing a point
+        evaluate(np.flatnonzero(sharing[k]))
     return chosen
