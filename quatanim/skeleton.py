@@ -414,13 +414,19 @@ def _general_shell(m: np.ndarray, b: np.ndarray) -> np.ndarray:
     g = np.einsum("nji,nj->ni", q, np.einsum("nji,nj->ni", m, b))  # Qᵀ Mᵀ b
     top = h[:, 2]
     lo, hi = top.copy(), top + np.linalg.norm(g, axis=1) + 1e-300
+    squares, active = g**2, np.arange(top.size)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for _ in range(_BISECTIONS):  # Σ g_i² / (λ - h_i)² = 1, decreasing in λ > h_max
-            mid = 0.5 * (lo + hi)
-            gap = mid[:, None] - h
-            ratio = np.where(gap > 0, g**2 / gap**2, np.inf)
+            low, high = lo[active], hi[active]
+            mid = 0.5 * (low + high)
+            gap = mid[:, None] - h[active]
+            ratio = np.where(gap > 0, squares[active] / gap**2, np.inf)
             inside = np.sum(np.where(np.isnan(ratio), np.inf, ratio), axis=1) > 1.0
-            lo, hi = np.where(inside, mid, lo), np.where(inside, hi, mid)
+            lo[active], hi[active] = np.where(inside, mid, low), np.where(inside, high, mid)
+            # a step that moved neither end repeats itself: that pair has converged
+            active = active[(lo[active] != low) | (hi[active] != high)]
+            if not active.size:
+                break
         gap = hi[:, None] - h
         y = np.where(gap > 0, g / gap, 0.0)
         y = np.where(np.isfinite(y), y, 0.0)
