@@ -678,10 +678,9 @@ class WorldCache:
         all_linear = np.empty((linear.shape[0], points.size, 3, 3))
         all_origin = np.empty((linear.shape[0], points.size, 3))
         index = {int(p): i for i, p in enumerate(points)}
-        for p in points:
-            if p < n:
-                all_linear[:, index[int(p)]] = linear[:, slot[int(p)]]
-                all_origin[:, index[int(p)]] = origin[:, slot[int(p)]]
+        joints = np.flatnonzero(points < n)
+        composed = [slot[int(p)] for p in points[joints]]
+        all_linear[:, joints], all_origin[:, joints] = linear[:, composed], origin[:, composed]
         for site, (joint, offset, _) in enumerate(self.skeleton.sites):
             point = n + site
             if point in index:
