@@ -57,10 +57,10 @@ def contributions(skeleton, world, tracks, lists, bounds) -> tuple[np.ndarray, n
             distance = np.linalg.norm(world.origin[:, points] - world.origin[:, node][:, None], axis=-1).T
             lever = distance + bounds.shell[points][:, None]
         lever = lever / bounds.error[points][:, None]
-        for s, option in enumerate(options):
-            found[k, s] = 0.0
-            found[k, s, points] = np.max(option.error[None, :] * lever, axis=1)
-            sizes[k, s] = option.bytes
+        errors = np.stack([option.error for option in options])  # (S, T)
+        found[k, :len(options)] = 0.0
+        found[k, :len(options), points] = np.max(errors[:, None, :] * lever[None], axis=2).T
+        sizes[k, :len(options)] = [option.bytes for option in options]
     return found, sizes
 
 
