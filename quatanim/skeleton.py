@@ -389,10 +389,10 @@ def _rigid_shell(la: np.ndarray, lb: np.ndarray, delta: np.ndarray, shell) -> np
     relative = _transposed_product(la, lb)  # R = L_Aᵀ L_B
     sine_axis = _vee(relative)
     sine = np.linalg.norm(sine_axis, axis=-1)
-    cosine = 0.5 * (np.trace(relative, axis1=-2, axis2=-1) - 1.0)
+    cosine = 0.5 * (relative[:, 0, 0] + relative[:, 1, 1] + relative[:, 2, 2] - 1.0)  # the trace, in its order
     theta = np.arctan2(sine, cosine)
     chord = 2.0 * np.sin(0.5 * theta)
-    local = (la * delta[:, :, None]).sum(axis=1)  # L_Aᵀ δ
+    local = la[:, 0] * delta[:, 0, None] + la[:, 1] * delta[:, 1, None] + la[:, 2] * delta[:, 2, None]  # L_Aᵀ δ
     # The axis: from the skew part, or for θ near π (sin θ ≈ 0, cos θ ≈ -1) from R + I = 2 n nᵀ.
     axis = np.zeros_like(local)
     small = sine > 1e-8
