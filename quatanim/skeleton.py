@@ -390,10 +390,10 @@ def _rigid_shell(la: np.ndarray, lb: np.ndarray, delta: np.ndarray, shell) -> np
     relative = _transposed_product(la, lb)  # R = L_Aᵀ L_B
     sine_axis = _vee(relative)
     sine = np.linalg.norm(sine_axis, axis=-1)
-    cosine = 0.5 * (np.trace(relative, axis1=-2, axis2=-1) - 1.0)
+    cosine = 0.5 * (relative[:, 0, 0] + relative[:, 1, 1] + relative[:, 2, 2] - 1.0)  # the trace, in its order
     theta = np.arctan2(sine, cosine)
     chord = 2.0 * np.sin(0.5 * theta)
-    local = (la * delta[:, :, None]).sum(axis=1)  # L_Aᵀ δ
+    local = la[:, 0] * delta[:, 0, None] + la[:, 1] * delta[:, 1, None] + la[:, 2] * delta[:, 2, None]  # L_Aᵀ δ
     # The axis: from the skew part, or for θ near π (sin θ ≈ 0, cos θ ≈ -1) from R + I = 2 n nᵀ.
     axis = np.zeros_like(local)
     small = sine > 1e-8
@@ -415,13 +415,19 @@ def _general_shell(m: np.ndarray, b: np.ndarray) -> np.ndarray:
     g = np.einsum("nji,nj->ni", q, np.einsum("nji,nj->ni", m, b))  # Qᵀ Mᵀ b
     top = h[:, 2]
     lo, hi = top.copy(), top + np.linalg.norm(g, axis=1) + 1e-300
+    squares, active = g**2, np.arange(top.size)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for _ in range(_BISECTIONS):  # Σ g_i² / (λ - h_i)² = 1, decreasing in λ > h_max
-            mid = 0.5 * (lo + hi)
-            gap = mid[:, None] - h
-            ratio = np.where(gap > 0, g**2 / gap**2, np.inf)
+            low, high = lo[active], hi[active]
+            mid = 0.5 * (low + high)
+            gap = mid[:, None] - h[active]
+            ratio = np.where(gap > 0, squares[active] / gap**2, np.inf)
             inside = np.sum(np.where(np.isnan(ratio), np.inf, ratio), axis=1) > 1.0
-            lo, hi = np.where(inside, mid, lo), np.where(inside, hi, mid)
+            lo[active], hi[active] = np.where(inside, mid, low), np.where(inside, high, mid)
+            # a step that moved neither end repeats itself: that pair has converged
+            active = active[(lo[active] != low) | (hi[active] != high)]
+            if not active.size:
+                break
         gap = hi[:, None] - h
         y = np.where(gap > 0, g / gap, 0.0)
         y = np.where(np.isfinite(y), y, 0.0)
@@ -679,10 +685,9 @@ class WorldCache:
         all_linear = np.empty((linear.shape[0], points.size, 3, 3))
         all_origin = np.empty((linear.shape[0], points.size, 3))
         index = {int(p): i for i, p in enumerate(points)}
-        for p in points:
-            if p < n:
-                all_linear[:, index[int(p)]] = linear[:, slot[int(p)]]
-                all_origin[:, index[int(p)]] = origin[:, slot[int(p)]]
+        joints = np.flatnonzero(points < n)
+        composed = [slot[int(p)] for p in points[joints]]
+        all_linear[:, joints], all_origin[:, joints] = linear[:, composed], origin[:, composed]
         for site, (joint, offset, _) in enumerate(self.skeleton.sites):
             point = n + site
             if point in index:

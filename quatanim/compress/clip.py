@@ -125,8 +125,9 @@ def prune(skeleton, tracks, lists, played, at_grid, bounds) -> tuple[list, dict]
         node = index[track.target]
         lever = {"rotation": bounds.shell[node], "translation": 1.0}.get(track.path, 0.0) / bounds.error[node]
         kept = []
+        errors = local_error(track.path, at_grid[k][None], np.stack([played[k, s] for s in range(len(options))]))
         for s, option in enumerate(options):
-            option.error = local_error(track.path, at_grid[k], played[k, s])
+            option.error = errors[s]
             if not kept or float(option.error.max(initial=0.0)) * lever <= PRUNE_SHARE:
                 kept_played[k, len(kept)] = played[k, s]
                 kept.append(option)
@@ -193,7 +194,7 @@ def compress_clip(skeleton, reference: Clip, template: Clip, bounds, *, use_mesh
         return {p: {(t.target, t.path): played[p][k, int(s)] for k, (t, s) in enumerate(zip(tracks, choice))}
                 for p in players}
 
-    best = inflate(levers, sizes, lambda choice: measure.shares(overrides(choice)))
+    best = inflate(levers, sizes, lambda choice, limit: measure.shares(overrides(choice), limit))
     if best is None:
         worst = float(measure.shares(overrides(np.zeros(len(lists), dtype=np.int64))).max(initial=0.0))
         raise InputError(f"animation {reference.name!r}: even the input's own storage moves a point by "
