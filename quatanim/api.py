@@ -51,7 +51,7 @@ import os
 
 from . import choices, usage
 from ._feedback import FEEDBACK as _FEEDBACK, feedback as _feedback  # noqa: F401 - the CLI sets it
-from .errors import UsageError
+from .errors import NoMeshError, UsageError
 # check and inspect: their per-file work lives beside them (the batch engine runs it too)
 from .examine import check_file, inspect_file
 
@@ -621,7 +621,7 @@ def compress_file(input: str, output: str, *, error: float, shell: float | None 
     reading = _reading(input_format, columns, frame_rate)
     kind = reading.get("input_format") or os.path.splitext(input)[1].lower().lstrip(".")
     if shell == usage.SKIN_SHELL and kind in ("bvh", "csv", "motive"):
-        raise usage.no_mesh(input)
+        raise NoMeshError(input)
     if shell is None and kind == "bvh":
         raise UsageError(f"{input}: a BVH file's length units are unknown; --shell D is required (the shell radius "
                          "in the file's units; glTF defaults to 0.03 m)")

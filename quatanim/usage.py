@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 from .choices import LENGTH_UNITS, SKIN_SHELL, USD_FORMATS  # noqa: F401 - SKIN_SHELL: compress --shell skin
-from .errors import NoMeshError, UsageError
+from .errors import UsageError
 
 
 def _library():
@@ -339,6 +339,3 @@ def shell_option(value, option: str = "--shell"):
         raise UsageError(f"expected a finite length > 0 (file units) or 'skin' for {option}, got {text!r}", (option,))
     return float(value)
 
-
-#: The usage error of ``--shell skin`` on a file that draws no mesh.
-no_mesh = NoMeshError

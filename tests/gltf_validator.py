@@ -51,6 +51,15 @@ def in_ci() -> bool:
     return os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
 
 
+def skip_or_fail(reason: str | None, what: str) -> None:
+    """Nothing when ``reason`` is None; else skip the calling test locally, fail it in CI (``CI must run what``)."""
+    if reason is None:
+        return
+    if in_ci():
+        pytest.fail(f"CI must run {what}: {reason}")
+    pytest.skip(reason)
+
+
 def missing_reason() -> str | None:
     """Why the validator cannot run here, or None when it can."""
     if shutil.which("node") is None:
@@ -62,12 +71,7 @@ def missing_reason() -> str | None:
 
 def require_validator() -> None:
     """Skip (locally) or fail (in CI) the calling test when the validator is unavailable."""
-    reason = missing_reason()
-    if reason is None:
-        return
-    if in_ci():
-        pytest.fail(f"CI must run the glTF validator: {reason}")
-    pytest.skip(reason)
+    skip_or_fail(missing_reason(), "the glTF validator")
 
 
 def validate(*paths: str) -> list[Report]:

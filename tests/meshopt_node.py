@@ -27,9 +27,8 @@ import subprocess
 import urllib.parse
 
 import numpy as np
-import pytest
 
-from gltf_validator import VALIDATOR_DIR, in_ci
+from gltf_validator import VALIDATOR_DIR, skip_or_fail
 
 SCRIPT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "meshopt_node.js")
 PACKAGE = os.path.join(VALIDATOR_DIR, "node_modules", "meshoptimizer", "package.json")
@@ -55,12 +54,7 @@ def missing_reason() -> str | None:
 
 def require_reference() -> None:
     """Skip (locally) or fail (in CI) the calling test when node or the npm package is missing."""
-    reason = missing_reason()
-    if reason is None:
-        return
-    if in_ci():
-        pytest.fail(f"CI must run meshoptimizer's reference decoder: {reason}")
-    pytest.skip(reason)
+    skip_or_fail(missing_reason(), "meshoptimizer's reference decoder")
 
 
 def _run(op: str, items: list[dict], inputs: list[bytes], scalar: bool = False) -> tuple[dict, list]:

@@ -10,9 +10,7 @@ from __future__ import annotations
 import os
 import shutil
 
-import pytest
-
-from gltf_validator import VALIDATOR_DIR, in_ci
+from gltf_validator import VALIDATOR_DIR, skip_or_fail
 
 BIN_DIR = os.path.join(VALIDATOR_DIR, "node_modules", ".bin")
 
@@ -25,8 +23,5 @@ def node_tool(name: str) -> str:
         reason = f"node is not installed (needed for {name})"
     elif not os.path.exists(path):
         reason = f"{name} is not installed; run `make test` (npm ci in tests/validator)"
-    if reason is None:
-        return path
-    if in_ci():
-        pytest.fail(f"CI must have {name}: {reason}")
-    pytest.skip(reason)
+    skip_or_fail(reason, name)
+    return path

@@ -22,9 +22,8 @@ import shutil
 import subprocess
 
 import numpy as np
-import pytest
 
-from gltf_validator import VALIDATOR_DIR, in_ci
+from gltf_validator import VALIDATOR_DIR, skip_or_fail
 
 SCRIPT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "three_player.mjs")
 PACKAGES = ("three", "meshoptimizer")
@@ -42,12 +41,7 @@ def missing_reason() -> str | None:
 
 def require_three() -> None:
     """Skip (locally) or fail (in CI) the calling test when three.js cannot run."""
-    reason = missing_reason()
-    if reason is None:
-        return
-    if in_ci():
-        pytest.fail(f"CI must run three.js: {reason}")
-    pytest.skip(reason)
+    skip_or_fail(missing_reason(), "three.js")
 
 
 def play_many(requests: list[tuple[str, int | None, np.ndarray]]) -> list[dict[int, np.ndarray]]:

@@ -60,12 +60,13 @@ def _check_shell(ctx, inputs, shell, input_format) -> None:
     has no hierarchy either; a glTF without a mesh is refused once read, exit 2.)"""
     import os
 
-    from .. import usage as checks
+    from ..choices import SKIN_SHELL
+    from ..errors import NoMeshError
 
     for path in inputs:
         kind = (input_format or os.path.splitext(path)[1].lower().lstrip(".")) if path != "-" else input_format
-        if shell == checks.SKIN_SHELL and kind in ("bvh", "csv", "motive"):
-            raise click.UsageError(str(checks.no_mesh(path)), ctx=ctx)
+        if shell == SKIN_SHELL and kind in ("bvh", "csv", "motive"):
+            raise click.UsageError(str(NoMeshError(path)), ctx=ctx)
         if shell is None and kind == "bvh":
             raise click.UsageError(f"{path}: a {kind.upper()} file's length units are unknown; --shell D is "
                                    "required (the shell radius in the file's units; glTF defaults to 0.03 m)", ctx=ctx)
