@@ -423,12 +423,16 @@ def _continuous(angles: np.ndarray, locked: np.ndarray, shift_sign: np.ndarray, 
 # --------------------------------------------------------------------------- matrices
 
 
-def to_matrix(quats) -> np.ndarray:
+def to_matrix(quats, normalize: bool = True) -> np.ndarray:
     """Rotation matrices of quaternions (normalised first), column-vector convention.
 
     Parameters
     ----------
     quats : array_like, shape (..., 4)
+    normalize : bool
+        ``False``: the formula below applied to the quaternions as they are, unchecked, as three.js's
+        ``Matrix4.compose`` does: for ``q = s·u`` (``|u| = 1``) that is ``s² R(u) + (1 - s²) I``, a
+        rotation only when ``s = 1`` (:func:`quatanim.skeleton.three_rotation_matrices`).
 
     Returns
     -------
@@ -451,7 +455,7 @@ def to_matrix(quats) -> np.ndarray:
            [ 1.,  0.,  0.],
            [ 0.,  0.,  1.]])
     """
-    q = _unit_quats(quats)
+    q = _unit_quats(quats) if normalize else np.asarray(quats, dtype=np.float64)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     xx, yy, zz = x * x, y * y, z * z
     xy, xz, yz = x * y, x * z, y * z

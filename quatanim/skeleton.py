@@ -182,16 +182,10 @@ def three_rotation_matrices(quats) -> np.ndarray:
     >>> np.round(np.diag(m), 6).tolist()   # s^2 (-1, -1, 1) + (1 - s^2)
     [-1.004002, -1.004002, 1.0]
     """
-    q = np.asarray(quats, dtype=np.float64)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    x2, y2, z2 = x + x, y + y, z + z
-    xx, xy, xz = x * x2, x * y2, x * z2
-    yy, yz, zz = y * y2, y * z2, z * z2
-    wx, wy, wz = w * x2, w * y2, w * z2
-    rows = ((1 - (yy + zz), xy - wz, xz + wy),
-            (xy + wz, 1 - (xx + zz), yz - wx),
-            (xz - wy, yz + wx, 1 - (xx + yy)))
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+    from .convert import to_matrix
+
+    # three's x·(2y) and 1 - (y·2y + z·2z) are, in floating point, exactly convert's 2(xy) and 1 - 2(y² + z²)
+    return to_matrix(quats, normalize=False)
 
 
 def world_transforms(skeleton: Skeleton, clip: Clip | None = None, times=None, *, pose=None,
